@@ -1,0 +1,10 @@
+# yaml-language-server: $schema=../schemas/behavior.schema.json
+# Geometric fabric, gated barrier metric G_b(x, ẋ), speed control v_d = 2 (App. A-C, Fig. 7).
+name: geometric_gated_vd2
+fabric: geometric
+layers: [obstacle_gated.yaml]
+objective:
+  name: goal
+  type: attraction
+  params: {m_high: 2.0, m_low: 0.2, alpha_m: 0.75, k: 10.0, alpha_psi: 10.0}   # Eq. 14, 15
+execution: {law: speed_control, v_d: 2.0, alpha_eta: 4.0, B: 6.0, B_low: 0.01, alpha_beta: 10.0, r: 0.3}

@@ -1,0 +1,5 @@
+# yaml-language-server: $schema=../schemas/behavior.schema.json
+# The same terms and constants as geometric_plain_vd2.yaml, as a Lagrangian fabric (L = ẋᵀGẋ − ψ).
+extends: geometric_plain_vd2.yaml
+name: lagrangian_plain_vd2
+fabric: lagrangian

@@ -1,0 +1,137 @@
+"""The compiler: a behaviour (layers of terms, objective, execution law) and a scene problem become a
+transform tree of task maps carrying fabric terms, wrapped as a ``Fabric``."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from fabricctl.config.behavior import BehaviorConfig, DampingConfig, SpeedControlConfig, TermConfig
+from fabricctl.fabric import BasicDamping, EnergizedGeometry, Fabric, SpeedControl, TransformTree
+from fabricctl.fabric.execution import ExecutionEnergy, ExecutionLaw
+from fabricctl.fabric.tree import TaskMap
+from fabricctl.maps.frame import FramePoint
+from fabricctl.terms import REGISTRY
+from fabricctl.terms.base import Placement
+
+
+class PointSystem:
+    """A point in ``R^dim``: the configuration is the position; it is its own (only) collision point."""
+
+    def __init__(self, dim: int):
+        self.nq = dim
+        self.prepare = None
+
+    def frame_space(self, tree: TransformTree, frame: str | None) -> str:
+        if frame is not None:
+            raise ValueError(f"a point system has no frame {frame!r}; omit `frame`")
+        return "root"
+
+    def collision_points(self) -> list[str | None]:
+        return [None]
+
+    def joint_limits(self) -> tuple[np.ndarray, np.ndarray]:
+        raise ValueError("a point system has no joint limits")
+
+
+class RobotSystem:
+    """An articulated robot: frame positions come from one Pinocchio pass per step."""
+
+    default_frame = "tcp"
+
+    def __init__(self, robot: Any):
+        self.robot = robot
+        self.nq = robot.nq
+        self.kinematics = robot.kinematics()
+        self.prepare = self.kinematics.update
+
+    def frame_space(self, tree: TransformTree, frame: str | None) -> str:
+        frame = frame or self.default_frame
+        name = f"frame:{frame}"
+        if not tree.has_space(name):
+            self.kinematics.frame_id(frame)  # raises with the known frames
+            tree.add_space(name, "root", FramePoint(self.kinematics, frame))
+        return name
+
+    def collision_points(self) -> list[str | None]:
+        return [c.name for c in self.robot.collision_points]
+
+    def joint_limits(self) -> tuple[np.ndarray, np.ndarray]:
+        return self.robot.lower, self.robot.upper
+
+
+@dataclass
+class CompileContext:
+    """The ``BuildContext`` term types see: the tree under construction, the system and the problem."""
+
+    tree: TransformTree
+    system: PointSystem | RobotSystem
+    target: np.ndarray
+    obstacles: list[tuple[np.ndarray, float]] = field(default_factory=list)
+
+    @property
+    def nq(self) -> int:
+        return self.system.nq
+
+    def point_space(self, frame: str | None) -> str:
+        return self.system.frame_space(self.tree, frame)
+
+    def add_space(self, name: str, parent: str, task_map: TaskMap) -> str:
+        if not self.tree.has_space(name):
+            self.tree.add_space(name, parent, task_map)
+        return name
+
+    def goal(self) -> np.ndarray:
+        return self.target
+
+    def circles(self) -> list[tuple[np.ndarray, float]]:
+        return self.obstacles
+
+    def collision_points(self) -> list[str | None]:
+        return self.system.collision_points()
+
+    def joint_limits(self) -> tuple[np.ndarray, np.ndarray]:
+        return self.system.joint_limits()
+
+
+def place_term(ctx: CompileContext, cfg: TermConfig, layer: str, fabric_kind: str) -> list[Placement]:
+    """Instantiate one term from its config (params validated against its type's model)."""
+    kind = REGISTRY[cfg.type]()
+    params = kind.Params.model_validate(cfg.params)
+    placements = kind.place(params, ctx, cfg.name, layer, cfg.role or kind.role, cfg.form or fabric_kind)
+    for p in placements:
+        ctx.tree.add_term(p.space, p.term)
+    return placements
+
+
+def execution_law(cfg: Any) -> ExecutionLaw:
+    if isinstance(cfg, SpeedControlConfig):
+        return SpeedControl(**cfg.model_dump(exclude={"law", "frame"}))
+    if isinstance(cfg, DampingConfig):
+        return BasicDamping(cfg.beta)
+    return EnergizedGeometry()
+
+
+def compile_fabric(
+    behavior: BehaviorConfig,
+    system: PointSystem | RobotSystem,
+    target: np.ndarray,
+    obstacles: list[tuple[np.ndarray, float]] = (),
+) -> Fabric:
+    """Build the transform tree of ``behavior`` for one problem (layers already resolved to inline layers)."""
+    tree = TransformTree(system.nq, system.prepare)
+    ctx = CompileContext(tree, system, np.asarray(target, dtype=float), list(obstacles))
+    disabled = set(behavior.disable)
+    for layer in behavior.layers:
+        if not layer.enabled or layer.name in disabled:
+            continue
+        for term in layer.terms:
+            if term.enabled and term.name not in disabled:
+                place_term(ctx, term, layer.name, behavior.fabric)
+    goal_space = "root"
+    if behavior.objective is not None and behavior.objective.name not in disabled:
+        goal_space = place_term(ctx, behavior.objective, "objective", behavior.fabric)[0].space
+    tree.add_term(system.frame_space(tree, getattr(behavior.execution, "frame", None)), ExecutionEnergy())
+    return Fabric(tree, execution_law(behavior.execution), goal_space)

@@ -1,0 +1,1 @@
+"""Problem sets, runs of scenes, sweeps and metrics."""

@@ -1,0 +1,1 @@
+"""Task maps: value, Jacobian and curvature term ``J̇ẏ`` of ``x = φ(y)``."""

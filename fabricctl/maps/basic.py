@@ -1,0 +1,66 @@
+"""Maps on Euclidean coordinates: offsets, 1-D coordinate limits and distances to spheres/circles."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from fabricctl.fabric.tree import TaskMap
+
+
+@dataclass
+class Offset(TaskMap):
+    """``x = y − y₀``: ``J = I``, ``J̇ẏ = 0``. ``y₀`` may be changed between runs (goal changes)."""
+
+    origin: np.ndarray
+
+    def __post_init__(self):
+        self.origin = np.asarray(self.origin, dtype=float)
+        self.dim = self.origin.shape[0]
+
+    def __call__(self, y, yd):
+        return y - self.origin, np.eye(self.dim), np.zeros(self.dim)
+
+
+@dataclass
+class CoordinateLimit(TaskMap):
+    """Distance of coordinate ``i`` to a limit: ``x = ±(y_i − limit)`` with ``sign = +1`` for a lower limit
+    (``x = y_i − y̲``) and ``−1`` for an upper one (``x = ȳ − y_i``). ``J = ±e_iᵀ``, ``J̇ẏ = 0``."""
+
+    index: int
+    limit: float
+    sign: float
+    n: int
+    dim: int = 1
+
+    def __call__(self, y, yd):
+        J = np.zeros((1, self.n))
+        J[0, self.index] = self.sign
+        return np.array([self.sign * (y[self.index] - self.limit)]), J, np.zeros(1)
+
+
+@dataclass
+class SphereDistance(TaskMap):
+    """Normalised distance to a circle/sphere ``x = ‖y − c‖/r − 1`` (App. A, Sec. VIII).
+
+    ``J = nᵀ/r`` with ``n = (y − c)/‖y − c‖`` and ``J̇ẏ = (‖ẏ‖² − (n·ẏ)²)/(r ‖y − c‖)``.
+    """
+
+    center: np.ndarray
+    radius: float
+    dim: int = 1
+
+    def __post_init__(self):
+        self.center = np.asarray(self.center, dtype=float)
+
+    def __call__(self, y, yd):
+        d = y - self.center
+        dist = float(np.sqrt(d @ d))
+        n = d / dist
+        ndot = float(n @ yd)
+        return (
+            np.array([dist / self.radius - 1.0]),
+            (n / self.radius)[None, :],
+            np.array([(yd @ yd - ndot * ndot) / (self.radius * dist)]),
+        )

@@ -1,0 +1,214 @@
+"""The runner: integrate the fabric as a reference generator and track it in MuJoCo by computed torque.
+
+Each fabric step ``(q, q̇) → (q', q̇')`` (Euler or RK4, step ``dt``) is interpolated by a cubic Hermite
+curve; at every MuJoCo step the joint torques are ``τ = M(q)(q̈_r + k_p (q_r − q) + k_d (q̇_r − q̇)) + c(q, q̇)``
+(``mj_step1`` → torques → ``mj_step2``). Success is judged on MuJoCo's state and contacts only.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import mujoco
+import numpy as np
+
+from fabricctl.fabric.integrators import INTEGRATORS
+
+
+@dataclass(frozen=True)
+class RunSettings:
+    duration: float
+    method: str = "rk4"
+    dt: float = 0.01
+    kp: float = 400.0
+    kd: float = 40.0
+    tolerance: float = 0.05
+    rest_speed: float = 0.05
+    stop_at_rest: bool = False
+    max_speed: float = 100.0
+    lower: np.ndarray | None = None
+    upper: np.ndarray | None = None
+
+
+@dataclass
+class RunResult:
+    id: str
+    success: bool
+    reason: str
+    final_error: float
+    duration_s: float
+    path_length: float
+    wall_s: float
+    min_clearance: float | None = None
+    trajectory: dict[str, np.ndarray] = field(default_factory=dict, repr=False)
+
+    def summary(self) -> dict:
+        out = {
+            "id": self.id,
+            "success": self.success,
+            "reason": self.reason,
+            "final_error": round(self.final_error, 6),
+            "duration_s": round(self.duration_s, 4),
+            "path_length": round(self.path_length, 6),
+            "wall_s": round(self.wall_s, 3),
+        }
+        if self.min_clearance is not None:
+            out["min_clearance"] = round(self.min_clearance, 6)
+        return out
+
+
+class Simulation:
+    """A compiled MuJoCo model with the system's joints, actuators, a ``tcp`` site and scene geoms."""
+
+    def __init__(self, model: mujoco.MjModel, scene_geoms: list[str]):
+        self.model = model
+        self.data = mujoco.MjData(model)
+        self.nq = model.nu
+        self.site = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, "tcp")
+        self.scene_geoms = {mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, g) for g in scene_geoms}
+        self._Ma = np.zeros(model.nv)
+
+    def reset(self, q: np.ndarray) -> None:
+        mujoco.mj_resetData(self.model, self.data)
+        self.data.qpos[: self.nq] = q
+        mujoco.mj_forward(self.model, self.data)
+
+    def step(self, q_r: np.ndarray, qd_r: np.ndarray, a_r: np.ndarray, kp: float, kd: float) -> None:
+        m, d = self.model, self.data
+        mujoco.mj_step1(m, d)
+        a = a_r + kp * (q_r - d.qpos[: self.nq]) + kd * (qd_r - d.qvel[: self.nq])
+        mujoco.mj_mulM(m, d, self._Ma, a)
+        d.ctrl[:] = self._Ma + d.qfrc_bias
+        mujoco.mj_step2(m, d)
+
+    def point(self) -> np.ndarray:
+        return self.data.site_xpos[self.site].copy()
+
+    def contact(self) -> str | None:
+        """Name of a scene geom in contact with the system, if any (contacts of the last step)."""
+        d = self.data
+        for i in range(d.ncon):
+            c = d.contact[i]
+            for g in (c.geom1, c.geom2):
+                if g in self.scene_geoms:
+                    other = c.geom2 if g == c.geom1 else c.geom1
+                    return f"{mujoco.mj_id2name(self.model, mujoco.mjtObj.mjOBJ_GEOM, g)}" + (
+                        f"/{mujoco.mj_id2name(self.model, mujoco.mjtObj.mjOBJ_GEOM, other) or other}"
+                    )
+        return None
+
+
+def _hermite(q0, v0, q1, v1, s, h):
+    """Cubic Hermite position, velocity and acceleration at fraction ``s`` of a step of length ``h``."""
+    s2, s3 = s * s, s * s * s
+    p = (2 * s3 - 3 * s2 + 1) * q0 + (s3 - 2 * s2 + s) * h * v0 + (-2 * s3 + 3 * s2) * q1 + (s3 - s2) * h * v1
+    v = ((6 * s2 - 6 * s) * q0 + (3 * s2 - 4 * s + 1) * h * v0 + (-6 * s2 + 6 * s) * q1 + (3 * s2 - 2 * s) * h * v1) / h
+    a = ((12 * s - 6) * q0 + (6 * s - 4) * h * v0 + (-12 * s + 6) * q1 + (6 * s - 2) * h * v1) / (h * h)
+    return p, v, a
+
+
+Accel = Callable[[np.ndarray, np.ndarray], np.ndarray]
+
+
+def run(
+    problem_id: str,
+    accel: Accel,
+    sim: Simulation,
+    q0: np.ndarray,
+    target: np.ndarray,
+    settings: RunSettings,
+    *,
+    on_step: Callable[[float, np.ndarray], np.ndarray | None] | None = None,
+) -> RunResult:
+    """Run one problem to its time limit (or to rest at the target if ``stop_at_rest``).
+
+    ``on_step(t, point)`` may return a new target (goal sequences) — it is called once per fabric step.
+    """
+    wall0 = time.perf_counter()
+    integrate = INTEGRATORS[settings.method]
+    h = settings.dt
+    n_sub = max(1, round(h / sim.model.opt.timestep))
+    n_steps = math.ceil(settings.duration / h)
+    q, qd = np.array(q0, dtype=float), np.zeros_like(q0, dtype=float)
+    sim.reset(q)
+    ts, qs, qds, qrs, pts = [0.0], [q.copy()], [qd.copy()], [q.copy()], [sim.point()]
+    reason, settled_at, failure = "", None, None
+    t = 0.0
+    for _ in range(n_steps):
+        try:
+            with np.errstate(over="raise", invalid="raise", divide="raise"):
+                q1, qd1 = integrate(accel, q, qd, h)
+        except (FloatingPointError, OverflowError, ZeroDivisionError, np.linalg.LinAlgError) as exc:
+            failure = f"diverged at t={t:.3f}s: {exc}"
+            break
+        if not (np.all(np.isfinite(q1)) and np.all(np.isfinite(qd1))):
+            failure = f"diverged at t={t:.3f}s: non-finite state"
+            break
+        if float(np.linalg.norm(qd1)) > settings.max_speed:
+            failure = f"diverged at t={t:.3f}s: speed {np.linalg.norm(qd1):.1f} > {settings.max_speed:g}"
+            break
+        for i in range(n_sub):
+            q_r, qd_r, a_r = _hermite(q, qd, q1, qd1, i / n_sub, h)
+            sim.step(q_r, qd_r, a_r, settings.kp, settings.kd)
+            hit = sim.contact()
+            ts.append(t + (i + 1) * h / n_sub)
+            qs.append(sim.data.qpos[: sim.nq].copy())
+            qds.append(sim.data.qvel[: sim.nq].copy())
+            qrs.append(_hermite(q, qd, q1, qd1, (i + 1) / n_sub, h)[0])
+            pts.append(sim.point())
+            if hit is not None and failure is None:
+                failure = f"contact {hit} at t={ts[-1]:.3f}s"
+        q, qd, t = q1, qd1, t + h
+        if failure:
+            break
+        point_now = pts[-1]
+        if on_step is not None:
+            new_target = on_step(t, point_now)
+            if new_target is not None:
+                target = new_target
+        if settings.lower is not None:
+            qm = qs[-1]
+            bad = np.flatnonzero((qm < settings.lower) | (qm > settings.upper))
+            if bad.size:
+                failure = f"joint limit crossed: joint {int(bad[0]) + 1} at t={t:.3f}s"
+                break
+        err = float(np.linalg.norm(point_now - target))
+        at_rest = float(np.linalg.norm(qds[-1])) < settings.rest_speed
+        if err < settings.tolerance and at_rest:
+            if settled_at is None:
+                settled_at = t
+            if settings.stop_at_rest:
+                break
+        else:
+            settled_at = None
+    traj = {
+        "t": np.array(ts),
+        "q": np.array(qs),
+        "qd": np.array(qds),
+        "q_ref": np.array(qrs),
+        "point": np.array(pts),
+    }
+    final_err = float(np.linalg.norm(pts[-1] - target))
+    path = float(np.sum(np.linalg.norm(np.diff(traj["point"], axis=0), axis=1)))
+    speed = float(np.linalg.norm(qds[-1]))
+    if failure:
+        success, reason = False, failure
+    elif settled_at is not None:
+        success, reason = True, "reached"
+    elif final_err >= settings.tolerance:
+        success, reason = False, f"timeout: stalled {final_err:.3f} m short of the target"
+    else:
+        success, reason = False, f"timeout: at the target but not at rest (joint speed {speed:.3f})"
+    return RunResult(
+        problem_id,
+        success,
+        reason,
+        final_err,
+        settled_at if settled_at is not None else t,
+        path,
+        time.perf_counter() - wall0,
+        trajectory=traj,
+    )

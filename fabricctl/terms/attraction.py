@@ -1,0 +1,41 @@
+"""Point attraction (Eq. 10/11, 14/15): ``x = p − p_target``, metric RBF (Eq. 14) or tanh switch (Sec. IX-B),
+potential ``ψ₁`` of Eq. 15. A forcing term by default (the objective)."""
+
+from __future__ import annotations
+
+from typing import Literal
+
+from pydantic import Field
+
+from fabricctl.maps.basic import Offset
+from fabricctl.terms.base import Params, Placement, TermType, register
+from fabricctl.terms.fabric_term import FabricTerm
+from fabricctl.terms.shapes import RadialBasis, SmoothNorm, TanhSwitch
+
+
+class AttractionParams(Params):
+    frame: str | None = Field(None, description="point to attract (robot frame); the system point if omitted")
+    metric: Literal["rbf", "tanh"] = "rbf"
+    m_high: float = Field(2.0, gt=0, description="upper isotropic mass m̄")
+    m_low: float = Field(0.2, gt=0, description="lower isotropic mass m̲")
+    alpha_m: float = Field(0.75, gt=0, description="RBF width / tanh switch rate")
+    r0: float = Field(0.2, gt=0, description="tanh switch radius (metric: tanh)")
+    k: float = Field(10.0, gt=0, description="gradient strength of ψ₁ (Eq. 15)")
+    alpha_psi: float = Field(10.0, gt=0, description="transition rate of ∇ψ₁ (Eq. 15)")
+
+
+@register
+class Attraction(TermType):
+    name = "attraction"
+    Params = AttractionParams
+    role = "forcing"
+
+    def place(self, p, ctx, term, layer, role, form):
+        point = ctx.point_space(p.frame)
+        space = ctx.add_space(f"{point}/{term}", point, Offset(ctx.goal()))
+        metric = (
+            RadialBasis(p.m_high, p.m_low, p.alpha_m)
+            if p.metric == "rbf"
+            else TanhSwitch(p.m_high, p.m_low, p.alpha_m, p.r0)
+        )
+        return [Placement(space, FabricTerm(term, layer, metric, SmoothNorm(p.k, p.alpha_psi), role, form))]

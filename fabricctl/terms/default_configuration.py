@@ -1,0 +1,29 @@
+"""Default configuration (Sec. VIII): ``x = q − q₀``, metric ``λ_dc I``, potential Eq. 15."""
+
+from __future__ import annotations
+
+from pydantic import Field
+
+from fabricctl.maps.basic import Offset
+from fabricctl.terms.base import Params, Placement, TermType, register
+from fabricctl.terms.fabric_term import FabricTerm
+from fabricctl.terms.shapes import Constant, SmoothNorm
+
+
+class DefaultConfigurationParams(Params):
+    configuration: list[float] = Field(description="the nominal configuration q₀ (rad)")
+    lambda_dc: float = Field(0.1, gt=0, description="metric gain λ_dc")
+    k: float = Field(1.0, gt=0, description="gradient strength of ψ₁ (Eq. 15)")
+    alpha_psi: float = Field(1.0, gt=0, description="transition rate of ∇ψ₁ (Eq. 15)")
+
+
+@register
+class DefaultConfiguration(TermType):
+    name = "default_configuration"
+    Params = DefaultConfigurationParams
+
+    def place(self, p, ctx, term, layer, role, form):
+        if len(p.configuration) != ctx.nq:
+            raise ValueError(f"configuration has {len(p.configuration)} values, the system has {ctx.nq} joints")
+        space = ctx.add_space(f"default/{term}", "root", Offset(p.configuration))
+        return [Placement(space, FabricTerm(term, layer, Constant(p.lambda_dc), SmoothNorm(p.k, p.alpha_psi), role, form))]

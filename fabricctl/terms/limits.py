@@ -1,0 +1,49 @@
+"""Joint-limit avoidance (Sec. VIII): two 1-D maps per joint, ``x = q_j − q̲_j`` and ``x = q̄_j − q_j``;
+metric ``G_l = s(ẋ) λ/x`` (velocity-gated), potential Eq. 12."""
+
+from __future__ import annotations
+
+import numpy as np
+from pydantic import Field
+
+from fabricctl.maps.basic import CoordinateLimit
+from fabricctl.terms.base import Params, Placement, TermType, register
+from fabricctl.terms.fabric_term import FabricTerm
+from fabricctl.terms.shapes import InversePower, LimitBarrier
+
+
+class JointLimitParams(Params):
+    lam: float = Field(0.25, gt=0, description="metric gain λ of λ/x")
+    a1: float = Field(0.4, ge=0, description="α₁ of Eq. 12 (1/x² barrier)")
+    a2: float = Field(0.2, ge=0, description="α₂ of Eq. 12 (softplus gain)")
+    a3: float = Field(20.0, ge=0, description="α₃ of Eq. 12 (softplus rate)")
+    a4: float = Field(0.0, description="α₄ of Eq. 12 (softplus offset)")
+    margin: float = Field(0.0, ge=0, description="limits tightened by this margin (rad)")
+    metric_gate: bool = True
+    policy_gate: bool = True
+
+
+@register
+class JointLimits(TermType):
+    name = "joint_limits"
+    Params = JointLimitParams
+
+    def place(self, p, ctx, term, layer, role, form):
+        lower, upper = ctx.joint_limits()
+        out = []
+        for j in range(ctx.nq):
+            for side, limit, sign in (("lower", lower[j] + p.margin, 1.0), ("upper", upper[j] - p.margin, -1.0)):
+                space = ctx.add_space(f"limit/{j}/{side}", "root", CoordinateLimit(j, limit, sign, ctx.nq))
+                t = FabricTerm(
+                    term,
+                    layer,
+                    InversePower(p.lam, 1.0),
+                    LimitBarrier(p.a1, p.a2, p.a3, p.a4),
+                    role,
+                    form,
+                    metric_gate=p.metric_gate,
+                    policy_gate=p.policy_gate,
+                    potential_origin=np.ones(1),
+                )
+                out.append(Placement(space, t))
+        return out

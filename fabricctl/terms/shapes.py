@@ -1,0 +1,116 @@
+"""Scalar metric and potential shapes used by the term library.
+
+A metric shape gives ``g(x)`` and ``∇g`` for an isotropic Finsler energy ``Le = g(x)‖ẋ‖²``;
+a potential shape gives ``ψ₁(x)`` and ``∇ψ₁`` for an acceleration-based potential.
+Radial shapes depend on ``r = ‖x‖``; 1-D shapes on the scalar ``x = x[0]``.
+"""
+
+from __future__ import annotations
+
+import math
+from abc import ABC, abstractmethod
+from dataclasses import dataclass
+
+import numpy as np
+
+
+class Shape(ABC):
+    """A scalar function of position with its gradient."""
+
+    @abstractmethod
+    def __call__(self, x: np.ndarray) -> tuple[float, np.ndarray]: ...
+
+
+def _radial(x: np.ndarray) -> tuple[float, np.ndarray]:
+    r = float(np.sqrt(x @ x))
+    return r, (x / r if r > 1e-12 else np.zeros_like(x))
+
+
+@dataclass(frozen=True)
+class Constant(Shape):
+    """``g(x) = λ``."""
+
+    value: float
+
+    def __call__(self, x):
+        return self.value, np.zeros_like(x)
+
+
+@dataclass(frozen=True)
+class RadialBasis(Shape):
+    """Eq. 14: ``g = (m̄ − m̲) exp(−(α_m ‖x‖)²) + m̲``."""
+
+    m_high: float
+    m_low: float
+    alpha_m: float
+
+    def __call__(self, x):
+        e = math.exp(-(self.alpha_m**2) * float(x @ x))
+        return (self.m_high - self.m_low) * e + self.m_low, -2.0 * self.alpha_m**2 * (self.m_high - self.m_low) * e * x
+
+
+@dataclass(frozen=True)
+class TanhSwitch(Shape):
+    """``g = (m̄ − m̲) s(‖x‖) + m̲`` with ``s(r) = ½(tanh(−α_m (r − r₀)) + 1)``: high priority within ``r₀``.
+
+    (Sec. IX-B prints ``tanh(+α_m(‖y‖ − r))``, which raises the priority far from the target, against the
+    text around it; the sign here follows the text.)
+    """
+
+    m_high: float
+    m_low: float
+    alpha_m: float
+    r0: float
+
+    def __call__(self, x):
+        r, u = _radial(x)
+        t = math.tanh(-self.alpha_m * (r - self.r0))
+        s = 0.5 * (t + 1.0)
+        ds = -0.5 * self.alpha_m * (1.0 - t * t)
+        return (self.m_high - self.m_low) * s + self.m_low, (self.m_high - self.m_low) * ds * u
+
+
+@dataclass(frozen=True)
+class InversePower(Shape):
+    """1-D ``f(x) = c / x^p`` (barrier metric ``k_b/x²``, limit metric ``λ/x``, barrier potential ``α_b/x⁸``)."""
+
+    c: float
+    p: float
+
+    def __call__(self, x):
+        s = max(float(x[0]), 1e-9)
+        return self.c / s**self.p, np.array([-self.p * self.c / s ** (self.p + 1.0)])
+
+
+@dataclass(frozen=True)
+class SmoothNorm(Shape):
+    """Eq. 15: ``ψ₁ = k (‖x‖ + log(1 + exp(−2 α_ψ ‖x‖)) / α_ψ)``, ``∇ψ₁ = k tanh(α_ψ ‖x‖) x/‖x‖``."""
+
+    k: float
+    alpha_psi: float
+
+    def __call__(self, x):
+        r = float(np.sqrt(x @ x))
+        a = self.alpha_psi
+        psi = self.k * (r + math.log1p(math.exp(-2.0 * a * r)) / a)
+        # tanh(a r)/r → a as r → 0
+        scale = self.k * (math.tanh(a * r) / r if r > 1e-9 else a)
+        return psi, scale * x
+
+
+@dataclass(frozen=True)
+class LimitBarrier(Shape):
+    """Eq. 12: ``ψ = α₁/x² + α₂ log(exp(−α₃ (x − α₄)) + 1)`` on a 1-D distance ``x > 0``."""
+
+    a1: float
+    a2: float
+    a3: float
+    a4: float
+
+    def __call__(self, x):
+        s = max(float(x[0]), 1e-9)
+        z = -self.a3 * (s - self.a4)
+        softplus = max(z, 0.0) + math.log1p(math.exp(-abs(z)))
+        sigmoid = 1.0 / (1.0 + math.exp(-z)) if z > -700 else 0.0
+        psi = self.a1 / s**2 + self.a2 * softplus
+        return psi, np.array([-2.0 * self.a1 / s**3 - self.a2 * self.a3 * sigmoid])
