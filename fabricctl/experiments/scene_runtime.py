@@ -47,7 +47,7 @@ class SceneRuntime:
             add_robot(spec, robot)
             lower, upper = robot.lower, robot.upper
         names = add_obstacles(spec, obstacles)
-        sim = Simulation(spec.compile(), names)
+        sim = Simulation(spec.compile(), names, sysc.dim if isinstance(sysc, PointSystemConfig) else 3)
         s = config.success
         settings = RunSettings(
             duration=config.duration,

@@ -63,8 +63,9 @@ class RunResult:
 class Simulation:
     """A compiled MuJoCo model with the system's joints, actuators, a ``tcp`` site and scene geoms."""
 
-    def __init__(self, model: mujoco.MjModel, scene_geoms: list[str]):
+    def __init__(self, model: mujoco.MjModel, scene_geoms: list[str], point_dim: int = 3):
         self.model = model
+        self.point_dim = point_dim
         self.data = mujoco.MjData(model)
         self.nq = model.nu
         self.site = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, "tcp")
@@ -85,7 +86,7 @@ class Simulation:
         mujoco.mj_step2(m, d)
 
     def point(self) -> np.ndarray:
-        return self.data.site_xpos[self.site].copy()
+        return self.data.site_xpos[self.site, : self.point_dim].copy()
 
     def contact(self) -> str | None:
         """Name of a scene geom in contact with the system, if any (contacts of the last step)."""

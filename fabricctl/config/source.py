@@ -1,0 +1,1089 @@
+"""Load YAML with positions of every key, value and list item.
+
+:func:`load_source` parses with :class:`PositionLoader` (a ``yaml.SafeLoader`` subclass: no python tags,
+no code execution) and returns a :class:`Source` holding the plain data (dicts / lists / scalars) plus a
+table ``keypath -> (line, col)`` (1-based) for every mapping key, value and sequence item.
+"""
+
+from __future__ import annotations
+
+import collections.abc as cabc
+import os
+import re
+import types
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Annotated, Any, Literal, TypeVar, Union, get_args, get_origin
+
+import yaml
+from pydantic import BaseModel, ConfigDict, Field, RootModel, TypeAdapter, ValidationError
+from pydantic.fields import FieldInfo
+from yaml.nodes import MappingNode, Node, ScalarNode, SequenceNode
+
+from .errors import (
+    ConfigError,
+    Issue,
+    KeyPart,
+    KeyPath,
+    Where,
+    as_keypath,
+    format_keypath,
+    suggest,
+    unknown_name_hint,
+)
+
+__all__ = [
+    "FiniteFloat",
+    "PositionLoader",
+    "Source",
+    "StrictModel",
+    "issues_from_validation_error",
+    "load_model",
+    "load_source",
+    "validate",
+]
+
+Pos = tuple[int, int]
+_MERGE_TAG = "tag:yaml.org,2002:merge"
+_MISSING: Any = object()
+
+
+class _DuplicateKeyError(yaml.constructor.ConstructorError):
+    def __init__(self, key: Any, first: yaml.Mark, second: yaml.Mark, mapping: yaml.Mark):
+        super().__init__(
+            "while constructing a mapping",
+            mapping,
+            f"duplicate key {key!r} (first defined at line {first.line + 1}, column {first.column + 1})",
+            second,
+        )
+        self.key = key
+        self.first = first
+
+
+class PositionLoader(yaml.SafeLoader):
+    """``yaml.SafeLoader`` that rejects duplicate mapping keys (error at the second occurrence).
+
+    Positions are collected after construction by :func:`_collect_positions` walking the node tree.
+    """
+
+    def __init__(self, stream: Any):
+        super().__init__(stream)
+        self._dup_checked: set[int] = set()
+
+    def flatten_mapping(self, node: MappingNode) -> None:
+        # Checked here (before merge keys are expanded in place) so "<<: *base" followed by an explicit
+        # override of a merged key is allowed, while a key written twice in the same mapping is not.
+        if id(node) not in self._dup_checked:
+            self._dup_checked.add(id(node))
+            seen: dict[Any, yaml.Mark] = {}
+            for key_node, _ in node.value:
+                if key_node.tag == _MERGE_TAG or not isinstance(key_node, ScalarNode):
+                    continue
+                key = self.construct_object(key_node, deep=True)
+                try:
+                    if key in seen:
+                        raise _DuplicateKeyError(key, seen[key], key_node.start_mark, node.start_mark)
+                except TypeError:  # unhashable: the base constructor reports it
+                    continue
+                seen[key] = key_node.start_mark
+        super().flatten_mapping(node)
+
+
+def _pos(mark: yaml.Mark) -> Pos:
+    return (mark.line + 1, mark.column + 1)
+
+
+def _collect_positions(
+    loader: PositionLoader, root: Node
+) -> tuple[dict[KeyPath, Pos], dict[KeyPath, Pos], set[KeyPath]]:
+    """Walk the (already constructed, merge-flattened) node tree.
+
+    Returns (key positions, value positions, keypaths whose value is a collection).
+    """
+    key_pos: dict[KeyPath, Pos] = {(): _pos(root.start_mark)}
+    val_pos: dict[KeyPath, Pos] = {(): _pos(root.start_mark)}
+    collections: set[KeyPath] = set()
+    active: set[int] = set()  # guards recursive aliases (&a [*a])
+
+    def walk(node: Node, kp: KeyPath) -> None:
+        if isinstance(node, ScalarNode) or id(node) in active:
+            return
+        collections.add(kp)
+        active.add(id(node))
+        if isinstance(node, MappingNode):
+            for key_node, value_node in node.value:
+                if not isinstance(key_node, ScalarNode):
+                    continue
+                try:
+                    key = loader.construct_object(key_node, deep=True)
+                    hash(key)
+                except Exception:  # noqa: BLE001 - odd keys just get no position
+                    continue
+                child = (*kp, key)
+                key_pos[child] = _pos(key_node.start_mark)
+                val_pos[child] = _pos(value_node.start_mark)
+                walk(value_node, child)
+        elif isinstance(node, SequenceNode):
+            for i, item in enumerate(node.value):
+                child = (*kp, i)
+                key_pos[child] = val_pos[child] = _pos(item.start_mark)
+                walk(item, child)
+        active.discard(id(node))
+
+    walk(root, ())
+    return key_pos, val_pos, collections
+
+
+def _is_prefix(prefix: KeyPath, kp: KeyPath) -> bool:
+    return len(prefix) <= len(kp) and kp[: len(prefix)] == prefix
+
+
+@dataclass
+class Source:
+    """A parsed YAML file: ``data`` (plain python) + positions.
+
+    ``path``        the file (``Path``); ``name`` is ``str(path)`` as used in messages.
+    ``overridden``  keypath -> origin (e.g. ``"--set"``) for values replaced by :meth:`with_overrides`;
+                    anything at or below such a keypath is reported as ``ORIGIN:1:1``.
+    """
+
+    path: Path
+    data: Any
+    text: str = ""
+    key_positions: dict[KeyPath, Pos] = field(default_factory=dict, repr=False)
+    value_positions: dict[KeyPath, Pos] = field(default_factory=dict, repr=False)
+    collection_paths: set[KeyPath] = field(default_factory=set, repr=False)
+    overridden: dict[KeyPath, str] = field(default_factory=dict)
+
+    # ------------------------------------------------------------------ construction
+
+    @classmethod
+    def from_string(cls, text: str, path: str | os.PathLike[str] = "<string>") -> Source:
+        """Parse YAML ``text`` as if it were the file ``path`` (same checks as :func:`load_source`)."""
+        name = str(path)
+        loader: PositionLoader | None = None
+        try:
+            loader = PositionLoader(text)
+            root = loader.get_single_node()
+            if root is None:
+                raise ConfigError(
+                    Issue(
+                        name,
+                        1,
+                        1,
+                        "",
+                        "file is empty",
+                        "expected a YAML mapping of 'key: value' entries at the top level",
+                    )
+                )
+            data = loader.construct_document(root)
+            if data is None:
+                raise ConfigError(
+                    Issue(
+                        name,
+                        *_pos(root.start_mark),
+                        "",
+                        "file is empty (the document has no content)",
+                        "expected a YAML mapping of 'key: value' entries at the top level",
+                    )
+                )
+            positions = _collect_positions(loader, root)
+        except yaml.MarkedYAMLError as exc:
+            raise _yaml_error(name, exc) from None
+        except yaml.YAMLError as exc:  # e.g. ReaderError (control characters)
+            line, col = _reader_position(text, exc)
+            reason = getattr(exc, "reason", None) or str(exc).splitlines()[0]
+            char = getattr(exc, "character", None)
+            what = f"character #x{char:04x}: {reason}" if isinstance(char, int) else reason
+            raise ConfigError(
+                Issue(name, line, col, "", f"invalid YAML: {what}", "remove control characters from the file")
+            ) from None
+        finally:
+            if loader is not None:
+                loader.dispose()
+        if not isinstance(data, dict):
+            kind = "a list" if isinstance(data, list) else f"a single value ({_short(data)})"
+            raise ConfigError(
+                Issue(
+                    name,
+                    *_pos(root.start_mark),
+                    "",
+                    f"top level must be a mapping of 'key: value' entries, found {kind}",
+                    "the file should consist of 'key: value' lines, not start with '-' or a bare value",
+                )
+            )
+        key_pos, val_pos, colls = positions
+        return cls(Path(path), data, text, key_pos, val_pos, colls)
+
+    def with_overrides(self, overrides: Iterable[Any], *, origin: str = "--set") -> Source:
+        """New :class:`Source` with ``--set`` style overrides applied (see :mod:`.overrides`).
+
+        ``overrides``: ``"key.path=value"`` strings and/or ``(keypath, value)`` pairs.  Positions of the
+        overridden values (and everything below them) are reported as ``ORIGIN:1:1``.
+        """
+        from .overrides import _apply_overrides
+
+        data, touched = _apply_overrides(self.data, overrides, origin=origin)
+        new_overridden = dict(self.overridden)
+        for kp in touched:
+            new_overridden[kp] = origin
+        return Source(
+            self.path,
+            data,
+            self.text,
+            self.key_positions,
+            self.value_positions,
+            self.collection_paths,
+            new_overridden,
+        )
+
+    # ------------------------------------------------------------------ access
+
+    @property
+    def name(self) -> str:
+        return str(self.path)
+
+    def get(self, keypath: KeyPath | Sequence[KeyPart] | str, default: Any = _MISSING) -> Any:
+        """Value at ``keypath`` (``KeyError`` if absent and no default)."""
+        cur = self.data
+        for part in as_keypath(keypath):
+            try:
+                if isinstance(cur, dict):
+                    cur = cur[part]
+                elif isinstance(cur, list) and isinstance(part, int) and not isinstance(part, bool):
+                    cur = cur[part]
+                else:
+                    raise KeyError(part)
+            except (KeyError, IndexError):
+                if default is _MISSING:
+                    raise KeyError(format_keypath(as_keypath(keypath))) from None
+                return default
+        return cur
+
+    def has(self, keypath: KeyPath | Sequence[KeyPart] | str) -> bool:
+        return self.get(keypath, _MISSING_SENTINEL) is not _MISSING_SENTINEL
+
+    def _nearest(self, table: dict[KeyPath, Pos], kp: KeyPath) -> tuple[Pos, KeyPath]:
+        for n in range(len(kp), -1, -1):
+            pos = table.get(kp[:n])
+            if pos is not None:
+                return pos, kp[:n]
+        return (1, 1), ()
+
+    def position(self, keypath: KeyPath | Sequence[KeyPart] | str) -> Pos:
+        """(line, col) where the entry at ``keypath`` is written: its key for mapping entries, the item
+        start for list items.  Falls back to the nearest existing parent."""
+        return self._nearest(self.key_positions, as_keypath(keypath))[0]
+
+    def value_position(self, keypath: KeyPath | Sequence[KeyPart] | str) -> Pos:
+        """(line, col) of the start of the value at ``keypath``; for a keypath that does not exist, the
+        position (key) of the nearest existing parent."""
+        kp = as_keypath(keypath)
+        pos = self.value_positions.get(kp)
+        return pos if pos is not None else self.position(kp)
+
+    def origin_of(self, keypath: KeyPath | Sequence[KeyPart] | str) -> str | None:
+        """The override origin (``"--set"``) if ``keypath`` lies in an overridden value, else ``None``."""
+        kp = as_keypath(keypath)
+        best: tuple[int, str] | None = None
+        for prefix, origin in self.overridden.items():
+            if _is_prefix(prefix, kp) and (best is None or len(prefix) > best[0]):
+                best = (len(prefix), origin)
+        return best[1] if best else None
+
+    def locate(
+        self, keypath: KeyPath | Sequence[KeyPart] | str, *, where: Where = "auto"
+    ) -> tuple[str, int, int]:
+        """(file-or-origin, line, col) for messages.  ``where``: ``"key"``, ``"value"`` or ``"auto"``
+        (value position for scalars, key position for mappings / lists / missing keys)."""
+        kp = as_keypath(keypath)
+        origin = self.origin_of(kp)
+        if origin is not None:
+            return origin, 1, 1
+        if where == "key":
+            line, col = self.position(kp)
+        elif where == "value":
+            line, col = self.value_position(kp)
+        else:
+            if kp in self.value_positions and kp not in self.collection_paths:
+                line, col = self.value_positions[kp]
+            else:
+                line, col = self.position(kp)
+        return self.name, line, col
+
+
+_MISSING_SENTINEL: Any = object()
+
+
+# ------------------------------------------------------------------------------------------ file loading
+
+
+def load_source(path: str | os.PathLike[str]) -> Source:
+    """Read and parse the YAML file at ``path``.
+
+    Raises :class:`ConfigError` for: missing / unreadable file, YAML syntax errors (position from the
+    parser), duplicate keys (at the second occurrence), an empty file, a top level that is not a mapping.
+    """
+    p = Path(path)
+    name = str(path)
+    try:
+        text = p.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise ConfigError(Issue(name, 0, 0, "", "file not found", _missing_file_hint(p))) from None
+    except IsADirectoryError:
+        yamls = sorted(x.name for x in p.glob("*.y*ml")) if p.is_dir() else []
+        hint = f"YAML files in it: {', '.join(yamls)}" if yamls else "give the path of a .yaml file"
+        raise ConfigError(Issue(name, 0, 0, "", "is a directory, not a file", hint)) from None
+    except UnicodeDecodeError as exc:
+        raise ConfigError(
+            Issue(name, 0, 0, "", f"file is not valid UTF-8 text ({exc.reason} at byte {exc.start})", None)
+        ) from None
+    except OSError as exc:
+        raise ConfigError(Issue(name, 0, 0, "", f"cannot read file: {exc.strerror or exc}", None)) from None
+    return Source.from_string(text, p)
+
+
+def _missing_file_hint(p: Path) -> str:
+    parent = p.parent if str(p.parent) else Path(".")
+    if not parent.is_dir():
+        return f"directory '{parent}' does not exist (current directory: {Path.cwd()})"
+    siblings = [x.name for x in parent.iterdir() if x.is_file()]
+    best = suggest(p.name, siblings)
+    if best:
+        return f"did you mean '{parent / best}'?"
+    yamls = sorted(s for s in siblings if s.endswith((".yaml", ".yml")))
+    if yamls:
+        shown = ", ".join(yamls[:10]) + (", ..." if len(yamls) > 10 else "")
+        return f"YAML files in '{parent}': {shown}"
+    return f"check the path (relative paths are resolved from {Path.cwd()})"
+
+
+def _yaml_error(name: str, exc: yaml.MarkedYAMLError) -> ConfigError:
+    mark = exc.problem_mark or exc.context_mark
+    line, col = _pos(mark) if mark is not None else (0, 0)
+    if isinstance(exc, _DuplicateKeyError):
+        return ConfigError(
+            Issue(
+                name,
+                line,
+                col,
+                "",
+                f"duplicate key {exc.key!r}",
+                f"'{exc.key}' is already defined at line {exc.first.line + 1}, "
+                f"column {exc.first.column + 1}; remove or rename one of them",
+            )
+        )
+    problem = exc.problem or "invalid YAML"
+    message = f"invalid YAML: {problem}"
+    if exc.context and problem.startswith("but "):
+        message = f"invalid YAML: {exc.context}, {problem}"
+    elif exc.context and exc.context_mark is not None and exc.context_mark is not mark:
+        cl, cc = _pos(exc.context_mark)
+        message += f" ({exc.context} at line {cl}, column {cc})"
+    elif exc.context:
+        message += f" ({exc.context})"
+    return ConfigError(Issue(name, line, col, "", message, _yaml_hint(message)))
+
+
+def _yaml_hint(problem: str) -> str | None:
+    if "'\\t'" in problem or "tab" in problem:
+        return "YAML does not allow tab characters for indentation; use spaces"
+    if "mapping values are not allowed" in problem:
+        return "check the indentation, or quote a value that contains ': '"
+    if "expected <block end>" in problem or "did not find expected key" in problem:
+        return "check the indentation: entries of one mapping must start in the same column"
+    if "could not find expected ':'" in problem:
+        return "a 'key: value' entry needs a space after the colon"
+    if "found undefined alias" in problem:
+        return "define the anchor with '&name' before using '*name'"
+    if "could not determine a constructor" in problem:
+        return "custom YAML tags (!something) are not supported"
+    if "expected a single document" in problem:
+        return "the file must contain one YAML document (remove the extra '---')"
+    return None
+
+
+def _reader_position(text: str, exc: yaml.YAMLError) -> Pos:
+    pos = getattr(exc, "position", None)
+    if not isinstance(pos, int):
+        return (0, 0)
+    before = text[:pos]
+    return (before.count("\n") + 1, pos - (before.rfind("\n") + 1) + 1)
+
+
+def _short(value: Any, limit: int = 60) -> str:
+    text = repr(value)
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
+# ============================================================================================ validation
+
+FiniteFloat = Annotated[float, Field(allow_inf_nan=False)]
+"""``float`` that rejects NaN and +-inf (including the YAML spellings ``.nan`` / ``.inf`` and ``"nan"``)."""
+
+
+class StrictModel(BaseModel):
+    """Base class for every file model: unknown keys are errors (``extra="forbid"``)."""
+
+    model_config = ConfigDict(extra="forbid")
+
+
+M = TypeVar("M")
+
+
+def validate(
+    source: Source,
+    model: type[M],
+    *,
+    keypath_prefix: KeyPath | Sequence[KeyPart] | str = (),
+    context: dict[str, Any] | None = None,
+) -> M:
+    """Validate ``source.data`` (or the sub-tree at ``keypath_prefix``) against ``model``.
+
+    ``model`` is a pydantic model class (or any type pydantic can validate, via ``TypeAdapter``).  Every
+    pydantic error becomes a positioned :class:`Issue`; all of them are raised together in one
+    :class:`ConfigError`.  Key paths in the issues include ``keypath_prefix``.  ``context`` is passed to
+    pydantic (``info.context`` in validators), e.g. the directory of the file for relative paths.
+    """
+    prefix = as_keypath(keypath_prefix)
+    data = source.get(prefix, _MISSING)
+    if data is _MISSING:
+        raise ConfigError.at(
+            source, prefix, "missing required section", f"add a '{format_keypath(prefix[-1:])}:' entry"
+        )
+    try:
+        if isinstance(model, type) and issubclass(model, BaseModel):
+            return model.model_validate(data, context=context)  # type: ignore[return-value]
+        return TypeAdapter(model).validate_python(data, context=context)
+    except ValidationError as exc:
+        raise ConfigError(_issues_from_validation(source, model, data, prefix, exc)) from None
+
+
+def issues_from_validation_error(
+    source: Source,
+    model: Any,
+    exc: ValidationError,
+    *,
+    keypath_prefix: KeyPath | Sequence[KeyPart] | str = (),
+    data: Any = _MISSING,
+) -> list[Issue]:
+    """Convert a ``ValidationError`` from validating ``source`` at ``keypath_prefix`` yourself.
+
+    ``data``: what was actually validated, if it differs from ``source.get(keypath_prefix)`` (e.g. after
+    merging defaults); it is used to map pydantic's locations onto keys.
+    """
+    prefix = as_keypath(keypath_prefix)
+    if data is _MISSING:
+        data = source.get(prefix, None)
+    return _issues_from_validation(source, model, data, prefix, exc)
+
+
+def _issues_from_validation(
+    source: Source, model: Any, data: Any, prefix: KeyPath, exc: ValidationError
+) -> list[Issue]:
+    raw_all = [_convert_error(source, model, data, prefix, err) for err in exc.errors(include_url=False)]
+    # Errors from union members whose Literal tag contradicts the data are noise (a matching member
+    # failed too, so there is always at least one on-branch error left).
+    raw = [(issue, kp, mi) for issue, kp, mi, off in raw_all if not off] or [r[:3] for r in raw_all]
+    # For a plain union (``list[LayerConfig | str]``) a mapping with a typo fails both members: drop the
+    # shallow "expected a string, found a mapping" when another member produced errors deeper inside.
+    deep = [kp for _, kp, _ in raw]
+    converted = [
+        (issue, mi)
+        for issue, kp, mi in raw
+        if mi is None or mi[0] != "type" or not any(len(o) > len(kp) and o[: len(kp)] == kp for o in deep)
+    ]
+    # A value failing every member of a plain union gives one error per member ("expected a number",
+    # "expected a list"; "allowed values: a" / "allowed values: b"): merge them into one issue.
+    merged: list[Issue] = []
+    groups: dict[tuple[Any, ...], tuple[int, list[Any]]] = {}
+    for issue, mi in converted:
+        key = (issue.path, issue.line, issue.col, issue.keypath, mi[0] if mi else None)
+        if mi is not None and key in groups:
+            idx, acc = groups[key]
+            for x in mi[1]:
+                if x not in acc:
+                    acc.append(x)
+            if mi[0] == "type":
+                merged[idx] = replace(merged[idx], message=f"expected {' or '.join(acc)}, found {mi[2]}")
+            else:
+                merged[idx] = replace(merged[idx], hint=_literal_hint(mi[2], acc))
+            continue
+        if mi is not None:
+            groups[key] = (len(merged), list(mi[1]))
+        merged.append(issue)
+    seen: set[tuple[Any, ...]] = set()
+    unique: list[Issue] = []
+    for issue in merged:
+        k = (issue.path, issue.line, issue.col, issue.keypath, issue.message)
+        if k not in seen:
+            seen.add(k)
+            unique.append(issue)
+    unique.sort(key=lambda i: (i.path != source.name, i.path, i.line, i.col, i.message.startswith("missing")))
+    return unique
+
+
+def _literal_hint(inp: Any, allowed: list[str]) -> str:
+    best = suggest(str(inp), allowed)
+    listing = f"allowed values: {', '.join(allowed)}"
+    return f"did you mean '{best}'? {listing}" if best else listing
+
+
+def _clean_loc(model: Any, data: Any, loc: tuple[Any, ...], etype: str) -> tuple[KeyPath, bool, bool]:
+    """Map a pydantic ``loc`` onto keys that exist in the data.
+
+    Union member labels (``'float'``, ``'list[float]'``, ``'LayerConfig'``) and discriminator tags
+    (``'goal'``) are recognised by walking ``model``'s annotations alongside and dropped, as are
+    ``'[key]'`` markers (-> ``key_error``).  The missing field of a ``missing`` error is kept.
+    ``off_branch`` is true when the error comes from a union member whose ``Literal`` field contradicts
+    the data (e.g. member ``B`` with ``kind: Literal["b"]`` for data ``kind: a``): such errors are noise.
+    When the annotations cannot be followed (``Any``, custom types) the walk falls back to the data alone:
+    elements that are not keys / indices of the data are dropped.
+    """
+    out: list[KeyPart] = []
+    cur = data
+    key_error = off_branch = False
+    slot: _Slot | None = _Slot(model, [])
+    i, n = 0, len(loc)
+    while i < n:
+        if slot is not None:
+            try:
+                slot, consumed, off = _settle_labels(slot, cur, loc, i)
+            except Exception:  # noqa: BLE001 - fall back to data-only cleaning
+                slot, consumed, off = None, 0, False
+            i += consumed
+            off_branch |= off
+            if i >= n:
+                break
+        part = loc[i]
+        last = i == n - 1
+        i += 1
+        if part == "[key]":
+            key_error = True
+            continue
+        if isinstance(cur, dict) and (part in cur or (last and etype == "missing")):
+            out.append(part)
+            cur = cur.get(part, _MISSING)
+        elif isinstance(cur, (list, tuple)) and isinstance(part, int) and 0 <= part < len(cur):
+            out.append(part)
+            cur = cur[part]
+        else:
+            slot = None  # an element we cannot place: continue on the data alone
+            continue
+        if slot is not None:
+            try:
+                slot = _descend(slot, part)
+            except Exception:  # noqa: BLE001
+                slot = None
+    return tuple(out), key_error, off_branch
+
+
+_EXPECTED = {
+    "float_type": "a number",
+    "float_parsing": "a number",
+    "int_type": "an integer",
+    "int_parsing": "an integer",
+    "int_from_float": "an integer (no fractional part)",
+    "int_parsing_size": "an integer of reasonable size",
+    "string_type": "a string",
+    "string_unicode": "a string",
+    "bool_type": "a boolean (true / false)",
+    "bool_parsing": "a boolean (true / false)",
+    "list_type": "a list",
+    "tuple_type": "a list",
+    "set_type": "a list",
+    "frozen_set_type": "a list",
+    "iterable_type": "a list",
+    "dict_type": "a mapping",
+    "mapping_type": "a mapping",
+    "model_type": "a mapping",
+    "model_attributes_type": "a mapping",
+    "dataclass_type": "a mapping",
+    "none_required": "nothing (null)",
+    "bytes_type": "a string",
+    "date_type": "a date (YYYY-MM-DD)",
+    "date_parsing": "a date (YYYY-MM-DD)",
+    "datetime_type": "a date-time",
+    "datetime_parsing": "a date-time",
+    "complex_type": "a complex number",
+}
+
+_RANGE_WORDS = {
+    "greater_than": ("gt", "greater than"),
+    "greater_than_equal": ("ge", "greater than or equal to"),
+    "less_than": ("lt", "less than"),
+    "less_than_equal": ("le", "less than or equal to"),
+}
+
+
+def _convert_error(
+    source: Source, model: Any, data: Any, prefix: KeyPath, err: Any
+) -> tuple[Issue, KeyPath, tuple[str, list[Any], Any] | None, bool]:
+    etype: str = err["type"]
+    ctx: dict[str, Any] = err.get("ctx") or {}
+    inp = err.get("input")
+    rel, key_error, off_branch = _clean_loc(model, data, tuple(err["loc"]), etype)
+    full = prefix + rel
+    where: Where = "auto"
+    loc_kp = full
+    hint: str | None = None
+    merge_info: tuple[str, list[Any], Any] | None = None
+
+    if etype == "extra_forbidden":
+        where = "key"
+        key = rel[-1] if rel else "?"
+        message = f"unknown key '{key}'"
+        names = _field_names(_resolve(model, data, rel[:-1]))
+        hint = unknown_name_hint(str(key), names) if names is not None else None
+    elif etype == "missing":
+        loc_kp, where = full[:-1], "key"
+        field_name = rel[-1] if rel else "?"
+        message = f"missing required key '{field_name}'"
+        slot = _resolve(model, data, rel)
+        if slot is not None and slot.field is not None and slot.field.description:
+            hint = f"'{field_name}': {slot.field.description}"
+    elif key_error:
+        where = "key"
+        message = f"invalid key {_short(inp)}: {_strip_msg(err['msg'])}"
+    elif etype in _RANGE_WORDS:
+        attr, words = _RANGE_WORDS[etype]
+        message = f"{_num(inp)} is out of range: must be {words} {_num(ctx.get(attr))}"
+        slot = _resolve(model, data, rel)
+        bounds = _bounds(slot.metadata) if slot is not None else {}
+        bounds = bounds or {attr: ctx.get(attr)}
+        hint = f"allowed range: {_range_text(bounds)}"
+    elif etype == "finite_number":
+        message = f"{_num(inp)} is not allowed: must be a finite number"
+        hint = "NaN and infinity (.nan, .inf) are not accepted here"
+        slot = _resolve(model, data, rel)
+        bounds = _bounds(slot.metadata) if slot is not None else {}
+        if bounds:
+            hint += f"; allowed range: {_range_text(bounds)}"
+    elif etype in ("literal_error", "enum"):
+        allowed = re.findall(r"'((?:[^'\\]|\\.)*)'", str(ctx.get("expected", "")))
+        message = f"invalid value {_short(inp)}"
+        if allowed:
+            hint = _literal_hint(inp, allowed)
+            merge_info = ("literal", allowed, inp)
+        else:
+            hint = f"expected {ctx.get('expected')}" if ctx.get("expected") else None
+    elif etype == "union_tag_invalid":
+        disc = str(ctx.get("discriminator", "type")).strip("'")
+        if isinstance(inp, dict) and disc in inp:
+            loc_kp = (*full, disc)
+        tags = re.findall(r"'((?:[^'\\]|\\.)*)'", str(ctx.get("expected_tags", "")))
+        message = f"unknown {disc} {_short(ctx.get('tag'))}"
+        hint = unknown_name_hint(str(ctx.get("tag")), tags, what=f"{disc} values") if tags else None
+    elif etype == "union_tag_not_found":
+        disc = str(ctx.get("discriminator", "type")).strip("'")
+        message = f"missing required key '{disc}'"
+        hint = f"'{disc}' selects which kind of entry this is"
+    elif etype in _EXPECTED:
+        expected = _EXPECTED[etype]
+        if etype in ("model_type", "model_attributes_type") and ctx.get("class_name"):
+            expected = f"a mapping ({ctx['class_name']})"
+        found = _found(inp)
+        message = f"expected {expected}, found {found}"
+        merge_info = ("type", [expected], found)
+        if inp is None:
+            hint = "the value is empty; write a value after the ':' or remove the key"
+        elif etype == "string_type" and isinstance(inp, (int, float, bool)):
+            hint = f'quote it ("{inp}") if you mean the text'
+        elif etype == "int_from_float":
+            hint = "write a whole number, e.g. 3 instead of 3.5"
+        elif expected.startswith("a mapping") and isinstance(inp, list):
+            hint = "a mapping is written as 'key: value' lines, not as '- item' lines"
+        elif expected == "a list" and isinstance(inp, dict):
+            hint = "a list is written as '- item' lines or [a, b]"
+        elif expected == "a list" and isinstance(inp, (str, int, float, bool)):
+            hint = f"write a list, e.g. [{inp}]"
+    elif etype in ("too_short", "too_long") and "actual_length" in ctx:
+        bound = ctx.get("min_length") if etype == "too_short" else ctx.get("max_length")
+        word = "at least" if etype == "too_short" else "at most"
+        kind = (
+            "items" if str(ctx.get("field_type", "")).lower() in ("list", "tuple", "set", "") else "entries"
+        )
+        message = f"expected {word} {bound} {kind}, found {ctx['actual_length']}"
+    elif etype in ("string_too_short", "string_too_long"):
+        bound = ctx.get("min_length") if etype == "string_too_short" else ctx.get("max_length")
+        word = "at least" if etype == "string_too_short" else "at most"
+        message = (
+            f"expected a string of {word} {bound} character{'' if bound == 1 else 's'}, found {_short(inp)}"
+        )
+    elif etype == "string_pattern_mismatch":
+        message = f"{_short(inp)} does not match the required pattern {ctx.get('pattern')}"
+    elif etype in ("value_error", "assertion_error"):
+        message = _strip_msg(err["msg"])
+    else:
+        message = _strip_msg(err["msg"])
+
+    path, line, col = source.locate(loc_kp, where=where)
+    return Issue(path, line, col, format_keypath(full), message, hint), full, merge_info, off_branch
+
+
+def _strip_msg(msg: str) -> str:
+    for prefix in ("Value error, ", "Assertion failed, "):
+        if msg.startswith(prefix):
+            return msg[len(prefix) :]
+    return msg
+
+
+def _num(v: Any) -> str:
+    if isinstance(v, float) and v.is_integer() and abs(v) < 1e15:
+        return str(int(v))
+    if isinstance(v, (int, float)) and not isinstance(v, bool):
+        return repr(v)
+    return _short(v)
+
+
+def _found(v: Any) -> str:
+    if v is None:
+        return "nothing (empty value / null)"
+    if isinstance(v, bool):
+        return f"a boolean ({'true' if v else 'false'})"
+    if isinstance(v, int):
+        return f"an integer ({v})"
+    if isinstance(v, float):
+        return f"a number ({_num(v)})"
+    if isinstance(v, str):
+        return f"a string ({_short(v, 40)})"
+    if isinstance(v, (list, tuple)):
+        return f"a list ({len(v)} item{'' if len(v) == 1 else 's'})"
+    if isinstance(v, dict):
+        keys = ", ".join(str(k) for k in list(v)[:5]) + (", ..." if len(v) > 5 else "")
+        return f"a mapping (keys: {keys})" if v else "an empty mapping"
+    return f"a {type(v).__name__} ({_short(v, 40)})"
+
+
+def _bounds(metadata: Sequence[Any]) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for m in metadata:
+        for attr in ("gt", "ge", "lt", "le"):
+            v = getattr(m, attr, None)
+            if v is not None:
+                out[attr] = v
+    if "gt" in out and "ge" in out:
+        out.pop("ge")
+    if "lt" in out and "le" in out:
+        out.pop("le")
+    return out
+
+
+def _range_text(b: dict[str, Any]) -> str:
+    lo = ("<", b["gt"]) if b.get("gt") is not None else ("<=", b["ge"]) if b.get("ge") is not None else None
+    hi = ("<", b["lt"]) if b.get("lt") is not None else ("<=", b["le"]) if b.get("le") is not None else None
+    if lo and hi:
+        return f"{_num(lo[1])} {lo[0]} value {hi[0]} {_num(hi[1])}"
+    if lo:
+        return f"value {'>' if lo[0] == '<' else '>='} {_num(lo[1])}"
+    if hi:
+        return f"value {hi[0]} {_num(hi[1])}"
+    return "unrestricted"
+
+
+# ------------------------------------------------------------------------ walking model annotations
+
+
+@dataclass
+class _Slot:
+    """The type expected at a keypath, with its constraint metadata and FieldInfo (if it is a field)."""
+
+    tp: Any
+    metadata: list[Any]
+    field: FieldInfo | None = None
+
+
+_SEQ_ORIGINS = (list, set, frozenset, cabc.Sequence, cabc.MutableSequence, cabc.Set, cabc.MutableSet)
+_MAP_ORIGINS = (dict, cabc.Mapping, cabc.MutableMapping)
+
+
+def _is_model(tp: Any) -> bool:
+    return isinstance(tp, type) and issubclass(tp, BaseModel)
+
+
+def _flatten_meta(items: Iterable[Any]) -> list[Any]:
+    out: list[Any] = []
+    for m in items:
+        if isinstance(m, FieldInfo):
+            out.extend(_flatten_meta(m.metadata))
+        out.append(m)
+    return out
+
+
+def _unwrap(tp: Any, meta: list[Any]) -> tuple[Any, list[Any]]:
+    for _ in range(50):
+        if get_origin(tp) is Annotated:
+            args = get_args(tp)
+            tp = args[0]
+            meta = meta + _flatten_meta(args[1:])
+        elif type(tp).__name__ == "TypeAliasType" and hasattr(tp, "__value__"):
+            tp = tp.__value__
+        elif callable(tp) and hasattr(tp, "__supertype__"):  # typing.NewType
+            tp = tp.__supertype__
+        else:
+            break
+    return tp, meta
+
+
+def _union_members(tp: Any) -> list[Any] | None:
+    if get_origin(tp) in (Union, types.UnionType):
+        return [a for a in get_args(tp) if a is not type(None)]
+    return None
+
+
+def _model_field(model: type[BaseModel], key: Any) -> FieldInfo | None:
+    for name, f in model.model_fields.items():
+        if (
+            key == name
+            or key == f.alias
+            or (isinstance(f.validation_alias, str) and key == f.validation_alias)
+        ):
+            return f
+    return None
+
+
+def _field_key(name: str, f: FieldInfo) -> str:
+    if isinstance(f.validation_alias, str):
+        return f.validation_alias
+    return f.alias or name
+
+
+def _literal_values(tp: Any) -> list[Any] | None:
+    tp, _ = _unwrap(tp, [])
+    if get_origin(tp) is Literal:
+        return list(get_args(tp))
+    return None
+
+
+def _flat_members(members: list[Any]) -> list[Any]:
+    """Expand nested unions (``Annotated[A | B, discriminator] | None``) into one flat member list."""
+    out: list[Any] = []
+    for m in members:
+        t, meta = _unwrap(m, [])
+        inner = _union_members(t)
+        if inner is None:
+            out.append(m)
+        else:
+            out.extend(Annotated[(x, *meta)] if meta else x for x in _flat_members(inner))
+    return out
+
+
+def _pick_member(members: list[Any], value: Any) -> tuple[Any, list[Any]] | None:
+    scored: list[tuple[int, int, Any, list[Any]]] = []
+    for order, m in enumerate(members):
+        t, meta = _unwrap(m, [])
+        if _is_model(t):
+            if not isinstance(value, dict):
+                continue
+            score, ok = 0, True
+            for name, f in t.model_fields.items():
+                key = _field_key(name, f)
+                lits = _literal_values(f.annotation)
+                if lits is not None and key in value:
+                    if value[key] in lits:
+                        score += 100
+                    else:
+                        ok = False
+                if key in value:
+                    score += 1
+            if ok:
+                scored.append((score, -order, t, meta))
+            continue
+        origin = get_origin(t) or t
+        if isinstance(value, dict) and origin in _MAP_ORIGINS:
+            scored.append((0, -order, t, meta))
+        elif isinstance(value, list) and (origin in _SEQ_ORIGINS or origin is tuple):
+            scored.append((0, -order, t, meta))
+        elif not isinstance(value, (dict, list)) and origin not in _MAP_ORIGINS + _SEQ_ORIGINS + (tuple,):
+            scored.append((0, -order, t, meta))
+    if not scored:
+        return None
+    best = max(scored, key=lambda s: (s[0], s[1]))
+    return best[2], best[3]
+
+
+def _settle(slot: _Slot, value: Any) -> _Slot | None:
+    """Resolve unions (by the data) and RootModels until a concrete type is left."""
+    for _ in range(20):
+        tp, meta = _unwrap(slot.tp, slot.metadata)
+        slot = _Slot(tp, meta, slot.field)
+        members = _union_members(tp)
+        if members is not None:
+            picked = _pick_member(_flat_members(members), value)
+            if picked is None:
+                return None
+            slot = _Slot(picked[0], slot.metadata + picked[1], slot.field)
+            continue
+        if _is_model(tp) and issubclass(tp, RootModel):
+            root = tp.model_fields["root"]
+            slot = _Slot(root.annotation, _flatten_meta(root.metadata), slot.field)
+            continue
+        return slot
+    return None
+
+
+def _child(value: Any, part: Any) -> Any:
+    try:
+        if isinstance(value, dict):
+            return value.get(part, _MISSING)
+        if isinstance(value, list) and isinstance(part, int):
+            return value[part]
+    except (IndexError, TypeError):
+        pass
+    return _MISSING
+
+
+def _descend(slot: _Slot, part: Any) -> _Slot | None:
+    """The slot one key / index below a settled ``slot``."""
+    tp = slot.tp
+    if _is_model(tp):
+        f = _model_field(tp, part)
+        if f is None:
+            return None
+        return _Slot(f.annotation, _flatten_meta(f.metadata), f)
+    origin = get_origin(tp) or tp
+    args = get_args(tp)
+    if origin is tuple and isinstance(part, int):
+        if len(args) == 2 and args[1] is Ellipsis:
+            return _Slot(args[0], [])
+        if part < len(args):
+            return _Slot(args[part], [])
+        return None
+    if origin in _SEQ_ORIGINS and isinstance(part, int):
+        return _Slot(args[0] if args else Any, [])
+    if origin in _MAP_ORIGINS:
+        return _Slot(args[1] if len(args) == 2 else Any, [])
+    return None
+
+
+def _resolve(model: Any, data: Any, keypath: KeyPath) -> _Slot | None:
+    """The annotation expected at ``keypath`` (relative to ``model``), choosing union members that match
+    the data.  ``None`` if it cannot be determined (``Any``, unsupported container, unknown key...)."""
+    try:
+        slot = _settle(_Slot(model, []), data)
+        value = data
+        for part in keypath:
+            if slot is None:
+                return None
+            slot = _descend(slot, part)
+            if slot is None:
+                return None
+            value = _child(value, part)
+            slot = _settle(slot, value)
+        return slot
+    except Exception:  # noqa: BLE001 - hints are best effort, never mask the real error
+        return None
+
+
+def _discriminator_of(slot: _Slot) -> Any:
+    for m in slot.metadata:
+        d = getattr(m, "discriminator", None)
+        if d is not None:
+            return d
+    if slot.field is not None and slot.field.discriminator is not None:
+        return slot.field.discriminator
+    return None
+
+
+def _literal_mismatch(tp: Any, value: Any) -> bool:
+    """True if model ``tp`` has a ``Literal`` field whose value in ``value`` (a dict) is not allowed."""
+    if not _is_model(tp) or not isinstance(value, dict):
+        return False
+    for name, f in tp.model_fields.items():
+        key = _field_key(name, f)
+        lits = _literal_values(f.annotation)
+        if lits is not None and key in value and value[key] not in lits:
+            return True
+    return False
+
+
+def _member_by_label(members: list[Any], label: Any, value: Any, discriminator: Any) -> Any:
+    unwrapped = [_unwrap(m, []) for m in members]
+    for m, (_, meta) in zip(members, unwrapped, strict=True):  # callable Discriminator + Tag("...")
+        if any(type(x).__name__ == "Tag" and getattr(x, "tag", None) == label for x in meta):
+            return m
+    if isinstance(discriminator, str):
+        for m, (t, _) in zip(members, unwrapped, strict=True):
+            if _is_model(t):
+                f = _model_field(t, discriminator)
+                lits = _literal_values(f.annotation) if f is not None else None
+                if lits and any(x == label or str(getattr(x, "value", x)) == str(label) for x in lits):
+                    return m
+    text = str(label)
+    for m, (t, _) in zip(members, unwrapped, strict=True):
+        if isinstance(t, type) and t.__name__ == text:
+            return m
+    base = text.split("[", 1)[0]
+    if base.startswith("constrained-"):
+        base = base[len("constrained-") :]
+    for m, (t, _) in zip(members, unwrapped, strict=True):
+        if base == "tagged-union" and _union_members(t) is not None:
+            return m
+        origin = get_origin(t) or t
+        if isinstance(origin, type) and origin.__name__ == base:
+            return m
+    picked = _pick_member(members, value)
+    if picked is None:
+        return None
+    for m, (t, _) in zip(members, unwrapped, strict=True):
+        if t is picked[0]:
+            return m
+    return None
+
+
+def _settle_labels(slot: _Slot, value: Any, loc: tuple[Any, ...], i: int) -> tuple[_Slot | None, int, bool]:
+    """Like :func:`_settle` but following pydantic's loc: a union with two or more non-None members puts
+    one label (member name or discriminator tag) into the loc.  Returns (slot, labels consumed,
+    off_branch)."""
+    consumed, off = 0, False
+    for _ in range(20):
+        tp, meta = _unwrap(slot.tp, slot.metadata)
+        slot = _Slot(tp, meta, slot.field)
+        members = _union_members(tp)
+        if members is not None:
+            if len(members) == 1:
+                slot = _Slot(members[0], meta, slot.field)
+                continue
+            if i + consumed >= len(loc):
+                return slot, consumed, off  # error about the union itself (e.g. bad tag)
+            label = loc[i + consumed]
+            consumed += 1
+            member = _member_by_label(members, label, value, _discriminator_of(slot))
+            if member is None:
+                return None, consumed, off
+            if _literal_mismatch(_unwrap(member, [])[0], value):
+                # noise only if some other member does fit the data's tag values
+                off |= any(not _literal_mismatch(_unwrap(m, [])[0], value) for m in members)
+            slot = _Slot(member, [], None)
+            continue
+        if _is_model(tp) and issubclass(tp, RootModel):
+            root = tp.model_fields["root"]
+            slot = _Slot(root.annotation, _flatten_meta(root.metadata), root)
+            continue
+        return slot, consumed, off
+    return None, consumed, off
+
+
+def _field_names(slot: _Slot | None) -> list[str] | None:
+    if slot is None or not _is_model(slot.tp):
+        return None
+    return [_field_key(name, f) for name, f in slot.tp.model_fields.items()]
+
+
+# ------------------------------------------------------------------------------------------ convenience
+
+
+def load_model(
+    path: str | os.PathLike[str],
+    model: type[M],
+    *,
+    overrides: Iterable[Any] = (),
+    origin: str = "--set",
+) -> tuple[Source, M]:
+    """``load_source`` + optional ``--set`` overrides + ``validate``; returns ``(source, instance)``."""
+    source = load_source(path)
+    overrides = list(overrides)
+    if overrides:
+        source = source.with_overrides(overrides, origin=origin)
+    return source, validate(source, model)

@@ -1,0 +1,79 @@
+"""Running a behaviour on a scene's problems, and grids of behaviours × speeds (comparisons, consistency)."""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from fabricctl.config.load import LoadedBehavior, load_behavior
+from fabricctl.config.scene import SceneConfig
+from fabricctl.experiments.metrics import consistency_table
+from fabricctl.experiments.scene_runtime import SceneRuntime
+from fabricctl.sim.runner import RunResult
+
+
+def default_behavior_path(scene: SceneConfig, scene_path: Path) -> Path:
+    if scene.behavior is None:
+        raise ValueError("the scene names no default behaviour; pass --behavior FILE")
+    return (scene_path.parent / scene.behavior).resolve()
+
+
+def run_problems(
+    runtime: SceneRuntime,
+    behavior: LoadedBehavior,
+    problem_ids: Sequence[str] | None = None,
+    progress: Callable[[RunResult], None] | None = None,
+) -> list[RunResult]:
+    problems = runtime.config.problems if not problem_ids else [runtime.problem(p) for p in problem_ids]
+    results = []
+    for p in problems:
+        r = runtime.run_problem(behavior.config, p)
+        results.append(r)
+        if progress:
+            progress(r)
+    return results
+
+
+@dataclass
+class SpeedRuns:
+    speed: float
+    results: list[RunResult]
+
+
+def run_speeds(
+    runtime: SceneRuntime,
+    behavior_path: Path,
+    speeds: Sequence[float] | None,
+    sets: Sequence[str],
+    problem_ids: Sequence[str] | None,
+    progress: Callable[[RunResult], None] | None = None,
+) -> tuple[str, list[SpeedRuns]]:
+    """Run one behaviour at each desired execution speed (``execution.v_d``), or at its own if none."""
+    out = []
+    name = ""
+    for v in speeds or [None]:
+        extra = [] if v is None else [f"execution.v_d={v}"]
+        b = load_behavior(behavior_path, [*sets, *extra])
+        name = b.config.name or behavior_path.stem
+        v_d = getattr(b.config.execution, "v_d", float("nan"))
+        out.append(SpeedRuns(v_d, run_problems(runtime, b, problem_ids, progress)))
+    return name, out
+
+
+def consistency(runs: list[SpeedRuns], space: str = "q") -> tuple[np.ndarray, dict[str, list[list[float]]]]:
+    """Mean over problems of ``L(P_speed_i, P_speed_j)`` in configuration space, and per-problem tables."""
+    ids = [r.id for r in runs[0].results]
+    per = {}
+    for k, pid in enumerate(ids):
+        paths = [sr.results[k].trajectory[space] for sr in runs]
+        per[pid] = consistency_table(paths).tolist()
+    return np.mean([np.array(t) for t in per.values()], axis=0), per
+
+
+def speed_profile(result: RunResult) -> tuple[np.ndarray, np.ndarray]:
+    """Speed of the system point (particle / tool frame) over time, from MuJoCo's recorded positions."""
+    t, p = result.trajectory["t"], result.trajectory["point"]
+    return t, np.linalg.norm(np.gradient(p, t, axis=0), axis=1)

@@ -1,0 +1,1 @@
+"""Reports: the JSON run document, trajectories, terminal tables and figures."""
