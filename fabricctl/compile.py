@@ -70,6 +70,7 @@ class CompileContext:
     system: PointSystem | RobotSystem
     target: np.ndarray
     obstacles: list[tuple[np.ndarray, float]] = field(default_factory=list)
+    limits: tuple[np.ndarray, np.ndarray] | None = None
 
     @property
     def nq(self) -> int:
@@ -93,7 +94,7 @@ class CompileContext:
         return self.system.collision_points()
 
     def joint_limits(self) -> tuple[np.ndarray, np.ndarray]:
-        return self.system.joint_limits()
+        return self.limits if self.limits is not None else self.system.joint_limits()
 
 
 def place_term(ctx: CompileContext, cfg: TermConfig, layer: str, fabric_kind: str) -> list[Placement]:
@@ -119,10 +120,11 @@ def compile_fabric(
     system: PointSystem | RobotSystem,
     target: np.ndarray,
     obstacles: list[tuple[np.ndarray, float]] = (),
+    limits: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> Fabric:
     """Build the transform tree of ``behavior`` for one problem (layers already resolved to inline layers)."""
     tree = TransformTree(system.nq, system.prepare)
-    ctx = CompileContext(tree, system, np.asarray(target, dtype=float), list(obstacles))
+    ctx = CompileContext(tree, system, np.asarray(target, dtype=float), list(obstacles), limits)
     disabled = set(behavior.disable)
     for layer in behavior.layers:
         if not layer.enabled or layer.name in disabled:

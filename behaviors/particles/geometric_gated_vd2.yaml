@@ -7,4 +7,13 @@ objective:
   name: goal
   type: attraction
   params: {m_high: 2.0, m_low: 0.2, alpha_m: 0.75, k: 10.0, alpha_psi: 10.0}   # Eq. 14, 15
-execution: {law: speed_control, v_d: 2.0, alpha_eta: 4.0, B: 6.0, B_low: 0.01, alpha_beta: 10.0, r: 0.3}
+execution:
+  law: speed_control
+  v_d: 2.0
+  alpha_eta: 4.0     # η switch rate (Eq. 9), on L_ex = ½‖q̇‖²
+  alpha_shift: 2.0   # η ≈ 0.02 at the desired speed
+  B: 6.0             # damping near the target
+  B_low: 0.01        # baseline damping
+  alpha_beta: 10.0   # s_β rate (Eq. 8)
+  r: 0.3             # s_β half-on radius
+  k_boost: 2.0       # transient boost from rest

@@ -57,6 +57,8 @@ class ProblemConfig(StrictModel):
     id: str = Field(min_length=1)
     start: Vec = Field(description="start configuration (at rest)")
     target: Vec = Field(description="target position of the point / tool frame")
+    joint_limits: JointLimitsConfig | None = Field(None, description="limits of this problem (the system's if omitted)")
+    obstacles: list[int] | None = Field(None, description="indices of the scene obstacles present (all if omitted)")
 
 
 class IntegratorConfig(StrictModel):

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -22,6 +22,7 @@ class SceneRuntime:
     sim: Simulation
     settings: RunSettings
     circles: list[tuple[np.ndarray, float]]
+    obstacle_names: list[str]
 
     @staticmethod
     def build(config: SceneConfig, base_dir: Path) -> SceneRuntime:
@@ -63,7 +64,7 @@ class SceneRuntime:
             upper=upper,
         )
         circles = [(np.array(o.center, dtype=float), o.radius) for o in obstacles if isinstance(o, Circle)]
-        return SceneRuntime(config, base_dir, system, sim, settings, circles)
+        return SceneRuntime(config, base_dir, system, sim, settings, circles, names)
 
     def problem(self, problem_id: str) -> ProblemConfig:
         for p in self.config.problems:
@@ -73,14 +74,23 @@ class SceneRuntime:
 
     def run_problem(self, behavior: BehaviorConfig, problem: ProblemConfig) -> RunResult:
         target = np.array(problem.target, dtype=float)
-        fabric = compile_fabric(behavior, self.system, target, self.circles)
-        result = run(problem.id, fabric.accel, self.sim, np.array(problem.start), target, self.settings)
-        result.min_clearance = self.min_circle_clearance(result.trajectory["point"]) if self.circles else None
+        circles = self.circles if problem.obstacles is None else [self.circles[i] for i in problem.obstacles]
+        limits = None
+        settings = self.settings
+        if problem.joint_limits is not None:
+            limits = (np.array(problem.joint_limits.lower), np.array(problem.joint_limits.upper))
+            settings = replace(settings, lower=limits[0], upper=limits[1])
+        fabric = compile_fabric(behavior, self.system, target, circles, limits)
+        self.sim.enable_obstacles(
+            None if problem.obstacles is None else [self.obstacle_names[i] for i in problem.obstacles]
+        )
+        result = run(problem.id, fabric.accel, self.sim, np.array(problem.start), target, settings)
+        if circles and isinstance(self.system, PointSystem):
+            result.min_clearance = min_circle_clearance(result.trajectory["point"], circles)
         return result
 
-    def min_circle_clearance(self, points: np.ndarray) -> float:
-        """Smallest distance of the system point's path to a circular obstacle's boundary (MuJoCo states)."""
-        dims = self.circles[0][0].shape[0]
-        return float(
-            min(np.min(np.linalg.norm(points[:, :dims] - c, axis=1)) - r for c, r in self.circles)
-        )
+
+def min_circle_clearance(points: np.ndarray, circles: list[tuple[np.ndarray, float]]) -> float:
+    """Smallest distance of the point's path (MuJoCo states) to a circular obstacle's boundary."""
+    dims = circles[0][0].shape[0]
+    return float(min(np.min(np.linalg.norm(points[:, :dims] - c, axis=1)) - r for c, r in circles))

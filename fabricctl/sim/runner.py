@@ -71,6 +71,14 @@ class Simulation:
         self.site = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, "tcp")
         self.scene_geoms = {mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, g) for g in scene_geoms}
         self._Ma = np.zeros(model.nv)
+        self._conaffinity = model.geom_conaffinity.copy()
+
+    def enable_obstacles(self, names: list[str] | None) -> None:
+        """Only the named scene geoms collide (all if ``None``); the others are disabled for the run."""
+        for g in self.scene_geoms:
+            on = names is None or mujoco.mj_id2name(self.model, mujoco.mjtObj.mjOBJ_GEOM, g) in names
+            self.model.geom_conaffinity[g] = self._conaffinity[g] if on else 0
+            self.model.geom_rgba[g, 3] = 1.0 if on else 0.0
 
     def reset(self, q: np.ndarray) -> None:
         mujoco.mj_resetData(self.model, self.data)
