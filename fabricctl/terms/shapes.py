@@ -70,16 +70,28 @@ class TanhSwitch(Shape):
         return (self.m_high - self.m_low) * s + self.m_low, (self.m_high - self.m_low) * ds * u
 
 
+class Elementwise(Shape):
+    """A 1-D shape; ``elementwise`` applies it to every coordinate of a vector of distances."""
+
+    @abstractmethod
+    def elementwise(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]: ...
+
+    def __call__(self, x):
+        f, df = self.elementwise(x[:1])
+        return float(f[0]), df
+
+
 @dataclass(frozen=True)
-class InversePower(Shape):
+class InversePower(Elementwise):
     """1-D ``f(x) = c / x^p`` (barrier metric ``k_b/x²``, limit metric ``λ/x``, barrier potential ``α_b/x⁸``)."""
 
     c: float
     p: float
 
-    def __call__(self, x):
-        s = max(float(x[0]), 1e-9)
-        return self.c / s**self.p, np.array([-self.p * self.c / s ** (self.p + 1.0)])
+    def elementwise(self, x):
+        s = np.maximum(x, 1e-9)
+        f = self.c / s**self.p
+        return f, -self.p * f / s
 
 
 @dataclass(frozen=True)
@@ -99,7 +111,7 @@ class SmoothNorm(Shape):
 
 
 @dataclass(frozen=True)
-class LimitBarrier(Shape):
+class LimitBarrier(Elementwise):
     """Eq. 12: ``ψ = α₁/x² + α₂ log(exp(−α₃ (x − α₄)) + 1)`` on a 1-D distance ``x > 0``."""
 
     a1: float
@@ -107,10 +119,9 @@ class LimitBarrier(Shape):
     a3: float
     a4: float
 
-    def __call__(self, x):
-        s = max(float(x[0]), 1e-9)
+    def elementwise(self, x):
+        s = np.maximum(x, 1e-9)
         z = -self.a3 * (s - self.a4)
-        softplus = max(z, 0.0) + math.log1p(math.exp(-abs(z)))
-        sigmoid = 1.0 / (1.0 + math.exp(-z)) if z > -700 else 0.0
-        psi = self.a1 / s**2 + self.a2 * softplus
-        return psi, np.array([-2.0 * self.a1 / s**3 - self.a2 * self.a3 * sigmoid])
+        softplus = np.maximum(z, 0.0) + np.log1p(np.exp(-np.abs(z)))
+        sigmoid = 0.5 * (1.0 + np.tanh(0.5 * z))
+        return self.a1 / s**2 + self.a2 * softplus, -2.0 * self.a1 / s**3 - self.a2 * self.a3 * sigmoid

@@ -1,0 +1,42 @@
+# Franka Emika Panda from PyPI example-robot-data (offline), fingers welded open.
+name: panda
+urdf: package://example-robot-data/panda_description/urdf/panda.urdf
+locked_joints: {panda_finger_joint1: 0.04, panda_finger_joint2: 0.04}
+tcp: {parent: panda_hand, offset: [0, 0, 0.1034]}   # = the URDF's panda_hand_tcp
+default_configuration: [0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785]
+planar: false
+# 19 collision spheres (links 1-7, hand, fingers), fitted (k-centre on vertices + 20 random surface
+# samples per triangle, centres rounded to 5 mm, radii rounded up to 5 mm) so that every point of each
+# link's collision geometry lies within radius + 0.015 m of a sphere of that link.
+# Coverage, max over points of (distance to nearest sphere centre - radius), in metres:
+#   link            spheres  STL vertices  surface samples
+#   panda_link1        2       0.0100        0.0107
+#   panda_link2        2       0.0105        0.0119
+#   panda_link3        2       0.0108        0.0140
+#   panda_link4        2       0.0107        0.0148
+#   panda_link5        3       0.0123        0.0146
+#   panda_link6        2       0.0123        0.0120
+#   panda_link7        2       0.0129        0.0139
+#   panda_hand         2       0.0141        0.0143
+#   fingers (boxes)   1+1      0.0142        0.0142
+# i.e. every vertex is within radius + 0.02 m (tests/test_robots.py checks the STL vertices).
+collision_points:
+  - {name: link1_a, parent: panda_link1, offset: [0.000, -0.050, -0.020], radius: 0.080}
+  - {name: link1_b, parent: panda_link1, offset: [0.000, -0.010, -0.130], radius: 0.080}
+  - {name: link2_a, parent: panda_link2, offset: [-0.005, -0.020, 0.050], radius: 0.080}
+  - {name: link2_b, parent: panda_link2, offset: [0.005, -0.130, 0.005], radius: 0.080}
+  - {name: link3_a, parent: panda_link3, offset: [0.080, 0.040, -0.015], radius: 0.070}
+  - {name: link3_b, parent: panda_link3, offset: [0.005, 0.005, -0.070], radius: 0.075}
+  - {name: link4_a, parent: panda_link4, offset: [-0.010, 0.010, 0.040], radius: 0.070}
+  - {name: link4_b, parent: panda_link4, offset: [-0.075, 0.075, 0.005], radius: 0.070}
+  - {name: link5_a, parent: panda_link5, offset: [0.000, 0.060, -0.020], radius: 0.070}
+  - {name: link5_b, parent: panda_link5, offset: [0.000, 0.040, -0.120], radius: 0.070}
+  - {name: link5_c, parent: panda_link5, offset: [0.000, 0.015, -0.220], radius: 0.070}
+  - {name: link6_a, parent: panda_link6, offset: [0.020, 0.005, 0.005], radius: 0.065}
+  - {name: link6_b, parent: panda_link6, offset: [0.085, 0.010, 0.000], radius: 0.065}
+  - {name: link7_a, parent: panda_link7, offset: [-0.005, -0.005, 0.075], radius: 0.040}
+  - {name: link7_b, parent: panda_link7, offset: [0.035, 0.035, 0.075], radius: 0.040}
+  - {name: hand_a, parent: panda_hand, offset: [0.000, 0.045, 0.030], radius: 0.050}
+  - {name: hand_b, parent: panda_hand, offset: [0.000, -0.050, 0.020], radius: 0.050}
+  - {name: leftfinger, parent: panda_leftfinger, offset: [0.000, 0.015, 0.025], radius: 0.020}
+  - {name: rightfinger, parent: panda_rightfinger, offset: [0.000, -0.015, 0.025], radius: 0.020}
