@@ -14,11 +14,17 @@ import typer
 
 from fabricctl.config.errors import ConfigError
 
-app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_enable=False,
-                  help="Design reactive motion with geometric fabrics: compile YAML behaviours, run scenes in MuJoCo.")
+app = typer.Typer(
+    add_completion=False,
+    no_args_is_help=True,
+    pretty_exceptions_enable=False,
+    help="Design reactive motion with geometric fabrics: compile YAML behaviours, run scenes in MuJoCo.",
+)
 
 SceneArg = Annotated[Path, typer.Argument(help="scene file (YAML)")]
-BehaviorOpt = Annotated[Path | None, typer.Option("--behavior", "-b", help="behaviour file; the scene's default if omitted")]
+BehaviorOpt = Annotated[
+    Path | None, typer.Option("--behavior", "-b", help="behaviour file; the scene's default if omitted")
+]
 OutOpt = Annotated[Path | None, typer.Option("--out", help="directory for results.json, trajectories and figures")]
 JsonOpt = Annotated[bool, typer.Option("--json", help="print exactly one JSON document on stdout")]
 SetOpt = Annotated[list[str] | None, typer.Option("--set", help="override a behaviour parameter: key.path=value")]
@@ -57,22 +63,37 @@ def _runtime(scene: Path, sets: list[str] | None = None):
 
 @app.command()
 @user_errors
-def run(scene: SceneArg, behavior: BehaviorOpt = None, out: OutOpt = None, json_out: JsonOpt = False,
-        set_: SetOpt = None, problem: ProblemOpt = None) -> None:
+def run(
+    scene: SceneArg,
+    behavior: BehaviorOpt = None,
+    out: OutOpt = None,
+    json_out: JsonOpt = False,
+    set_: SetOpt = None,
+    problem: ProblemOpt = None,
+    from_: Annotated[str | None, typer.Option("--from", help="start cubby (cubby scenes)")] = None,
+    to: Annotated[str | None, typer.Option("--to", help="goal cubby, or a sequence A,B,C")] = None,
+    layers: Annotated[str | None, typer.Option("--layers", help="behaviour layers to keep, e.g. 1,2")] = None,
+) -> None:
     """Run a scene's problems with a behaviour in MuJoCo and report success, time, error and path length."""
     from fabricctl.config.load import load_behavior
-    from fabricctl.experiments.runs import default_behavior_path, run_problems
+    from fabricctl.experiments.runs import default_behavior_path, run_goal_sequence, run_problems
     from fabricctl.report.results import run_document, write_run
     from fabricctl.report.tables import console, results_table
 
     cfg, runtime = _runtime(scene)
     bpath = behavior or default_behavior_path(cfg, scene)
-    b = load_behavior(bpath, set_ or [])
-    results = run_problems(runtime, b, problem, lambda r: _log(f"  {r.id}: {'ok' if r.success else r.reason}"))
+    keep = [int(k) for k in layers.split(",")] if layers else None
+    b = load_behavior(bpath, set_ or [], layers=keep)
+    log = lambda r: _log(f"  {r.id}: {'ok' if r.success else r.reason}")  # noqa: E731
+    if from_ or to:
+        if not (from_ and to):
+            raise ValueError("--from and --to go together (cubby names)")
+        results = run_goal_sequence(runtime, b, from_, to.split(","), log)
+    else:
+        results = run_problems(runtime, b, problem, log)
     doc = run_document(str(scene), str(bpath), results)
     if out:
-        write_run(out, doc, results, {"behavior": b.config.model_dump(), "scene": cfg.model_dump(),
-                                      "set": set_ or []})
+        write_run(out, doc, results, {"behavior": b.config.model_dump(), "scene": cfg.model_dump(), "set": set_ or []})
         _run_figures(out, runtime, results, b.config.name or bpath.stem)
     if json_out:
         print(json.dumps(doc))
@@ -85,18 +106,27 @@ def _run_figures(out: Path, runtime, results, title: str) -> None:
     from fabricctl.experiments.runs import speed_profile
     from fabricctl.report.figures import Panel, paths_figure, speed_figure
 
-    panel = Panel(title, {"paths": [r.trajectory["point"] for r in results]}, runtime.circles,
-                  [np.array(p.target) for p in runtime.config.problems])
+    panel = Panel(
+        title,
+        {"paths": [r.trajectory["point"] for r in results]},
+        runtime.circles,
+        [np.array(p.target) for p in runtime.config.problems],
+    )
     paths_figure([panel], out / "paths.png")
     speed_figure([(title, [speed_profile(r) for r in results])], out / "speed.png")
 
 
 @app.command()
 @user_errors
-def compare(scene: SceneArg,
-            behavior: Annotated[list[Path], typer.Option("--behavior", "-b", help="behaviours to compare")],
-            speeds: Annotated[str | None, typer.Option(help="desired speeds v_d, e.g. 2,4")] = None,
-            out: OutOpt = None, json_out: JsonOpt = False, set_: SetOpt = None, problem: ProblemOpt = None) -> None:
+def compare(
+    scene: SceneArg,
+    behavior: Annotated[list[Path], typer.Option("--behavior", "-b", help="behaviours to compare")],
+    speeds: Annotated[str | None, typer.Option(help="desired speeds v_d, e.g. 2,4")] = None,
+    out: OutOpt = None,
+    json_out: JsonOpt = False,
+    set_: SetOpt = None,
+    problem: ProblemOpt = None,
+) -> None:
     """Run several behaviours (each at several speeds) side by side: success, path consistency across the
     speeds (arc-length integral in configuration space), speed statistics, and figures (Fig. 7 / Fig. 8)."""
     from fabricctl.experiments.runs import consistency, run_speeds, speed_profile
@@ -111,24 +141,38 @@ def compare(scene: SceneArg,
         entry = {"behavior": str(bpath), "name": name, "runs": []}
         for sr in runs:
             profiles = [speed_profile(r) for r in sr.results]
-            entry["runs"].append({
-                "v_d": sr.speed,
-                "success_rate": sum(r.success for r in sr.results) / len(sr.results),
-                "n": len(sr.results),
-                "failures": {r.id: r.reason for r in sr.results if not r.success},
-                "speed": _speed_stats(profiles, sr.speed, runtime.settings.tolerance, sr.results),
-            })
+            entry["runs"].append(
+                {
+                    "v_d": sr.speed,
+                    "success_rate": sum(r.success for r in sr.results) / len(sr.results),
+                    "n": len(sr.results),
+                    "failures": {r.id: r.reason for r in sr.results if not r.success},
+                    "speed": _speed_stats(profiles, sr.speed, runtime.settings.tolerance, sr.results),
+                }
+            )
         if len(runs) > 1:
             table, _ = consistency(runs)
-            entry["consistency"] = {"speeds": [sr.speed for sr in runs], "table": table.tolist(),
-                                    "mean_offdiagonal": float(table[~np.eye(len(runs), dtype=bool)].mean())}
+            entry["consistency"] = {
+                "speeds": [sr.speed for sr in runs],
+                "table": table.tolist(),
+                "mean_offdiagonal": float(table[~np.eye(len(runs), dtype=bool)].mean()),
+            }
         doc["behaviors"].append(entry)
-        panels.append(Panel(name, {f"v_d={sr.speed:g}": [r.trajectory["point"] for r in sr.results] for sr in runs},
-                            runtime.circles, [np.array(p.target) for p in runtime.config.problems]))
+        panels.append(
+            Panel(
+                name,
+                {f"v_d={sr.speed:g}": [r.trajectory["point"] for r in sr.results] for sr in runs},
+                runtime.circles,
+                [np.array(p.target) for p in runtime.config.problems],
+            )
+        )
         speed_panels.append((name, [speed_profile(r) for r in runs[0].results]))
         desired.append(runs[0].speed if np.isfinite(runs[0].speed) else None)
-        _log(f"{name}: " + ", ".join(f"v_d={r['v_d']:g} {100 * r['success_rate']:.0f}%" for r in entry["runs"])
-             + (f", consistency {entry['consistency']['mean_offdiagonal']:.4f}" if "consistency" in entry else ""))
+        _log(
+            f"{name}: "
+            + ", ".join(f"v_d={r['v_d']:g} {100 * r['success_rate']:.0f}%" for r in entry["runs"])
+            + (f", consistency {entry['consistency']['mean_offdiagonal']:.4f}" if "consistency" in entry else "")
+        )
     if out:
         out.mkdir(parents=True, exist_ok=True)
         (out / "compare.json").write_text(json.dumps(doc, indent=2))
@@ -153,8 +197,10 @@ def _speed_stats(profiles, v_d, tol, results) -> dict:
         if np.isfinite(v_d):
             hit = np.flatnonzero(v >= 0.9 * v_d)
             rise.append(float(t[hit[0]]) if hit.size else float("nan"))
-    out = {"cruise_mean": float(np.mean(means)) if means else None,
-           "cruise_std": float(np.mean(stds)) if stds else None}
+    out = {
+        "cruise_mean": float(np.mean(means)) if means else None,
+        "cruise_std": float(np.mean(stds)) if stds else None,
+    }
     if rise:
         out["rise_time_90"] = float(np.nanmean(rise))
         if means:
@@ -173,10 +219,14 @@ def _print_compare(doc: dict) -> None:
     for e in doc["behaviors"]:
         for k, r in enumerate(e["runs"]):
             s = r["speed"]
-            t.add_row(e["name"] if k == 0 else "", f"{r['v_d']:g}", f"{100 * r['success_rate']:.1f} %",
-                      "-" if s["cruise_mean"] is None else f"{s['cruise_mean']:.3f}",
-                      "-" if s["cruise_std"] is None else f"{s['cruise_std']:.3f}",
-                      f"{e['consistency']['mean_offdiagonal']:.4f}" if "consistency" in e and k == 0 else "")
+            t.add_row(
+                e["name"] if k == 0 else "",
+                f"{r['v_d']:g}",
+                f"{100 * r['success_rate']:.1f} %",
+                "-" if s["cruise_mean"] is None else f"{s['cruise_mean']:.3f}",
+                "-" if s["cruise_std"] is None else f"{s['cruise_std']:.3f}",
+                f"{e['consistency']['mean_offdiagonal']:.4f}" if "consistency" in e and k == 0 else "",
+            )
     console.print(t)
 
 

@@ -71,6 +71,9 @@ class CompileContext:
     target: np.ndarray
     obstacles: list[tuple[np.ndarray, float]] = field(default_factory=list)
     limits: tuple[np.ndarray, np.ndarray] | None = None
+    walls: list[Any] = field(default_factory=list)
+    shelves: list[Any] = field(default_factory=list)
+    target_cubby: Any = None
 
     @property
     def nq(self) -> int:
@@ -95,6 +98,25 @@ class CompileContext:
 
     def joint_limits(self) -> tuple[np.ndarray, np.ndarray]:
         return self.limits if self.limits is not None else self.system.joint_limits()
+
+    def boxes(self) -> list[Any]:
+        return self.walls
+
+    def cubbies(self) -> list[Any]:
+        return self.shelves
+
+    def goal_cubby(self) -> Any:
+        if self.target_cubby is None:
+            raise ValueError("this term needs a target cubby: the scene has no cubbies or the goal is not one")
+        return self.target_cubby
+
+    def collision_spheres(self) -> list[Any]:
+        if not isinstance(self.system, RobotSystem):
+            raise ValueError("collision spheres need a robot system")
+        return self.system.robot.collision_points
+
+    def kinematics(self) -> Any:
+        return self.system.kinematics
 
 
 def place_term(ctx: CompileContext, cfg: TermConfig, layer: str, fabric_kind: str) -> list[Placement]:
@@ -121,10 +143,15 @@ def compile_fabric(
     target: np.ndarray,
     obstacles: list[tuple[np.ndarray, float]] = (),
     limits: tuple[np.ndarray, np.ndarray] | None = None,
+    boxes: list[Any] = (),
+    cubbies: list[Any] = (),
+    target_cubby: Any = None,
 ) -> Fabric:
     """Build the transform tree of ``behavior`` for one problem (layers already resolved to inline layers)."""
     tree = TransformTree(system.nq, system.prepare)
-    ctx = CompileContext(tree, system, np.asarray(target, dtype=float), list(obstacles), limits)
+    ctx = CompileContext(
+        tree, system, np.asarray(target, dtype=float), list(obstacles), limits, list(boxes), list(cubbies), target_cubby
+    )
     disabled = set(behavior.disable)
     for layer in behavior.layers:
         if not layer.enabled or layer.name in disabled:

@@ -37,8 +37,11 @@ CASES = {
 }
 
 
+ROBOT_TYPES = {"box_collision", "cubby_extraction", "cubby_attraction", "waypoint_attraction"}  # test_franka.py
+
+
 def test_every_registered_type_is_covered():
-    assert {c[0] for c in CASES.values()} == set(REGISTRY)
+    assert {c[0] for c in CASES.values()} | ROBOT_TYPES == set(REGISTRY)
 
 
 def build(case: str, form: str = "geometric", role: str | None = None) -> tuple[TransformTree, list]:

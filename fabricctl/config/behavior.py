@@ -1,15 +1,15 @@
 """Schema of behaviour files: named layers of terms, the objective, and the execution law.
 
-    fabric: geometric            # or lagrangian: the fabric kind of every term unless a term says otherwise
-    layers:
-      - layer1_navigation.yaml   # a layer file (path relative to this file), or an inline layer:
-      - name: obstacles
-        terms:
-          - {name: obstacle, type: circle_repulsion, params: {k_b: 20}}
-    objective: {name: goal, type: attraction, params: {k: 10}}
-    execution: {law: speed_control, v_d: 2.0}
-    disable: [obstacle]          # terms or layers switched off by name
-    overrides: {goal: {k: 12}}   # parameters overridden by term name
+fabric: geometric            # or lagrangian: the fabric kind of every term unless a term says otherwise
+layers:
+  - layer1_navigation.yaml   # a layer file (path relative to this file), or an inline layer:
+  - name: obstacles
+    terms:
+      - {name: obstacle, type: circle_repulsion, params: {k_b: 20}}
+objective: {name: goal, type: attraction, params: {k: 10}}
+execution: {law: speed_control, v_d: 2.0}
+disable: [obstacle]          # terms or layers switched off by name
+overrides: {goal: {k: 12}}   # parameters overridden by term name
 """
 
 from __future__ import annotations

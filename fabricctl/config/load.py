@@ -46,8 +46,9 @@ class MergedSource(Source):
 
     def with_overrides(self, overrides, *, origin="--set"):
         s = super().with_overrides(overrides, origin=origin)
-        return MergedSource(s.path, s.data, s.text, s.key_positions, s.value_positions, s.collection_paths,
-                            s.overridden, self.owners)
+        return MergedSource(
+            s.path, s.data, s.text, s.key_positions, s.value_positions, s.collection_paths, s.overridden, self.owners
+        )
 
 
 def _kind(d: dict) -> Any:
@@ -88,8 +89,16 @@ def load_behavior_source(path: Path, _chain: tuple[Path, ...] = ()) -> MergedSou
         owners = dict(base.owners)
         child = {k: v for k, v in data.items() if k != "extends"}
         data = _overlay(base.data, child, (), owners, src)
-    return MergedSource(src.path, data, src.text, src.key_positions, src.value_positions, src.collection_paths,
-                        dict(src.overridden), owners)
+    return MergedSource(
+        src.path,
+        data,
+        src.text,
+        src.key_positions,
+        src.value_positions,
+        src.collection_paths,
+        dict(src.overridden),
+        owners,
+    )
 
 
 @dataclass(frozen=True)
@@ -115,8 +124,12 @@ def load_behavior(path: str | Path, sets: Sequence[str] = (), layers: Iterable[i
             lpath = Path(owner.path).resolve().parent / entry
             with issues.catch():
                 if not lpath.exists():
-                    raise ConfigError.at(src, ("layers", i), f"layer file not found: {lpath}",
-                                         "layer paths are relative to the file that lists them")
+                    raise ConfigError.at(
+                        src,
+                        ("layers", i),
+                        f"layer file not found: {lpath}",
+                        "layer paths are relative to the file that lists them",
+                    )
                 lsrc = load_source(lpath)
                 lf = validate(lsrc, LayerFile)
                 resolved.append((LayerConfig(name=lf.name, description=lf.description, terms=lf.terms), lsrc, ()))
@@ -127,9 +140,11 @@ def load_behavior(path: str | Path, sets: Sequence[str] = (), layers: Iterable[i
     if keep is not None:
         bad = sorted(k for k in keep if not 1 <= k <= len(resolved))
         if bad:
-            raise ConfigError.simple(str(path), f"--layers {bad} out of range",
-                                     f"this behaviour has layers 1..{len(resolved)}: "
-                                     + ", ".join(layer.name for layer, _, _ in resolved))
+            raise ConfigError.simple(
+                str(path),
+                f"--layers {bad} out of range",
+                f"this behaviour has layers 1..{len(resolved)}: " + ", ".join(layer.name for layer, _, _ in resolved),
+            )
     names: dict[str, tuple[Source, KeyPath]] = {}
     layer_names = [layer.name for layer, _, _ in resolved]
     for layer, lsrc, lkp in resolved:
@@ -142,20 +157,29 @@ def load_behavior(path: str | Path, sets: Sequence[str] = (), layers: Iterable[i
         names.setdefault(cfg.objective.name, (src, ("objective",)))
     for k, name in enumerate(cfg.disable):
         if name not in names and name not in layer_names:
-            issues.at(src, ("disable", k), f"no term or layer named {name!r}",
-                      unknown_name_hint(name, [*names, *layer_names], what="terms and layers"))
+            issues.at(
+                src,
+                ("disable", k),
+                f"no term or layer named {name!r}",
+                unknown_name_hint(name, [*names, *layer_names], what="terms and layers"),
+            )
     for name in cfg.overrides:
         if name not in names:
-            issues.at(src, ("overrides", name), f"no term named {name!r}",
-                      unknown_name_hint(name, list(names), what="terms"))
+            issues.at(
+                src, ("overrides", name), f"no term named {name!r}", unknown_name_hint(name, list(names), what="terms")
+            )
     issues.raise_if_any()
 
     disabled = set(cfg.disable)
 
     def term(t: TermConfig, tsrc: Source, tkp: KeyPath) -> TermConfig:
         if t.type not in REGISTRY:
-            issues.at(tsrc, (*tkp, "type"), f"unknown term type {t.type!r}",
-                      unknown_name_hint(t.type, sorted(REGISTRY), what="term types"))
+            issues.at(
+                tsrc,
+                (*tkp, "type"),
+                f"unknown term type {t.type!r}",
+                unknown_name_hint(t.type, sorted(REGISTRY), what="term types"),
+            )
             return t
         over = cfg.overrides.get(t.name, {})
         params = {**t.params, **over}
@@ -168,8 +192,9 @@ def load_behavior(path: str | Path, sets: Sequence[str] = (), layers: Iterable[i
     for idx, (layer, lsrc, lkp) in enumerate(resolved, start=1):
         if (keep is not None and idx not in keep) or not layer.enabled or layer.name in disabled:
             continue
-        terms = [term(t, lsrc, (*lkp, "terms", j)) for j, t in enumerate(layer.terms)
-                 if t.enabled and t.name not in disabled]
+        terms = [
+            term(t, lsrc, (*lkp, "terms", j)) for j, t in enumerate(layer.terms) if t.enabled and t.name not in disabled
+        ]
         if terms:
             layers_out.append(layer.model_copy(update={"terms": terms}))
     objective = cfg.objective

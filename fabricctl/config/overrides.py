@@ -233,16 +233,13 @@ def _set_one(root: dict[str, Any], keypath: KeyPath, value: Any, origin: str) ->
             if hint and here:
                 hint = f"at {_where(here[:-1])}: {hint}"
             raise fail(
-                f"cannot set {format_keypath((*here, part))}: {_where(here)} is {_kind(cur)}, "
-                "not a mapping or a list",
+                f"cannot set {format_keypath((*here, part))}: {_where(here)} is {_kind(cur)}, not a mapping or a list",
                 hint,
             )
     return tuple(norm)
 
 
-def _apply_overrides(
-    data: Any, overrides: Iterable[Any], *, origin: str = "--set"
-) -> tuple[Any, list[KeyPath]]:
+def _apply_overrides(data: Any, overrides: Iterable[Any], *, origin: str = "--set") -> tuple[Any, list[KeyPath]]:
     if not isinstance(data, dict):
         raise ConfigError(Issue(origin, 1, 1, "", "overrides need a mapping at the top level", None))
     new = _plain_copy(data)

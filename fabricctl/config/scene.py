@@ -59,6 +59,26 @@ class ProblemConfig(StrictModel):
     target: Vec = Field(description="target position of the point / tool frame")
     joint_limits: JointLimitsConfig | None = Field(None, description="limits of this problem (the system's if omitted)")
     obstacles: list[int] | None = Field(None, description="indices of the scene obstacles present (all if omitted)")
+    goal_cubby: str | None = Field(None, description="the cubby the target lies in (cubby scenes)")
+
+
+class CubbySetConfig(StrictModel):
+    """A shelf of ``rows × cols`` cubbies whose opening is centred at ``opening`` and faces ``yaw``."""
+
+    name: str = Field(min_length=1)
+    rows: int = Field(ge=1, le=3)
+    cols: int = Field(ge=1, le=3)
+    opening: Vec = Field(min_length=3, max_length=3, description="centre of the shelf's opening (m)")
+    yaw: FiniteFloat = Field(description="direction of the opening's outward normal (rad)")
+    row_names: list[str] = Field(description="one name per row, top first")
+
+
+class CubbiesConfig(StrictModel):
+    size: FiniteFloat = Field(0.3, gt=0, description="inner size of every cubby (m)")
+    wall: FiniteFloat = Field(0.02, gt=0, description="wall thickness (m)")
+    sets: list[CubbySetConfig] = Field(min_length=1)
+    default: list[tuple[str, str]] = Field(min_length=1, description="problems run by default: [from, to] pairs")
+    start_frame_axis: bool = Field(True, description="start poses point the tool into their cubby")
 
 
 class IntegratorConfig(StrictModel):
@@ -86,7 +106,8 @@ class SceneConfig(StrictModel):
     description: str | None = None
     system: System
     obstacles: list[Obstacle] = Field(default_factory=list)
-    problems: list[ProblemConfig] = Field(min_length=1)
+    problems: list[ProblemConfig] = Field(default_factory=list)
+    cubbies: CubbiesConfig | None = None
     duration: FiniteFloat = Field(gt=0, description="time limit of a problem (s)")
     integrator: IntegratorConfig = Field(default_factory=IntegratorConfig)
     tracking: TrackingConfig = Field(default_factory=TrackingConfig)

@@ -292,9 +292,7 @@ class Source:
                 best = (len(prefix), origin)
         return best[1] if best else None
 
-    def locate(
-        self, keypath: KeyPath | Sequence[KeyPart] | str, *, where: Where = "auto"
-    ) -> tuple[str, int, int]:
+    def locate(self, keypath: KeyPath | Sequence[KeyPart] | str, *, where: Where = "auto") -> tuple[str, int, int]:
         """(file-or-origin, line, col) for messages.  ``where``: ``"key"``, ``"value"`` or ``"auto"``
         (value position for scalars, key position for mappings / lists / missing keys)."""
         kp = as_keypath(keypath)
@@ -701,16 +699,12 @@ def _convert_error(
     elif etype in ("too_short", "too_long") and "actual_length" in ctx:
         bound = ctx.get("min_length") if etype == "too_short" else ctx.get("max_length")
         word = "at least" if etype == "too_short" else "at most"
-        kind = (
-            "items" if str(ctx.get("field_type", "")).lower() in ("list", "tuple", "set", "") else "entries"
-        )
+        kind = "items" if str(ctx.get("field_type", "")).lower() in ("list", "tuple", "set", "") else "entries"
         message = f"expected {word} {bound} {kind}, found {ctx['actual_length']}"
     elif etype in ("string_too_short", "string_too_long"):
         bound = ctx.get("min_length") if etype == "string_too_short" else ctx.get("max_length")
         word = "at least" if etype == "string_too_short" else "at most"
-        message = (
-            f"expected a string of {word} {bound} character{'' if bound == 1 else 's'}, found {_short(inp)}"
-        )
+        message = f"expected a string of {word} {bound} character{'' if bound == 1 else 's'}, found {_short(inp)}"
     elif etype == "string_pattern_mismatch":
         message = f"{_short(inp)} does not match the required pattern {ctx.get('pattern')}"
     elif etype in ("value_error", "assertion_error"):
@@ -834,11 +828,7 @@ def _union_members(tp: Any) -> list[Any] | None:
 
 def _model_field(model: type[BaseModel], key: Any) -> FieldInfo | None:
     for name, f in model.model_fields.items():
-        if (
-            key == name
-            or key == f.alias
-            or (isinstance(f.validation_alias, str) and key == f.validation_alias)
-        ):
+        if key == name or key == f.alias or (isinstance(f.validation_alias, str) and key == f.validation_alias):
             return f
     return None
 

@@ -27,13 +27,44 @@ def run_problems(
     problem_ids: Sequence[str] | None = None,
     progress: Callable[[RunResult], None] | None = None,
 ) -> list[RunResult]:
-    problems = runtime.config.problems if not problem_ids else [runtime.problem(p) for p in problem_ids]
+    problems = runtime.problems() if not problem_ids else [runtime.problem(p) for p in problem_ids]
     results = []
     for p in problems:
         r = runtime.run_problem(behavior.config, p)
         results.append(r)
         if progress:
             progress(r)
+    return results
+
+
+def run_goal_sequence(
+    runtime: SceneRuntime,
+    behavior: LoadedBehavior,
+    start: str,
+    goals: Sequence[str],
+    progress: Callable[[RunResult], None] | None = None,
+) -> list[RunResult]:
+    """Cubby ``start`` → ``goals[0]`` → ``goals[1]`` …: the goal changes when each is reached (at rest);
+    each leg starts from the MuJoCo state the previous one ended in. Stops at the first failed leg."""
+    results = []
+    problem = runtime.cubby_problem(start, goals[0])
+    for k, goal in enumerate(goals):
+        if k > 0:
+            q = results[-1].trajectory["q"][-1]
+            problem = problem.model_copy(
+                update={
+                    "id": f"{goals[k - 1]}->{goal}",
+                    "start": list(q),
+                    "target": list(runtime.cubbies[goal].center),
+                    "goal_cubby": goal,
+                }
+            )
+        r = runtime.run_problem(behavior.config, problem)
+        results.append(r)
+        if progress:
+            progress(r)
+        if not r.success:
+            break
     return results
 
 

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -10,8 +10,11 @@ import numpy as np
 from fabricctl.compile import PointSystem, RobotSystem, compile_fabric
 from fabricctl.config.behavior import BehaviorConfig
 from fabricctl.config.scene import CircleConfig, PointSystemConfig, ProblemConfig, SceneConfig
+from fabricctl.geometry import Box, Circle
+from fabricctl.maps.cubbies import Cubby, CubbySet
+from fabricctl.robots.ik import solve_ik
 from fabricctl.sim.runner import RunResult, RunSettings, Simulation, run
-from fabricctl.sim.scene_model import Box, Circle, add_obstacles, add_point, new_spec
+from fabricctl.sim.scene_model import add_obstacles, add_point, new_spec
 
 
 @dataclass
@@ -23,6 +26,9 @@ class SceneRuntime:
     settings: RunSettings
     circles: list[tuple[np.ndarray, float]]
     obstacle_names: list[str]
+    boxes: list[Box] = field(default_factory=list)
+    cubbies: dict[str, Cubby] = field(default_factory=dict)
+    _starts: dict[str, np.ndarray] = field(default_factory=dict)
 
     @staticmethod
     def build(config: SceneConfig, base_dir: Path) -> SceneRuntime:
@@ -47,6 +53,15 @@ class SceneRuntime:
             system = RobotSystem(robot)
             add_robot(spec, robot)
             lower, upper = robot.lower, robot.upper
+        cubbies: dict[str, Cubby] = {}
+        if config.cubbies is not None:
+            cc = config.cubbies
+            for sc in cc.sets:
+                cs = CubbySet(
+                    sc.name, sc.rows, sc.cols, np.array(sc.opening), sc.yaw, tuple(sc.row_names), cc.size, cc.wall
+                )
+                obstacles.extend(cs.walls())
+                cubbies.update({c.name: c for c in cs.cubbies()})
         names = add_obstacles(spec, obstacles)
         sim = Simulation(spec.compile(), names, sysc.dim if isinstance(sysc, PointSystemConfig) else 3)
         s = config.success
@@ -64,13 +79,57 @@ class SceneRuntime:
             upper=upper,
         )
         circles = [(np.array(o.center, dtype=float), o.radius) for o in obstacles if isinstance(o, Circle)]
-        return SceneRuntime(config, base_dir, system, sim, settings, circles, names)
+        boxes = [o for o in obstacles if isinstance(o, Box)]
+        return SceneRuntime(config, base_dir, system, sim, settings, circles, names, boxes, cubbies)
 
-    def problem(self, problem_id: str) -> ProblemConfig:
-        for p in self.config.problems:
-            if p.id == problem_id:
-                return p
-        raise KeyError(problem_id)
+    def problems(self) -> list[ProblemConfig]:
+        """The scene's problems: listed ones, or its default cubby pairs."""
+        if self.config.problems or self.config.cubbies is None:
+            return list(self.config.problems)
+        return [self.cubby_problem(a, b) for a, b in self.config.cubbies.default]
+
+    def cubby_problem(self, start: str, goal: str) -> ProblemConfig:
+        """Start at rest inside cubby ``start`` (IK, collision-free), target the centre of cubby ``goal``."""
+        for name in (start, goal):
+            if name not in self.cubbies:
+                from fabricctl.config.errors import unknown_name_hint
+
+                raise ValueError(
+                    f"unknown cubby {name!r}; " + unknown_name_hint(name, list(self.cubbies), what="cubbies")
+                )
+        return ProblemConfig(
+            id=f"{start}->{goal}",
+            start=list(self.start_configuration(start)),
+            target=list(self.cubbies[goal].center),
+            goal_cubby=goal,
+        )
+
+    def start_configuration(self, cubby: str) -> np.ndarray:
+        """A collision-free configuration with the tool at the cubby's centre, pointing into it."""
+        if cubby not in self._starts:
+            self._starts[cubby] = self._reach(self.cubbies[cubby])
+        return self._starts[cubby]
+
+    def _reach(self, c: Cubby) -> np.ndarray:
+        """IK from seeds facing the cubby, the tool along ``−n`` or tilted down by 20° / 35°."""
+        robot = self.system.robot
+        x, y, yaw = robot.base_pose
+        base_yaw = float(np.arctan2(c.center[1] - y, c.center[0] - x) - yaw)
+        best = (np.inf, None)
+        for tilt in (0.0, 0.35, 0.6):
+            approach = -c.normal * np.cos(tilt) - np.array([0.0, 0.0, np.sin(tilt)])
+            for lift in (0.3, 0.0, 0.6):
+                seed = np.array([base_yaw, lift, 0.0, -2.0, 0.0, 2.3, 0.78])
+                q, err = solve_ik(robot, "tcp", c.center, approach, seed)
+                self.sim.reset(q)
+                hit = self.sim.contact_now()
+                if err < 1e-3 and hit is None:
+                    return q
+                best = min(best, (err, hit), key=lambda b: b[0])
+        raise ValueError(
+            f"cubby {c.name!r}: no collision-free configuration reaches its centre {c.center.round(3).tolist()} "
+            f"(best IK error {best[0]:.3f} m, contact {best[1]}); move the shelf or the base pose"
+        )
 
     def run_problem(self, behavior: BehaviorConfig, problem: ProblemConfig) -> RunResult:
         target = np.array(problem.target, dtype=float)
@@ -80,7 +139,16 @@ class SceneRuntime:
         if problem.joint_limits is not None:
             limits = (np.array(problem.joint_limits.lower), np.array(problem.joint_limits.upper))
             settings = replace(settings, lower=limits[0], upper=limits[1])
-        fabric = compile_fabric(behavior, self.system, target, circles, limits)
+        fabric = compile_fabric(
+            behavior,
+            self.system,
+            target,
+            circles,
+            limits,
+            self.boxes,
+            list(self.cubbies.values()),
+            self.cubbies.get(problem.goal_cubby) if problem.goal_cubby else None,
+        )
         self.sim.enable_obstacles(
             None if problem.obstacles is None else [self.obstacle_names[i] for i in problem.obstacles]
         )

@@ -15,10 +15,13 @@ import numpy as np
 
 @dataclass(frozen=True)
 class Spec:
-    """Natural-form spec ``M ẍ + f = 0``."""
+    """Natural-form spec ``M ẍ + f = 0``; a 1-D ``M`` stands for the diagonal matrix ``diag(M)``."""
 
     M: np.ndarray
     f: np.ndarray
+
+    def dense(self) -> np.ndarray:
+        return np.diag(self.M) if self.M.ndim == 1 else self.M
 
     @staticmethod
     def zero(n: int) -> Spec:
@@ -27,19 +30,24 @@ class Spec:
     @staticmethod
     def policy(M: np.ndarray, pi: np.ndarray) -> Spec:
         """Policy form ``[M, π]`` as the natural spec ``(M, −M π)``."""
-        return Spec(M, -M @ pi)
+        return Spec(M, -(M * pi if M.ndim == 1 else M @ pi))
 
     def __add__(self, other: Spec) -> Spec:
-        return Spec(self.M + other.M, self.f + other.f)
+        if self.M.ndim == other.M.ndim:
+            return Spec(self.M + other.M, self.f + other.f)
+        return Spec(self.dense() + other.dense(), self.f + other.f)
 
     def pull(self, J: np.ndarray, Jdqd: np.ndarray) -> Spec:
         """Pullback through a map with Jacobian ``J`` and curvature term ``J̇q̇``."""
+        if self.M.ndim == 1:
+            MJ = self.M[:, None] * J
+            return Spec(J.T @ MJ, J.T @ (self.f + self.M * Jdqd))
         MJ = self.M @ J
         return Spec(J.T @ MJ, J.T @ (self.f + self.M @ Jdqd))
 
     def accel(self) -> np.ndarray:
         """Resolved acceleration ``ẍ = −M⁺ f`` (pseudo-inverse where ``M`` is singular)."""
-        return -solve(self.M, self.f)
+        return -solve(self.dense(), self.f)
 
 
 def solve(M: np.ndarray, b: np.ndarray) -> np.ndarray:

@@ -35,8 +35,14 @@ def paths_figure(panels: Sequence[Panel], out: Path, *, xlabel: str = "x", ylabe
     for ax, panel in zip(axes.flat, panels, strict=False):
         for k, (label, paths) in enumerate(panel.groups.items()):
             for i, p in enumerate(paths):
-                ax.plot(p[:, 0], p[:, 1], styles[k % 4], color=COLORS[k % len(COLORS)], lw=1.0,
-                        label=label if i == 0 else None)
+                ax.plot(
+                    p[:, 0],
+                    p[:, 1],
+                    styles[k % 4],
+                    color=COLORS[k % len(COLORS)],
+                    lw=1.0,
+                    label=label if i == 0 else None,
+                )
         for c, r in panel.circles:
             ax.add_patch(plt.Circle(c[:2], r, color="0.6", alpha=0.6))
         for lo, size in panel.rectangles:
@@ -58,8 +64,13 @@ def paths_figure(panels: Sequence[Panel], out: Path, *, xlabel: str = "x", ylabe
     return out
 
 
-def speed_figure(panels: Sequence[tuple[str, list[tuple[np.ndarray, np.ndarray]]]], out: Path,
-                 *, desired: Sequence[float | None] = (), ylabel: str = "speed") -> Path:
+def speed_figure(
+    panels: Sequence[tuple[str, list[tuple[np.ndarray, np.ndarray]]]],
+    out: Path,
+    *,
+    desired: Sequence[float | None] = (),
+    ylabel: str = "speed",
+) -> Path:
     """One axes per (title, [(t, speed), ...]); a dashed line at each panel's desired speed."""
     fig, axes = plt.subplots(1, len(panels), figsize=(5.0 * len(panels), 3.4), squeeze=False)
     for k, (ax, (title, series)) in enumerate(zip(axes.flat, panels, strict=True)):

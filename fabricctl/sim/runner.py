@@ -96,6 +96,11 @@ class Simulation:
     def point(self) -> np.ndarray:
         return self.data.site_xpos[self.site, : self.point_dim].copy()
 
+    def contact_now(self) -> str | None:
+        """Contact at the current configuration (runs collision detection)."""
+        mujoco.mj_forward(self.model, self.data)
+        return self.contact()
+
     def contact(self) -> str | None:
         """Name of a scene geom in contact with the system, if any (contacts of the last step)."""
         d = self.data

@@ -4,27 +4,13 @@ geoms ``contype=0, conaffinity=2``: every contact MuJoCo reports is a system–s
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import mujoco
 import numpy as np
 
+from fabricctl.geometry import Box, Circle
+
 SYSTEM_CONTYPE, SCENE_CONAFFINITY = 2, 2
 _AXES = "xyz"
-
-
-@dataclass(frozen=True)
-class Circle:
-    center: np.ndarray
-    radius: float
-
-
-@dataclass(frozen=True)
-class Box:
-    center: np.ndarray
-    size: np.ndarray  # full extents
-    yaw: float = 0.0
-    name: str = ""
 
 
 Obstacle = Circle | Box
@@ -58,8 +44,12 @@ def add_point(spec: mujoco.MjSpec, dim: int, radius: float, mass: float) -> None
         body.add_joint(name=_AXES[i], type=mujoco.mjtJoint.mjJNT_SLIDE, axis=axis)
         spec.add_actuator(name=_AXES[i], target=_AXES[i], trntype=mujoco.mjtTrn.mjTRN_JOINT)
     body.add_geom(
-        name="point", type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[radius, 0, 0], mass=mass,
-        contype=SYSTEM_CONTYPE, conaffinity=0,
+        name="point",
+        type=mujoco.mjtGeom.mjGEOM_SPHERE,
+        size=[radius, 0, 0],
+        mass=mass,
+        contype=SYSTEM_CONTYPE,
+        conaffinity=0,
     )
     body.add_site(name="tcp")
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import numpy as np
 from pydantic import Field
 
 from fabricctl.maps.basic import Offset
@@ -15,6 +16,8 @@ class DefaultConfigurationParams(Params):
     lambda_dc: float = Field(0.1, gt=0, description="metric gain λ_dc")
     k: float = Field(1.0, gt=0, description="gradient strength of ψ₁ (Eq. 15)")
     alpha_psi: float = Field(1.0, gt=0, description="transition rate of ∇ψ₁ (Eq. 15)")
+    region_center: list[float] | None = Field(None, description="goal region this posture serves (m)")
+    region_radius: float = Field(0.3, gt=0, description="λ_dc is scaled by exp(−(‖goal − centre‖/radius)²)")
 
 
 @register
@@ -25,5 +28,10 @@ class DefaultConfiguration(TermType):
     def place(self, p, ctx, term, layer, role, form):
         if len(p.configuration) != ctx.nq:
             raise ValueError(f"configuration has {len(p.configuration)} values, the system has {ctx.nq} joints")
+        weight = 1.0
+        if p.region_center is not None:
+            d = np.linalg.norm(ctx.goal() - np.asarray(p.region_center))
+            weight = float(np.exp(-((d / p.region_radius) ** 2)))
         space = ctx.add_space(f"default/{term}", "root", Offset(p.configuration))
-        return [Placement(space, FabricTerm(term, layer, Constant(p.lambda_dc), SmoothNorm(p.k, p.alpha_psi), role, form))]
+        metric = Constant(p.lambda_dc * weight)
+        return [Placement(space, FabricTerm(term, layer, metric, SmoothNorm(p.k, p.alpha_psi), role, form))]

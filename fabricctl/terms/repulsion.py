@@ -47,4 +47,3 @@ class CircleRepulsion(TermType):
                 )
                 out.append(Placement(space, t))
         return out
-

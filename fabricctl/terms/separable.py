@@ -39,7 +39,7 @@ class SeparableTerm(Term):
     def evaluate(self, x: np.ndarray, xd: np.ndarray) -> Channels:
         g, dg = self.metric.elementwise(x)
         s = self._gate(xd, self.metric_gate)
-        energy = Spec(np.diag(2.0 * s * g), s * xd * xd * dg)
+        energy = Spec(2.0 * s * g, s * xd * xd * dg)  # diagonal metric
         _, dpsi = self.potential.elementwise(x)
         if self.form == "lagrangian":
             return Channels(geometry=energy, energy=energy, forcing=Spec(np.zeros_like(energy.M), 2.0 * g * dpsi))

@@ -1,0 +1,20 @@
+# yaml-language-server: $schema=../schemas/behavior.schema.json
+# The cubby fabric of Sec. IX: three layers, the objective and damping of Sec. IX-B, speed control on the tool.
+name: franka_cubbies
+fabric: geometric
+layers: [layer1_navigation.yaml, layer2_cubbies.yaml, layer3_collision.yaml]
+objective:
+  name: goal
+  type: attraction
+  params: {frame: tcp, metric: tanh, m_high: 2.0, m_low: 0.2, alpha_m: 10.0, r0: 0.15, k: 5.0, alpha_psi: 10.0}
+execution:
+  law: speed_control
+  frame: tcp           # execution energy: ½‖ẋ_tcp‖²
+  v_d: 0.5
+  alpha_eta: 20.0
+  alpha_shift: 2.0
+  B: 8.0
+  B_low: 0.5
+  alpha_beta: 20.0
+  r: 0.08
+  k_boost: 1.0

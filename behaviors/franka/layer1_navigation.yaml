@@ -1,0 +1,31 @@
+# yaml-language-server: $schema=../schemas/layer.schema.json
+# Layer 1 (Sec. IX-A1): global cross-body navigation — end-effector attraction, joint-limit avoidance and
+# five default configurations (Fig. 4), each weighted by how close the goal is to the region it serves.
+name: navigation
+terms:
+  - name: ee_attraction
+    type: attraction
+    role: geometry
+    params: {frame: tcp, m_high: 1.0, m_low: 0.2, alpha_m: 2.0, k: 2.0, alpha_psi: 10.0}
+  - name: joint_limits
+    type: joint_limits
+    params: {lam: 0.1, a1: 0.01, a2: 0.5, a3: 20.0, a4: 0.1, margin: 0.02}
+  - name: posture_front_high
+    type: default_configuration
+    params: {configuration: [0.0, -0.1, 0.0, -1.8, 0.0, 3.2, 0.78], lambda_dc: 0.05, k: 1.0, alpha_psi: 2.0,
+             region_center: [0.65, 0.0, 0.77], region_radius: 0.5}
+  - name: posture_front_low
+    type: default_configuration
+    params: {configuration: [0.0, 0.0, 0.0, -2.3, 0.0, 3.5, 0.78], lambda_dc: 0.05, k: 1.0, alpha_psi: 2.0,
+             region_center: [0.65, 0.0, 0.47], region_radius: 0.5}
+  - name: posture_left
+    type: default_configuration
+    params: {configuration: [1.85, -0.3, -0.3, -2.2, 0.0, 3.3, 0.78], lambda_dc: 0.05, k: 1.0, alpha_psi: 2.0,
+             region_center: [0.05, 0.57, 0.62], region_radius: 0.5}
+  - name: posture_right
+    type: default_configuration
+    params: {configuration: [-1.85, -0.3, 0.3, -2.2, 0.0, 3.3, 0.78], lambda_dc: 0.05, k: 1.0, alpha_psi: 2.0,
+             region_center: [0.05, -0.57, 0.62], region_radius: 0.5}
+  - name: posture_ready
+    type: default_configuration
+    params: {configuration: [0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785], lambda_dc: 0.01, k: 1.0, alpha_psi: 2.0}

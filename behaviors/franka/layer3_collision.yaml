@@ -1,0 +1,7 @@
+# yaml-language-server: $schema=../schemas/layer.schema.json
+# Layer 3 (Sec. IX-A3): every collision sphere against every cubby wall, G_b = k_b/y², ψ = α_b/y⁸.
+name: collision
+terms:
+  - name: walls
+    type: box_collision
+    params: {k_b: 0.005, alpha_b: 1.0e-15, power: 8, margin: 0.015}

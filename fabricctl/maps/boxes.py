@@ -1,0 +1,57 @@
+"""Distances of many robot collision spheres to many boxes, as one map ``q → y ∈ R^{K·B}`` (Sec. IX-A3).
+
+For sphere ``k`` (centre ``p_k(q)``, radius ``r_k``) and box ``b`` (centre ``c_b``, rotation ``R_b``, half
+extents ``h_b``): ``u = R_bᵀ(p − c_b)``, the closest box point ``w = clip(u, −h, h)``,
+``y = ‖u − w‖ − r_k − margin``. With ``n = R_b (u − w)/‖u − w‖``: ``J = nᵀ J_p`` (the distance gradient of a
+convex set is exact), and ``J̇q̇ = nᵀ J̇_p q̇ + (ṗ_uᵀ (I − n nᵀ) m∘ṗ_u)/‖u − w‖`` where ``m`` marks the clamped
+coordinates (the closest point slides along the free ones). All pairs are evaluated as arrays.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from fabricctl.fabric.tree import TaskMap
+
+
+@dataclass
+class SpheresToBoxes(TaskMap):
+    kinematics: Any
+    frames: list[str]
+    radii: np.ndarray
+    centers: np.ndarray  # (B, 3)
+    rotations: np.ndarray  # (B, 3, 3)
+    half: np.ndarray  # (B, 3)
+    margin: float = 0.0
+
+    def __post_init__(self):
+        self.dim = len(self.frames) * len(self.centers)
+        self._ids = [self.kinematics.frame_id(f) for f in self.frames]
+
+    def __call__(self, q, qd):
+        pts = [self.kinematics.point(i) for i in self._ids]
+        P = np.array([p[0] for p in pts])  # (K, 3)
+        Jp = np.array([p[1] for p in pts])  # (K, 3, n)
+        Cp = np.array([p[2] for p in pts])  # (K, 3)
+        V = Jp @ qd  # (K, 3)
+        R = self.rotations
+        u = np.einsum("kbi,bij->kbj", P[:, None, :] - self.centers[None], R)  # R_bᵀ (p − c)
+        w = np.clip(u, -self.half[None], self.half[None])
+        d = u - w
+        dist = np.maximum(np.linalg.norm(d, axis=2), 1e-12)  # (K, B)
+        n_loc = d / dist[..., None]
+        n = np.einsum("bij,kbj->kbi", R, n_loc)  # world normals (K, B, 3)
+        y = (dist - self.radii[:, None] - self.margin).reshape(-1)
+        J = np.einsum("kbi,kin->kbn", n, Jp).reshape(self.dim, -1)
+        v_loc = np.einsum("kbi,bij->kbj", np.broadcast_to(V[:, None, :], u.shape), R)
+        clamped = (np.abs(u) >= self.half[None]).astype(float)
+        mv = clamped * v_loc
+        curv = (
+            np.einsum("kbi,kbi->kb", v_loc, mv)
+            - np.einsum("kbi,kbi->kb", n_loc, v_loc) * np.einsum("kbi,kbi->kb", n_loc, mv)
+        ) / dist
+        Jdqd = (np.einsum("kbi,ki->kb", n, Cp) + curv).reshape(-1)
+        return y, J, Jdqd

@@ -1,0 +1,60 @@
+"""Layer 3 collision avoidance (Sec. IX-A3): every collision sphere against every box wall,
+``G_b = k_b/y²``, ``ψ₁ = α_b/y^p`` on the surface distance ``y``, as one bank of 1-D terms."""
+
+from __future__ import annotations
+
+import numpy as np
+from pydantic import Field
+
+from fabricctl.maps.boxes import SpheresToBoxes
+from fabricctl.terms.base import Params, Placement, TermType, register
+from fabricctl.terms.separable import SeparableTerm
+from fabricctl.terms.shapes import InversePower
+
+
+class BoxCollisionParams(Params):
+    k_b: float = Field(0.05, gt=0, description="barrier gain of the metric k_b/y²")
+    alpha_b: float = Field(1e-8, gt=0, description="barrier gain of ψ₁ = α_b/y^power")
+    power: float = Field(8.0, gt=0)
+    margin: float = Field(0.02, ge=0, description="added to each sphere radius (m)")
+    metric_gate: bool = False
+    policy_gate: bool = False
+    points: list[str] | None = Field(None, description="collision points; all if omitted")
+
+
+@register
+class BoxCollision(TermType):
+    name = "box_collision"
+    Params = BoxCollisionParams
+
+    def place(self, p, ctx, term, layer, role, form):
+        points = {c.name: c.radius for c in ctx.collision_spheres()}
+        names = p.points if p.points is not None else list(points)
+        unknown = [n for n in names if n not in points]
+        if unknown:
+            raise ValueError(f"unknown collision points {unknown}; known: {', '.join(points)}")
+        boxes = ctx.boxes()
+        if not boxes:
+            return []
+        R = np.array([b.rotation() for b in boxes])
+        m = SpheresToBoxes(
+            ctx.kinematics(),
+            names,
+            np.array([points[n] for n in names]),
+            np.array([b.center for b in boxes]),
+            R,
+            np.array([0.5 * b.size for b in boxes]),
+            p.margin,
+        )
+        space = ctx.add_space(f"{term}/distances", "root", m)
+        t = SeparableTerm(
+            term,
+            layer,
+            InversePower(p.k_b, 2.0),
+            InversePower(p.alpha_b, p.power),
+            role,
+            form,
+            p.metric_gate,
+            p.policy_gate,
+        )
+        return [Placement(space, t)]

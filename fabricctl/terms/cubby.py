@@ -1,0 +1,186 @@
+"""Layer 2 cubby heuristics (Sec. IX-A2) on the end-effector position ``x ∈ R³``.
+
+Front-plane distance ``y₁`` and centre-line distance ``y₂`` of a cubby; switches ``step(y₁ < d_f)`` and
+``s(y₂) = ½(tanh(±α_m (y₂ − r)) + 1)``.
+
+- ``cubby_extraction``: for every cubby, ``G_w = step(y₁ᶜ < d_f) · step(y₂ᶜ < inside) ·
+  ((m̄ − m̲) s⁺(y₂ᵗ) + m̲) I`` (Eq. 13; ``t`` the target cubby), potential Eq. 12 on ``y₁ᶜ``: out of any cubby
+  unless aligned with the target's centre line.
+- ``cubby_attraction``: attraction to the target with ``G = step(y₁ᵗ < d_f) ((m̄ − m̲) s⁻(y₂ᵗ) + m̲) I``:
+  priority only in the cylinder aligned with the target cubby, potential Eq. 15.
+- ``waypoint_attraction``: attraction to ``x_w = x_f + d_w n`` with the RBF metric (Eq. 14) switched off
+  within the target's column, ``(1 − s⁻(y₂ᵗ))``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from pydantic import Field
+
+from fabricctl.maps.basic import Offset
+from fabricctl.maps.cubbies import Cubby
+from fabricctl.terms.base import Params, Placement, TermType, register
+from fabricctl.terms.fabric_term import FabricTerm
+from fabricctl.terms.shapes import LimitBarrier, RadialBasis, Shape, SmoothNorm
+
+
+def _switch(y: float, alpha: float, r: float, sign: float) -> tuple[float, float]:
+    t = math.tanh(sign * alpha * (y - r))
+    return 0.5 * (t + 1.0), 0.5 * sign * alpha * (1.0 - t * t)
+
+
+@dataclass(frozen=True)
+class ExtractionMetric(Shape):
+    """Eq. 13 for cubby ``here`` with the target cubby's centre-line switch; ``x`` is an absolute position
+    (the map is the identity offset from the world origin)."""
+
+    here: Cubby
+    target: Cubby
+    m_high: float
+    m_low: float
+    alpha_m: float
+    r: float
+    front_range: float
+
+    def __call__(self, x):
+        y1, _ = self.here.front_distance(x)
+        yc, _ = self.here.axis_distance(x)
+        if y1 >= self.front_range or yc >= 0.75 * self.here.size:
+            return 0.0, np.zeros(3)
+        y2, g2 = self.target.axis_distance(x)
+        s, ds = _switch(y2, self.alpha_m, self.r, +1.0)
+        return (self.m_high - self.m_low) * s + self.m_low, (self.m_high - self.m_low) * ds * g2
+
+
+@dataclass(frozen=True)
+class FrontPlanePotential(Shape):
+    """Eq. 12 on the signed front-plane distance ``y₁`` of a cubby, shifted by ``d_f`` so it is positive
+    wherever the extraction metric is on: ``ψ(y₁ + offset)``."""
+
+    cubby: Cubby
+    barrier: LimitBarrier
+    offset: float
+
+    def __call__(self, x):
+        y1, g = self.cubby.front_distance(x)
+        psi, dpsi = self.barrier.elementwise(np.array([y1 + self.offset]))
+        return float(psi[0]), float(dpsi[0]) * g
+
+
+@dataclass(frozen=True)
+class ColumnMetric(Shape):
+    """``G = step(y₁ < d_f)((m̄ − m̲) s⁻(y₂) + m̲)`` (on in the target's cylinder), or with ``base`` given,
+    ``base(x − x₀)·(1 − s⁻(y₂))`` (off in the target's column)."""
+
+    target: Cubby
+    alpha_m: float
+    r: float
+    m_high: float = 0.0
+    m_low: float = 0.0
+    front_range: float = 0.1
+    base: Shape | None = None
+    origin: np.ndarray | None = None
+
+    def __call__(self, xo):
+        x = xo + self.origin
+        y2, g2 = self.target.axis_distance(x)
+        s, ds = _switch(y2, self.alpha_m, self.r, -1.0)
+        if self.base is not None:
+            b, db = self.base(xo)
+            return b * (1.0 - s), db * (1.0 - s) - b * ds * g2
+        y1, _ = self.target.front_distance(x)
+        if y1 >= self.front_range:
+            return 0.0, np.zeros(3)
+        return (self.m_high - self.m_low) * s + self.m_low, (self.m_high - self.m_low) * ds * g2
+
+
+class ExtractionParams(Params):
+    m_high: float = Field(2.0, ge=0, description="m̄ of Eq. 13")
+    m_low: float = Field(0.0, ge=0, description="m̲ of Eq. 13")
+    alpha_m: float = Field(20.0, gt=0, description="rate of the centre-line switch")
+    r: float = Field(0.15, gt=0, description="centre-line switch radius (m)")
+    front_range: float = Field(0.1, gt=0, description="metric on while y₁ < front_range (m)")
+    a1: float = Field(0.0, ge=0)
+    a2: float = Field(1.0, ge=0)
+    a3: float = Field(10.0, ge=0)
+    a4: float = Field(0.0)
+    frame: str | None = None
+
+
+@register
+class CubbyExtraction(TermType):
+    name = "cubby_extraction"
+    Params = ExtractionParams
+
+    def place(self, p, ctx, term, layer, role, form):
+        target = ctx.goal_cubby()
+        point = ctx.point_space(p.frame)
+        space = ctx.add_space(f"{point}/world", point, Offset(np.zeros(3)))
+        barrier = LimitBarrier(p.a1, p.a2, p.a3, p.a4)
+        return [
+            Placement(
+                space,
+                FabricTerm(
+                    f"{term}:{c.name}",
+                    layer,
+                    ExtractionMetric(c, target, p.m_high, p.m_low, p.alpha_m, p.r, p.front_range),
+                    FrontPlanePotential(c, barrier, p.front_range + c.size),
+                    role,
+                    form,
+                ),
+            )
+            for c in ctx.cubbies()
+        ]
+
+
+class CubbyAttractionParams(Params):
+    m_high: float = Field(2.0, ge=0)
+    m_low: float = Field(0.0, ge=0)
+    alpha_m: float = Field(20.0, gt=0)
+    r: float = Field(0.1, gt=0, description="radius of the cylinder aligned with the target cubby (m)")
+    front_range: float = Field(0.1, gt=0)
+    k: float = Field(2.0, gt=0)
+    alpha_psi: float = Field(10.0, gt=0)
+    frame: str | None = None
+
+
+@register
+class CubbyAttraction(TermType):
+    name = "cubby_attraction"
+    Params = CubbyAttractionParams
+
+    def place(self, p, ctx, term, layer, role, form):
+        target = ctx.goal_cubby()
+        point = ctx.point_space(p.frame)
+        space = ctx.add_space(f"{point}/{term}", point, Offset(ctx.goal()))
+        metric = ColumnMetric(target, p.alpha_m, p.r, p.m_high, p.m_low, p.front_range, origin=ctx.goal())
+        return [Placement(space, FabricTerm(term, layer, metric, SmoothNorm(p.k, p.alpha_psi), role, form))]
+
+
+class WaypointParams(Params):
+    ahead: float = Field(0.15, gt=0, description="way point distance in front of the opening (m)")
+    m_high: float = Field(2.0, gt=0)
+    m_low: float = Field(0.2, gt=0)
+    alpha_m: float = Field(2.0, gt=0)
+    switch_alpha: float = Field(20.0, gt=0, description="rate of the column switch")
+    r: float = Field(0.1, gt=0, description="column radius where the term switches off (m)")
+    k: float = Field(2.0, gt=0)
+    alpha_psi: float = Field(10.0, gt=0)
+    frame: str | None = None
+
+
+@register
+class WaypointAttraction(TermType):
+    name = "waypoint_attraction"
+    Params = WaypointParams
+
+    def place(self, p, ctx, term, layer, role, form):
+        target = ctx.goal_cubby()
+        w = target.waypoint(p.ahead)
+        point = ctx.point_space(p.frame)
+        space = ctx.add_space(f"{point}/{term}", point, Offset(w))
+        metric = ColumnMetric(target, p.switch_alpha, p.r, base=RadialBasis(p.m_high, p.m_low, p.alpha_m), origin=w)
+        return [Placement(space, FabricTerm(term, layer, metric, SmoothNorm(p.k, p.alpha_psi), role, form))]

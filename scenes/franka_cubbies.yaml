@@ -1,0 +1,23 @@
+# yaml-language-server: $schema=../behaviors/schemas/scene.schema.json
+# Franka Panda navigating cubbies (paper Sec. IX): a 2 × 3 shelf in front, a column of two on each side;
+# every cubby a 0.3 m cube of box walls, its target at its centre. Ten cubbies, 90 ordered pairs.
+name: franka_cubbies
+description: Panda moves its tool from the centre of one cubby to the centre of another without contact.
+system:
+  type: robot
+  robot: ../behaviors/robots/panda.yaml
+  base_pose: [0.0, 0.0, 0.0]          # x, y, yaw of the robot base in the world
+cubbies:
+  size: 0.3
+  wall: 0.02
+  sets:
+    - {name: front, rows: 2, cols: 3, opening: [0.5, 0.0, 0.62], yaw: 3.141592653589793, row_names: [top, bottom]}
+    - {name: left, rows: 2, cols: 1, opening: [0.05, 0.42, 0.62], yaw: -1.5707963267948966, row_names: [high, low]}
+    - {name: right, rows: 2, cols: 1, opening: [0.05, -0.42, 0.62], yaw: 1.5707963267948966, row_names: [high, low]}
+  default:
+    - [front_top_left, right_low]
+duration: 10.0
+integrator: {method: rk4, dt: 0.01}
+tracking: {dt: 0.001, kp: 400.0, kd: 40.0}
+success: {tolerance: 0.02, rest_speed: 0.1, stop_at_rest: true, max_speed: 20.0}
+behavior: ../behaviors/franka/cubbies.yaml

@@ -1,0 +1,128 @@
+"""The Franka cubby scene: cubby geometry and maps, layer 2/3 term properties, and a real run in MuJoCo."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from fabricctl.compile import compile_fabric
+from fabricctl.config.load import load_behavior, load_scene
+from fabricctl.experiments.scene_runtime import SceneRuntime
+from fabricctl.fabric.execution import resolve
+from fabricctl.maps.boxes import SpheresToBoxes
+from fabricctl.terms.cubby import ColumnMetric, ExtractionMetric
+from fabricctl.terms.shapes import RadialBasis
+from tests.helpers import check_map, fd_jacobian
+
+ROOT = Path(__file__).resolve().parents[1]
+RNG = np.random.default_rng(3)
+
+
+@pytest.fixture(scope="module")
+def runtime():
+    cfg, _ = load_scene(ROOT / "scenes/franka_cubbies.yaml")
+    return SceneRuntime.build(cfg, ROOT / "scenes")
+
+
+def test_scene_has_ten_named_reachable_cubbies(runtime):
+    assert len(runtime.cubbies) == 10
+    assert {"front_top_left", "front_bottom_middle", "left_low", "right_high"} <= set(runtime.cubbies)
+    for name, c in runtime.cubbies.items():
+        q = runtime.start_configuration(name)
+        kin = runtime.system.kinematics
+        kin.update(q, np.zeros(7))
+        assert np.linalg.norm(kin.position("tcp") - c.center) < 1e-3
+        runtime.sim.reset(q)
+        assert runtime.sim.contact_now() is None
+
+
+def test_walls_enclose_each_cubby(runtime):
+    """The cubby centre is 0.15 m from its front plane, inside, and clear of every wall."""
+    for c in runtime.cubbies.values():
+        assert c.front_distance(c.center)[0] == pytest.approx(-0.15)
+        for b in runtime.boxes:
+            u = b.rotation().T @ (c.center - b.center)
+            assert np.any(np.abs(u) > 0.5 * b.size), f"{c.name} centre inside wall {b.name}"
+
+
+def test_spheres_to_boxes_distances_and_derivatives(runtime):
+    robot = runtime.system.robot
+    kin = robot.kinematics()
+    boxes = runtime.boxes
+    m = SpheresToBoxes(
+        kin,
+        [p.name for p in robot.collision_points],
+        np.array([p.radius for p in robot.collision_points]),
+        np.array([b.center for b in boxes]),
+        np.array([b.rotation() for b in boxes]),
+        np.array([0.5 * b.size for b in boxes]),
+    )
+
+    class Prepared:
+        dim = m.dim
+
+        def __call__(self, q, qd):
+            kin.update(q, qd)
+            return m(q, qd)
+
+    for name in ("front_top_left", "left_low"):
+        q = runtime.start_configuration(name) + RNG.normal(scale=0.05, size=7)
+        check_map(Prepared(), q, RNG.normal(size=7), tol_j=1e-5, tol_c=1e-4)
+    # distances agree with coal's box–sphere distance
+    import coal
+
+    q = runtime.start_configuration("front_top_middle")
+    y, _, _ = Prepared()(q, np.zeros(7))
+    k, b = divmod(int(np.argmin(y)), len(boxes))
+    kin.update(q, np.zeros(7))
+    p = kin.position(robot.collision_points[k].name)
+    box = boxes[b]
+    req, res = coal.DistanceRequest(), coal.DistanceResult()
+    tf_box = coal.Transform3s(box.rotation(), box.center)
+    tf_sph = coal.Transform3s(np.eye(3), p)
+    d = coal.distance(coal.Box(*box.size), tf_box, coal.Sphere(robot.collision_points[k].radius), tf_sph, req, res)
+    assert y[k * len(boxes) + b] == pytest.approx(d, abs=1e-9)
+
+
+def test_cubby_metric_gradients_match_finite_differences(runtime):
+    here, target = runtime.cubbies["front_top_left"], runtime.cubbies["right_low"]
+    shapes = [
+        ExtractionMetric(here, target, 2.0, 0.1, 20.0, 0.15, 0.1),
+        ColumnMetric(target, 20.0, 0.1, 2.0, 0.1, 0.1, origin=np.zeros(3)),
+        ColumnMetric(target, 20.0, 0.1, base=RadialBasis(2.0, 0.2, 2.0), origin=target.waypoint(0.15)),
+    ]
+    for shape in shapes:
+        for x in (here.center + [0.05, 0.02, -0.03], target.center + [0.1, 0.05, 0.02], target.front + [0.02, 0.3, 0]):
+            g, dg = shape(x)
+            np.testing.assert_allclose(dg, fd_jacobian(lambda z, s=shape: np.atleast_1d(s(z)[0]), x)[0], atol=1e-5)
+
+
+def test_layer2_and_3_geometry_is_hd2(runtime):
+    b = load_behavior(ROOT / "behaviors/franka/cubbies.yaml")
+    p = runtime.cubby_problem("front_top_left", "right_low")
+    f = compile_fabric(
+        b.config,
+        runtime.system,
+        np.array(p.target),
+        [],
+        None,
+        runtime.boxes,
+        list(runtime.cubbies.values()),
+        runtime.cubbies["right_low"],
+    )
+    q = np.array(p.start)
+    for _ in range(5):
+        qd = RNG.normal(size=7)
+        a = resolve(f.tree.evaluate(q, qd), qd).pi0
+        b2 = resolve(f.tree.evaluate(q, 2.5 * qd), 2.5 * qd).pi0
+        np.testing.assert_allclose(b2, 6.25 * a, rtol=1e-7, atol=1e-8)
+
+
+def test_default_problem_succeeds_with_all_layers(runtime):
+    b = load_behavior(ROOT / "behaviors/franka/cubbies.yaml")
+    (problem,) = runtime.problems()
+    r = runtime.run_problem(b.config, problem)
+    assert r.success, r.reason
+    assert r.final_error < 0.02
