@@ -230,5 +230,92 @@ def _print_compare(doc: dict) -> None:
     console.print(t)
 
 
+@app.command()
+@user_errors
+def consistency(
+    scene: SceneArg,
+    speeds: Annotated[str, typer.Option(help="desired execution speeds v_d")] = "0.5,0.75,1.0,1.5,2.0",
+    targets: Annotated[str | None, typer.Option(help="cubbies or problem ids; the scene's default")] = None,
+    behavior: Annotated[list[Path] | None, typer.Option("--behavior", "-b", help="behaviours; others are compared")] = None,
+    workers: Annotated[int, typer.Option(help="worker processes")] = 1,
+    out: OutOpt = None,
+    json_out: JsonOpt = False,
+    set_: SetOpt = None,
+) -> None:
+    """Path consistency across execution speeds (Table I): the average arc-length integral in configuration
+    space of each speed's path against each other speed's path, over the targets."""
+    from fabricctl.config.load import load_scene
+    from fabricctl.experiments.consistency import run_study
+    from fabricctl.experiments.runs import default_behavior_path
+
+    cfg, _ = load_scene(scene)
+    paths = behavior or [default_behavior_path(cfg, scene)]
+    vs = [float(v) for v in speeds.split(",")]
+    tg = targets.split(",") if targets else None
+    studies = []
+    for bpath in paths:
+        _log(f"consistency: {bpath} at v_d = {vs}")
+        studies.append(run_study(scene, bpath, vs, tg, set_ or [], workers))
+    main = studies[0]
+    table, per = main.table()
+    doc = {
+        "scene": str(scene),
+        "behavior": main.behavior,
+        "speeds": vs,
+        "targets": main.targets,
+        "table": table.tolist(),
+        "symmetrised": False,
+        "table_symmetric": main.table(symmetric=True)[0].tolist(),
+        "per_target": per,
+        "achieved_speed": main.achieved_speed(),
+        "success": {f"{v:g}": [main.runs[(i, t)].success for t in main.targets] for i, v in enumerate(vs)},
+        "comparison": {s.behavior: float(_offdiag(s.table()[0])) for s in studies},
+    }
+    if out:
+        out.mkdir(parents=True, exist_ok=True)
+        (out / "consistency.json").write_text(json.dumps(doc, indent=2))
+        _consistency_figure(main, out / "paths_speeds.png")
+    if json_out:
+        print(json.dumps(doc))
+    else:
+        _print_consistency(doc)
+
+
+def _offdiag(t: np.ndarray) -> float:
+    return float(t[~np.eye(len(t), dtype=bool)].mean()) if len(t) > 1 else 0.0
+
+
+def _consistency_figure(study, out: Path) -> None:
+    from fabricctl.experiments.runs import speed_profile
+    from fabricctl.report.figures import Panel, paths_figure, speed_figure
+
+    groups = {
+        f"v_d={v:g}": [study.runs[(i, t)].trajectory["point"] for t in study.targets] for i, v in enumerate(study.speeds)
+    }
+    paths_figure([Panel("tool paths (top view)", groups)], out)
+    first = study.targets[0]
+    profiles = [speed_profile(study.runs[(i, first)]) for i in range(len(study.speeds))]
+    speed_figure([(f"tool speed, target {first}", profiles)], out.with_name("speeds.png"))
+
+
+def _print_consistency(doc: dict) -> None:
+    from rich.table import Table
+
+    from fabricctl.report.tables import console
+
+    t = Table(title=f"arc-length integrals in configuration space (rad), mean over {len(doc['targets'])} targets; "
+              "row = path, column = reference path (not symmetrised)", title_justify="left")
+    t.add_column("speed")
+    for v in doc["speeds"]:
+        t.add_column(f"{v:g}", justify="right")
+    for v, row in zip(doc["speeds"], doc["table"], strict=True):
+        t.add_row(f"{v:g}", *(f"{x:.4f}" for x in row))
+    console.print(t)
+    for b, m in doc["comparison"].items():
+        console.print(f"  mean off-diagonal  {m:.4f}  {b}")
+    for v, peaks in doc["achieved_speed"].items():
+        console.print(f"  v_d={v}: peak speed {np.mean(peaks):.3f} (min {np.min(peaks):.3f}, max {np.max(peaks):.3f})")
+
+
 def main() -> None:  # pragma: no cover
     app()

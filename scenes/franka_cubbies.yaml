@@ -10,6 +10,7 @@ system:
 cubbies:
   size: 0.3
   wall: 0.02
+  target_depth: 0.1                   # targets on the centre line, 0.1 m behind the opening
   sets:
     - {name: front, rows: 2, cols: 3, opening: [0.5, 0.0, 0.62], yaw: 3.141592653589793, row_names: [top, bottom]}
     - {name: left, rows: 2, cols: 1, opening: [0.05, 0.42, 0.62], yaw: -1.5707963267948966, row_names: [high, low]}
@@ -21,3 +22,24 @@ integrator: {method: rk4, dt: 0.01}
 tracking: {dt: 0.001, kp: 400.0, kd: 40.0}
 success: {tolerance: 0.02, rest_speed: 0.1, stop_at_rest: true, max_speed: 20.0}
 behavior: ../behaviors/franka/cubbies.yaml
+# Problem sets for `fabricctl sweep --split NAME` (paper Sec. IX-C). Base offsets (dx, dy, dtheta) add to
+# system.base_pose; a problem's id is `from->to`, or `from->to@dx=…,dy=…,dth=…` under an offset.
+splits:
+  train:                              # tune on these only: front<->side, left<->right, top<->bottom moves
+    description: the 6 tuning pairs
+    pairs:
+      - [front_top_left, right_low]
+      - [right_high, front_bottom_left]
+      - [left_low, right_high]
+      - [front_bottom_right, left_high]
+      - [left_high, front_bottom_middle]
+      - [front_top_right, front_bottom_left]
+  validation: {description: all 90 ordered pairs, pairs: all}
+  test:                               # the robot base rotated 30° counter-clockwise
+    description: all 90 ordered pairs, base rotated 30° CCW
+    pairs: all
+    base_offset: [0.0, 0.0, 0.5235987755982988]
+  perturbed:                          # the robot relocated: (-0.1, ±0.1, ±π/6) and (-0.1, ±0.1, 0)
+    description: the training pairs under 6 base offsets
+    pairs: train
+    base_offsets: {dx: [-0.1], dy: [-0.1, 0.1], dtheta: [-0.5235987755982988, 0.0, 0.5235987755982988]}

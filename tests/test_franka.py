@@ -33,15 +33,16 @@ def test_scene_has_ten_named_reachable_cubbies(runtime):
         q = runtime.start_configuration(name)
         kin = runtime.system.kinematics
         kin.update(q, np.zeros(7))
-        assert np.linalg.norm(kin.position("tcp") - c.center) < 1e-3
+        assert np.linalg.norm(kin.position("tcp") - c.target) < 1e-3
         runtime.sim.reset(q)
         assert runtime.sim.contact_now() is None
 
 
 def test_walls_enclose_each_cubby(runtime):
-    """The cubby centre is 0.15 m from its front plane, inside, and clear of every wall."""
+    """The cubby centre is 0.15 m behind its front plane, the target on the centre line, both clear of walls."""
     for c in runtime.cubbies.values():
         assert c.front_distance(c.center)[0] == pytest.approx(-0.15)
+        assert c.axis_distance(c.target)[0] == pytest.approx(0.0, abs=1e-12)
         for b in runtime.boxes:
             u = b.rotation().T @ (c.center - b.center)
             assert np.any(np.abs(u) > 0.5 * b.size), f"{c.name} centre inside wall {b.name}"

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import Annotated, Literal
 
-from pydantic import Field
+from pydantic import Field, model_validator
 
 from fabricctl.config.source import FiniteFloat, StrictModel
 
@@ -76,9 +76,13 @@ class CubbySetConfig(StrictModel):
 class CubbiesConfig(StrictModel):
     size: FiniteFloat = Field(0.3, gt=0, description="inner size of every cubby (m)")
     wall: FiniteFloat = Field(0.02, gt=0, description="wall thickness (m)")
+    target_depth: FiniteFloat = Field(0.15, gt=0, description="target point depth behind the opening (m)")
     sets: list[CubbySetConfig] = Field(min_length=1)
     default: list[tuple[str, str]] = Field(min_length=1, description="problems run by default: [from, to] pairs")
-    start_frame_axis: bool = Field(True, description="start poses point the tool into their cubby")
+    consistency_targets: list[str] = Field(default_factory=list, description="targets of `fabricctl consistency`")
+    consistency_start: list[FiniteFloat] | None = Field(
+        None, description="start configuration of `fabricctl consistency` (the robot's default if omitted)"
+    )
 
 
 class IntegratorConfig(StrictModel):
@@ -101,6 +105,45 @@ class SuccessConfig(StrictModel):
     max_speed: FiniteFloat = Field(100.0, gt=0, description="joint speed above which a run has diverged")
 
 
+BaseOffset = tuple[FiniteFloat, FiniteFloat, FiniteFloat]
+
+
+class OffsetGridConfig(StrictModel):
+    """Every combination ``dx × dy × dtheta`` of base offsets (m, m, rad)."""
+
+    dx: list[FiniteFloat] = Field(default_factory=lambda: [0.0], min_length=1)
+    dy: list[FiniteFloat] = Field(default_factory=lambda: [0.0], min_length=1)
+    dtheta: list[FiniteFloat] = Field(default_factory=lambda: [0.0], min_length=1)
+
+
+class SplitConfig(StrictModel):
+    """A named problem set: cubby ``pairs`` (cubby scenes) or scene ``problems`` (by id), optionally run with the
+    robot base moved by ``(Δx, Δy, Δθ)`` — one ``base_offset`` for every problem, or every problem once per entry
+    of ``base_offsets`` (a list of offsets or a ``{dx, dy, dtheta}`` grid). Offsets add to ``system.base_pose``."""
+
+    description: str | None = None
+    pairs: str | list[tuple[str, str]] | None = Field(
+        None, description="`all` (every ordered pair of distinct cubbies), another split's name, or [from, to] pairs"
+    )
+    problems: str | list[str] | None = Field(
+        None, description="`all` (the scene's listed problems), another split's name, or problem ids"
+    )
+    base_offset: BaseOffset | None = Field(None, description="(dx, dy, dtheta) added to the base pose")
+    base_offsets: list[BaseOffset] | OffsetGridConfig | None = Field(
+        None, description="run every problem once per offset: a list of (dx, dy, dtheta) or a {dx, dy, dtheta} grid"
+    )
+
+    @model_validator(mode="after")
+    def _one_source(self) -> SplitConfig:
+        if self.pairs is None and self.problems is None:
+            raise ValueError("a split needs `pairs` (cubby scenes) or `problems` (problem ids)")
+        if self.pairs is not None and self.problems is not None:
+            raise ValueError("a split lists `pairs` (cubby scenes) or `problems` (problem ids), not both")
+        if self.base_offset is not None and self.base_offsets is not None:
+            raise ValueError("give `base_offset` (one offset) or `base_offsets` (several), not both")
+        return self
+
+
 class SceneConfig(StrictModel):
     name: str
     description: str | None = None
@@ -113,3 +156,6 @@ class SceneConfig(StrictModel):
     tracking: TrackingConfig = Field(default_factory=TrackingConfig)
     success: SuccessConfig = Field(default_factory=SuccessConfig)
     behavior: str | None = Field(None, description="default behaviour file, relative to the scene file")
+    splits: dict[str, SplitConfig] = Field(
+        default_factory=dict, description="named problem sets for `fabricctl sweep --split NAME`"
+    )

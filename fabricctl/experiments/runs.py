@@ -55,7 +55,7 @@ def run_goal_sequence(
                 update={
                     "id": f"{goals[k - 1]}->{goal}",
                     "start": list(q),
-                    "target": list(runtime.cubbies[goal].center),
+                    "target": list(runtime.cubbies[goal].target),
                     "goal_cubby": goal,
                 }
             )

@@ -11,6 +11,7 @@ from fabricctl.compile import PointSystem, RobotSystem, compile_fabric
 from fabricctl.config.behavior import BehaviorConfig
 from fabricctl.config.scene import CircleConfig, PointSystemConfig, ProblemConfig, SceneConfig
 from fabricctl.geometry import Box, Circle
+from fabricctl.maps.boxes import SpheresToBoxes
 from fabricctl.maps.cubbies import Cubby, CubbySet
 from fabricctl.robots.ik import solve_ik
 from fabricctl.sim.runner import RunResult, RunSettings, Simulation, run
@@ -58,7 +59,8 @@ class SceneRuntime:
             cc = config.cubbies
             for sc in cc.sets:
                 cs = CubbySet(
-                    sc.name, sc.rows, sc.cols, np.array(sc.opening), sc.yaw, tuple(sc.row_names), cc.size, cc.wall
+                    sc.name, sc.rows, sc.cols, np.array(sc.opening), sc.yaw, tuple(sc.row_names), cc.size, cc.wall,
+                    cc.target_depth,
                 )
                 obstacles.extend(cs.walls())
                 cubbies.update({c.name: c for c in cs.cubbies()})
@@ -81,6 +83,8 @@ class SceneRuntime:
         circles = [(np.array(o.center, dtype=float), o.radius) for o in obstacles if isinstance(o, Circle)]
         boxes = [o for o in obstacles if isinstance(o, Box)]
         return SceneRuntime(config, base_dir, system, sim, settings, circles, names, boxes, cubbies)
+
+    START_CLEARANCE = 0.03
 
     def problems(self) -> list[ProblemConfig]:
         """The scene's problems: listed ones, or its default cubby pairs."""
@@ -111,25 +115,57 @@ class SceneRuntime:
         return self._starts[cubby]
 
     def _reach(self, c: Cubby) -> np.ndarray:
-        """IK from seeds facing the cubby, the tool along ``−n`` or tilted down by 20° / 35°."""
+        """IK from seeds facing the cubby, the tool along ``−n`` or tilted down by 20° / 35°: the first
+        collision-free solution with ``START_CLEARANCE`` between spheres and walls, else the clearest one."""
         robot = self.system.robot
         x, y, yaw = robot.base_pose
-        base_yaw = float(np.arctan2(c.center[1] - y, c.center[0] - x) - yaw)
-        best = (np.inf, None)
+        base_yaw = float(np.arctan2(c.target[1] - y, c.target[0] - x) - yaw)
+        clearance = self._clearance_map()
+        best, best_err = None, (np.inf, None)
         for tilt in (0.0, 0.35, 0.6):
             approach = -c.normal * np.cos(tilt) - np.array([0.0, 0.0, np.sin(tilt)])
-            for lift in (0.3, 0.0, 0.6):
-                seed = np.array([base_yaw, lift, 0.0, -2.0, 0.0, 2.3, 0.78])
-                q, err = solve_ik(robot, "tcp", c.center, approach, seed)
+            for lift, wrist in ((0.3, 0.0), (0.0, 0.0), (0.6, 0.0), (0.3, 0.5), (0.3, -0.5)):
+                seed = np.array([base_yaw, lift, 0.0, -2.0, wrist, 2.3, 0.78])
+                q, err = solve_ik(robot, "tcp", c.target, approach, seed, margin=0.15)
                 self.sim.reset(q)
                 hit = self.sim.contact_now()
                 if err < 1e-3 and hit is None:
-                    return q
-                best = min(best, (err, hit), key=lambda b: b[0])
-        raise ValueError(
-            f"cubby {c.name!r}: no collision-free configuration reaches its centre {c.center.round(3).tolist()} "
-            f"(best IK error {best[0]:.3f} m, contact {best[1]}); move the shelf or the base pose"
-        )
+                    gap = clearance(q)
+                    if gap >= self.START_CLEARANCE:
+                        return q
+                    if best is None or gap > best[0]:
+                        best = (gap, q)
+                elif err < best_err[0]:
+                    best_err = (err, hit)
+        if best is None:
+            raise ValueError(
+                f"cubby {c.name!r}: no collision-free configuration reaches its target {c.target.round(3).tolist()} "
+                f"(best IK error {best_err[0]:.3f} m, contact {best_err[1]}); move the shelf or the base pose"
+            )
+        return best[1]
+
+    def _clearance_map(self):
+        """``q ↦`` smallest distance of the robot's collision spheres to the scene's boxes."""
+        robot = self.system.robot
+        kin = robot.kinematics()
+        pts = robot.collision_points
+        m = SpheresToBoxes(kin, [p.name for p in pts], np.array([p.radius for p in pts]),
+                           np.array([b.center for b in self.boxes]), np.array([b.rotation() for b in self.boxes]),
+                           np.array([0.5 * b.size for b in self.boxes]))
+
+        def clearance(q: np.ndarray) -> float:
+            kin.update(q, np.zeros_like(q))
+            return float(m(q, np.zeros_like(q))[0].min())
+
+        return clearance
+
+    def problem(self, problem_id: str) -> ProblemConfig:
+        for p in self.problems():
+            if p.id == problem_id:
+                return p
+        if "->" in problem_id and self.cubbies:
+            return self.cubby_problem(*problem_id.split("->", 1))
+        raise KeyError(f"no problem {problem_id!r}; known: {', '.join(p.id for p in self.problems())}")
 
     def run_problem(self, behavior: BehaviorConfig, problem: ProblemConfig) -> RunResult:
         target = np.array(problem.target, dtype=float)
@@ -162,3 +198,19 @@ def min_circle_clearance(points: np.ndarray, circles: list[tuple[np.ndarray, flo
     """Smallest distance of the point's path (MuJoCo states) to a circular obstacle's boundary."""
     dims = circles[0][0].shape[0]
     return float(min(np.min(np.linalg.norm(points[:, :dims] - c, axis=1)) - r for c, r in circles))
+
+
+def with_base_offset(config: SceneConfig, offset: tuple[float, float, float]) -> SceneConfig:
+    """The scene with its robot base moved by ``(Δx, Δy, Δθ)``: ``base_pose + offset`` (world-frame translation,
+    yaw added); the obstacles and cubbies stay where they are. Point systems have no base: only a zero offset."""
+    if not any(offset):
+        return config
+    if isinstance(config.system, PointSystemConfig):
+        raise ValueError(f"scene {config.name!r}: a point system has no base to offset (offset {list(offset)})")
+    pose = [float(p + d) for p, d in zip(config.system.base_pose, offset, strict=True)]
+    return config.model_copy(update={"system": config.system.model_copy(update={"base_pose": pose})})
+
+
+def build_with_base_offset(config: SceneConfig, base_dir: Path, offset: tuple[float, float, float]) -> SceneRuntime:
+    """:meth:`SceneRuntime.build` of the scene with its robot base moved by ``offset``."""
+    return SceneRuntime.build(with_base_offset(config, offset), base_dir)

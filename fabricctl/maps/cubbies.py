@@ -20,10 +20,16 @@ _COLS = {1: [""], 2: ["left", "right"], 3: ["left", "middle", "right"]}
 @dataclass(frozen=True)
 class Cubby:
     name: str
-    center: np.ndarray  # centre of the cubby volume (the target point)
+    center: np.ndarray  # centre of the cubby volume
     front: np.ndarray  # centre of the opening, on the front plane
     normal: np.ndarray  # unit outward normal of the opening
     size: float
+    depth: float  # depth of the target point behind the front plane
+
+    @property
+    def target(self) -> np.ndarray:
+        """The target point: on the centre line, ``depth`` behind the opening."""
+        return self.front - self.depth * self.normal
 
     def waypoint(self, ahead: float) -> np.ndarray:
         return self.front + ahead * self.normal
@@ -50,6 +56,7 @@ class CubbySet:
     row_names: tuple[str, ...]
     size: float
     wall: float
+    depth: float
 
     def frame(self) -> np.ndarray:
         n = np.array([np.cos(self.yaw), np.sin(self.yaw), 0.0])
@@ -65,7 +72,7 @@ class CubbySet:
                 y = -(self.cols - 1) / 2 * s + j * s
                 front = self.opening + R @ np.array([0.0, y, z])
                 name = "_".join(p for p in (self.name, row, col) if p)
-                out.append(Cubby(name, front - s / 2 * R[:, 0], front, R[:, 0].copy(), s))
+                out.append(Cubby(name, front - s / 2 * R[:, 0], front, R[:, 0].copy(), s, self.depth))
         return out
 
     def walls(self) -> list[Box]:

@@ -1,0 +1,193 @@
+"""Problem sets from a scene's ``splits:``: cubby pairs or listed problems, each optionally under base offsets.
+
+A split resolves to an ordered list of :class:`SplitProblem` — plain, picklable descriptions that a worker turns
+into a :class:`~fabricctl.config.scene.ProblemConfig` on a runtime built for the problem's base pose. Ids are
+unique within a split and stable (they depend only on the problem, never on its position in the split):
+
+- ``front_top_left->right_low`` — a cubby pair with the scene's base pose,
+- ``front_top_left->right_low@dx=-0.1,dy=0.1,dth=0.5236`` — the same pair with the base moved by
+  ``(Δx, Δy, Δθ)`` (values rounded to 4 decimals in the id, never in the run),
+- ``p03`` / ``p03@dx=…`` — a problem listed in the scene.
+
+A scene with no split named ``default`` has an implicit one: its ``cubbies.default`` pairs or its listed problems.
+"""
+
+from __future__ import annotations
+
+import itertools
+from collections.abc import Sequence
+from dataclasses import asdict, dataclass
+
+from fabricctl.config.errors import ConfigError, unknown_name_hint
+from fabricctl.config.scene import OffsetGridConfig, PointSystemConfig, SceneConfig, SplitConfig
+from fabricctl.config.source import Source
+
+Offset = tuple[float, float, float]
+ZERO: Offset = (0.0, 0.0, 0.0)
+
+
+@dataclass(frozen=True)
+class SplitProblem:
+    """One problem of a split: a cubby pair (``start_cubby → goal_cubby``) or a scene problem (``problem``),
+    run with the robot base moved by ``base_offset``."""
+
+    id: str
+    base_offset: Offset = ZERO
+    start_cubby: str | None = None
+    goal_cubby: str | None = None
+    problem: str | None = None
+
+    def as_dict(self) -> dict:
+        d = asdict(self)
+        d["base_offset"] = list(self.base_offset)
+        return d
+
+
+def _num(v: float) -> str:
+    r = round(float(v), 4)
+    return f"{0.0 if r == 0 else r:g}"
+
+
+def problem_id(base: str, offset: Offset) -> str:
+    """``base`` for a zero offset, else ``base@dx=…,dy=…,dth=…``."""
+    if not any(offset):
+        return base
+    dx, dy, dth = offset
+    return f"{base}@dx={_num(dx)},dy={_num(dy)},dth={_num(dth)}"
+
+
+def split_names(scene: SceneConfig) -> list[str]:
+    names = list(scene.splits)
+    return names if "default" in names else [*names, "default"]
+
+
+def _implicit_default(scene: SceneConfig) -> SplitConfig:
+    if scene.problems or scene.cubbies is None:
+        return SplitConfig(problems="all")
+    return SplitConfig(pairs=[tuple(p) for p in scene.cubbies.default])
+
+
+class _Resolver:
+    def __init__(self, scene: SceneConfig, cubby_names: Sequence[str], src: Source | None, path: str):
+        self.scene, self.cubbies, self.src, self.path = scene, list(cubby_names), src, path
+
+    def error(self, keypath: tuple, message: str, hint: str | None = None) -> ConfigError:
+        if self.src is not None:
+            return ConfigError.at(self.src, keypath, message, hint)
+        return ConfigError.simple(self.path, message, hint, keypath=".".join(str(k) for k in keypath))
+
+    def split(self, name: str) -> SplitConfig:
+        if name in self.scene.splits:
+            return self.scene.splits[name]
+        if name == "default":
+            return _implicit_default(self.scene)
+        raise ValueError(
+            f"{self.path}: no split named {name!r}; " + unknown_name_hint(name, split_names(self.scene), what="splits")
+        )
+
+    def bases(self, name: str, chain: tuple[str, ...] = ()) -> list[SplitProblem]:
+        """The split's problems before base offsets (ids without ``@``)."""
+        if name in chain:
+            raise self.error(("splits", name), f"splits refer to each other in a circle: {' -> '.join([*chain, name])}")
+        sc = self.split(name)
+        kp = ("splits", name)
+        if sc.pairs is not None:
+            if self.scene.cubbies is None:
+                raise self.error((*kp, "pairs"), "`pairs` needs a cubby scene", "list problem ids with `problems:`")
+            if isinstance(sc.pairs, str):
+                if sc.pairs == "all":
+                    return [self.pair(a, b) for a in self.cubbies for b in self.cubbies if a != b]
+                if sc.pairs not in split_names(self.scene):
+                    raise self.error(
+                        (*kp, "pairs"),
+                        f"`pairs` is `all` or a split's name, not {sc.pairs!r}",
+                        unknown_name_hint(sc.pairs, [n for n in split_names(self.scene) if n != name], what="splits"),
+                    )
+                out = self.bases(sc.pairs, (*chain, name))
+                if any(p.start_cubby is None for p in out):
+                    raise self.error((*kp, "pairs"), f"split {sc.pairs!r} lists problems, not cubby pairs")
+                return out
+            out = []
+            for i, (a, b) in enumerate(sc.pairs):
+                for j, c in enumerate((a, b)):
+                    if c not in self.cubbies:
+                        raise self.error(
+                            (*kp, "pairs", i, j),
+                            f"unknown cubby {c!r}",
+                            unknown_name_hint(c, self.cubbies, what="cubbies"),
+                        )
+                if a == b:
+                    raise self.error((*kp, "pairs", i), f"a pair needs two different cubbies, got {a!r} twice")
+                out.append(self.pair(a, b))
+            return out
+        ids = [p.id for p in self.scene.problems]
+        if isinstance(sc.problems, str):
+            if sc.problems == "all":
+                if not ids:
+                    raise self.error((*kp, "problems"), "the scene lists no problems", "cubby scenes use `pairs:`")
+                return [SplitProblem(id=i, problem=i) for i in ids]
+            if sc.problems not in split_names(self.scene):
+                raise self.error(
+                    (*kp, "problems"),
+                    f"`problems` is `all`, a split's name or a list of problem ids, not {sc.problems!r}",
+                    unknown_name_hint(sc.problems, [n for n in split_names(self.scene) if n != name], what="splits"),
+                )
+            return self.bases(sc.problems, (*chain, name))
+        out = []
+        for i, pid in enumerate(sc.problems):
+            if pid not in ids:
+                raise self.error(
+                    (*kp, "problems", i), f"unknown problem {pid!r}", unknown_name_hint(pid, ids, what="problems")
+                )
+            out.append(SplitProblem(id=pid, problem=pid))
+        return out
+
+    @staticmethod
+    def pair(a: str, b: str) -> SplitProblem:
+        return SplitProblem(id=f"{a}->{b}", start_cubby=a, goal_cubby=b)
+
+    def offsets(self, name: str) -> list[Offset]:
+        sc = self.split(name)
+        if sc.base_offsets is None:
+            return [tuple(map(float, sc.base_offset)) if sc.base_offset is not None else ZERO]
+        if isinstance(sc.base_offsets, OffsetGridConfig):
+            g = sc.base_offsets
+            return [(float(x), float(y), float(t)) for x, y, t in itertools.product(g.dx, g.dy, g.dtheta)]
+        return [tuple(map(float, o)) for o in sc.base_offsets]
+
+    def resolve(self, name: str) -> list[SplitProblem]:
+        bases = self.bases(name)
+        offsets = self.offsets(name)
+        kp = ("splits", name)
+        if isinstance(self.scene.system, PointSystemConfig) and any(any(o) for o in offsets):
+            raise self.error(kp, "base offsets need a robot system; this scene's system is a point")
+        out, seen = [], {}
+        for base in bases:
+            for o in offsets:
+                p = SplitProblem(problem_id(base.id, o), o, base.start_cubby, base.goal_cubby, base.problem)
+                if p.id in seen:
+                    raise self.error(
+                        kp,
+                        f"problem {p.id!r} appears twice"
+                        + ("" if seen[p.id] == p else " (offsets that differ below 1e-4 give the same id)"),
+                        "list each pair and each base offset once",
+                    )
+                seen[p.id] = p
+                out.append(p)
+        if not out:
+            raise self.error(kp, "the split has no problems")
+        return out
+
+
+def resolve_split(
+    scene: SceneConfig,
+    name: str,
+    cubby_names: Sequence[str] = (),
+    src: Source | None = None,
+    path: str = "<scene>",
+) -> list[SplitProblem]:
+    """The problems of split ``name``, in order (pairs in the order listed — ``all``: start-major in the scene's
+    cubby order — each repeated for every base offset). ``cubby_names``: the scene's cubbies, in order (from
+    :class:`~fabricctl.experiments.scene_runtime.SceneRuntime`). Errors name the scene file and line if ``src``
+    is given."""
+    return _Resolver(scene, cubby_names, src, path).resolve(name)

@@ -1,0 +1,638 @@
+"""Sweeps: every problem of a split run in parallel workers, each result appended to ``results.jsonl`` as it ends.
+
+Backends
+    ``ProcessBackend`` (default): ``N`` worker processes (``spawn``), one problem in flight per worker. A worker
+    that dies (segfault, OOM kill) costs only the problem it held — recorded as a failure — and is replaced.
+    ``RayBackend``: the same workers as Ray actors, on a local Ray or a cluster (``address``).
+
+Workers
+    A :class:`Worker` builds one :class:`SceneRuntime` per base pose it meets and reuses it. Anything a problem
+    raises (bad start, IK, numerics) ends that problem as a failure with its reason, never the sweep.
+
+Determinism
+    Problems are independent and the simulation is deterministic, so a result depends only on the scene, the
+    behaviour and the problem — not on the backend, the worker count or the order (``tests/test_sweep.py``).
+    Only ``wall_s`` differs between runs.
+
+Resuming
+    ``results.jsonl`` holds one JSON object a line, written with a single ``write`` and ``fsync`` the moment a
+    problem ends; a line cut short by a kill is dropped (and rerun) on resume. ``effective_config.json`` records
+    everything a result depends on; a resume with a different one is refused.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import multiprocessing as mp
+import os
+import signal
+import threading
+import time
+from collections import deque
+from collections.abc import Callable, Sequence
+from contextlib import contextmanager
+from dataclasses import dataclass, field
+from multiprocessing.connection import wait
+from pathlib import Path
+from typing import Any
+
+from fabricctl.config.behavior import BehaviorConfig
+from fabricctl.config.scene import SceneConfig
+from fabricctl.experiments.splits import Offset, SplitProblem
+
+Record = dict[str, Any]
+OnResult = Callable[[Record], None]
+DETERMINISTIC_EXCLUDE = ("wall_s",)
+"""Fields of a result that measure the machine, not the problem: left out when comparing runs."""
+
+
+# --------------------------------------------------------------------------------------------- workers
+
+
+@dataclass(frozen=True)
+class SweepJob:
+    """Everything a worker needs, picklable: the validated scene, its directory, and the resolved behaviour."""
+
+    scene: SceneConfig
+    base_dir: str
+    behavior: BehaviorConfig
+
+
+def _finite(v: Any) -> Any:
+    return None if isinstance(v, float) and not math.isfinite(v) else v
+
+
+def _record(sp: SplitProblem, summary: dict) -> Record:
+    rec = {k: _finite(v) for k, v in summary.items()}
+    rec["id"] = sp.id
+    if sp.start_cubby is not None:
+        rec["start_cubby"], rec["goal_cubby"] = sp.start_cubby, sp.goal_cubby
+    if sp.problem is not None:
+        rec["problem"] = sp.problem
+    rec["base_offset"] = list(sp.base_offset)
+    return rec
+
+
+def failure_record(sp: SplitProblem, reason: str, wall_s: float = 0.0) -> Record:
+    """A problem that ended without a simulation result (bad setup, exception, dead worker)."""
+    summary = {
+        "id": sp.id,
+        "success": False,
+        "reason": reason,
+        "final_error": None,
+        "duration_s": None,
+        "path_length": None,
+        "wall_s": round(wall_s, 3),
+    }
+    return _record(sp, summary)
+
+
+class Worker:
+    """Runs split problems; keeps one runtime per base offset (built on first use)."""
+
+    def __init__(self, job: SweepJob):
+        self.job = job
+        self._runtimes: dict[Offset, Any] = {}
+
+    def runtime(self, offset: Offset):
+        from fabricctl.experiments.scene_runtime import build_with_base_offset
+
+        if offset not in self._runtimes:
+            try:
+                self._runtimes[offset] = build_with_base_offset(self.job.scene, Path(self.job.base_dir), offset)
+            except Exception as exc:  # a base pose the scene cannot be built with: every problem on it fails
+                self._runtimes[offset] = exc
+        rt = self._runtimes[offset]
+        if isinstance(rt, Exception):
+            raise rt
+        return rt
+
+    def problem(self, rt, sp: SplitProblem):
+        if sp.problem is not None:
+            by_id = {p.id: p for p in self.job.scene.problems}
+            return by_id[sp.problem].model_copy(update={"id": sp.id})
+        return rt.cubby_problem(sp.start_cubby, sp.goal_cubby).model_copy(update={"id": sp.id})
+
+    def run(self, sp: SplitProblem) -> Record:
+        t0 = time.perf_counter()
+        try:
+            rt = self.runtime(sp.base_offset)
+            problem = self.problem(rt, sp)
+        except Exception as exc:
+            return failure_record(sp, f"setup: {_describe(exc)}", time.perf_counter() - t0)
+        try:
+            result = rt.run_problem(self.job.behavior, problem)
+        except Exception as exc:
+            return failure_record(sp, f"error: {type(exc).__name__}: {_describe(exc)}", time.perf_counter() - t0)
+        return _record(sp, result.summary())
+
+
+def _describe(exc: BaseException) -> str:
+    text = str(exc).strip() or type(exc).__name__
+    return " ".join(text.split())
+
+
+# --------------------------------------------------------------------------------------------- backends
+
+
+def available_workers() -> int:
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # pragma: no cover - not Linux
+        return os.cpu_count() or 1
+
+
+_SINGLE_THREAD = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
+
+
+@contextmanager
+def _single_threaded_children():
+    """Workers are the parallelism: their BLAS runs one thread (inherited through the environment)."""
+    saved = {k: os.environ.get(k) for k in _SINGLE_THREAD}
+    for k in _SINGLE_THREAD:
+        os.environ.setdefault(k, "1")
+    try:
+        yield
+    finally:
+        for k, v in saved.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
+
+
+def _worker_main(conn, job: SweepJob) -> None:  # pragma: no cover - runs in a child process
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent decides when the sweep ends
+    worker = Worker(job)
+    while True:
+        try:
+            msg = conn.recv()
+        except (EOFError, OSError):
+            return  # the parent is gone
+        if msg is None:
+            return
+        index, sp = msg
+        rec = worker.run(sp)
+        try:
+            conn.send((index, rec))
+        except (BrokenPipeError, OSError):
+            return
+
+
+@dataclass
+class _Slot:
+    proc: Any
+    conn: Any
+    task: tuple[int, SplitProblem] | None = None
+
+
+@dataclass
+class ProcessBackend:
+    """Worker processes on this machine."""
+
+    workers: int | None = None
+    name: str = "process"
+
+    def run(self, job: SweepJob, problems: Sequence[SplitProblem], on_result: OnResult) -> None:
+        queue = deque(enumerate(problems))
+        if not queue:
+            return
+        n = max(1, min(self.workers or available_workers(), len(queue)))
+        ctx = mp.get_context("spawn")
+        slots: list[_Slot] = []
+
+        def start() -> _Slot:
+            parent, child = ctx.Pipe()
+            with _single_threaded_children():
+                proc = ctx.Process(target=_worker_main, args=(child, job), daemon=True, name="fabricctl-sweep")
+                proc.start()
+            child.close()
+            return _Slot(proc, parent)
+
+        def feed(slot: _Slot) -> None:
+            slot.task = queue.popleft() if queue else None
+            if slot.task is not None:
+                slot.conn.send(slot.task)
+
+        try:
+            for _ in range(n):
+                slot = start()
+                slots.append(slot)
+                feed(slot)
+            while any(s.task is not None for s in slots):
+                busy = [s for s in slots if s.task is not None]
+                ready = wait([s.conn for s in busy] + [s.proc.sentinel for s in busy])
+                for slot in busy:
+                    if slot.conn in ready or slot.proc.sentinel in ready:
+                        self._collect(slot, on_result, start, feed, slots)
+        finally:
+            for s in slots:
+                _stop(s)
+
+    @staticmethod
+    def _collect(slot: _Slot, on_result: OnResult, start, feed, slots: list[_Slot]) -> None:
+        index, sp = slot.task
+        got = None
+        try:
+            if slot.conn.poll():
+                got = slot.conn.recv()
+        except (EOFError, OSError):
+            got = None
+        if got is not None:
+            on_result(got[1])
+            feed(slot)
+            return
+        if slot.proc.is_alive():  # woken by a spurious readiness: nothing to do yet
+            return
+        code = slot.proc.exitcode
+        on_result(failure_record(sp, f"worker crashed: exit code {code} while running this problem"))
+        _stop(slot)
+        fresh = start()
+        slots[slots.index(slot)] = fresh
+        feed(fresh)
+
+
+def _stop(slot: _Slot) -> None:
+    try:
+        if slot.proc.is_alive() and slot.task is None:
+            slot.conn.send(None)
+            slot.proc.join(2.0)
+    except (BrokenPipeError, OSError):
+        pass
+    if slot.proc.is_alive():
+        slot.proc.terminate()
+        slot.proc.join(2.0)
+    if slot.proc.is_alive():  # pragma: no cover
+        slot.proc.kill()
+        slot.proc.join()
+    slot.conn.close()
+
+
+@dataclass
+class RayBackend:
+    """The same workers as Ray actors (one CPU each). ``address=None`` starts a local Ray for this sweep;
+    otherwise it connects (``auto``, ``ray://host:10001``, ``host:6379``). Cluster nodes need ``fabricctl``
+    installed and the scene's robot files at the same paths as here."""
+
+    workers: int | None = None
+    address: str | None = None
+    name: str = "ray"
+
+    def run(self, job: SweepJob, problems: Sequence[SplitProblem], on_result: OnResult) -> None:
+        try:
+            import ray
+        except ImportError as exc:
+            raise ValueError(
+                "the ray backend needs Ray: pip install 'fabricctl[ray]' (or pip install 'ray[default]')"
+            ) from exc
+        from ray.exceptions import RayActorError, RayError
+
+        if not problems:
+            return
+        started_here = not ray.is_initialized()
+        if started_here:
+            kwargs: dict[str, Any] = {"include_dashboard": False, "logging_level": "warning"}
+            if self.address is None:
+                kwargs["num_cpus"] = self.workers or available_workers()
+            ray.init(address=self.address, **kwargs)
+        actor_cls = ray.remote(num_cpus=1, max_restarts=0)(_RayWorker)
+        actors: list[Any] = []
+        try:
+            n = self.workers or max(1, int(ray.cluster_resources().get("CPU", 1)))
+            n = max(1, min(n, len(problems)))
+            job_ref = ray.put(job)
+            queue = deque(problems)
+            inflight: dict[Any, tuple[Any, SplitProblem]] = {}
+
+            def feed(actor) -> None:
+                if queue:
+                    sp = queue.popleft()
+                    inflight[actor.run.remote(sp)] = (actor, sp)
+
+            for _ in range(n):
+                actors.append(actor_cls.remote(job_ref))
+                feed(actors[-1])
+            while inflight:
+                done, _ = ray.wait(list(inflight), num_returns=1)
+                ref = done[0]
+                actor, sp = inflight.pop(ref)
+                try:
+                    rec = ray.get(ref)
+                except RayActorError as exc:
+                    rec = failure_record(sp, f"worker crashed: {_describe(exc).splitlines()[0][:200]}")
+                    ray.kill(actor)
+                    actors[actors.index(actor)] = actor = actor_cls.remote(job_ref)
+                except RayError as exc:
+                    rec = failure_record(sp, f"error: {type(exc).__name__}: {_describe(exc)[:300]}")
+                on_result(rec)
+                feed(actor)
+        finally:
+            for a in actors:
+                try:
+                    ray.kill(a)
+                except Exception:  # pragma: no cover - best effort on shutdown
+                    pass
+            if started_here:
+                ray.shutdown()
+
+
+class _RayWorker:
+    """Ray actor body: a :class:`Worker` kept alive between problems (its runtimes are reused)."""
+
+    def __init__(self, job: SweepJob):
+        self.worker = Worker(job)
+
+    def run(self, sp: SplitProblem) -> Record:
+        return self.worker.run(sp)
+
+
+def make_backend(name: str, workers: int | None = None, address: str | None = None):
+    if workers is not None and workers < 1:
+        raise ValueError(f"--workers must be at least 1, got {workers}")
+    if name == "process":
+        if address is not None:
+            raise ValueError("--address goes with --backend ray")
+        return ProcessBackend(workers)
+    if name == "ray":
+        return RayBackend(workers, address)
+    raise ValueError(f"unknown backend {name!r}; choose process or ray")
+
+
+# --------------------------------------------------------------------------------------------- results files
+
+
+class ResultsLog:
+    """``results.jsonl``: one result a line, appended atomically (one ``write``) and synced as it ends."""
+
+    def __init__(self, path: Path):
+        self.path = Path(path)
+
+    def load(self, repair: bool = True) -> dict[str, Record]:
+        """Results by id (first occurrence wins). A last line cut short by a kill is dropped — and removed from
+        the file if ``repair`` — so that problem runs again; a bad line before the end is an error."""
+        if not self.path.exists():
+            return {}
+        data = self.path.read_bytes()
+        lines = data.split(b"\n")  # the last piece is what follows the final newline
+        out: dict[str, Record] = {}
+        pos = good_end = 0
+        for k, raw in enumerate(lines):
+            tail = k == len(lines) - 1
+            if raw.strip():
+                try:
+                    rec = json.loads(raw)
+                    if not isinstance(rec, dict) or not isinstance(rec.get("id"), str):
+                        raise ValueError("not a result object")
+                except ValueError as exc:
+                    if tail or not any(x.strip() for x in lines[k + 1 :]):
+                        break  # cut short by a kill: drop it, the problem runs again
+                    raise ValueError(f"{self.path}:{k + 1}: not a JSON result line ({exc}); fix or remove it") from None
+                out.setdefault(rec["id"], rec)
+            good_end = pos + len(raw) + (0 if tail else 1)
+            pos += len(raw) + 1
+        if repair and good_end != len(data):
+            with open(self.path, "r+b") as f:
+                f.truncate(good_end)
+        if repair and good_end and not data[:good_end].endswith(b"\n"):
+            with open(self.path, "ab") as f:  # a complete last result without its newline
+                f.write(b"\n")
+        return out
+
+    def append(self, rec: Record) -> None:
+        line = (json.dumps(rec, allow_nan=False) + "\n").encode()
+        fd = os.open(self.path, os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o644)
+        try:
+            os.write(fd, line)
+            os.fsync(fd)
+        finally:
+            os.close(fd)
+
+
+_SCENE_NOT_COMPARED = ("splits", "behavior", "description", "problems")
+COMPARED_KEYS = ("scene", "behavior", "split", "problems")
+"""What a result depends on; a resume needs them equal. The rest of ``effective_config.json`` is for people."""
+
+
+def effective_config(
+    *,
+    scene_path: Path,
+    scene: SceneConfig,
+    behavior_path: Path,
+    behavior: BehaviorConfig,
+    sets: Sequence[str],
+    layers: Sequence[int] | None,
+    split: str,
+    problems: Sequence[SplitProblem],
+) -> dict:
+    """Everything the sweep's results depend on (and how it was asked for), as plain JSON."""
+    from fabricctl import __version__
+
+    scene_d = scene.model_dump(mode="json", exclude=set(_SCENE_NOT_COMPARED))
+    if scene_d.get("cubbies"):
+        scene_d["cubbies"].pop("default", None)
+    listed = {p.id: p for p in scene.problems}
+    probs = []
+    for sp in problems:
+        d = sp.as_dict()
+        if sp.problem is not None:
+            d["definition"] = listed[sp.problem].model_dump(mode="json")
+        probs.append(d)
+    doc = {
+        "fabricctl": __version__,
+        "scene_file": str(scene_path),
+        "behavior_file": str(behavior_path),
+        "set": list(sets),
+        "layers": None if layers is None else list(layers),
+        "split": split,
+        "scene": scene_d,
+        "behavior": behavior.model_dump(mode="json"),
+        "problems": probs,
+    }
+    return json.loads(json.dumps(doc))
+
+
+def config_differences(old: Any, new: Any, path: str = "", limit: int = 6) -> list[str]:
+    """Key paths where two JSON values differ, ``path: old → new`` (at most ``limit``)."""
+    out: list[str] = []
+
+    def short(v: Any) -> str:
+        s = json.dumps(v)
+        return s if len(s) <= 60 else s[:57] + "..."
+
+    def walk(a: Any, b: Any, p: str) -> None:
+        if len(out) >= limit or a == b:
+            return
+        if isinstance(a, dict) and isinstance(b, dict):
+            for k in list(a) + [k for k in b if k not in a]:
+                q = f"{p}.{k}" if p else str(k)
+                if k not in a:
+                    out.append(f"{q}: added {short(b[k])}")
+                elif k not in b:
+                    out.append(f"{q}: removed (was {short(a[k])})")
+                else:
+                    walk(a[k], b[k], q)
+        elif isinstance(a, list) and isinstance(b, list) and len(a) == len(b):
+            for i, (x, y) in enumerate(zip(a, b, strict=True)):
+                walk(x, y, f"{p}[{i}]")
+        else:
+            out.append(f"{p}: {short(a)} → {short(b)}")
+
+    walk(old, new, path)
+    return out
+
+
+# --------------------------------------------------------------------------------------------- the sweep
+
+
+@dataclass
+class SweepOutcome:
+    problems: list[SplitProblem]
+    records: list[Record]
+    """Finished results, in split order."""
+    wall_s: float
+    interrupted: bool = False
+    resumed: int = 0
+    """Results taken from an earlier run's ``results.jsonl``."""
+    ran: int = 0
+    extra: dict = field(default_factory=dict)
+
+
+def _raise_interrupt(signum, frame):  # SIGTERM ends a sweep like Ctrl-C
+    raise KeyboardInterrupt
+
+
+def run_sweep(
+    job: SweepJob,
+    problems: Sequence[SplitProblem],
+    out: Path,
+    *,
+    backend,
+    effective: dict,
+    resume: bool = False,
+    overwrite: bool = False,
+    on_result: OnResult | None = None,
+    on_plan: Callable[[int, list[Record]], None] | None = None,
+) -> SweepOutcome:
+    """Run the problems not yet in ``out/results.jsonl`` (all of them unless ``resume``), appending each result
+    as it ends. Ctrl-C (or SIGTERM) stops the workers and returns with ``interrupted=True``; finished results are
+    kept. ``on_plan(n_to_run, earlier_results)`` is called once before the first problem starts."""
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    log = ResultsLog(out / "results.jsonl")
+    eff_path = out / "effective_config.json"
+    if resume:
+        if eff_path.exists():
+            old = json.loads(eff_path.read_text())
+            diffs = config_differences({k: old.get(k) for k in COMPARED_KEYS}, {k: effective[k] for k in COMPARED_KEYS})
+            if diffs:
+                raise ValueError(
+                    f"cannot resume {out}: the configuration differs from {eff_path.name}:\n  "
+                    + "\n  ".join(diffs)
+                    + "\nrun with the same scene, behaviour, --set, --layers and --split, or choose another --out"
+                )
+        elif log.load(repair=False):
+            raise ValueError(f"cannot resume {out}: results.jsonl without effective_config.json to check it against")
+        done = log.load()
+    else:
+        if log.load(repair=False) and not overwrite:
+            raise ValueError(
+                f"{out} already holds results of a sweep; --resume to continue it, --overwrite to start again, "
+                "or choose another --out"
+            )
+        for name in ("results.jsonl", "results.json", "success_matrix.png"):
+            (out / name).unlink(missing_ok=True)
+        done = {}
+    eff_path.write_text(json.dumps(effective, indent=2) + "\n")
+    wanted = {p.id for p in problems}
+    done = {k: v for k, v in done.items() if k in wanted}
+    earlier = [done[p.id] for p in problems if p.id in done]
+    todo = [p for p in problems if p.id not in done]
+    if on_plan is not None:
+        on_plan(len(todo), earlier)
+
+    ran = 0
+
+    def finished(rec: Record) -> None:
+        nonlocal ran
+        if rec["id"] in done:  # never twice (a crashed worker's late answer, say)
+            return
+        log.append(rec)
+        done[rec["id"]] = rec
+        ran += 1
+        if on_result is not None:
+            on_result(rec)
+
+    interrupted = False
+    in_main = threading.current_thread() is threading.main_thread()
+    old_term = signal.signal(signal.SIGTERM, _raise_interrupt) if in_main else None
+    t0 = time.perf_counter()
+    try:
+        backend.run(job, todo, finished)
+    except KeyboardInterrupt:
+        interrupted = True
+    finally:
+        if in_main:
+            signal.signal(signal.SIGTERM, old_term)
+    wall = time.perf_counter() - t0
+    records = [done[p.id] for p in problems if p.id in done]
+    return SweepOutcome(list(problems), records, wall, interrupted, len(earlier), ran)
+
+
+# --------------------------------------------------------------------------------------------- reading results
+
+
+def reason_kind(reason: str) -> str:
+    """The kind of a failure reason, for grouping: ``contact``, ``joint limit``, ``diverged``, ``timeout
+    (stalled)``, ``timeout (not at rest)``, ``setup``, ``error (ExcType)``, ``worker crashed`` …"""
+    r = reason.strip()
+    if r == "reached":
+        return "reached"
+    if r.startswith("contact"):
+        return "contact"
+    if r.startswith("joint limit"):
+        return "joint limit"
+    if r.startswith("diverged"):
+        return "diverged"
+    if r.startswith("timeout: stalled"):
+        return "timeout (stalled)"
+    if r.startswith("timeout: at the target"):
+        return "timeout (not at rest)"
+    if r.startswith("error:"):
+        return f"error ({r.split(':', 2)[1].strip()})"
+    return r.split(":", 1)[0].strip() or "unknown"
+
+
+def comparable(records: Sequence[Record]) -> dict[str, Record]:
+    """Results by id without the machine-dependent fields: equal for equal inputs."""
+    return {r["id"]: {k: v for k, v in r.items() if k not in DETERMINISTIC_EXCLUDE} for r in records}
+
+
+def sweep_document(
+    scene: str, behavior: str, split: str, outcome: SweepOutcome, backend: str, workers: int | None
+) -> dict:
+    """The run JSON contract (``scene``, ``behavior``, ``problems``, ``success_rate``, ``n``) plus ``split``,
+    ``wall_s`` (this invocation) and what a sweep adds: ``n_total``, ``interrupted``, ``resumed``, ``failures``."""
+    recs = outcome.records
+    n = len(recs)
+    ok = sum(bool(r["success"]) for r in recs)
+    kinds: dict[str, int] = {}
+    for r in recs:
+        if not r["success"]:
+            k = reason_kind(r["reason"])
+            kinds[k] = kinds.get(k, 0) + 1
+    return {
+        "scene": scene,
+        "behavior": behavior,
+        "problems": recs,
+        "success_rate": ok / n if n else 0.0,
+        "n": n,
+        "split": split,
+        "wall_s": round(outcome.wall_s, 3),
+        "n_total": len(outcome.problems),
+        "interrupted": outcome.interrupted,
+        "resumed": outcome.resumed,
+        "backend": backend,
+        "workers": workers,
+        "failures": dict(sorted(kinds.items(), key=lambda kv: -kv[1])),
+    }
