@@ -236,7 +236,7 @@ def consistency(
     scene: SceneArg,
     speeds: Annotated[str, typer.Option(help="desired execution speeds v_d")] = "0.5,0.75,1.0,1.5,2.0",
     targets: Annotated[str | None, typer.Option(help="cubbies or problem ids; the scene's default")] = None,
-    behavior: Annotated[list[Path] | None, typer.Option("--behavior", "-b", help="behaviours; others are compared")] = None,
+    behavior: Annotated[list[Path] | None, typer.Option("--behavior", "-b", help="behaviours to compare")] = None,
     workers: Annotated[int, typer.Option(help="worker processes")] = 1,
     out: OutOpt = None,
     json_out: JsonOpt = False,
@@ -290,7 +290,7 @@ def _consistency_figure(study, out: Path) -> None:
     from fabricctl.report.figures import Panel, paths_figure, speed_figure
 
     groups = {
-        f"v_d={v:g}": [study.runs[(i, t)].trajectory["point"] for t in study.targets] for i, v in enumerate(study.speeds)
+        f"v_d={v:g}": [study.runs[i, t].trajectory["point"] for t in study.targets] for i, v in enumerate(study.speeds)
     }
     paths_figure([Panel("tool paths (top view)", groups)], out)
     first = study.targets[0]
