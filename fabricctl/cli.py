@@ -32,21 +32,62 @@ ProblemOpt = Annotated[list[str] | None, typer.Option("--problem", "-p", help="r
 
 
 def user_errors(fn: Callable) -> Callable:
-    """Report a user's mistake (bad file, bad option) as a message and exit code 2, never a traceback."""
+    """Report a user's mistake (bad file, bad option) as a message and exit code 2, never a traceback.
+
+    Before the command runs, what its arguments name (``scene``, ``behavior``, ``--set``, ``--layers``,
+    ``--from``/``--to``, ``--problem``) is checked by :func:`fabricctl.config.load.preflight`, so every mistake
+    is reported at its ``FILE:LINE:COL``, all at once. Commands that load their files themselves opt out with
+    ``fn.preflight = False``.
+    """
 
     @wraps(fn)
     def wrapper(*args, **kwargs):
+        from pydantic import ValidationError
+
         try:
+            if getattr(fn, "preflight", True):
+                _preflight(kwargs)
             return fn(*args, **kwargs)
         except ConfigError as exc:
             typer.echo(str(exc), err=True)
             raise typer.Exit(2) from None
-        except (ValueError, KeyError, FileNotFoundError) as exc:
-            msg = exc.args[0] if isinstance(exc, KeyError) and exc.args else exc
+        except ValidationError as exc:
+            for e in exc.errors(include_url=False):
+                where = ".".join(str(p) for p in e["loc"])
+                typer.echo(f"error: {where}: {e['msg']}" if where else f"error: {e['msg']}", err=True)
+            raise typer.Exit(2) from None
+        except (ValueError, KeyError, OSError) as exc:
+            msg = exc.args[0] if isinstance(exc, KeyError) and not isinstance(exc, ValueError) and exc.args else exc
             typer.echo(f"error: {msg}", err=True)
             raise typer.Exit(2) from None
 
     return wrapper
+
+
+def _preflight(kw: dict) -> None:
+    """Validate the files and names a command is given (see :func:`user_errors`)."""
+    scene = kw.get("scene")
+    if not isinstance(scene, Path):
+        return
+    from fabricctl.config.load import preflight
+
+    b = kw.get("behavior")
+    behaviors = [b] if isinstance(b, Path) else [p for p in (b or []) if isinstance(p, Path)]
+    layers = None
+    text = kw.get("layers")
+    if isinstance(text, str) and text:
+        try:
+            layers = [int(k) for k in text.split(",")]
+        except ValueError:
+            hint = "e.g. --layers 1,2"
+            raise ConfigError.simple("--layers", f"expected layer numbers, got {text!r}", hint, line=1, col=1) from None
+    cubbies = []
+    for option, key in (("--from", "from_"), ("--to", "to")):
+        if isinstance(kw.get(key), str) and kw[key]:
+            cubbies.append((option, kw[key].split(",")))
+    problems = [p for p in (kw.get("problem") or []) if isinstance(p, str)]
+    sets = [x for x in (kw.get("set_") or []) if isinstance(x, str)]
+    preflight(scene, behaviors, sets, layers, cubbies, problems)
 
 
 def _log(msg: str) -> None:
@@ -114,6 +155,11 @@ def _run_figures(out: Path, runtime, results, title: str) -> None:
     )
     paths_figure([panel], out / "paths.png")
     speed_figure([(title, [speed_profile(r) for r in results])], out / "speed.png")
+    robot = getattr(runtime.system, "robot", None)
+    if robot is not None and (robot.planar or robot.nq == 3):  # Fig. 3: the arm along its trajectories
+        from fabricctl.report.arm_figure import arm_figure
+
+        arm_figure({title: results}, runtime, out / "arm.png")
 
 
 @app.command()
@@ -132,9 +178,15 @@ def compare(
     from fabricctl.experiments.runs import consistency, run_speeds, speed_profile
     from fabricctl.report.figures import Panel, paths_figure, speed_figure
 
+    from fabricctl.config.behavior import SpeedControlConfig
+    from fabricctl.config.load import load_behavior
+
     cfg, runtime = _runtime(scene)
     vs = [float(v) for v in speeds.split(",")] if speeds else None
-    doc = {"scene": str(scene), "behaviors": []}
+    laws = [load_behavior(b, set_ or []).config.execution for b in behavior]
+    # the cruise phase ends where speed control's damping switch s_β reaches 0.1, the same for every behaviour
+    brake = max([x.r + 1.1 / x.alpha_beta for x in laws if isinstance(x, SpeedControlConfig)], default=0.5)
+    doc = {"scene": str(scene), "behaviors": [], "cruise_until_distance": brake}
     panels, speed_panels, desired = [], [], []
     for bpath in behavior:
         name, runs = run_speeds(runtime, bpath, vs, set_ or [], problem)
@@ -147,7 +199,7 @@ def compare(
                     "success_rate": sum(r.success for r in sr.results) / len(sr.results),
                     "n": len(sr.results),
                     "failures": {r.id: r.reason for r in sr.results if not r.success},
-                    "speed": _speed_stats(profiles, sr.speed, runtime.settings.tolerance, sr.results),
+                    "speed": _speed_stats(profiles, sr.speed, brake, sr.results),
                 }
             )
         if len(runs) > 1:
@@ -184,13 +236,13 @@ def compare(
         _print_compare(doc)
 
 
-def _speed_stats(profiles, v_d, tol, results) -> dict:
-    """Speed statistics over the cruise phase: from 1 s after the start until the point is within 0.5 of
-    its target (before the damping region); the time to first reach 90 % of ``v_d``."""
+def _speed_stats(profiles, v_d, brake, results) -> dict:
+    """Speed statistics over the cruise phase: from 1 s after the start until the point is within ``brake`` of
+    its final position (the damping region); the time to first reach 90 % of ``v_d``."""
     stds, means, rise = [], [], []
     for (t, v), r in zip(profiles, results, strict=True):
         d = np.linalg.norm(r.trajectory["point"] - r.trajectory["point"][-1], axis=1)
-        cruise = (t >= 1.0) & (d > 0.5)
+        cruise = (t >= 1.0) & (d > brake)
         if cruise.sum() > 10:
             stds.append(float(np.std(v[cruise])))
             means.append(float(np.mean(v[cruise])))
@@ -315,6 +367,172 @@ def _print_consistency(doc: dict) -> None:
         console.print(f"  mean off-diagonal  {m:.4f}  {b}")
     for v, peaks in doc["achieved_speed"].items():
         console.print(f"  v_d={v}: peak speed {np.mean(peaks):.3f} (min {np.min(peaks):.3f}, max {np.max(peaks):.3f})")
+
+
+@app.command()
+@user_errors
+def sweep(
+    scene: SceneArg,
+    split: Annotated[str, typer.Option("--split", help="a split of the scene's `splits:` (e.g. validation)")],
+    behavior: BehaviorOpt = None,
+    layers: Annotated[str | None, typer.Option("--layers", help="behaviour layers to keep, e.g. 1,2")] = None,
+    set_: SetOpt = None,
+    workers: Annotated[
+        int | None, typer.Option("--workers", "-j", help="parallel workers (default: every core / Ray CPU)")
+    ] = None,
+    out: Annotated[
+        Path | None, typer.Option("--out", help="results directory (default runs/<scene>-<split>-<behaviour>)")
+    ] = None,
+    resume: Annotated[bool, typer.Option("--resume", help="skip problems already in DIR/results.jsonl")] = False,
+    overwrite: Annotated[bool, typer.Option("--overwrite", help="discard the results already in DIR")] = False,
+    json_out: JsonOpt = False,
+    backend: Annotated[str, typer.Option("--backend", help="process (this machine) or ray")] = "process",
+    address: Annotated[str | None, typer.Option("--address", help="Ray cluster address (default: local)")] = None,
+) -> None:
+    """Run every problem of a split in parallel: a progress bar, each result appended to DIR/results.jsonl as it
+    ends, a summary (success rate, failures by reason, slowest problems) and DIR/success_matrix.png. Ctrl-C keeps
+    the finished results; --resume continues."""
+    from fabricctl.config.load import load_behavior, load_scene
+    from fabricctl.experiments.runs import default_behavior_path
+    from fabricctl.experiments.scene_runtime import SceneRuntime
+    from fabricctl.experiments.splits import resolve_split
+    from fabricctl.experiments.sweep import SweepJob, effective_config, make_backend, run_sweep, sweep_document
+    from fabricctl.report.heatmap import success_matrix_figure
+    from fabricctl.report.sweep_report import SweepProgress, summary_tables
+    from fabricctl.report.tables import console
+
+    if resume and overwrite:
+        raise ValueError("--resume and --overwrite exclude each other")
+    cfg, src = load_scene(scene)
+    bpath = behavior or default_behavior_path(cfg, scene)
+    try:
+        keep = [int(k) for k in layers.split(",")] if layers else None
+    except ValueError:
+        raise ValueError(f"--layers takes layer numbers like 1,2,3, not {layers!r}") from None
+    b = load_behavior(bpath, set_ or [], layers=keep)
+    base_dir = scene.resolve().parent
+    runtime = SceneRuntime.build(cfg, base_dir)  # the scene builds; its cubbies, in order
+    problems = resolve_split(cfg, split, list(runtime.cubbies), src, str(scene))
+    runner = make_backend(backend, workers, address)
+    out = out or Path("runs") / f"{scene.stem}-{split}-{bpath.stem}"
+    job = SweepJob(cfg, str(base_dir), b.config)
+    effective = effective_config(
+        scene_path=scene, scene=cfg, behavior_path=bpath, behavior=b.config, sets=set_ or [], layers=keep,
+        split=split, problems=problems,
+    )  # fmt: skip
+    title = f"{cfg.name} · {split} · {b.config.name or bpath.stem}"
+    progress = SweepProgress(title, len(problems))
+    try:
+        outcome = run_sweep(
+            job, problems, out, backend=runner, effective=effective, resume=resume, overwrite=overwrite,
+            on_result=progress.update, on_plan=lambda n, earlier: progress.start(earlier, n),
+        )  # fmt: skip
+    finally:
+        progress.stop()
+    doc = sweep_document(str(scene), str(bpath), split, outcome, backend, getattr(runner, "used_workers", workers))
+    (out / "results.json").write_text(json.dumps(doc, indent=2) + "\n")
+    matrix = any(p.start_cubby for p in problems) and bool(outcome.records)
+    if matrix:
+        success_matrix_figure(outcome.records, list(runtime.cubbies), out / "success_matrix.png", title)
+    for table in summary_tables(doc, title):
+        console.print(table)
+    _log(f"results: {out}/results.jsonl, results.json" + (", success_matrix.png" if matrix else ""))
+    if json_out:
+        print(json.dumps(doc))
+    if outcome.interrupted:
+        _log(f"interrupted: {len(outcome.records)} of {len(problems)} done; the same command with --resume continues")
+        raise typer.Exit(130)
+
+
+# ------------------------------------------------------------------- validate, schema, tree, check (issue 7)
+
+
+@app.command("validate")
+@user_errors
+def validate_cmd(
+    files: Annotated[list[Path], typer.Argument(help="behaviour, layer, scene or robot files (kind from content)")],
+    scene: Annotated[Path | None, typer.Option("--scene", help="also check behaviours against this scene")] = None,
+    set_: SetOpt = None,
+) -> None:
+    """Check files without running anything: "ok" per file, or every problem and exit code 2."""
+    from fabricctl.config.load import validate_file
+
+    failed = False
+    for f in files:
+        try:
+            typer.echo(f"{f}: ok ({validate_file(f, sets=set_ or [], scene=scene)})")
+        except ConfigError as exc:
+            typer.echo(str(exc), err=True)
+            failed = True
+    raise typer.Exit(2 if failed else 0)
+
+
+validate_cmd.__wrapped__.preflight = False
+
+
+@app.command("schema")
+@user_errors
+def schema_cmd(
+    out: Annotated[Path | None, typer.Option("--out", help="write <kind>.schema.json files into DIR")] = None,
+    kind: Annotated[str | None, typer.Option("--kind", help="print one: behavior, layer, scene or robot")] = None,
+) -> None:
+    """JSON Schemas of behaviour, layer, scene and robot files (for an editor's YAML language server)."""
+    from fabricctl.config.schema import all_schemas, write_schemas
+
+    if out is not None:
+        for path in write_schemas(out):
+            typer.echo(str(path))
+        return
+    schemas = all_schemas()
+    if kind is not None and kind not in schemas:
+        raise ValueError(f"unknown kind {kind!r}; one of {', '.join(schemas)}")
+    print(json.dumps(schemas[kind] if kind else schemas, indent=2, ensure_ascii=False))
+
+
+@app.command("tree")
+@user_errors
+def tree_cmd(
+    scene: SceneArg,
+    behavior: BehaviorOpt = None,
+    set_: SetOpt = None,
+    problem: Annotated[str | None, typer.Option("--problem", "-p", help="problem id; the first if omitted")] = None,
+) -> None:
+    """The compiled transform tree of a problem: spaces, maps and dimensions, terms with layer and channel."""
+    from fabricctl.experiments.design_check import load_for_scene
+    from fabricctl.report.tables import console
+    from fabricctl.report.tree_view import render_tree
+
+    loaded, runtime, fabric, prob = load_for_scene(scene, behavior, set_ or [], problem)
+    console.print(render_tree(fabric.tree, loaded, title=f"{runtime.config.name} · problem {prob.id}"))
+
+
+tree_cmd.__wrapped__.preflight = False
+
+
+@app.command("check")
+@user_errors
+def check_cmd(
+    behavior: Annotated[Path, typer.Argument(help="behaviour file")],
+    scene: Annotated[Path, typer.Option("--scene", "-s", help="scene whose states the terms are evaluated on")],
+    samples: Annotated[int, typer.Option(help="random states per term", min=1)] = 20,
+    seed: Annotated[int, typer.Option(help="random seed")] = 0,
+    set_: SetOpt = None,
+    json_out: JsonOpt = False,
+) -> None:
+    """Design linter: per term, geometry HD2, metric HD0 and positive semi-definite, forcing a gradient field,
+    energized geometry energy-conserving, on random states of the scene. Exit 1 on any failure."""
+    from fabricctl.experiments.design_check import check_table, run_check
+    from fabricctl.report.tables import console
+
+    report = run_check(behavior, scene, samples=samples, seed=seed, sets=set_ or [])
+    if json_out:
+        print(json.dumps(report.to_dict()))
+    else:
+        console.print(check_table(report))
+    raise typer.Exit(0 if report.ok else 1)
+
+
+check_cmd.__wrapped__.preflight = False
 
 
 def main() -> None:  # pragma: no cover

@@ -11,9 +11,9 @@ execution:
   law: speed_control
   v_d: 2.0
   alpha_eta: 4.0     # η switch rate (Eq. 9), on L_ex = ½‖q̇‖²
-  alpha_shift: 2.0   # η ≈ 0.02 at the desired speed
+  alpha_shift: 1.0   # η ≈ 0.12 at the desired speed
   B: 6.0             # damping near the target
-  B_low: 0.01        # baseline damping
-  alpha_beta: 10.0   # s_β rate (Eq. 8)
-  r: 0.3             # s_β half-on radius
+  B_low: 0.5         # baseline damping: bleeds energy so no orbit is sustained
+  alpha_beta: 5.0    # s_β rate (Eq. 8)
+  r: 1.0             # s_β half-on radius: room to brake from v_d = 4
   k_boost: 2.0       # transient boost from rest

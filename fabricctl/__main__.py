@@ -1,0 +1,3 @@
+from fabricctl.cli import app
+
+app(prog_name="fabricctl")
