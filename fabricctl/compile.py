@@ -146,8 +146,10 @@ def compile_fabric(
     boxes: list[Any] = (),
     cubbies: list[Any] = (),
     target_cubby: Any = None,
+    fast: bool = False,
 ) -> Fabric:
-    """Build the transform tree of ``behavior`` for one problem (layers already resolved to inline layers)."""
+    """Build the transform tree of ``behavior`` for one problem (layers already resolved to inline layers);
+    with ``fast`` also its flat evaluation plan, which :meth:`Fabric.accel` then runs."""
     tree = TransformTree(system.nq, system.prepare)
     ctx = CompileContext(
         tree, system, np.asarray(target, dtype=float), list(obstacles), limits, list(boxes), list(cubbies), target_cubby
@@ -163,4 +165,13 @@ def compile_fabric(
     if behavior.objective is not None and behavior.objective.name not in disabled:
         goal_space = place_term(ctx, behavior.objective, "objective", behavior.fabric)[0].space
     tree.add_term(system.frame_space(tree, getattr(behavior.execution, "frame", None)), ExecutionEnergy())
-    return Fabric(tree, execution_law(behavior.execution), goal_space)
+    law = execution_law(behavior.execution)
+    plan = None
+    if fast:
+        from fabricctl.fabric.plan import NotPlannable, build_plan
+
+        try:
+            plan = build_plan(tree, law, goal_space)
+        except NotPlannable:
+            plan = None
+    return Fabric(tree, law, goal_space, plan)

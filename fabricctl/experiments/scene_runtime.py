@@ -184,6 +184,7 @@ class SceneRuntime:
             self.boxes,
             list(self.cubbies.values()),
             self.cubbies.get(problem.goal_cubby) if problem.goal_cubby else None,
+            fast=True,  # the flat evaluation plan (fabric/plan.py); the tree stays the reference
         )
         self.sim.enable_obstacles(
             None if problem.obstacles is None else [self.obstacle_names[i] for i in problem.obstacles]

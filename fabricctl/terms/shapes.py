@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 from abc import ABC, abstractmethod
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -19,6 +20,34 @@ class Shape(ABC):
 
     @abstractmethod
     def __call__(self, x: np.ndarray) -> tuple[float, np.ndarray]: ...
+
+    scalar: Callable[[list[float]], tuple[float, list[float]]] | None = None
+    """Optional ``(g, ∇g)`` of a point given as a list of floats (no arrays: for the plan's single terms)."""
+
+    @classmethod
+    def batch(cls, shapes: list[Shape]) -> Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]]:
+        """An evaluator of ``shapes[t]`` at ``X[t]`` for all ``t`` at once: ``X (T, d) → (g (T,), ∇g (T, d))``.
+        The default calls each shape; subclasses vectorise over their parameters."""
+
+        def run(X):
+            out = [sh(x) for sh, x in zip(shapes, X, strict=True)]
+            return np.array([o[0] for o in out], dtype=float), np.array([o[1] for o in out], dtype=float)
+
+        return run
+
+
+def _sq(x: list[float]) -> float:
+    """``‖x‖²`` of a list of floats (explicit for 3-D: no generator in the plan's hot loop)."""
+    if len(x) == 3:
+        return x[0] * x[0] + x[1] * x[1] + x[2] * x[2]
+    return sum([v * v for v in x])
+
+
+def _scaled(c: float, x: list[float]) -> list[float]:
+    """``c x`` of a list of floats."""
+    if len(x) == 3:
+        return [c * x[0], c * x[1], c * x[2]]
+    return [c * v for v in x]
 
 
 def _radial(x: np.ndarray) -> tuple[float, np.ndarray]:
@@ -35,6 +64,18 @@ class Constant(Shape):
     def __call__(self, x):
         return self.value, np.zeros_like(x)
 
+    def scalar(self, x):
+        return self.value, [0.0] * len(x)
+
+    @classmethod
+    def batch(cls, shapes):
+        g = np.array([sh.value for sh in shapes], dtype=float)
+
+        def run(X):
+            return g, np.zeros_like(X)
+
+        return run
+
 
 @dataclass(frozen=True)
 class RadialBasis(Shape):
@@ -47,6 +88,11 @@ class RadialBasis(Shape):
     def __call__(self, x):
         e = math.exp(-(self.alpha_m**2) * float(x @ x))
         return (self.m_high - self.m_low) * e + self.m_low, -2.0 * self.alpha_m**2 * (self.m_high - self.m_low) * e * x
+
+    def scalar(self, x):
+        e = math.exp(-(self.alpha_m**2) * _sq(x))
+        c = -2.0 * self.alpha_m**2 * (self.m_high - self.m_low) * e
+        return (self.m_high - self.m_low) * e + self.m_low, _scaled(c, x)
 
 
 @dataclass(frozen=True)
@@ -68,6 +114,13 @@ class TanhSwitch(Shape):
         s = 0.5 * (t + 1.0)
         ds = -0.5 * self.alpha_m * (1.0 - t * t)
         return (self.m_high - self.m_low) * s + self.m_low, (self.m_high - self.m_low) * ds * u
+
+    def scalar(self, x):
+        r = math.sqrt(_sq(x))
+        t = math.tanh(-self.alpha_m * (r - self.r0))
+        s = 0.5 * (t + 1.0)
+        c = (self.m_high - self.m_low) * (-0.5 * self.alpha_m * (1.0 - t * t))
+        return (self.m_high - self.m_low) * s + self.m_low, ([c * (v / r) for v in x] if r > 1e-12 else [0.0] * len(x))
 
 
 class Elementwise(Shape):
@@ -93,6 +146,12 @@ class InversePower(Elementwise):
         f = self.c / s**self.p
         return f, -self.p * f / s
 
+    def scalar1(self, x: float) -> tuple[float, float]:
+        """``elementwise`` of one float."""
+        s = x if x > 1e-9 else 1e-9
+        f = self.c / s**self.p
+        return f, -self.p * f / s
+
 
 @dataclass(frozen=True)
 class SmoothNorm(Shape):
@@ -108,6 +167,30 @@ class SmoothNorm(Shape):
         # tanh(a r)/r → a as r → 0
         scale = self.k * (math.tanh(a * r) / r if r > 1e-9 else a)
         return psi, scale * x
+
+    def scalar(self, x):
+        """Gradient only (``ψ₁`` returned as NaN)."""
+        r = math.sqrt(_sq(x))
+        scale = self.k * (math.tanh(self.alpha_psi * r) / r if r > 1e-9 else self.alpha_psi)
+        return math.nan, _scaled(scale, x)
+
+    @classmethod
+    def batch(cls, shapes):
+        """Gradients only (``ψ₁`` values are not needed by the plan; returned as NaN)."""
+        k = np.array([sh.k for sh in shapes], dtype=float)
+        a = np.array([sh.alpha_psi for sh in shapes], dtype=float)
+
+        def run(X):
+            r = np.sqrt(np.einsum("ti,ti->t", X, X))
+            small = r <= 1e-9
+            if small.any():
+                rr = np.where(small, 1.0, r)
+                scale = k * np.where(small, a, np.tanh(a * rr) / rr)
+            else:
+                scale = k * (np.tanh(a * r) / r)
+            return np.full(r.shape, np.nan), scale[:, None] * X
+
+        return run
 
 
 @dataclass(frozen=True)
@@ -125,3 +208,9 @@ class LimitBarrier(Elementwise):
         softplus = np.maximum(z, 0.0) + np.log1p(np.exp(-np.abs(z)))
         sigmoid = 0.5 * (1.0 + np.tanh(0.5 * z))
         return self.a1 / s**2 + self.a2 * softplus, -2.0 * self.a1 / s**3 - self.a2 * self.a3 * sigmoid
+
+    def scalar1(self, x: float) -> tuple[float, float]:
+        """Gradient of ``elementwise`` at one float (value returned as NaN)."""
+        s = x if x > 1e-9 else 1e-9
+        sigmoid = 0.5 * (1.0 + math.tanh(0.5 * (-self.a3 * (s - self.a4))))
+        return math.nan, -2.0 * self.a1 / s**3 - self.a2 * self.a3 * sigmoid

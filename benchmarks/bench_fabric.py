@@ -1,0 +1,241 @@
+"""Benchmarks of the Franka cubby fabric (issue 8).
+
+    python benchmarks/bench_fabric.py [--json] [--quick] [--reps N]
+
+- ``eval_us``: one policy evaluation (state in, joint acceleration out) by the flat evaluation plan, for
+  layer 1, layers 1–2 and layers 1–3 of ``behaviors/franka/cubbies.yaml``; ``eval_us_reference`` the same by
+  the transform tree, and ``ratio`` reference / plan (medians). States are every state the integrator asked
+  for along a simulated run of ``front_top_left->right_low`` (all layers), evaluated round-robin, one timed
+  call each; median and p90 over all calls.
+- ``breakdown_us``: median time of each part of the plan (kinematics pass, each block, law) for layers 1–3.
+- ``problem_s``: wall time of one full simulated problem ``front_top_left->right_low`` (plan, MuJoCo).
+- ``sweep_validation_wall_s``: wall time of ``fabricctl sweep … --split validation`` (90 problems) with 1 and 2
+  worker processes, with the per-problem cost and the speed-up; ``--quick`` skips the sweeps.
+- ``worker_peak_rss_mb``: peak resident memory (``getrusage``) of a worker process that builds the scene and
+  runs one problem.
+
+The machine is shared: every number is a median over many repetitions; the load average is reported.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import multiprocessing as mp
+import os
+import resource
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+SCENE = ROOT / "scenes/franka_cubbies.yaml"
+BEHAVIOR = ROOT / "behaviors/franka/cubbies.yaml"
+PAIR = ("front_top_left", "right_low")
+LAYERS = {"layer1": [1], "layers12": [1, 2], "layers123": [1, 2, 3]}
+
+
+def _log(msg: str) -> None:
+    print(msg, file=sys.stderr, flush=True)
+
+
+def _runtime():
+    from fabricctl.config.load import load_scene
+    from fabricctl.experiments.scene_runtime import SceneRuntime
+
+    cfg, _ = load_scene(SCENE)
+    return SceneRuntime.build(cfg, SCENE.parent)
+
+
+def _fabric(rt, layers, problem):
+    from fabricctl.compile import compile_fabric
+    from fabricctl.config.load import load_behavior
+
+    b = load_behavior(BEHAVIOR, layers=layers).config
+    return compile_fabric(
+        b,
+        rt.system,
+        np.array(problem.target, dtype=float),
+        [],
+        None,
+        rt.boxes,
+        list(rt.cubbies.values()),
+        rt.cubbies[problem.goal_cubby],
+        fast=True,
+    )
+
+
+def _states(rt, problem) -> list[tuple[np.ndarray, np.ndarray]]:
+    """Every (q, q̇) the integrator evaluates along the simulated run with all layers."""
+    from fabricctl.sim.runner import run
+
+    f = _fabric(rt, [1, 2, 3], problem)
+    seen: list[tuple[np.ndarray, np.ndarray]] = []
+
+    def rec(q, qd):
+        seen.append((np.array(q, dtype=float), np.array(qd, dtype=float)))
+        return f.accel(q, qd)
+
+    run(problem.id, rec, rt.sim, np.array(problem.start), np.array(problem.target), rt.settings)
+    return seen
+
+
+def _time_calls(fn, states, reps: int) -> np.ndarray:
+    """``reps`` timed calls ``fn(q, q̇)``, cycling through ``states`` (after a warm-up), in µs."""
+    n = len(states)
+    for i in range(min(200, reps)):
+        fn(*states[i % n])
+    out = np.empty(reps)
+    clock = time.perf_counter_ns
+    for i in range(reps):
+        q, qd = states[i % n]
+        t0 = clock()
+        fn(q, qd)
+        out[i] = clock() - t0
+    return out / 1e3
+
+
+def _stats(us: np.ndarray) -> dict:
+    return {"median": round(float(np.median(us)), 2), "p90": round(float(np.percentile(us, 90)), 2), "n": len(us)}
+
+
+def _breakdown(f, states, reps: int) -> dict:
+    """Median µs of each part of the plan, at the same states."""
+    plan = f.plan
+    M, W = plan._M, plan._f
+    parts: dict[str, list[float]] = {}
+
+    def timed(name, fn, *args):
+        t0 = time.perf_counter_ns()
+        fn(*args)
+        parts.setdefault(name, []).append((time.perf_counter_ns() - t0) / 1e3)
+
+    n = len(states)
+    for i in range(reps):
+        q, qd = states[i % n]
+        for b in plan._batches:
+            timed(f"kinematics ({len(b.ids)} frames)", b.update, q, qd)
+        for j, blk in enumerate(plan._blocks):
+            name = type(blk).__name__.strip("_")
+            if hasattr(blk, "base") and getattr(blk.base, "batch", None) is not None:
+                name += " (tool point)"
+            elif name == "PointBlock":
+                name += " (root: postures)"
+            timed(f"{j}:{name}", blk, q, qd, M, W)
+        timed("total accel (incl. law)", plan.accel, q, qd)
+    return {k: round(float(np.median(v)), 2) for k, v in parts.items()}
+
+
+def bench_eval(reps: int) -> dict:
+    rt = _runtime()
+    problem = rt.cubby_problem(*PAIR)
+    states = _states(rt, problem)
+    _log(f"{len(states)} states from the simulated run {problem.id}")
+    out: dict = {"eval_us": {}, "eval_us_reference": {}, "ratio": {}, "states": len(states)}
+    for key, layers in LAYERS.items():
+        f = _fabric(rt, layers, problem)
+        plan = _time_calls(f.accel, states, reps)
+        ref = _time_calls(f.reference_accel, states, max(200, reps // 10))
+        out["eval_us"][key] = _stats(plan)
+        out["eval_us_reference"][key] = _stats(ref)
+        out["ratio"][key] = round(float(np.median(ref) / np.median(plan)), 1)
+        _log(f"{key}: plan {out['eval_us'][key]}  tree {out['eval_us_reference'][key]}  ×{out['ratio'][key]}")
+        if key == "layers123":
+            out["breakdown_us"] = _breakdown(f, states, max(500, reps // 4))
+    return out
+
+
+def bench_problem() -> float:
+    from fabricctl.config.load import load_behavior
+
+    rt = _runtime()
+    problem = rt.cubby_problem(*PAIR)
+    b = load_behavior(BEHAVIOR).config
+    rt.run_problem(b, problem)  # warm-up (IK starts are cached, imports done)
+    times = []
+    for _ in range(3):
+        t0 = time.perf_counter()
+        r = rt.run_problem(b, problem)
+        times.append(time.perf_counter() - t0)
+    _log(
+        f"problem {problem.id}: {r.reason} in {r.duration_s:.2f} s simulated; wall {min(times):.2f}–{max(times):.2f} s"
+    )
+    return float(np.median(times))
+
+
+def _worker_rss(conn) -> None:  # runs in a child process
+    from fabricctl.config.load import load_behavior
+
+    rt = _runtime()
+    b = load_behavior(BEHAVIOR).config
+    rt.run_problem(b, rt.cubby_problem(*PAIR))
+    conn.send(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0)  # KiB on Linux
+    conn.close()
+
+
+def bench_worker_rss() -> float:
+    ctx = mp.get_context("spawn")
+    a, b = ctx.Pipe()
+    p = ctx.Process(target=_worker_rss, args=(b,))
+    p.start()
+    rss = a.recv()
+    p.join()
+    return round(float(rss), 1)
+
+
+def bench_sweep(workers: int, split: str = "validation") -> tuple[float, int]:
+    with tempfile.TemporaryDirectory() as out:
+        cmd = [sys.executable, "-m", "fabricctl", "sweep", str(SCENE), "--split", split]
+        cmd += ["--workers", str(workers), "--out", out, "--overwrite", "--json"]
+        t0 = time.perf_counter()
+        proc = subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT, check=False)
+        wall = time.perf_counter() - t0
+        n = 0
+        try:
+            doc = json.loads(proc.stdout)
+            n = int(doc.get("n", doc.get("problems", 0)) or 0)
+        except (json.JSONDecodeError, AttributeError, TypeError, ValueError):
+            pass
+        if n == 0:
+            n = sum(1 for _ in open(Path(out) / "results.jsonl")) if (Path(out) / "results.jsonl").exists() else 0
+        if proc.returncode not in (0, 1):
+            raise RuntimeError(f"sweep failed ({proc.returncode}): {proc.stderr[-2000:]}")
+    _log(f"sweep {split} with {workers} worker(s): {n} problems in {wall:.1f} s")
+    return round(wall, 2), n
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--json", action="store_true", help="print one JSON document")
+    ap.add_argument("--quick", action="store_true", help="skip the sweeps")
+    ap.add_argument("--reps", type=int, default=20000, help="timed plan evaluations per layer set")
+    args = ap.parse_args()
+    doc: dict = {"machine": {"cpus": os.cpu_count(), "loadavg_start": list(os.getloadavg())}}
+    doc.update(bench_eval(args.reps))
+    doc["problem_s"] = round(bench_problem(), 3)
+    doc["worker_peak_rss_mb"] = bench_worker_rss()
+    if not args.quick:
+        walls, per = {}, {}
+        for w in (1, 2):
+            wall, n = bench_sweep(w)
+            walls[str(w)] = wall
+            per[str(w)] = round(wall / max(n, 1), 3)
+        doc["sweep_validation_wall_s"] = walls
+        doc["sweep_validation_s_per_problem"] = per
+        doc["sweep_speedup_2_workers"] = round(walls["1"] / walls["2"], 2)
+        train_wall, n_train = bench_sweep(1, "train")
+        doc["sweep_train_wall_s"] = {"1": train_wall, "problems": n_train}
+    doc["machine"]["loadavg_end"] = list(os.getloadavg())
+    if args.json:
+        print(json.dumps(doc))
+    else:
+        for k, v in doc.items():
+            print(f"{k}: {v}")
+
+
+if __name__ == "__main__":
+    main()
