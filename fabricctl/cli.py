@@ -477,7 +477,7 @@ def schema_cmd(
     kind: Annotated[str | None, typer.Option("--kind", help="print one: behavior, layer, scene or robot")] = None,
 ) -> None:
     """JSON Schemas of behaviour, layer, scene and robot files (for an editor's YAML language server)."""
-    from fabricctl.config.schema import all_schemas, write_schemas
+    from fabricctl.config.schema import all_schemas, dumps, write_schemas
 
     if out is not None:
         for path in write_schemas(out):
@@ -486,7 +486,7 @@ def schema_cmd(
     schemas = all_schemas()
     if kind is not None and kind not in schemas:
         raise ValueError(f"unknown kind {kind!r}; one of {', '.join(schemas)}")
-    print(json.dumps(schemas[kind] if kind else schemas, indent=2, ensure_ascii=False))
+    print(dumps(schemas[kind] if kind else schemas), end="")
 
 
 @app.command("tree")

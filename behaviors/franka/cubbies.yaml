@@ -6,7 +6,7 @@ layers: [layer1_navigation.yaml, layer2_cubbies.yaml, layer3_collision.yaml]
 objective:
   name: goal
   type: attraction
-  params: {frame: tcp, metric: tanh, m_high: 2.0, m_low: 0.2, alpha_m: 10.0, r0: 0.15, k: 5.0, alpha_psi: 10.0}
+  params: {frame: tcp, metric: tanh, m_high: 2.0, m_low: 1.0, alpha_m: 10.0, r0: 0.15, k: 10.0, alpha_psi: 10.0}
 execution:
   law: speed_control
   frame: tcp           # execution energy: ½‖ẋ_tcp‖²
@@ -18,3 +18,4 @@ execution:
   alpha_beta: 20.0
   r: 0.08
   k_boost: 1.0
+  boost_max: 2.0      # cap α_boost: no unbounded injection while only the null space moves

@@ -6,7 +6,7 @@ terms:
   - name: ee_attraction
     type: attraction
     role: geometry
-    params: {frame: tcp, m_high: 1.0, m_low: 0.2, alpha_m: 2.0, k: 2.0, alpha_psi: 10.0}
+    params: {frame: tcp, m_high: 0.2, m_low: 0.05, alpha_m: 2.0, k: 1.0, alpha_psi: 10.0}
   - name: joint_limits
     type: joint_limits
     params: {lam: 0.1, a1: 0.01, a2: 0.5, a3: 20.0, a4: 0.1, margin: 0.02}

@@ -5,10 +5,10 @@ name: cubbies
 terms:
   - name: extraction
     type: cubby_extraction
-    params: {m_high: 2.0, m_low: 0.0, alpha_m: 20.0, r: 0.15, front_range: 0.1, a2: 1.0, a3: 10.0}
+    params: {m_high: 20.0, m_low: 0.0, alpha_m: 20.0, r: 0.15, front_range: 0.1, a2: 3.0, a3: 10.0}
   - name: target_cubby
     type: cubby_attraction
     params: {m_high: 2.0, m_low: 0.0, alpha_m: 20.0, r: 0.1, front_range: 0.1, k: 2.0, alpha_psi: 10.0}
   - name: waypoint
     type: waypoint_attraction
-    params: {ahead: 0.15, m_high: 2.0, m_low: 0.5, alpha_m: 2.0, switch_alpha: 20.0, r: 0.1, k: 2.0, alpha_psi: 10.0}
+    params: {ahead: 0.15, m_high: 2.0, m_low: 0.5, alpha_m: 2.0, switch_alpha: 20.0, r: 0.1, k: 5.0, alpha_psi: 10.0}

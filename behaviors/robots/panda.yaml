@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=../schemas/robot.schema.json
 # Franka Emika Panda from PyPI example-robot-data (offline), fingers welded open.
 name: panda
 urdf: package://example-robot-data/panda_description/urdf/panda.urdf

@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=../schemas/robot.schema.json
 # 3-dof planar arm of the paper's Sec. VIII (link lengths 0.5, 0.4, 0.3 m, joints about z).
 name: planar_arm
 urdf: package://fabricctl/robots/data/planar_arm.urdf

@@ -53,6 +53,7 @@ class SpeedControlConfig(StrictModel):
     r: FiniteFloat = Field(0.3, gt=0, description="radius where s_β is half on (Eq. 8)")
     k_boost: FiniteFloat = Field(0.0, ge=0, description="boost gain k of α_boost")
     eps: FiniteFloat = Field(1e-3, gt=0, description="ε of α_boost")
+    boost_max: float = Field(float("inf"), gt=0, description="cap on α_boost (1/s); unbounded if omitted")
 
 
 class DampingConfig(StrictModel):

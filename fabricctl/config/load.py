@@ -16,17 +16,104 @@ from __future__ import annotations
 
 import re
 from collections.abc import Iterable, Iterator, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
 from pydantic import ValidationError
 
 from fabricctl.config.behavior import BehaviorConfig, LayerConfig, LayerFile, SpeedControlConfig, TermConfig
-from fabricctl.config.errors import ConfigError, Issue, IssueCollector, KeyPath, unknown_name_hint
+from fabricctl.config.errors import ConfigError, Issue, IssueCollector, KeyPath, format_keypath, unknown_name_hint
 from fabricctl.config.scene import PointSystemConfig, ProblemConfig, SceneConfig
 from fabricctl.config.source import Source, issues_from_validation_error, load_source, validate
 from fabricctl.terms import REGISTRY
+
+
+def load_yaml(path: str | Path) -> Source:
+    """:func:`load_source`, with the key a YAML syntax error lies in added to the error (by indentation: the
+    file does not parse, so the key path is read off the text; list items are counted)."""
+    try:
+        return load_source(path)
+    except ConfigError as err:
+        text = ""
+        try:
+            text = Path(path).read_text(encoding="utf-8")
+        except (OSError, UnicodeDecodeError):
+            raise err from None
+        raise ConfigError([_with_syntax_key(i, text) for i in err.issues]) from None
+
+
+_CONTEXT_AT = re.compile(r"at line (\d+), column (\d+)\)$")
+_KEY = re.compile(r"([^\s#'\"\[\]{}:,][^#:\[\]{},]*?)\s*:(?:\s|$)")
+
+
+def _with_syntax_key(issue: Issue, text: str) -> Issue:
+    if issue.keypath or issue.line <= 0:
+        return issue
+    line, col = issue.line, issue.col
+    m = _CONTEXT_AT.search(issue.message)
+    if m:  # e.g. "while parsing a flow mapping at line 4, column 12": the construct that is broken
+        line, col = int(m.group(1)), int(m.group(2))
+    parts = _enclosing_keys(text.splitlines(), line, col)
+    dup = re.match(r"duplicate key '(.*)'$", issue.message)
+    if dup:
+        parts = (*parts, dup.group(1))
+    return replace(issue, keypath=format_keypath(parts)) if parts else issue
+
+
+def _enclosing_keys(lines: list[str], line: int, col: int) -> tuple[Any, ...]:
+    """Key path of the mapping entries (and list items) that contain position ``line:col`` (1-based)."""
+    if not 1 <= line <= len(lines):
+        return ()
+    own = lines[line - 1]
+    lead = len(own) - len(own.lstrip(" \t"))
+    limit = max(col - 1, lead + 1) if "\t" in own[:lead] else col - 1
+    parts: list[Any] = []
+    dash_at = None
+    body = own.lstrip(" ")
+    km = _KEY.match(body)
+    if km and lead + km.end() <= col - 1:  # the position is inside the value of a key on its own line
+        parts.append(km.group(1))
+        limit = lead
+    for i in range(line - 2, -1, -1):
+        if limit <= 0:
+            break
+        raw = lines[i]
+        body = raw.lstrip(" ")
+        indent = len(raw) - len(body)
+        if not body or body.startswith("#") or indent >= limit:
+            continue
+        if body.startswith("-") and body[1:2] in (" ", ""):
+            if dash_at == indent:
+                continue  # an earlier item of the same list
+            inner = body[1:].lstrip(" ")
+            km = _KEY.match(inner)
+            inner_at = indent + (len(body) - len(inner))
+            if km and inner_at < limit:
+                parts.append(km.group(1))
+            parts.append(_item_index(lines, i, indent))
+            limit, dash_at = indent + 1, indent
+            continue
+        km = _KEY.match(body)
+        if km:
+            parts.append(km.group(1))
+            limit, dash_at = indent, None
+    return tuple(reversed(parts))
+
+
+def _item_index(lines: list[str], i: int, indent: int) -> int:
+    """Index of the list item starting on line ``i`` (0-based): earlier ``-`` lines at the same indent."""
+    n = 0
+    for raw in reversed(lines[:i]):
+        body = raw.lstrip(" ")
+        here = len(raw) - len(body)
+        if not body or body.startswith("#") or here > indent:
+            continue
+        if here == indent and body.startswith("-") and body[1:2] in (" ", ""):
+            n += 1
+            continue
+        break
+    return n
 
 
 @dataclass
@@ -56,6 +143,14 @@ class MergedSource(Source):
         )
 
 
+def _shown(path: Path) -> Path:
+    """``path`` relative to the working directory when it lies below it (shorter messages)."""
+    try:
+        return path.resolve().relative_to(Path.cwd())
+    except ValueError:
+        return path
+
+
 def _kind(d: dict) -> Any:
     return d.get("law", d.get("type"))
 
@@ -76,7 +171,7 @@ def _overlay(base: Any, child: Any, kp: KeyPath, owners: dict, src: Source) -> A
 
 def load_behavior_source(path: Path, _chain: tuple[Path, ...] = ()) -> MergedSource:
     """The behaviour file with its ``extends`` chain merged."""
-    src = load_source(path)
+    src = load_yaml(path)
     here = Path(path).resolve()
     owners: dict[KeyPath, Source] = {(): src}
     data = src.data
@@ -90,7 +185,7 @@ def load_behavior_source(path: Path, _chain: tuple[Path, ...] = ()) -> MergedSou
             raise ConfigError.at(src, ("extends",), f"circular extends: {cycle}", "remove one of the extends")
         if not base_path.exists():
             raise ConfigError.at(src, ("extends",), f"file not found: {base_path}", "paths are relative to this file")
-        base = load_behavior_source(base_path, (*_chain, here))
+        base = load_behavior_source(_shown(base_path), (*_chain, here))
         owners = dict(base.owners)
         child = {k: v for k, v in data.items() if k != "extends"}
         data = _overlay(base.data, child, (), owners, src)
@@ -273,7 +368,7 @@ def _load_layer_file(src: MergedSource, i: int, entry: str, issues: IssueCollect
                 f"layer file not found: {lpath}",
                 "layer paths are relative to the file that lists them",
             )
-        lsrc = load_source(lpath)
+        lsrc = load_yaml(_shown(lpath))
         if isinstance(lsrc.data, dict) and "layers" in lsrc.data and "terms" not in lsrc.data:
             raise ConfigError.at(
                 src,
@@ -359,7 +454,7 @@ def _validate_params(model, params: dict, tsrc: Source, tkp: KeyPath, osrc: Sour
 
 
 def load_scene(path: str | Path, sets: Sequence[str] = ()) -> tuple[SceneConfig, Source]:
-    src = load_source(path)
+    src = load_yaml(path)
     if sets:
         src = src.with_overrides(list(sets))
     return validate(src, SceneConfig), src
@@ -384,11 +479,11 @@ def load_robot_file(
 
     from fabricctl.robots import RobotFile, load_robot, resolve_uri
 
-    path = Path(path)
+    path = _shown(Path(path))
     if referenced_from is not None and not path.exists():
         rsrc, rkp = referenced_from
         raise ConfigError.at(rsrc, rkp, f"robot file not found: {path}", "the robot file is relative to the scene")
-    src = load_source(path)
+    src = load_yaml(path)
     desc = validate(src, RobotFile)
     try:
         urdf = resolve_uri(desc.urdf, path.resolve().parent)
@@ -638,7 +733,7 @@ def check_against_scene(loaded: LoadedBehavior, target: Any) -> None:
     Each problem is reported where the offending parameter is written (the term's file, its
     ``overrides`` entry, or ``--set``).
     """
-    system, robot, runtime = _system_of(target)
+    _, robot, runtime = _system_of(target)
     issues = IssueCollector()
     flagged: set[str] = set()
     frames = list(robot.frame_names) if robot is not None else []
@@ -695,7 +790,7 @@ def check_against_scene(loaded: LoadedBehavior, target: Any) -> None:
                 unknown_name_hint(ex.frame, frames, what="frames", limit=60),
             )
     if runtime is not None:
-        for problem in _light_problems(runtime):
+        for problem in light_problems(runtime):
             for layer, t in loaded.terms():
                 if t.name in flagged:
                     continue
@@ -712,7 +807,7 @@ def check_against_scene(loaded: LoadedBehavior, target: Any) -> None:
     _raise_all(issues)
 
 
-def _light_problems(runtime: Any) -> list[ProblemConfig]:
+def light_problems(runtime: Any) -> list[ProblemConfig]:
     """The scene's problems, cubby pairs without their (IK) start configurations: enough to compile."""
     cfg = runtime.config
     if cfg.problems or cfg.cubbies is None:
@@ -756,7 +851,7 @@ def _compile_term(
             list(cubbies.values()),
             cubbies.get(problem.goal_cubby) if problem.goal_cubby else None,
         )
-    except (ValueError, KeyError, IndexError, TypeError) as exc:
+    except (ValueError, KeyError, IndexError) as exc:
         msg = exc.args[0] if isinstance(exc, KeyError) and not isinstance(exc, ValueError) and exc.args else str(exc)
         return str(msg)
     return None
@@ -804,7 +899,7 @@ def validate_file(path: str | Path, *, sets: Sequence[str] = (), scene: str | Pa
     given. Raises :class:`ConfigError` with every problem found.
     """
     path = Path(path)
-    src = load_source(path)
+    src = load_yaml(path)
     kind = detect_kind(src)
     if kind is None:
         raise ConfigError.at(
@@ -843,7 +938,8 @@ def validate_file(path: str | Path, *, sets: Sequence[str] = (), scene: str | Pa
             cfg, _, runtime = load_scene_runtime(path)
         if cfg is None:
             cfg = validate(src, SceneConfig)  # schema passed: the problem is in the robot/semantics (raised above)
-        summary = f"scene {cfg.name!r}: {len(cfg.problems)} problems"
+        n = len(cfg.problems) or (len(cfg.cubbies.default) if cfg.cubbies is not None else 0)
+        summary = f"scene {cfg.name!r}: {n} problems"
         if cfg.behavior is not None and (path.resolve().parent / cfg.behavior).exists():
             with issues.catch():
                 lb = load_behavior(path.resolve().parent / cfg.behavior, sets)

@@ -10,7 +10,7 @@ With ``M = M_geometry + M_forcing``:
   ``β_reg = s_β(x) B + B̲ + max(0, α_ex^η − α_Le)``,
   ``η = ½(tanh(−α_η (L_ex − L_ex,d) − α_shift) + 1)`` (Eq. 9),
   ``s_β(x) = ½(tanh(−α_β (‖x‖ − r)) + 1)`` (Eq. 8),
-  ``α_boost = k η (1 − s_β) / (‖ẋ_ex‖ + ε)``.
+  ``α_boost = min(k η (1 − s_β) / (‖ẋ_ex‖ + ε), α_boost,max)``.
   Since ``α_reg − α_Le ≤ −s_β B − B̲ + α_boost``, the system is the energized fabric with positive damping
   wherever the (transient) boost is off.
 The execution energy is ``L_ex = ½ ẋᵀẋ`` on the execution space, desired ``L_ex,d = ½ v_d²``.
@@ -85,6 +85,19 @@ class SpeedControl(ExecutionLaw):
     r: float = 0.3
     k_boost: float = 0.0
     eps: float = 1e-3
+    boost_max: float = math.inf
+
+    def regulation(self, a_ex0: float, a_exf: float, alpha_le: float, l_ex: float, goal_distance: float) -> float:
+        """``α_reg`` from the energization coefficients, the execution energy and the goal distance.
+
+        ``α_boost`` is capped at ``boost_max`` (s⁻¹): where the execution space barely moves while the
+        configuration does (null-space motion), ``k/‖ẋ_ex‖`` would otherwise inject unbounded energy."""
+        eta = 0.5 * (math.tanh(-self.alpha_eta * (l_ex - 0.5 * self.v_d**2) - self.alpha_shift) + 1.0)
+        s_beta = 0.5 * (math.tanh(-self.alpha_beta * (goal_distance - self.r)) + 1.0)
+        a_eta = eta * a_ex0 + (1.0 - eta) * a_exf
+        beta_reg = s_beta * self.B + self.B_low + max(0.0, a_eta - alpha_le)
+        boost = min(self.k_boost * eta * (1.0 - s_beta) / (math.sqrt(2.0 * l_ex) + self.eps), self.boost_max)
+        return a_eta - beta_reg + boost
 
     def coefficients(self, ch: Channels, qd: np.ndarray, goal_distance: float) -> tuple[Resolved, float]:
         r = resolve(ch, qd)
@@ -92,12 +105,7 @@ class SpeedControl(ExecutionLaw):
         a_ex0 = energization(r.pi0, qd, ex)
         a_exf = energization(r.pi_forced, qd, ex)
         l_ex = 0.5 * float(qd @ ex.M @ qd)
-        eta = 0.5 * (math.tanh(-self.alpha_eta * (l_ex - 0.5 * self.v_d**2) - self.alpha_shift) + 1.0)
-        s_beta = 0.5 * (math.tanh(-self.alpha_beta * (goal_distance - self.r)) + 1.0)
-        a_eta = eta * a_ex0 + (1.0 - eta) * a_exf
-        beta_reg = s_beta * self.B + self.B_low + max(0.0, a_eta - r.alpha_le)
-        boost = self.k_boost * eta * (1.0 - s_beta) / (math.sqrt(2.0 * l_ex) + self.eps)
-        return r, a_eta - beta_reg + boost
+        return r, self.regulation(a_ex0, a_exf, r.alpha_le, l_ex, goal_distance)
 
     def accel(self, ch: Channels, qd: np.ndarray, goal_distance: float) -> np.ndarray:
         r, alpha_reg = self.coefficients(ch, qd, goal_distance)

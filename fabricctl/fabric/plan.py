@@ -623,14 +623,7 @@ class Plan:
             return (a_le - law.beta) * qd - X[:, 1]
         a_ex0 = 0.0 if qMxq <= _TINY else -(-x0Mx + s_fx) / qMxq
         a_exf = 0.0 if qMxq <= _TINY else -(-x1Mx + s_fx) / qMxq
-        l_ex = 0.5 * qMxq
-        g = self.goal_distance()
-        eta = 0.5 * (math.tanh(-law.alpha_eta * (l_ex - 0.5 * law.v_d**2) - law.alpha_shift) + 1.0)
-        s_beta = 0.5 * (math.tanh(-law.alpha_beta * (g - law.r)) + 1.0)
-        a_eta = eta * a_ex0 + (1.0 - eta) * a_exf
-        beta_reg = s_beta * law.B + law.B_low + max(0.0, a_eta - a_le)
-        boost = law.k_boost * eta * (1.0 - s_beta) / (math.sqrt(2.0 * l_ex) + law.eps)
-        return (a_eta - beta_reg + boost) * qd - X[:, 1]
+        return law.regulation(a_ex0, a_exf, a_le, 0.5 * qMxq, self.goal_distance()) * qd - X[:, 1]
 
 
 def build_plan(tree: TransformTree, law: ExecutionLaw, goal_space: str, min_group: int = 2) -> Plan:

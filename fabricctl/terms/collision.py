@@ -17,6 +17,9 @@ class BoxCollisionParams(Params):
     alpha_b: float = Field(1e-8, gt=0, description="barrier gain of ψ₁ = α_b/y^power")
     power: float = Field(8.0, gt=0)
     margin: float = Field(0.02, ge=0, description="added to each sphere radius (m)")
+    radius_scale: float = Field(
+        1.0, ge=0, le=1, description="share of each sphere's radius subtracted: 1 its surface, 0 its centre (a point)"
+    )
     metric_gate: bool = False
     policy_gate: bool = False
     points: list[str] | None = Field(None, description="collision points; all if omitted")
@@ -40,7 +43,7 @@ class BoxCollision(TermType):
         m = SpheresToBoxes(
             ctx.kinematics(),
             names,
-            np.array([points[n] for n in names]),
+            p.radius_scale * np.array([points[n] for n in names]),
             np.array([b.center for b in boxes]),
             R,
             np.array([0.5 * b.size for b in boxes]),

@@ -1,0 +1,3 @@
+# Broken on purpose: a extends b extends a.
+extends: circular_b.yaml
+name: circular_a

@@ -1,0 +1,1 @@
+# Broken on purpose: nothing but this comment.

@@ -1,0 +1,3 @@
+# Broken on purpose: a list at the top level.
+- name: goal
+  type: attraction
