@@ -175,11 +175,10 @@ def compare(
 ) -> None:
     """Run several behaviours (each at several speeds) side by side: success, path consistency across the
     speeds (arc-length integral in configuration space), speed statistics, and figures (Fig. 7 / Fig. 8)."""
-    from fabricctl.experiments.runs import consistency, run_speeds, speed_profile
-    from fabricctl.report.figures import Panel, paths_figure, speed_figure
-
     from fabricctl.config.behavior import SpeedControlConfig
     from fabricctl.config.load import load_behavior
+    from fabricctl.experiments.runs import consistency, run_speeds, speed_profile
+    from fabricctl.report.figures import Panel, paths_figure, speed_figure
 
     cfg, runtime = _runtime(scene)
     vs = [float(v) for v in speeds.split(",")] if speeds else None

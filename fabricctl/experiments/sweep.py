@@ -12,7 +12,7 @@ Workers
 Determinism
     Problems are independent and the simulation is deterministic, so a result depends only on the scene, the
     behaviour and the problem — not on the backend, the worker count or the order (``tests/test_sweep.py``).
-    Only ``wall_s`` differs between runs.
+    Only ``wall_s`` differs between runs; ``trajectory_sha1`` (of every MuJoCo joint state) shows it bit-exactly.
 
 Resuming
     ``results.jsonl`` holds one JSON object a line, written with a single ``write`` and ``fsync`` the moment a
@@ -125,7 +125,19 @@ class Worker:
             result = rt.run_problem(self.job.behavior, problem)
         except Exception as exc:
             return failure_record(sp, f"error: {type(exc).__name__}: {_describe(exc)}", time.perf_counter() - t0)
-        return _record(sp, result.summary())
+        summary = result.summary()
+        summary["trajectory_sha1"] = trajectory_digest(result.trajectory)
+        return _record(sp, summary)
+
+
+def trajectory_digest(trajectory: dict) -> str | None:
+    """SHA-1 of the MuJoCo joint positions at every step (bit-exact): equal digests, equal runs."""
+    import hashlib
+
+    import numpy as np
+
+    q = trajectory.get("q")
+    return None if q is None else hashlib.sha1(np.ascontiguousarray(q, dtype=np.float64).tobytes()).hexdigest()
 
 
 def _describe(exc: BaseException) -> str:
@@ -193,14 +205,17 @@ class ProcessBackend:
 
     workers: int | None = None
     name: str = "process"
+    used_workers: int | None = None
 
     def run(self, job: SweepJob, problems: Sequence[SplitProblem], on_result: OnResult) -> None:
         queue = deque(enumerate(problems))
         if not queue:
             return
         n = max(1, min(self.workers or available_workers(), len(queue)))
+        self.used_workers = n
         ctx = mp.get_context("spawn")
         slots: list[_Slot] = []
+        refused = 0  # workers in a row that died before taking a problem
 
         def start() -> _Slot:
             parent, child = ctx.Pipe()
@@ -210,47 +225,65 @@ class ProcessBackend:
             child.close()
             return _Slot(proc, parent)
 
-        def feed(slot: _Slot) -> None:
-            slot.task = queue.popleft() if queue else None
-            if slot.task is not None:
-                slot.conn.send(slot.task)
+        def dispatch(i: int) -> None:
+            """Give worker ``i`` the next problem (replacing it if it died before taking one)."""
+            nonlocal refused
+            slot = slots[i]
+            slot.task = None
+            while queue:
+                task = queue.popleft()
+                try:
+                    slot.conn.send(task)
+                    slot.task = task
+                    return
+                except (BrokenPipeError, OSError):
+                    slot.proc.join(1.0)
+                    refused += 1
+                    if refused > 3:  # workers cannot start: fail the problems rather than loop
+                        on_result(failure_record(task[1], f"worker crashed: exit code {slot.proc.exitcode} at start"))
+                    else:
+                        queue.appendleft(task)
+                    _stop(slot)
+                    slot = slots[i] = start()
+
+        def collect(i: int) -> None:
+            nonlocal refused
+            slot = slots[i]
+            got = None
+            try:
+                if slot.conn.poll():
+                    got = slot.conn.recv()
+            except (EOFError, OSError):
+                got = None
+            if got is not None:
+                refused = 0
+                on_result(got[1])
+                dispatch(i)
+                return
+            if slot.proc.is_alive():  # woken without an answer: nothing to do yet
+                return
+            on_result(
+                failure_record(
+                    slot.task[1], f"worker crashed: exit code {slot.proc.exitcode} while running this problem"
+                )
+            )
+            _stop(slot)
+            slots[i] = start()
+            dispatch(i)
 
         try:
-            for _ in range(n):
-                slot = start()
-                slots.append(slot)
-                feed(slot)
+            for i in range(n):
+                slots.append(start())
+                dispatch(i)
             while any(s.task is not None for s in slots):
-                busy = [s for s in slots if s.task is not None]
-                ready = wait([s.conn for s in busy] + [s.proc.sentinel for s in busy])
-                for slot in busy:
-                    if slot.conn in ready or slot.proc.sentinel in ready:
-                        self._collect(slot, on_result, start, feed, slots)
+                busy = [i for i, s in enumerate(slots) if s.task is not None]
+                ready = set(wait([slots[i].conn for i in busy] + [slots[i].proc.sentinel for i in busy]))
+                for i in busy:
+                    if slots[i].conn in ready or slots[i].proc.sentinel in ready:
+                        collect(i)
         finally:
             for s in slots:
                 _stop(s)
-
-    @staticmethod
-    def _collect(slot: _Slot, on_result: OnResult, start, feed, slots: list[_Slot]) -> None:
-        index, sp = slot.task
-        got = None
-        try:
-            if slot.conn.poll():
-                got = slot.conn.recv()
-        except (EOFError, OSError):
-            got = None
-        if got is not None:
-            on_result(got[1])
-            feed(slot)
-            return
-        if slot.proc.is_alive():  # woken by a spurious readiness: nothing to do yet
-            return
-        code = slot.proc.exitcode
-        on_result(failure_record(sp, f"worker crashed: exit code {code} while running this problem"))
-        _stop(slot)
-        fresh = start()
-        slots[slots.index(slot)] = fresh
-        feed(fresh)
 
 
 def _stop(slot: _Slot) -> None:
@@ -278,6 +311,7 @@ class RayBackend:
     workers: int | None = None
     address: str | None = None
     name: str = "ray"
+    used_workers: int | None = None
 
     def run(self, job: SweepJob, problems: Sequence[SplitProblem], on_result: OnResult) -> None:
         try:
@@ -301,6 +335,7 @@ class RayBackend:
         try:
             n = self.workers or max(1, int(ray.cluster_resources().get("CPU", 1)))
             n = max(1, min(n, len(problems)))
+            self.used_workers = n
             job_ref = ray.put(job)
             queue = deque(problems)
             inflight: dict[Any, tuple[Any, SplitProblem]] = {}
