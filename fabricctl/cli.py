@@ -155,11 +155,16 @@ def _run_figures(out: Path, runtime, results, title: str) -> None:
     )
     paths_figure([panel], out / "paths.png")
     speed_figure([(title, [speed_profile(r) for r in results])], out / "speed.png")
+    _arm_figure(out, runtime, {title: results})
+
+
+def _arm_figure(out: Path, runtime, runs: dict) -> None:
+    """Fig. 3 for planar robots: the arm along its trajectories, one column per behaviour."""
     robot = getattr(runtime.system, "robot", None)
-    if robot is not None and (robot.planar or robot.nq == 3):  # Fig. 3: the arm along its trajectories
+    if robot is not None and robot.planar:
         from fabricctl.report.arm_figure import arm_figure
 
-        arm_figure({title: results}, runtime, out / "arm.png")
+        arm_figure(runs, runtime, out / "arm.png")
 
 
 @app.command()
@@ -186,7 +191,7 @@ def compare(
     # the cruise phase ends where speed control's damping switch s_β reaches 0.1, the same for every behaviour
     brake = max([x.r + 1.1 / x.alpha_beta for x in laws if isinstance(x, SpeedControlConfig)], default=0.5)
     doc = {"scene": str(scene), "behaviors": [], "cruise_until_distance": brake}
-    panels, speed_panels, desired = [], [], []
+    panels, speed_panels, desired, arm_runs = [], [], [], {}
     for bpath in behavior:
         name, runs = run_speeds(runtime, bpath, vs, set_ or [], problem)
         entry = {"behavior": str(bpath), "name": name, "runs": []}
@@ -218,6 +223,7 @@ def compare(
             )
         )
         speed_panels.append((name, [speed_profile(r) for r in runs[0].results]))
+        arm_runs[name] = runs[0].results
         desired.append(runs[0].speed if np.isfinite(runs[0].speed) else None)
         _log(
             f"{name}: "
@@ -229,6 +235,7 @@ def compare(
         (out / "compare.json").write_text(json.dumps(doc, indent=2))
         paths_figure(panels, out / "paths.png")
         speed_figure(speed_panels, out / "speed.png", desired=desired)
+        _arm_figure(out, runtime, arm_runs)
     if json_out:
         print(json.dumps(doc))
     else:
