@@ -114,6 +114,7 @@ def run(
     from_: Annotated[str | None, typer.Option("--from", help="start cubby (cubby scenes)")] = None,
     to: Annotated[str | None, typer.Option("--to", help="goal cubby, or a sequence A,B,C")] = None,
     layers: Annotated[str | None, typer.Option("--layers", help="behaviour layers to keep, e.g. 1,2")] = None,
+    video: Annotated[bool, typer.Option("--video", help="also render an MP4 of each problem into --out")] = False,
 ) -> None:
     """Run a scene's problems with a behaviour in MuJoCo and report success, time, error and path length."""
     from fabricctl.config.load import load_behavior
@@ -136,6 +137,14 @@ def run(
     if out:
         write_run(out, doc, results, {"behavior": b.config.model_dump(), "scene": cfg.model_dump(), "set": set_ or []})
         _run_figures(out, runtime, results, b.config.name or bpath.stem)
+    if video:
+        from fabricctl.sim.video import render_video
+
+        if out is None:
+            raise ValueError("--video needs --out DIR")
+        for r in results:
+            path = render_video(runtime.sim.model, r.trajectory["t"], r.trajectory["q"], out / f"{r.id}.mp4")
+            _log(f"  video: {path}")
     if json_out:
         print(json.dumps(doc))
     else:
