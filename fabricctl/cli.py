@@ -186,9 +186,13 @@ def compare(
     json_out: JsonOpt = False,
     set_: SetOpt = None,
     problem: ProblemOpt = None,
+    layer_sets: Annotated[
+        list[str] | None, typer.Option("--layer-sets", help="layer subsets to compare: --layer-sets 1 --layer-sets 1,2")
+    ] = None,
 ) -> None:
-    """Run several behaviours (each at several speeds) side by side: success, path consistency across the
-    speeds (arc-length integral in configuration space), speed statistics, and figures (Fig. 7 / Fig. 8)."""
+    """Run several behaviours (each at several speeds, or on several layer subsets) side by side: success,
+    path consistency across the speeds (arc-length integral in configuration space), speed statistics, and
+    figures (Fig. 3 / 5 / 7 / 8)."""
     from fabricctl.config.behavior import SpeedControlConfig
     from fabricctl.config.load import load_behavior
     from fabricctl.experiments.runs import consistency, run_speeds, speed_profile
@@ -201,8 +205,14 @@ def compare(
     brake = max([x.r + 1.1 / x.alpha_beta for x in laws if isinstance(x, SpeedControlConfig)], default=0.5)
     doc = {"scene": str(scene), "behaviors": [], "cruise_until_distance": brake}
     panels, speed_panels, desired, arm_runs = [], [], [], {}
-    for bpath in behavior:
-        name, runs = run_speeds(runtime, bpath, vs, set_ or [], problem)
+    subsets = [None] if not layer_sets else [[int(k) for k in ls.split(",")] for ls in layer_sets]
+    targets = [np.array(p.target) for p in (runtime.problem(i) for i in problem)] if problem else [
+        np.array(p.target) for p in runtime.problems()
+    ]
+    for bpath, keep in ((b, k) for b in behavior for k in subsets):
+        name, runs = run_speeds(runtime, bpath, vs, set_ or [], problem, layers=keep)
+        if keep is not None:
+            name = f"{name} · layers {','.join(map(str, keep))}"
         entry = {"behavior": str(bpath), "name": name, "runs": []}
         for sr in runs:
             profiles = [speed_profile(r) for r in sr.results]
@@ -228,7 +238,8 @@ def compare(
                 name,
                 {f"v_d={sr.speed:g}": [r.trajectory["point"] for r in sr.results] for sr in runs},
                 runtime.circles,
-                [np.array(p.target) for p in runtime.config.problems],
+                targets,
+                boxes=runtime.boxes,
             )
         )
         speed_panels.append((name, [speed_profile(r) for r in runs[0].results]))

@@ -81,13 +81,15 @@ def run_speeds(
     sets: Sequence[str],
     problem_ids: Sequence[str] | None,
     progress: Callable[[RunResult], None] | None = None,
+    layers: Sequence[int] | None = None,
 ) -> tuple[str, list[SpeedRuns]]:
-    """Run one behaviour at each desired execution speed (``execution.v_d``), or at its own if none."""
+    """Run one behaviour (optionally a subset of its layers) at each desired execution speed
+    (``execution.v_d``), or at its own if none."""
     out = []
     name = ""
     for v in speeds or [None]:
         extra = [] if v is None else [f"execution.v_d={v}"]
-        b = load_behavior(behavior_path, [*sets, *extra])
+        b = load_behavior(behavior_path, [*sets, *extra], layers=layers)
         name = b.config.name or behavior_path.stem
         v_d = getattr(b.config.execution, "v_d", float("nan"))
         out.append(SpeedRuns(v_d, run_problems(runtime, b, problem_ids, progress)))

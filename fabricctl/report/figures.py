@@ -23,7 +23,7 @@ class Panel:
     groups: dict[str, list[np.ndarray]] = field(default_factory=dict)
     circles: list[tuple[np.ndarray, float]] = field(default_factory=list)
     targets: list[np.ndarray] = field(default_factory=list)
-    rectangles: list[tuple[np.ndarray, np.ndarray]] = field(default_factory=list)  # (min corner, size)
+    boxes: list = field(default_factory=list)  # scene boxes (``fabricctl.geometry.Box``), drawn from above
 
 
 def paths_figure(panels: Sequence[Panel], out: Path, *, xlabel: str = "x", ylabel: str = "y") -> Path:
@@ -45,8 +45,9 @@ def paths_figure(panels: Sequence[Panel], out: Path, *, xlabel: str = "x", ylabe
                 )
         for c, r in panel.circles:
             ax.add_patch(plt.Circle(c[:2], r, color="0.6", alpha=0.6))
-        for lo, size in panel.rectangles:
-            ax.add_patch(plt.Rectangle(lo[:2], size[0], size[1], color="0.5", alpha=0.5))
+        for b in panel.boxes:
+            corners = np.array([[sx, sy, 0.0] for sx, sy in ((-1, -1), (1, -1), (1, 1), (-1, 1))]) * 0.5 * b.size
+            ax.add_patch(plt.Polygon((corners @ b.rotation().T + b.center)[:, :2], color="0.45", alpha=0.35))
         for t in panel.targets:
             ax.plot(t[0], t[1], "*", color="green", ms=12)
         ax.set_title(panel.title, fontsize=10)
