@@ -15,6 +15,9 @@ cubbies:
     - {name: front, rows: 2, cols: 3, opening: [0.5, 0.0, 0.62], yaw: 3.141592653589793, row_names: [top, bottom]}
     - {name: left, rows: 2, cols: 1, opening: [0.05, 0.42, 0.62], yaw: -1.5707963267948966, row_names: [high, low]}
     - {name: right, rows: 2, cols: 1, opening: [0.05, -0.42, 0.62], yaw: 1.5707963267948966, row_names: [high, low]}
+  # Table I: the same task (from the robot's ready pose) at five speeds, towards seven cubbies
+  consistency_targets: [front_top_left, front_top_middle, front_top_right, front_bottom_left, front_bottom_right,
+                        left_high, right_high]
   default:
     - [front_top_left, right_low]
 duration: 10.0

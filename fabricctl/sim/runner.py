@@ -85,11 +85,14 @@ class Simulation:
         self.data.qpos[: self.nq] = q
         mujoco.mj_forward(self.model, self.data)
 
-    def step(self, q_r: np.ndarray, qd_r: np.ndarray, a_r: np.ndarray, kp: float, kd: float) -> None:
+    def step(self, q_r, qd_r, a_r, kp: float, kd: float, q_out, qd_out, point_out) -> None:
+        """One MuJoCo step tracking the reference; writes the state it started from (positions, velocities
+        and the tool point, all consistent: ``mj_step1`` has just computed them) into the ``*_out`` rows."""
         m, d = self.model, self.data
         mujoco.mj_step1(m, d)
-        a = a_r + kp * (q_r - d.qpos[: self.nq]) + kd * (qd_r - d.qvel[: self.nq])
-        mujoco.mj_mulM(m, d, self._Ma, a)
+        q, qd = d.qpos[: self.nq], d.qvel[: self.nq]
+        q_out[:], qd_out[:], point_out[:] = q, qd, d.site_xpos[self.site, : self.point_dim]
+        mujoco.mj_mulM(m, d, self._Ma, a_r + kp * (q_r - q) + kd * (qd_r - qd))
         d.ctrl[:] = self._Ma + d.qfrc_bias
         mujoco.mj_step2(m, d)
 
@@ -116,7 +119,8 @@ class Simulation:
 
 
 def _hermite(q0, v0, q1, v1, s, h):
-    """Cubic Hermite position, velocity and acceleration at fraction ``s`` of a step of length ``h``."""
+    """Cubic Hermite positions, velocities and accelerations at the fractions ``s`` (column) of a step ``h``."""
+    s = s[:, None]
     s2, s3 = s * s, s * s * s
     p = (2 * s3 - 3 * s2 + 1) * q0 + (s3 - 2 * s2 + s) * h * v0 + (-2 * s3 + 3 * s2) * q1 + (s3 - s2) * h * v1
     v = ((6 * s2 - 6 * s) * q0 + (3 * s2 - 4 * s + 1) * h * v0 + (-6 * s2 + 6 * s) * q1 + (3 * s2 - 2 * s) * h * v1) / h
@@ -134,24 +138,24 @@ def run(
     q0: np.ndarray,
     target: np.ndarray,
     settings: RunSettings,
-    *,
-    on_step: Callable[[float, np.ndarray], np.ndarray | None] | None = None,
 ) -> RunResult:
     """Run one problem to its time limit (or to rest at the target if ``stop_at_rest``).
 
-    ``on_step(t, point)`` may return a new target (goal sequences) — it is called once per fabric step.
-    """
+    Recorded at every MuJoCo step (1 ms): time, MuJoCo joint positions and velocities, the reference and
+    the tool point, each row one consistent state."""
     wall0 = time.perf_counter()
     integrate = INTEGRATORS[settings.method]
     h = settings.dt
     n_sub = max(1, round(h / sim.model.opt.timestep))
+    fractions = np.arange(n_sub) / n_sub
     n_steps = math.ceil(settings.duration / h)
     q, qd = np.array(q0, dtype=float), np.zeros_like(q0, dtype=float)
     sim.reset(q)
-    ts, qs, qds, qrs, pts = [0.0], [q.copy()], [qd.copy()], [q.copy()], [sim.point()]
-    reason, settled_at, failure = "", None, None
+    nq, dim = q.shape[0], sim.point_dim
+    blocks: list[tuple[np.ndarray, ...]] = []
+    settled_at, failure = None, None
     t = 0.0
-    for _ in range(n_steps):
+    for k in range(n_steps):
         try:
             with np.errstate(over="raise", invalid="raise", divide="raise"):
                 q1, qd1 = integrate(accel, q, qd, h)
@@ -164,47 +168,36 @@ def run(
         if float(np.linalg.norm(qd1)) > settings.max_speed:
             failure = f"diverged at t={t:.3f}s: speed {np.linalg.norm(qd1):.1f} > {settings.max_speed:g}"
             break
+        Qr, Vr, Ar = _hermite(q, qd, q1, qd1, fractions, h)
+        Q, V, P = np.empty((n_sub, nq)), np.empty((n_sub, nq)), np.empty((n_sub, dim))
         for i in range(n_sub):
-            q_r, qd_r, a_r = _hermite(q, qd, q1, qd1, i / n_sub, h)
-            sim.step(q_r, qd_r, a_r, settings.kp, settings.kd)
-            hit = sim.contact()
-            ts.append(t + (i + 1) * h / n_sub)
-            qs.append(sim.data.qpos[: sim.nq].copy())
-            qds.append(sim.data.qvel[: sim.nq].copy())
-            qrs.append(_hermite(q, qd, q1, qd1, (i + 1) / n_sub, h)[0])
-            pts.append(sim.point())
-            if hit is not None and failure is None:
-                failure = f"contact {hit} at t={ts[-1]:.3f}s"
-        q, qd, t = q1, qd1, t + h
+            sim.step(Qr[i], Vr[i], Ar[i], settings.kp, settings.kd, Q[i], V[i], P[i])
+            if failure is None and sim.data.ncon:
+                hit = sim.contact()
+                if hit is not None:
+                    failure = f"contact {hit} at t={t + i * h / n_sub:.3f}s"
+        blocks.append((t + fractions * h, Q, V, Qr, P))
+        q, qd, t = q1, qd1, (k + 1) * h
         if failure:
             break
-        point_now = pts[-1]
-        if on_step is not None:
-            new_target = on_step(t, point_now)
-            if new_target is not None:
-                target = new_target
         if settings.lower is not None:
-            qm = qs[-1]
-            bad = np.flatnonzero((qm < settings.lower) | (qm > settings.upper))
+            bad = np.flatnonzero((Q[-1] < settings.lower) | (Q[-1] > settings.upper))
             if bad.size:
                 failure = f"joint limit crossed: joint {int(bad[0]) + 1} at t={t:.3f}s"
                 break
-        err = float(np.linalg.norm(point_now - target))
-        at_rest = float(np.linalg.norm(qds[-1])) < settings.rest_speed
-        if err < settings.tolerance and at_rest:
+        err = float(np.linalg.norm(P[-1] - target))
+        if err < settings.tolerance and float(np.linalg.norm(V[-1])) < settings.rest_speed:
             if settled_at is None:
                 settled_at = t
             if settings.stop_at_rest:
                 break
         else:
             settled_at = None
-    traj = {
-        "t": np.array(ts),
-        "q": np.array(qs),
-        "qd": np.array(qds),
-        "q_ref": np.array(qrs),
-        "point": np.array(pts),
-    }
+    mujoco.mj_forward(sim.model, sim.data)  # the final state, consistent
+    last = (np.array([t]), sim.data.qpos[None, :nq].copy(), sim.data.qvel[None, :nq].copy(), q[None, :].copy(),
+            sim.data.site_xpos[None, sim.site, :dim].copy())
+    ts, qs, qds, qrs, pts = (np.concatenate(parts) for parts in zip(*blocks, last, strict=True))
+    traj = {"t": ts, "q": qs, "qd": qds, "q_ref": qrs, "point": pts}
     final_err = float(np.linalg.norm(pts[-1] - target))
     path = float(np.sum(np.linalg.norm(np.diff(traj["point"], axis=0), axis=1)))
     speed = float(np.linalg.norm(qds[-1]))
