@@ -7,6 +7,8 @@
   the transform tree, and ``ratio`` reference / plan (medians). States are every state the integrator asked
   for along a simulated run of ``front_top_left->right_low`` (all layers), evaluated round-robin, one timed
   call each; median and p90 over all calls.
+- ``jit_first_call_s``: the first evaluation of the three plans in a fresh process, with numba's kernel cache
+  (``cached``, as in CI and sweep workers after the first run) and with an empty one (``cold``, compiling).
 - ``breakdown_us``: median time of each part of the plan (kinematics pass, each block, law) for layers 1–3.
 - ``problem_s``: wall time of one full simulated problem ``front_top_left->right_low`` (plan, MuJoCo).
 - ``sweep_validation_wall_s``: wall time of ``fabricctl sweep … --split validation`` (90 problems) with 1 and 2
@@ -130,12 +132,28 @@ def _breakdown(f, states, reps: int) -> dict:
     return {k: round(float(np.median(v)), 2) for k, v in parts.items()}
 
 
+def _first_call_s(cache_dir: str | None) -> float:
+    """Seconds of the first evaluation of every plan (layers 1, 1–2, 1–3) in a fresh process: loading the
+    kernels from numba's cache, or with ``cache_dir`` an empty cache, compiling them (``Plan.compile_s``)."""
+    code = (
+        f"import sys; sys.path.insert(0, {str(ROOT / 'benchmarks')!r}); import bench_fabric as b; rt = b._runtime(); "
+        "p = rt.cubby_problem(*b.PAIR); print(sum(b._fabric(rt, l, p).plan.compile_s for l in b.LAYERS.values()))"
+    )
+    env = dict(os.environ)
+    if cache_dir is not None:
+        env["NUMBA_CACHE_DIR"] = cache_dir
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, check=True)
+    return round(float(proc.stdout.strip().splitlines()[-1]), 3)
+
+
 def bench_eval(reps: int) -> dict:
     rt = _runtime()
     problem = rt.cubby_problem(*PAIR)
     states = _states(rt, problem)
     _log(f"{len(states)} states from the simulated run {problem.id}")
     out: dict = {"eval_us": {}, "eval_us_reference": {}, "ratio": {}, "states": len(states)}
+    out["jit_first_call_s"] = {"cached": _first_call_s(None), "cold": _first_call_s(tempfile.mkdtemp())}
+    _log(f"first plan evaluation (numba kernels): {out['jit_first_call_s']}")
     for key, layers in LAYERS.items():
         f = _fabric(rt, layers, problem)
         plan = _time_calls(f.accel, states, reps)

@@ -183,3 +183,30 @@ def test_run_problem_uses_the_plan(franka, monkeypatch):
     finally:
         rt.settings = rt_settings
     assert seen
+
+
+def test_franka_plan_runs_every_block_compiled(franka):
+    """Every block of the layers 1–3 plan runs its numba kernel (no numpy fall-back for a known kind)."""
+    b = load_behavior(ROOT / "behaviors/franka/cubbies.yaml").config
+    f = fabric_for(franka, b, franka.cubby_problem("front_top_left", "right_low"))
+    assert all(blk.kernel is not None for blk in f.plan._blocks)
+    assert f.plan.compile_s > 0.0
+
+
+def test_frame_batch_matches_pinocchio_frames(franka):
+    """The compiled frame kernel gives Pinocchio's own frame position, Jacobian and J̇q̇ to 1e-12."""
+    b = load_behavior(ROOT / "behaviors/franka/cubbies.yaml").config
+    f = fabric_for(franka, b, franka.cubby_problem("front_top_left", "right_low"))
+    batch = f.plan._batches[0]
+    kin = next(n.map.kinematics for n in f.tree.nodes() if hasattr(n.map, "kinematics"))
+    rng = np.random.default_rng(3)
+    for _ in range(10):
+        q, qd = rng.uniform(-2.0, 2.0, 7), rng.normal(size=7)
+        batch.update(q, qd)
+        kin.update(q, qd)
+        for k, fid in enumerate(batch.ids.tolist()):
+            p, J, c = kin.point(fid)
+            np.testing.assert_allclose(batch.P[k], p, rtol=0, atol=1e-12)
+            np.testing.assert_allclose(batch.J[k], J, rtol=0, atol=1e-12)
+            np.testing.assert_allclose(batch.V[k], J @ qd, rtol=0, atol=1e-12)
+            np.testing.assert_allclose(batch.C[k], c, rtol=0, atol=1e-11)

@@ -29,12 +29,14 @@ only when building a plan.
 from __future__ import annotations
 
 import math
+import time
 from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 from scipy.linalg import lapack
 
+from fabricctl.fabric import kernels
 from fabricctl.fabric.execution import BasicDamping, EnergizedGeometry, ExecutionEnergy, ExecutionLaw, SpeedControl
 from fabricctl.fabric.spec import Spec, solve
 from fabricctl.fabric.tree import Channels, Node, TransformTree
@@ -203,6 +205,22 @@ class _PointBlock:
             else:
                 self.singles.extend(_IsoSingle(t, o) for t, o in items)
         self._eye_diag = np.arange(n) * (n + 1)
+        self.kernel = None
+        coded = [kernels.encode_iso(t) for t, _ in placed]
+        if all(c is not None for c in coded) and (placed or execution):
+            T, d = len(placed), base.dim
+            flags = np.zeros((T, 5))
+            mprm = np.zeros((T, kernels.ISO_WIDTH))
+            pprm = np.zeros((T, kernels.ISO_WIDTH))
+            O = np.zeros((T, d))
+            for i, ((_, origin), (fl, mp, pp)) in enumerate(zip(placed, coded, strict=True)):
+                flags[i], O[i] = fl, origin
+                mprm[i, : len(mp)] = mp
+                pprm[i, : len(pp)] = pp
+            if d == 3 or not any(kernels.needs_3d(fl) for fl in flags):  # the cubby shapes are 3-D only
+                self.kernel = (flags, O, mprm, pprm, float(execution))
+        self._eye = np.eye(n)
+        self._zero = np.zeros(n)
 
     def base_sums(self, x, xd):
         """``(m_geometry, m_forcing, f_geometry, f_forcing, f_energy)`` in base coordinates (lists of floats).
@@ -303,6 +321,14 @@ class _PointBlock:
 
     def __call__(self, q, qd, M, f):
         b = self.base
+        if self.kernel is not None:
+            flags, O, mprm, pprm, ex = self.kernel
+            if b.batch is None:
+                kernels.iso_block(q, qd, self._eye, self._zero, False, flags, O, mprm, pprm, ex, M, f)
+            else:
+                B, k = b.batch, b.row
+                kernels.iso_block(B.P[k], B.V[k], B.J[k], B.C[k], True, flags, O, mprm, pprm, ex, M, f)
+            return
         if b.batch is None:
             mg, mf, fg, ff, fe = self.base_sums(q, qd)
             d = self._eye_diag
@@ -374,8 +400,14 @@ class _LimitBlock:
         )
         self.metric1 = getattr(t.metric, "scalar1", None)
         self.potential1 = getattr(t.potential, "scalar1", None)
+        bank = kernels.encode_bank(*self.args)
+        self.kernel = None if bank is None else (self.idx.astype(np.int64), self.sign, self.limit, bank[None, :])
 
     def __call__(self, q, qd, M, f):
+        if self.kernel is not None:
+            idx, sign, limit, bank = self.kernel
+            kernels.limit_block(q, qd, idx, sign, limit, bank, self.channel, M, f)
+            return
         if self.scalar:
             return self._gated(q, qd, M, f)
         from fabricctl.terms.separable import bank_1d
@@ -440,11 +472,25 @@ class _BoxBlock:
         self.off = (np.asarray(m.radii, dtype=float) + m.margin)[None, :]  # (1, K)
         self.B, self.K = B, len(m.frames)
         self.terms = [(t.metric, t.potential, t.role, t.form, t.metric_gate, t.policy_gate, _forcing(t)) for t in terms]
+        banks = [kernels.encode_bank(*tt[:6]) for tt in self.terms]
+        self.kernel = None
+        if all(bk is not None for bk in banks):
+            self.kernel = (
+                self.rows.astype(np.int64),
+                np.ascontiguousarray(R),
+                np.ascontiguousarray(m.centers, dtype=float),
+                np.ascontiguousarray(m.half, dtype=float),
+                np.ascontiguousarray(self.off[0]),
+                np.array(banks),
+            )
 
     def __call__(self, q, qd, M, f):
         from fabricctl.terms.separable import bank_1d
 
         b = self.batch
+        if self.kernel is not None:
+            kernels.box_block(b.P, b.V, b.J, b.C, *self.kernel, M, f)
+            return
         if self.contiguous:
             s = slice(self.k0, self.k1)
             P, V, Jp, Cp = b.P[s], b.V[s], b.J[s], b.C[s]
@@ -559,6 +605,9 @@ class Plan:
         self._f = self._W[:4]
         self._x = None
         self._fast_law = isinstance(law, SpeedControl | BasicDamping | EnergizedGeometry)
+        self._X = np.zeros((n, 2))
+        self._S = np.zeros(8)
+        self.compile_s = 0.0  # the first evaluation's time (JIT compilation or loading the kernel cache)
 
     def _evaluate(self, q, qd) -> tuple[np.ndarray, np.ndarray]:
         M, f = self._M, self._f
@@ -572,7 +621,7 @@ class Plan:
             blk(q, qd, M, f)
         base, origin = self._goal
         x, _ = base.state(q, qd)
-        self._x = x if origin is None else x - origin
+        self._x = x.copy() if origin is None else x - origin
         return M, f
 
     def channels(self, q: np.ndarray, qd: np.ndarray) -> Channels:
@@ -596,6 +645,12 @@ class Plan:
         if not self._fast_law:
             return law.accel(self.channels(q, qd), qd, self.goal_distance())
         M, f = self._evaluate(q, qd)
+        W = self._W
+        S = self._S
+        if kernels.law_solve(M, W, qd, self._exact_energy, self._X, S):
+            X = self._X
+            s_fe, s_fx, qMq, qMxq, x0M, x0Mx, x1M, x1Mx = S.tolist()
+            return self._finish(law, qd, X, s_fe, s_fx, qMq, qMxq, x0M, x0Mx, x1M, x1Mx)
         Mgf = np.add(M[0], M[1], out=M[2])
         Bt = f[:2].copy()
         Bt[1] += Bt[0]  # f_g, f_g + f_f
@@ -609,12 +664,14 @@ class Plan:
                     X = None
         if X is None:
             X = np.stack([solve(Mgf, Bt[0]), solve(Mgf, Bt[1])], axis=1)
-        W = self._W
         if not self._exact_energy:
             M[2] += M[4]  # the energy metric
         np.matmul(M[2:4], qd, out=W[4:6])
         s_fe, s_fx, qMq, qMxq = (qd @ W[2:6].T).tolist()
         (x0M, x0Mx), (x1M, x1Mx) = (X.T @ W[4:6].T).tolist()
+        return self._finish(law, qd, X, s_fe, s_fx, qMq, qMxq, x0M, x0Mx, x1M, x1Mx)
+
+    def _finish(self, law, qd, X, s_fe, s_fx, qMq, qMxq, x0M, x0Mx, x1M, x1Mx):
         # π₀ = −X[:, 0], π_f = −X[:, 1]; α = −q̇ᵀ(Me a + fe)/(q̇ᵀ Me q̇) (fabric.energy.energization)
         a_le = 0.0 if qMq <= _TINY else -(-x0M + s_fe) / qMq
         if isinstance(law, EnergizedGeometry):
@@ -749,7 +806,12 @@ def build_plan(tree: TransformTree, law: ExecutionLaw, goal_space: str, min_grou
         goal = (bases[goal_space], None)
     else:
         raise NotPlannable(f"goal space {goal_space!r} is not a point base or an offset of one")
-    return Plan(n, law, list(batches.values()), blocks, goal, tree.prepare if tree_prepare else None, exact)
+    plan = Plan(n, law, list(batches.values()), blocks, goal, tree.prepare if tree_prepare else None, exact)
+    t0 = time.perf_counter()  # compile (or load from numba's cache) every kernel for this plan's argument types
+    with np.errstate(all="ignore"):
+        plan.accel(np.zeros(n), np.full(n, 0.1))
+    plan.compile_s = time.perf_counter() - t0
+    return plan
 
 
 def _reads_kinematics(node: Node) -> bool:

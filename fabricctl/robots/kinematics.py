@@ -96,7 +96,7 @@ class Kinematics:
 
     def batch(self, frames: list[str | int], arrays: bool = False) -> FrameBatch:
         """A :class:`FrameBatch` of ``frames`` with its own ``pin.Data`` (one pass per step for all of them);
-        ``arrays`` forces stacked ``(K, …)`` arrays even for a few frames."""
+        ``arrays`` is accepted for compatibility (the batch always gives stacked ``(K, …)`` arrays)."""
         return FrameBatch(self.model, [self._fid(f) for f in frames], arrays)
 
 
@@ -123,30 +123,25 @@ class FrameBatch:
     With the world joint Jacobians ``[J_v; J_ω]`` (``data.J``, spatial velocity at the world origin) and their
     time derivatives (``data.dJ``), a point ``p`` fixed to a body with supporting joints ``S`` has
     ``J_p = (J_v + J_ω × p)|_S`` (columnwise ``a × p``) and
-    ``J̇_p q̇ = (J̇_v + J̇_ω × p)|_S q̇ + ω × ṗ`` with ``ω = J_ω|_S q̇``, ``ṗ = J_p q̇``.
+    ``J̇_p q̇ = (J̇_v + J̇_ω × p)|_S q̇ + ω × ṗ`` with ``ω = J_ω|_S q̇``, ``ṗ = J_p q̇``: one compiled kernel
+    (:func:`fabricctl.fabric.kernels.frame_points`) after Pinocchio's pass. ``P, V, J, C`` are arrays owned by
+    the batch and overwritten by each :meth:`update`.
     """
-
-    SMALL = 3
-    """Up to this many frames, Pinocchio's own frame Jacobians (``J`` and ``J̇`` in local-world-aligned axes,
-    ``J̇q̇`` the classical acceleration) are cheaper than the array formulation."""
 
     def __init__(self, model: pin.Model, frame_ids: list[int], arrays: bool = False) -> None:
         self.model = model
         self.data = model.createData()
-        self.ids = np.array(frame_ids, dtype=int)
+        self.ids = np.array(frame_ids, dtype=np.int64)
         nv = model.nv
         K = len(frame_ids)
-        mask = np.zeros((K, 1, nv))
+        mask = np.zeros((K, nv))
         for k, fid in enumerate(frame_ids):
             j = model.frames[fid].parentJoint
             for s in model.supports[j]:
                 if s > 0:
                     jm = model.joints[s]
-                    mask[k, 0, jm.idx_v : jm.idx_v + jm.nv] = 1.0
-        self._mask2 = np.concatenate([mask, mask], axis=2)  # (K, 1, 2nv)
-        self._maskw = mask[:, 0, :]  # (K, nv)
-        # a × p = E(p) a with E(p) = [[0, p2, -p1], [-p2, 0, p0], [p1, -p0, 0]], linear in p: vec(E(p)) = p @ _LIFT
-        self._mask = np.ascontiguousarray(self._mask2)
+                    mask[k, jm.idx_v : jm.idx_v + jm.nv] = 1.0
+        self._mask = mask
         self._K = K
         self._zero = np.zeros(nv)
         pin.computeJointJacobiansTimeVariation(model, self.data, pin.neutral(model), self._zero)
@@ -154,50 +149,24 @@ class FrameBatch:
         self._T = _strided_translations(self.data, model.nframes)
         self._Jview = self.data.J
         self._dJview = self.data.dJ
-        self._JwT = self._Jview[3:].T
-        self.P = self.V = self.J = self.C = None
-        self._small = K <= self.SMALL and not arrays
         self._fids = [int(i) for i in frame_ids]
-        self._tviews = [self.data.oMf[i].translation for i in self._fids]
+        self.P = np.zeros((K, 3))
+        self.V = np.zeros((K, 3))
+        self.J = np.zeros((K, 3, nv))
+        self.C = np.zeros((K, 3))
+        self._rows = np.arange(K, dtype=np.int64)
+        self._Pw = np.zeros((K, 3))  # positions gathered here where the SE3 vector is not strided
 
     def update(self, q: np.ndarray, qd: np.ndarray) -> None:
+        from fabricctl.fabric.kernels import frame_points
+
         model, data = self.model, self.data
         pin.computeJointJacobiansTimeVariation(model, data, q, qd)
-        if self._small:
-            Js, Cs, Vs = [], [], []
-            for fid in self._fids:
-                pin.updateFramePlacement(model, data, fid)
-                J = pin.getFrameJacobian(model, data, fid, _LWA)[:3]
-                Js.append(J)
-                Vs.append(J @ qd)
-                Cs.append(pin.getFrameJacobianTimeVariation(model, data, fid, _LWA)[:3] @ qd)
-            self.P, self.V, self.J, self.C = self._tviews, Vs, Js, Cs
-            return
         pin.updateFramePlacements(model, data)
         if self._T is not None:
-            P = self._T[self.ids]
+            T, ids = self._T, self.ids
         else:
-            P = np.array([data.oMf[int(i)].translation for i in self.ids])
-        K, nv = self._K, model.nv
-        JJ = np.concatenate((self._Jview, self._dJview), axis=1)  # (6, 2nv): [J | J̇]
-        E = (P @ _LIFT).reshape(3 * K, 3)
-        # (K, 3, 2nv): [J_p | J̇_v + J̇_ω × p], masked to the supporting joints
-        A = ((E @ JJ[3:]).reshape(K, 3, 2 * nv) + JJ[:3]) * self._mask
-        JV = (A.reshape(6 * K, nv) @ qd).reshape(K, 3, 2)  # ṗ and the J̇ part of J̇q̇
-        V = JV[:, :, 0]
-        w = (self._maskw * qd) @ self._JwT  # (K, 3) angular velocities
-        C = JV[:, :, 1] + (w[:, :, None] * V[:, None, :]).reshape(K, 9) @ _EPS
-        self.P, self.V, self.J, self.C = P, V, A[:, :, :nv], C
-
-
-# vec(E(p)) = p @ _LIFT (row-major 3 × 3), so that E(p) a = a × p
-_LIFT = np.zeros((3, 9))
-_PERM = ((0, 1, 2, 1.0), (0, 2, 1, -1.0), (1, 0, 2, -1.0), (1, 2, 0, 1.0), (2, 0, 1, 1.0), (2, 1, 0, -1.0))
-for _i, _j, _k, _s in _PERM:
-    _LIFT[_k, 3 * _i + _j] = _s
-# (w ⊗ v) @ _EPS = w × v
-_EPS = np.zeros((9, 3))
-for _i, _j, _k, _s in _PERM:  # ε_ijk
-    _EPS[3 * _i + _j, _k] = _s
-
-_LWA = pin.LOCAL_WORLD_ALIGNED
+            for k, fid in enumerate(self._fids):
+                self._Pw[k] = data.oMf[fid].translation
+            T, ids = self._Pw, self._rows
+        frame_points(T, ids, self._Jview, self._dJview, self._mask, qd, self.P, self.V, self.J, self.C)

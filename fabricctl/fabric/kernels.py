@@ -1,0 +1,536 @@
+"""Compiled kernels of the flat evaluation plan (``plan.py``), one call per block and step.
+
+Every kernel is the plan's array maths written as loops (``numba.njit``, ``fastmath`` off, ``cache=True``):
+the same formulas as the shapes' ``scalar``/``elementwise`` methods and ``separable.bank_1d``, in a
+different summation order only. Shapes are passed as a kind code and a row of parameters
+(:func:`encode_1d`, :func:`encode_iso`); a shape kind without a code leaves its block on the numpy path.
+
+The kernels accumulate into the plan's ``M (5, n, n)`` and ``f (≥4, n)`` (see ``plan.py``).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+_JIT = {"cache": True, "fastmath": False, "nogil": True, "error_model": "numpy"}
+
+# ------------------------------------------------------------------------------------------- 1-D shapes
+INV_POWER, LIMIT_BARRIER = 0, 1
+# bank term row: [mkind, m0..m3, pkind, p0..p3, lagrangian, forcing role, metric gate, policy gate]
+BANK_WIDTH = 14
+
+
+def encode_1d(shape) -> tuple[int, list[float]] | None:
+    """``(kind, params)`` of an ``Elementwise`` shape the kernels know, else ``None``."""
+    from fabricctl.terms.shapes import InversePower, LimitBarrier
+
+    if type(shape) is InversePower:
+        return INV_POWER, [float(shape.c), float(shape.p), 0.0, 0.0]
+    if type(shape) is LimitBarrier:
+        return LIMIT_BARRIER, [float(shape.a1), float(shape.a2), float(shape.a3), float(shape.a4)]
+    return None
+
+
+def encode_bank(metric, potential, role, form, metric_gate, policy_gate) -> np.ndarray | None:
+    m, p = encode_1d(metric), encode_1d(potential)
+    if m is None or p is None:
+        return None
+    row = [float(m[0]), *m[1], float(p[0]), *p[1]]
+    row += [float(form == "lagrangian"), float(role == "forcing"), float(bool(metric_gate)), float(bool(policy_gate))]
+    return np.array(row, dtype=float)
+
+
+@njit(**_JIT)
+def _pow(s, p):
+    """``s**p``, by repeated squaring for the small integer powers of the barriers (to an ulp of ``pow``)."""
+    if p == 2.0:
+        return s * s
+    if p == 1.0:
+        return s
+    if p == 8.0:
+        s2 = s * s
+        s4 = s2 * s2
+        return s4 * s4
+    if p == 4.0:
+        s2 = s * s
+        return s2 * s2
+    return s**p
+
+
+@njit(**_JIT)
+def _shape1(kind, a0, a1, a2, a3, x):
+    s = x if x > 1e-9 else 1e-9  # np.maximum(x, 1e-9)
+    if kind == INV_POWER:
+        f = a0 / _pow(s, a1)
+        return f, -a1 * f / s
+    z = -a2 * (s - a3)
+    softplus = max(z, 0.0) + math.log1p(math.exp(-abs(z)))
+    sigmoid = 0.5 * (1.0 + math.tanh(0.5 * z))
+    return a0 / s**2 + a1 * softplus, -2.0 * a0 / s**3 - a1 * a2 * sigmoid
+
+
+@njit(**_JIT)
+def _bank1(t, x, xd):
+    """``(Me, f_geometry, f_forcing, f_energy)`` of one 1-D term (``separable.bank_1d``)."""
+    g, dg = _shape1(int(t[0]), t[1], t[2], t[3], t[4], x)
+    _, dpsi = _shape1(int(t[5]), t[6], t[7], t[8], t[9], x)
+    xx = xd * xd
+    if t[12] != 0.0:
+        s = 1.0 if xd < 0.0 else 0.0
+        Me = 2.0 * s * g
+        fe = s * xx * dg
+    else:
+        Me = 2.0 * g
+        fe = xx * dg
+    if t[10] != 0.0:  # Lagrangian
+        return Me, fe, 2.0 * g * dpsi, fe
+    if t[11] != 0.0:  # forcing
+        return Me, 0.0, Me * dpsi, fe
+    pi = xx * dpsi
+    if t[13] != 0.0 and not xd < 0.0:
+        pi = 0.0 * pi
+    return Me, Me * pi, 0.0, fe
+
+
+# ------------------------------------------------------------------------------------------- limits
+@njit(**_JIT)
+def limit_block(q, qd, idx, sign, limit, terms, channel, M, f):
+    """All coordinate limits ``x_l = s_l (q[i_l] − limit_l)`` with the term bank ``terms``."""
+    for r in range(idx.shape[0]):
+        i = idx[r]
+        s = sign[r]
+        xd = s * qd[i]
+        x = s * (q[i] - limit[r])
+        for t in range(terms.shape[0]):
+            tr = terms[t]
+            if tr[12] != 0.0 and tr[13] != 0.0 and tr[10] == 0.0 and not xd < 0.0:
+                continue  # both gates closed, geometric form: exactly zero
+            Me, fg, ff, fe = _bank1(tr, x, xd)
+            M[channel, i, i] += s * s * Me
+            f[0, i] += s * fg
+            f[1, i] += s * ff
+            f[2, i] += s * fe
+
+
+# ------------------------------------------------------------------------------------------- boxes
+@njit(**_JIT)
+def box_block(P, V, J, C, rows, R, cen, half, off, terms, M, f):
+    """Every sphere ``rows[k]`` of the frame batch against every box, with the 1-D bank ``terms``, pulled
+    back as ``Σ_k J_kᵀ (Σ_b m n nᵀ) J_k`` and ``Σ_k J_kᵀ Σ_b f n`` (``_BoxBlock``)."""
+    K = rows.shape[0]
+    B = R.shape[0]
+    n = J.shape[2]
+    T = terms.shape[0]
+    A = np.zeros((2, 3, 3))
+    H = np.zeros((3, 3))
+    AJ = np.zeros((3, n))
+    u = np.zeros(3)
+    v = np.zeros(3)
+    cl = np.zeros(3)
+    nl = np.zeros(3)
+    nw = np.zeros(3)
+    used = np.zeros(2, dtype=np.bool_)
+    for t in range(T):
+        used[1 if (terms[t, 10] == 0.0 and terms[t, 11] != 0.0) else 0] = True
+    for kk in range(K):
+        k = rows[kk]
+        A[:] = 0.0
+        H[:] = 0.0
+        p0, p1, p2 = P[k, 0], P[k, 1], P[k, 2]
+        for b in range(B):
+            for j in range(3):
+                u[j] = R[b, 0, j] * (p0 - cen[b, 0]) + R[b, 1, j] * (p1 - cen[b, 1]) + R[b, 2, j] * (p2 - cen[b, 2])
+                v[j] = R[b, 0, j] * V[k, 0] + R[b, 1, j] * V[k, 1] + R[b, 2, j] * V[k, 2]
+                cl[j] = R[b, 0, j] * C[k, 0] + R[b, 1, j] * C[k, 1] + R[b, 2, j] * C[k, 2]
+            dd = 0.0
+            for j in range(3):
+                h = half[b, j]
+                w = u[j] if u[j] < h else h
+                w = w if w > -h else -h
+                nl[j] = u[j] - w
+                dd += nl[j] * nl[j]
+            dist = math.sqrt(dd)
+            dist = dist if dist > 1e-12 else 1e-12
+            xd = 0.0
+            vv = 0.0
+            ncl = 0.0
+            for j in range(3):
+                nl[j] = nl[j] / dist
+                xd += nl[j] * v[j]
+                ncl += nl[j] * cl[j]
+                if abs(u[j]) >= half[b, j]:
+                    vv += v[j] * v[j]
+            Jd = ncl + (vv - xd * xd) / dist
+            y = dist - off[kk]
+            for i in range(3):
+                nw[i] = R[b, i, 0] * nl[0] + R[b, i, 1] * nl[1] + R[b, i, 2] * nl[2]
+            for t in range(T):
+                tr = terms[t]
+                Me, fg, ff, fe = _bank1(tr, y, xd)
+                mJd = Me * Jd
+                if tr[10] == 0.0 and tr[11] != 0.0:
+                    ch = 1
+                    g0 = fg
+                    g1 = ff + mJd
+                else:
+                    ch = 0
+                    g0 = fg + mJd
+                    g1 = ff
+                g2 = fe + mJd
+                for i in range(3):
+                    mi = Me * nw[i]
+                    for j in range(3):
+                        A[ch, i, j] += mi * nw[j]
+                    H[0, i] += g0 * nw[i]
+                    H[1, i] += g1 * nw[i]
+                    H[2, i] += g2 * nw[i]
+        for ch in range(2):
+            if not used[ch]:
+                continue
+            for i in range(3):
+                for c in range(n):
+                    AJ[i, c] = A[ch, i, 0] * J[k, 0, c] + A[ch, i, 1] * J[k, 1, c] + A[ch, i, 2] * J[k, 2, c]
+            for a in range(n):
+                ja0, ja1, ja2 = J[k, 0, a], J[k, 1, a], J[k, 2, a]
+                for c in range(n):
+                    M[ch, a, c] += ja0 * AJ[0, c] + ja1 * AJ[1, c] + ja2 * AJ[2, c]
+        for c in range(3):
+            for a in range(n):
+                f[c, a] += H[c, 0] * J[k, 0, a] + H[c, 1] * J[k, 1, a] + H[c, 2] * J[k, 2, a]
+
+
+# ------------------------------------------------------------------------------------------- isotropic terms
+# metric kinds
+M_CONSTANT, M_RBF, M_TANH, M_EXTRACTION, M_COLUMN, M_COLUMN_RBF = 0, 1, 2, 3, 4, 5
+# potential kinds
+P_SMOOTHNORM, P_FRONTPLANE = 0, 1
+# term row: [mkind, pkind, kind (0 geometry, 1 forcing, 2 Lagrangian), metric gate, policy gate]
+ISO_WIDTH = 24
+
+
+def encode_iso(term) -> tuple[list[float], list[float], list[float]] | None:
+    """``(flags, metric params, potential params)`` of an isotropic ``FabricTerm`` the kernels know."""
+    from fabricctl.terms.cubby import ColumnMetric, ExtractionMetric, FrontPlanePotential
+    from fabricctl.terms.shapes import Constant, RadialBasis, SmoothNorm, TanhSwitch
+
+    m, p = term.metric, term.potential
+    mp: list[float]
+    if type(m) is Constant:
+        mk, mp = M_CONSTANT, [m.value]
+    elif type(m) is RadialBasis:
+        mk, mp = M_RBF, [m.m_high, m.m_low, m.alpha_m]
+    elif type(m) is TanhSwitch:
+        mk, mp = M_TANH, [m.m_high, m.m_low, m.alpha_m, m.r0]
+    elif type(m) is ExtractionMetric:
+        h, t = m.here, m.target
+        mk = M_EXTRACTION
+        mp = [*h.front, *h.normal, 0.75 * h.size, m.front_range, *t.front, *t.normal]
+        mp += [m.m_high - m.m_low, m.m_low, +1.0 * m.alpha_m, m.r]
+    elif type(m) is ColumnMetric and m.origin is not None and (m.base is None or type(m.base) is RadialBasis):
+        t = m.target
+        mp = [*m.origin, *t.front, *t.normal, m.alpha_m, m.r]
+        if m.base is None:
+            mk = M_COLUMN
+            mp += [m.m_high, m.m_low, m.front_range]
+        else:
+            mk = M_COLUMN_RBF
+            mp += [m.base.m_high, m.base.m_low, m.base.alpha_m]
+    else:
+        return None
+    if type(p) is SmoothNorm:
+        pk, pp = P_SMOOTHNORM, [p.k, p.alpha_psi]
+    elif type(p) is FrontPlanePotential:
+        b = p.barrier
+        pk, pp = P_FRONTPLANE, [*p.cubby.front, *p.cubby.normal, p.offset, b.a1, b.a2, b.a3, b.a4]
+    else:
+        return None
+    kind = 2 if term.form == "lagrangian" else (1 if term.role == "forcing" else 0)
+    flags = [float(mk), float(pk), float(kind), float(bool(term.metric_gate)), float(bool(term.policy_gate))]
+    return flags, [float(v) for v in mp], [float(v) for v in pp]
+
+
+def needs_3d(flags) -> bool:
+    """Whether an encoded term's shapes read three coordinates (the cubby shapes)."""
+    return int(flags[0]) in (M_EXTRACTION, M_COLUMN, M_COLUMN_RBF) or int(flags[1]) == P_FRONTPLANE
+
+
+@njit(**_JIT)
+def _axis(x0, x1, x2, pr, j):
+    """Centre-line distance ``y₂`` of ``x`` to the line through ``pr[j:j+3]`` along ``pr[j+3:j+6]``, its
+    unit gradient and the signed front-plane distance."""
+    d0, d1, d2 = x0 - pr[j], x1 - pr[j + 1], x2 - pr[j + 2]
+    n0, n1, n2 = pr[j + 3], pr[j + 4], pr[j + 5]
+    dn = d0 * n0 + d1 * n1 + d2 * n2
+    r0, r1, r2 = d0 - dn * n0, d1 - dn * n1, d2 - dn * n2
+    y2 = math.sqrt(r0 * r0 + r1 * r1 + r2 * r2)
+    if y2 > 1e-12:
+        return y2, r0 / y2, r1 / y2, r2 / y2, dn
+    return y2, 0.0, 0.0, 0.0, dn
+
+
+@njit(**_JIT)
+def _metric(kind, pr, z, dg):
+    """``(g, on)`` of a metric shape at ``z`` (its gradient into ``dg``); ``on`` false for a metric that is
+    switched off (exactly zero with a zero gradient)."""
+    d = z.shape[0]
+    if kind == M_CONSTANT:
+        dg[:] = 0.0
+        return pr[0], True
+    zz = 0.0
+    for i in range(d):
+        zz += z[i] * z[i]
+    if kind == M_RBF:
+        e = math.exp(-(pr[2] ** 2) * zz)
+        c = -2.0 * pr[2] ** 2 * (pr[0] - pr[1]) * e
+        for i in range(d):
+            dg[i] = c * z[i]
+        return (pr[0] - pr[1]) * e + pr[1], True
+    if kind == M_TANH:
+        r = math.sqrt(zz)
+        t = math.tanh(-pr[2] * (r - pr[3]))
+        s = 0.5 * (t + 1.0)
+        c = (pr[0] - pr[1]) * (-0.5 * pr[2] * (1.0 - t * t))
+        for i in range(d):
+            dg[i] = c * (z[i] / r) if r > 1e-12 else 0.0
+        return (pr[0] - pr[1]) * s + pr[1], True
+    if kind == M_EXTRACTION:
+        yc, _, _, _, y1 = _axis(z[0], z[1], z[2], pr, 0)
+        if y1 >= pr[7] or yc >= pr[6]:
+            return 0.0, False
+        y2, g0, g1, g2, _ = _axis(z[0], z[1], z[2], pr, 8)
+        al = pr[16]
+        t = math.tanh(al * (y2 - pr[17]))
+        c = pr[14] * (0.5 * al * (1.0 - t * t))
+        dg[0], dg[1], dg[2] = c * g0, c * g1, c * g2
+        return pr[14] * (0.5 * (t + 1.0)) + pr[15], True
+    # column metrics: x = z + origin
+    y2, g0, g1, g2, dn = _axis(z[0] + pr[0], z[1] + pr[1], z[2] + pr[2], pr, 3)
+    t = math.tanh(-1.0 * pr[9] * (y2 - pr[10]))
+    s = 0.5 * (t + 1.0)
+    ds = 0.5 * -1.0 * pr[9] * (1.0 - t * t)
+    if kind == M_COLUMN_RBF:
+        mh, ml, am = pr[11], pr[12], pr[13]
+        e = math.exp(-(am**2) * zz)
+        c = -2.0 * am**2 * (mh - ml) * e
+        b = (mh - ml) * e + ml
+        u = 1.0 - s
+        dg[0] = c * z[0] * u - b * ds * g0
+        dg[1] = c * z[1] * u - b * ds * g1
+        dg[2] = c * z[2] * u - b * ds * g2
+        return b * u, True
+    if dn >= pr[13]:
+        return 0.0, False
+    c = (pr[11] - pr[12]) * ds
+    dg[0], dg[1], dg[2] = c * g0, c * g1, c * g2
+    return (pr[11] - pr[12]) * s + pr[12], True
+
+
+@njit(**_JIT)
+def _potential(kind, pr, z, dp):
+    d = z.shape[0]
+    if kind == P_SMOOTHNORM:
+        zz = 0.0
+        for i in range(d):
+            zz += z[i] * z[i]
+        r = math.sqrt(zz)
+        scale = pr[0] * (math.tanh(pr[1] * r) / r if r > 1e-9 else pr[1])
+        for i in range(d):
+            dp[i] = scale * z[i]
+        return
+    y1 = (z[0] - pr[0]) * pr[3] + (z[1] - pr[1]) * pr[4] + (z[2] - pr[2]) * pr[5]
+    s = y1 + pr[6]
+    s = s if s > 1e-9 else 1e-9
+    sigmoid = 0.5 * (1.0 + math.tanh(0.5 * (-pr[9] * (s - pr[10]))))
+    g = -2.0 * pr[7] / s**3 - pr[8] * pr[9] * sigmoid
+    dp[0], dp[1], dp[2] = g * pr[3], g * pr[4], g * pr[5]
+
+
+@njit(**_JIT)
+def iso_block(x, xd, J, C, frame, flags, origin, mprm, pprm, execution, M, f):
+    """Isotropic terms on one base (``_PointBlock``): ``Me = 2 s g`` summed to scalars in base coordinates,
+    pulled back once, ``M += m JᵀJ`` and ``f += Jᵀ(f_base + m J̇q̇)`` (``frame``), or ``J = I`` (root)."""
+    d = x.shape[0]
+    n = M.shape[1]
+    z = np.empty(d)
+    dg = np.empty(d)
+    dp = np.empty(d)
+    Fb = np.zeros((4, d))
+    xx = 0.0
+    for i in range(d):
+        xx += xd[i] * xd[i]
+    gate = 1.0 if xd[0] < 0.0 else 0.0
+    mg = 0.0
+    mf = 0.0
+    for t in range(flags.shape[0]):
+        for i in range(d):
+            z[i] = x[i] - origin[t, i]
+        g, on = _metric(int(flags[t, 0]), mprm[t], z, dg)
+        if not on:
+            continue  # metric off: every contribution exactly zero
+        _potential(int(flags[t, 1]), pprm[t], z, dp)
+        kind = int(flags[t, 2])
+        g0 = g
+        if flags[t, 3] != 0.0:
+            g = gate * g
+            for i in range(d):
+                dg[i] = gate * dg[i]
+        me = 2.0 * g
+        dd = 0.0
+        for i in range(d):
+            dd += dg[i] * xd[i]
+        if kind == 0:
+            mg += me
+            c = me * (gate if flags[t, 4] != 0.0 else 1.0) * xx
+            for i in range(d):
+                Fb[0, i] += c * dp[i]
+        elif kind == 1:
+            mf += me
+            for i in range(d):
+                Fb[1, i] += me * dp[i]
+        else:
+            mg += me
+            for i in range(d):
+                Fb[0, i] += 2.0 * xd[i] * dd - xx * dg[i]
+                Fb[1, i] += 2.0 * g0 * dp[i]
+        for i in range(d):
+            Fb[2, i] += 2.0 * xd[i] * dd - xx * dg[i]
+    if not frame:
+        for i in range(n):
+            M[0, i, i] += mg
+            M[1, i, i] += mf
+            M[3, i, i] += execution
+            f[0, i] += Fb[0, i]
+            f[1, i] += Fb[1, i]
+            f[2, i] += Fb[2, i]
+        return
+    me = mg + mf
+    for i in range(d):
+        Fb[0, i] += mg * C[i]
+        Fb[1, i] += mf * C[i]
+        Fb[2, i] += me * C[i]
+        Fb[3, i] = execution * C[i]
+    for a in range(n):
+        for c in range(n):
+            s = 0.0
+            for i in range(d):
+                s += J[i, a] * J[i, c]
+            M[0, a, c] += mg * s
+            M[1, a, c] += mf * s
+            M[3, a, c] += execution * s
+        for r in range(4):
+            s = 0.0
+            for i in range(d):
+                s += Fb[r, i] * J[i, a]
+            f[r, a] += s
+
+
+# ------------------------------------------------------------------------------------------- kinematics
+@njit(**_JIT)
+def frame_points(T, ids, Jw, dJw, mask, qd, P, V, Jp, C):
+    """Positions, Jacobians ``J_p = (J_v + J_ω × p)|_S``, velocities and ``J̇q̇ = (J̇_v + J̇_ω × p)|_S q̇ + ω × ṗ``
+    of frame origins ``T[ids]`` from the world joint Jacobians ``Jw`` and their derivatives ``dJw``."""
+    nv = Jw.shape[1]
+    for k in range(ids.shape[0]):
+        fid = ids[k]
+        p0, p1, p2 = T[fid, 0], T[fid, 1], T[fid, 2]
+        P[k, 0], P[k, 1], P[k, 2] = p0, p1, p2
+        v0 = v1 = v2 = 0.0
+        c0 = c1 = c2 = 0.0
+        w0 = w1 = w2 = 0.0
+        for a in range(nv):
+            if mask[k, a] == 0.0:
+                Jp[k, 0, a] = 0.0
+                Jp[k, 1, a] = 0.0
+                Jp[k, 2, a] = 0.0
+                continue
+            qa = qd[a]
+            o0, o1, o2 = Jw[3, a], Jw[4, a], Jw[5, a]
+            j0 = Jw[0, a] + (o1 * p2 - o2 * p1)
+            j1 = Jw[1, a] + (o2 * p0 - o0 * p2)
+            j2 = Jw[2, a] + (o0 * p1 - o1 * p0)
+            Jp[k, 0, a], Jp[k, 1, a], Jp[k, 2, a] = j0, j1, j2
+            v0 += j0 * qa
+            v1 += j1 * qa
+            v2 += j2 * qa
+            e0, e1, e2 = dJw[3, a], dJw[4, a], dJw[5, a]
+            c0 += (dJw[0, a] + (e1 * p2 - e2 * p1)) * qa
+            c1 += (dJw[1, a] + (e2 * p0 - e0 * p2)) * qa
+            c2 += (dJw[2, a] + (e0 * p1 - e1 * p0)) * qa
+            w0 += o0 * qa
+            w1 += o1 * qa
+            w2 += o2 * qa
+        V[k, 0], V[k, 1], V[k, 2] = v0, v1, v2
+        C[k, 0] = c0 + (w1 * v2 - w2 * v1)
+        C[k, 1] = c1 + (w2 * v0 - w0 * v2)
+        C[k, 2] = c2 + (w0 * v1 - w1 * v0)
+
+
+# ------------------------------------------------------------------------------------------- law
+@njit(**_JIT)
+def law_solve(M, W, qd, exact, X, S):
+    """``M[2] = M_g + M_f``, its Cholesky factor, ``X[:, 0] = M⁻¹f_g``, ``X[:, 1] = M⁻¹(f_g + f_f)``; then the
+    energy metric into ``M[2]``, ``W[4:6] = (Me q̇, Mx q̇)`` and the law's scalars into ``S``. Returns ``False``
+    (nothing written but ``M[2]``) where the factorisation fails or is ill-conditioned (as LAPACK ``potrf``
+    and the plan's check), for the pseudo-inverse path."""
+    n = qd.shape[0]
+    A = M[2]
+    for i in range(n):
+        for j in range(n):
+            A[i, j] = M[0, i, j] + M[1, i, j]
+    L = np.zeros((n, n))
+    dmin = np.inf
+    dmax = -np.inf
+    for j in range(n):
+        s = A[j, j]
+        for k in range(j):
+            s -= L[j, k] * L[j, k]
+        if not s > 0.0:
+            return False
+        ljj = math.sqrt(s)
+        L[j, j] = ljj
+        dmin = min(dmin, ljj)
+        dmax = max(dmax, ljj)
+        for i in range(j + 1, n):
+            s = A[i, j]
+            for k in range(j):
+                s -= L[i, k] * L[j, k]
+            L[i, j] = s / ljj
+    if not dmin > 1e-6 * dmax:
+        return False
+    for col in range(2):
+        for i in range(n):  # forward
+            s = W[0, i] if col == 0 else W[0, i] + W[1, i]
+            for k in range(i):
+                s -= L[i, k] * X[k, col]
+            X[i, col] = s / L[i, i]
+        for i in range(n - 1, -1, -1):  # backward
+            s = X[i, col]
+            for k in range(i + 1, n):
+                s -= L[k, i] * X[k, col]
+            X[i, col] = s / L[i, i]
+    if not exact:
+        for i in range(n):
+            for j in range(n):
+                A[i, j] += M[4, i, j]
+    for i in range(n):
+        a = 0.0
+        b = 0.0
+        for j in range(n):
+            a += A[i, j] * qd[j]
+            b += M[3, i, j] * qd[j]
+        W[4, i] = a
+        W[5, i] = b
+    S[:] = 0.0
+    for i in range(n):
+        S[0] += qd[i] * W[2, i]
+        S[1] += qd[i] * W[3, i]
+        S[2] += qd[i] * W[4, i]
+        S[3] += qd[i] * W[5, i]
+        S[4] += X[i, 0] * W[4, i]
+        S[5] += X[i, 0] * W[5, i]
+        S[6] += X[i, 1] * W[4, i]
+        S[7] += X[i, 1] * W[5, i]
+    return True
