@@ -6,7 +6,9 @@ layers: [layer1_navigation.yaml, layer2_cubbies.yaml, layer3_collision.yaml]
 objective:
   name: goal
   type: attraction
-  params: {frame: tcp, metric: tanh, m_high: 2.0, m_low: 1.0, alpha_m: 10.0, r0: 0.15, k: 10.0, alpha_psi: 10.0}
+  # m_high 5 (was 2): near the target the goal's priority must beat the gated wall masses of the wrist, else the
+  # tool stalls 2–3 cm short of deep targets.
+  params: {frame: tcp, metric: tanh, m_high: 5.0, m_low: 1.0, alpha_m: 10.0, r0: 0.15, k: 10.0, alpha_psi: 10.0}
 execution:
   law: speed_control
   frame: tcp           # execution energy: ½‖ẋ_tcp‖²

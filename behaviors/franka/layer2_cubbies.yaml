@@ -5,7 +5,9 @@ name: cubbies
 terms:
   - name: extraction
     type: cubby_extraction
-    params: {m_high: 20.0, m_low: 0.0, alpha_m: 20.0, r: 0.15, front_range: 0.1, a2: 3.0, a3: 10.0}
+    # Eq. 12 on s = y₁ + front_range + size (s ∈ [0, 0.4] inside a cubby): a4 = 0.5 puts the sigmoid's centre beyond
+    # the opening, so ∂ψ ≈ a2·a3 ≈ 100 everywhere inside (a4 = 0 gave ≈ 1, too weak to turn the tool out).
+    params: {m_high: 20.0, m_low: 0.0, alpha_m: 20.0, r: 0.15, front_range: 0.1, a2: 10.0, a3: 10.0, a4: 0.5}
   - name: target_cubby
     type: cubby_attraction
     params: {m_high: 2.0, m_low: 0.0, alpha_m: 20.0, r: 0.1, front_range: 0.1, k: 2.0, alpha_psi: 10.0}

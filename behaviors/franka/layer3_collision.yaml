@@ -4,4 +4,6 @@ name: collision
 terms:
   - name: walls
     type: box_collision
-    params: {k_b: 0.005, alpha_b: 1.0e-15, power: 8, margin: 0.015}
+    # velocity gate s(ẏ) = [ẏ < 0] on the metric and the policy (paper Sec. VII-C / IX-A3): without it the
+    # walls' k_b/y² mass stalls the tool short of deep targets and feeds null-space energy into divergence.
+    params: {k_b: 0.005, alpha_b: 1.0e-15, power: 8, margin: 0.015, metric_gate: true, policy_gate: true}
