@@ -825,32 +825,13 @@ def light_problems(runtime: Any) -> list[ProblemConfig]:
 def _compile_term(
     runtime: Any, problem: ProblemConfig, behavior: BehaviorConfig, layer: str, t: TermConfig
 ) -> str | None:
-    """Compile one term for one problem the way ``SceneRuntime.run_problem`` does; the error text or None."""
-    import numpy as np
-
-    from fabricctl.compile import compile_fabric
-
-    circles = (
-        runtime.circles
-        if problem.obstacles is None
-        else [runtime.circles[i] for i in problem.obstacles if i < len(runtime.circles)]
-    )
-    limits = None
-    if problem.joint_limits is not None:
-        limits = (np.array(problem.joint_limits.lower), np.array(problem.joint_limits.upper))
+    """Compile one term for one problem the way ``SceneRuntime.run_problem`` does; the error text or None.
+    Obstacle indices out of range are the scene's error (reported there), not the term's: they are dropped."""
+    if problem.obstacles is not None:
+        problem = problem.model_copy(update={"obstacles": [i for i in problem.obstacles if i < len(runtime.circles)]})
     one = BehaviorConfig(fabric=behavior.fabric, layers=[LayerConfig(name=layer, terms=[t])])
-    cubbies = getattr(runtime, "cubbies", {}) or {}
     try:
-        compile_fabric(
-            one,
-            runtime.system,
-            np.array(problem.target, dtype=float),
-            circles,
-            limits,
-            list(getattr(runtime, "boxes", [])),
-            list(cubbies.values()),
-            cubbies.get(problem.goal_cubby) if problem.goal_cubby else None,
-        )
+        runtime.compile(one, problem, fast=False)
     except (ValueError, KeyError, IndexError) as exc:
         msg = exc.args[0] if isinstance(exc, KeyError) and not isinstance(exc, ValueError) and exc.args else str(exc)
         return str(msg)

@@ -147,24 +147,8 @@ class CheckReport:
 
 
 def compile_problem(runtime: Any, loaded: LoadedBehavior, problem: ProblemConfig) -> Fabric:
-    """The fabric ``SceneRuntime.run_problem`` would run for ``problem`` (without running it)."""
-    from fabricctl.compile import compile_fabric
-
-    circles = runtime.circles if problem.obstacles is None else [runtime.circles[i] for i in problem.obstacles]
-    limits = None
-    if problem.joint_limits is not None:
-        limits = (np.array(problem.joint_limits.lower), np.array(problem.joint_limits.upper))
-    cubbies = getattr(runtime, "cubbies", {}) or {}
-    return compile_fabric(
-        loaded.config,
-        runtime.system,
-        np.array(problem.target, dtype=float),
-        circles,
-        limits,
-        list(getattr(runtime, "boxes", [])),
-        list(cubbies.values()),
-        cubbies.get(problem.goal_cubby) if problem.goal_cubby else None,
-    )
+    """The fabric ``SceneRuntime.run_problem`` would run for ``problem``, as the reference tree."""
+    return runtime.compile(loaded.config, problem, fast=False)
 
 
 def _problems(runtime: Any) -> list[ProblemConfig]:

@@ -10,6 +10,7 @@ import numpy as np
 from fabricctl.compile import PointSystem, RobotSystem, compile_fabric
 from fabricctl.config.behavior import BehaviorConfig
 from fabricctl.config.scene import CircleConfig, PointSystemConfig, ProblemConfig, SceneConfig
+from fabricctl.fabric import Fabric
 from fabricctl.geometry import Box, Circle
 from fabricctl.maps.boxes import SpheresToBoxes
 from fabricctl.maps.cubbies import Cubby, CubbySet
@@ -167,25 +168,35 @@ class SceneRuntime:
             return self.cubby_problem(*problem_id.split("->", 1))
         raise KeyError(f"no problem {problem_id!r}; known: {', '.join(p.id for p in self.problems())}")
 
-    def run_problem(self, behavior: BehaviorConfig, problem: ProblemConfig) -> RunResult:
-        target = np.array(problem.target, dtype=float)
-        circles = self.circles if problem.obstacles is None else [self.circles[i] for i in problem.obstacles]
-        limits = None
-        settings = self.settings
-        if problem.joint_limits is not None:
-            limits = (np.array(problem.joint_limits.lower), np.array(problem.joint_limits.upper))
-            settings = replace(settings, lower=limits[0], upper=limits[1])
-        fabric = compile_fabric(
+    def problem_circles(self, problem: ProblemConfig) -> list[tuple[np.ndarray, float]]:
+        return self.circles if problem.obstacles is None else [self.circles[i] for i in problem.obstacles]
+
+    def problem_limits(self, problem: ProblemConfig) -> tuple[np.ndarray, np.ndarray] | None:
+        if problem.joint_limits is None:
+            return None
+        return np.array(problem.joint_limits.lower), np.array(problem.joint_limits.upper)
+
+    def compile(self, behavior: BehaviorConfig, problem: ProblemConfig, *, fast: bool = True) -> Fabric:
+        """The fabric of ``behavior`` for ``problem``: its target, obstacles, limits and target cubby. ``fast``
+        evaluates it through the flat plan (fabric/plan.py); the tree stays the reference."""
+        return compile_fabric(
             behavior,
             self.system,
-            target,
-            circles,
-            limits,
+            np.array(problem.target, dtype=float),
+            self.problem_circles(problem),
+            self.problem_limits(problem),
             self.boxes,
             list(self.cubbies.values()),
             self.cubbies.get(problem.goal_cubby) if problem.goal_cubby else None,
-            fast=True,  # the flat evaluation plan (fabric/plan.py); the tree stays the reference
+            fast=fast,
         )
+
+    def run_problem(self, behavior: BehaviorConfig, problem: ProblemConfig) -> RunResult:
+        target = np.array(problem.target, dtype=float)
+        circles = self.problem_circles(problem)
+        limits = self.problem_limits(problem)
+        settings = self.settings if limits is None else replace(self.settings, lower=limits[0], upper=limits[1])
+        fabric = self.compile(behavior, problem)
         self.sim.enable_obstacles(
             None if problem.obstacles is None else [self.obstacle_names[i] for i in problem.obstacles]
         )
