@@ -16,7 +16,7 @@ import numpy as np
 
 from fabricctl.config.load import load_behavior, load_scene
 from fabricctl.config.scene import ProblemConfig
-from fabricctl.experiments.metrics import consistency_table
+from fabricctl.experiments.metrics import mean_table
 from fabricctl.experiments.scene_runtime import SceneRuntime
 from fabricctl.sim.runner import RunResult
 
@@ -65,9 +65,8 @@ class Study:
     runs: dict[tuple[int, str], RunResult] = field(default_factory=dict)
 
     def table(self, symmetric: bool = False) -> tuple[np.ndarray, dict[str, list[list[float]]]]:
-        per = {t: consistency_table([self.runs[(i, t)].trajectory["q"] for i in range(len(self.speeds))], symmetric)
-               for t in self.targets}
-        return np.mean([np.array(v) for v in per.values()], axis=0), {t: np.array(v).tolist() for t, v in per.items()}
+        n = len(self.speeds)
+        return mean_table({t: [self.runs[(i, t)].trajectory["q"] for i in range(n)] for t in self.targets}, symmetric)
 
     def achieved_speed(self) -> dict[str, list[float]]:
         """Peak speed of the system point per desired speed, one value per target."""

@@ -59,3 +59,10 @@ def consistency_table(paths: list[np.ndarray], symmetric: bool = False) -> np.nd
             if i != j:
                 T[i, j] = arc_length_integral(paths[i], paths[j])
     return 0.5 * (T + T.T) if symmetric else T
+
+
+def mean_table(paths: dict[str, list[np.ndarray]], symmetric: bool = False) -> tuple[np.ndarray, dict[str, list]]:
+    """Mean over problems of their ``consistency_table`` (one list of paths, one per speed, per problem), and
+    each problem's table."""
+    per = {pid: consistency_table(ps, symmetric) for pid, ps in paths.items()}
+    return np.mean(list(per.values()), axis=0), {pid: t.tolist() for pid, t in per.items()}

@@ -10,7 +10,7 @@ import numpy as np
 
 from fabricctl.config.load import LoadedBehavior, load_behavior
 from fabricctl.config.scene import SceneConfig
-from fabricctl.experiments.metrics import consistency_table
+from fabricctl.experiments.metrics import mean_table
 from fabricctl.experiments.scene_runtime import SceneRuntime
 from fabricctl.sim.runner import RunResult
 
@@ -98,12 +98,7 @@ def run_speeds(
 
 def consistency(runs: list[SpeedRuns], space: str = "q") -> tuple[np.ndarray, dict[str, list[list[float]]]]:
     """Mean over problems of ``L(P_speed_i, P_speed_j)`` in configuration space, and per-problem tables."""
-    ids = [r.id for r in runs[0].results]
-    per = {}
-    for k, pid in enumerate(ids):
-        paths = [sr.results[k].trajectory[space] for sr in runs]
-        per[pid] = consistency_table(paths).tolist()
-    return np.mean([np.array(t) for t in per.values()], axis=0), per
+    return mean_table({r.id: [sr.results[k].trajectory[space] for sr in runs] for k, r in enumerate(runs[0].results)})
 
 
 def speed_profile(result: RunResult) -> tuple[np.ndarray, np.ndarray]:

@@ -45,10 +45,6 @@ class Spec:
         MJ = self.M @ J
         return Spec(J.T @ MJ, J.T @ (self.f + self.M @ Jdqd))
 
-    def accel(self) -> np.ndarray:
-        """Resolved acceleration ``ẍ = −M⁺ f`` (pseudo-inverse where ``M`` is singular)."""
-        return -solve(self.dense(), self.f)
-
 
 def solve(M: np.ndarray, b: np.ndarray) -> np.ndarray:
     """``M⁻¹ b`` for a symmetric positive semi-definite ``M``: Cholesky where ``M`` is well conditioned,
