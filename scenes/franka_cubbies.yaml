@@ -20,7 +20,7 @@ cubbies:
                         left_high, right_high]
   default:
     - [front_top_left, right_low]
-duration: 10.0
+duration: 15.0                      # time limit of a problem (s)
 integrator: {method: rk4, dt: 0.005}   # the y⁻⁸ wall barriers are stiff: 5 ms steps
 tracking: {dt: 0.001, kp: 400.0, kd: 40.0}
 success: {tolerance: 0.02, rest_speed: 0.1, stop_at_rest: true, max_speed: 20.0}

@@ -9,7 +9,9 @@ terms:
     params: {frame: tcp, m_high: 0.2, m_low: 0.05, alpha_m: 2.0, k: 1.0, alpha_psi: 10.0}
   - name: joint_limits
     type: joint_limits
-    params: {lam: 0.1, a1: 0.01, a2: 0.5, a3: 20.0, a4: 0.1, margin: 0.02}
+    # a4 0.2 (was 0.1): the soft wall of Eq. 12 engages 0.2 rad before the limit, so left↔right crossings over the
+    # top no longer drive the wrist (joint 6) into its limit, where the energized λ/x metric stiffens RK4
+    params: {lam: 0.1, a1: 0.01, a2: 0.5, a3: 20.0, a4: 0.2, margin: 0.02}
   - name: posture_front_high
     type: default_configuration
     params: {configuration: [0.0, -0.1, 0.0, -1.8, 0.0, 3.2, 0.78], lambda_dc: 0.05, k: 1.0, alpha_psi: 2.0,
