@@ -554,6 +554,19 @@ def load_robot_file(
 # ============================================================================================ scenes
 
 
+def flag_duplicates(
+    issues: IssueCollector, src: Source, prefix: KeyPath, names: list[str], key: str, what: str
+) -> None:
+    """An issue at every repeated name of the list at ``prefix`` (each item's ``key``), naming the first one."""
+    first: dict[str, int] = {}
+    for i, name in enumerate(names):
+        if name in first:
+            issues.at(
+                src, (*prefix, i, key), f"duplicate {what} {name!r}", f"also {format_keypath((*prefix, first[name]))}"
+            )
+        first.setdefault(name, i)
+
+
 def load_scene_runtime(path: str | Path, sets: Sequence[str] = ()) -> tuple[SceneConfig, Source, Any]:
     """Load and check a scene file (and its robot file) and build its runtime (``SceneRuntime``).
 
@@ -590,13 +603,8 @@ def load_scene_runtime(path: str | Path, sets: Sequence[str] = ()) -> tuple[Scen
                 f"expected {dim} coordinates, found {len(o.center)}",
                 f"positions in this scene are {dim}-D",
             )
-    ids: dict[str, int] = {}
+    flag_duplicates(issues, src, ("problems",), [p.id for p in cfg.problems], "id", "problem id")
     for i, p in enumerate(cfg.problems):
-        if p.id in ids:
-            issues.at(
-                src, ("problems", i, "id"), f"duplicate problem id {p.id!r}", f"also used by problems[{ids[p.id]}]"
-            )
-        ids.setdefault(p.id, i)
         if nq is not None and len(p.start) != nq:
             what = "coordinates" if isinstance(sysc, PointSystemConfig) else "joint values"
             issues.at(src, ("problems", i, "start"), f"expected {nq} {what}, found {len(p.start)}")
@@ -620,7 +628,7 @@ def load_scene_runtime(path: str | Path, sets: Sequence[str] = ()) -> tuple[Scen
         if p.joint_limits is not None and nq is not None:
             _check_limits(src, ("problems", i, "joint_limits"), p.joint_limits, nq, issues)
     if cfg.cubbies is not None:
-        seen: set[str] = set()
+        flag_duplicates(issues, src, ("cubbies", "sets"), [c.name for c in cfg.cubbies.sets], "name", "cubby set name")
         for k, s in enumerate(cfg.cubbies.sets):
             if len(s.row_names) != s.rows:
                 issues.at(
@@ -628,9 +636,6 @@ def load_scene_runtime(path: str | Path, sets: Sequence[str] = ()) -> tuple[Scen
                     ("cubbies", "sets", k, "row_names"),
                     f"expected {s.rows} names (one per row), found {len(s.row_names)}",
                 )
-            if s.name in seen:
-                issues.at(src, ("cubbies", "sets", k, "name"), f"duplicate cubby set name {s.name!r}")
-            seen.add(s.name)
     if cfg.behavior is not None and not (base / cfg.behavior).exists():
         issues.at(
             src,
@@ -902,13 +907,7 @@ def validate_file(path: str | Path, *, sets: Sequence[str] = (), scene: str | Pa
             layer = validate(src, LayerFile)
         _raw_layer_terms(src, (), src.data, issues)
         if layer is not None:
-            seen: dict[str, int] = {}
-            for j, t in enumerate(layer.terms):
-                if t.name in seen:
-                    issues.at(
-                        src, ("terms", j, "name"), f"duplicate term name {t.name!r}", f"also terms[{seen[t.name]}]"
-                    )
-                seen.setdefault(t.name, j)
+            flag_duplicates(issues, src, ("terms",), [t.name for t in layer.terms], "name", "term name")
         if issues:
             raise ConfigError(_dedupe(issues.issues))
         return f"layer {layer.name!r}: {len(layer.terms)} terms"
