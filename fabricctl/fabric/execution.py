@@ -10,7 +10,7 @@ With ``M = M_geometry + M_forcing``:
   ``β_reg = s_β(x) B + B̲ + max(0, α_ex^η − α_Le)``,
   ``η = ½(tanh(−α_η (L_ex − L_ex,d) − α_shift) + 1)`` (Eq. 9),
   ``s_β(x) = ½(tanh(−α_β (‖x‖ − r)) + 1)`` (Eq. 8),
-  ``α_boost = min(k η (1 − s_β) / (‖ẋ_ex‖ + ε), α_boost,max)``.
+  ``α_boost = min(k η (1 − s_β) / (‖ẋ_ex‖ + ε), boost_max)``.
   Since ``α_reg − α_Le ≤ −s_β B − B̲ + α_boost``, the system is the energized fabric with positive damping
   wherever the (transient) boost is off.
 The execution energy is ``L_ex = ½ ẋᵀẋ`` on the execution space, desired ``L_ex,d = ½ v_d²``.
