@@ -41,19 +41,20 @@ def test_geometric_fabric_reaches_target_at_rest_without_entering_the_circle(run
         assert np.linalg.norm(r.trajectory["qd"][-1]) < 0.05
 
 
-def test_geometric_paths_are_more_consistent_across_speeds_than_lagrangian(runtime):
-    """With G_b(x, ẋ), across v_d = 2 and 4 (the scene is mirror-symmetric: p_k ≡ p_(13−k), so the seven even
-    particles are all distinct problems)."""
+@pytest.mark.parametrize("metric", ["gated", "plain"])
+def test_geometric_paths_are_more_consistent_across_speeds_than_lagrangian(runtime, metric):
+    """Across v_d = 2 and 4, for both barrier metrics (the scene is mirror-symmetric: p_k ≡ p_(13−k), so the
+    seven even particles are all distinct problems)."""
 
     def spread(form):
         return np.mean([
-            arc_length_integral(run(runtime, f"{form}_gated_vd2", pid).trajectory["q"],
-                                run(runtime, f"{form}_gated_vd4", pid).trajectory["q"])
+            arc_length_integral(run(runtime, f"{form}_{metric}_vd2", pid).trajectory["q"],
+                                run(runtime, f"{form}_{metric}_vd4", pid).trajectory["q"])
             for pid in ("p00", "p02", "p04", "p06", "p08", "p10", "p12")
         ])
 
     geometric, lagrangian = spread("geometric"), spread("lagrangian")
-    assert geometric < 0.75 * lagrangian
+    assert geometric < 0.6 * lagrangian
 
 
 def test_speed_control_holds_desired_speed_better_than_basic_damping(runtime):
