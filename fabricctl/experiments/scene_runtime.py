@@ -203,6 +203,8 @@ class SceneRuntime:
         result = run(problem.id, fabric.accel, self.sim, np.array(problem.start), target, settings)
         if circles and isinstance(self.system, PointSystem):
             result.min_clearance = min_circle_clearance(result.trajectory["point"], circles)
+        elif isinstance(self.system, RobotSystem) and self.obstacle_names:
+            result.min_clearance = self.sim.min_distance(result.trajectory["q"][::50])  # every 50 ms
         return result
 
 

@@ -99,6 +99,21 @@ class Simulation:
     def point(self) -> np.ndarray:
         return self.data.site_xpos[self.site, : self.point_dim].copy()
 
+    def min_distance(self, qs: np.ndarray, distmax: float = 0.2) -> float:
+        """Smallest MuJoCo distance between the system's geoms and the scene's over the configurations ``qs``
+        (true collision geometry, not the controller's spheres; capped at ``distmax``)."""
+        m, d = self.model, mujoco.MjData(self.model)
+        own = [g for g in range(m.ngeom) if m.geom_contype[g] and g not in self.scene_geoms]
+        scene = [g for g in self.scene_geoms if m.geom_conaffinity[g]]
+        best = distmax
+        for q in qs:
+            d.qpos[: self.nq] = q
+            mujoco.mj_kinematics(m, d)
+            for a in own:
+                for b in scene:
+                    best = min(best, mujoco.mj_geomDistance(m, d, a, b, distmax, None))
+        return float(best)
+
     def contact_now(self) -> str | None:
         """Contact at the current configuration (runs collision detection)."""
         mujoco.mj_forward(self.model, self.data)
