@@ -227,7 +227,7 @@ def encode_iso(term) -> tuple[list[float], list[float], list[float]] | None:
     elif type(m) is ExtractionMetric:
         h, t = m.here, m.target
         mk = M_EXTRACTION
-        mp = [*h.front, *h.normal, 0.75 * h.size, m.front_range, *t.front, *t.normal]
+        mp = [*h.front, *h.normal, m.column, m.front_range, *t.front, *t.normal]
         mp += [m.m_high - m.m_low, m.m_low, +1.0 * m.alpha_m, m.r]
     elif type(m) is ColumnMetric and m.origin is not None and (m.base is None or type(m.base) is RadialBasis):
         t = m.target

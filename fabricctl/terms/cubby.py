@@ -44,11 +44,17 @@ class ExtractionMetric(Shape):
     alpha_m: float
     r: float
     front_range: float
+    column_scale: float = 0.75
+
+    @property
+    def column(self) -> float:
+        """The metric is on within ``column_scale · size`` of this cubby's centre line."""
+        return self.column_scale * self.here.size
 
     def __call__(self, x):
         y1, _ = self.here.front_distance(x)
         yc, _ = self.here.axis_distance(x)
-        if y1 >= self.front_range or yc >= 0.75 * self.here.size:
+        if y1 >= self.front_range or yc >= self.column:
             return 0.0, np.zeros(3)
         y2, g2 = self.target.axis_distance(x)
         s, ds = _switch(y2, self.alpha_m, self.r, +1.0)
@@ -60,7 +66,7 @@ class ExtractionMetric(Shape):
         n0, n1, n2 = float(n[0]), float(n[1]), float(n[2])
         y1 = d0 * n0 + d1 * n1 + d2 * n2
         r0, r1, r2 = d0 - y1 * n0, d1 - y1 * n1, d2 - y1 * n2
-        if y1 >= self.front_range or math.sqrt(r0 * r0 + r1 * r1 + r2 * r2) >= 0.75 * self.here.size:
+        if y1 >= self.front_range or math.sqrt(r0 * r0 + r1 * r1 + r2 * r2) >= self.column:
             return 0.0, [0.0, 0.0, 0.0]
         f, n = self.target.front, self.target.normal
         d0, d1, d2 = x[0] - float(f[0]), x[1] - float(f[1]), x[2] - float(f[2])
@@ -78,7 +84,7 @@ class ExtractionMetric(Shape):
         """``X (T, 3) → mask`` of the terms whose metric is on (the others are exactly zero)."""
         F = np.array([sh.here.front for sh in shapes])
         N = np.array([sh.here.normal for sh in shapes])
-        inside = np.array([0.75 * sh.here.size for sh in shapes])
+        inside = np.array([sh.column for sh in shapes])
         fr = np.array([sh.front_range for sh in shapes])
 
         def run(X):
@@ -99,7 +105,7 @@ class ExtractionMetric(Shape):
         N = np.array([sh.here.normal for sh in shapes])
         TF = np.array([sh.target.front for sh in shapes])
         TN = np.array([sh.target.normal for sh in shapes])
-        inside = np.array([0.75 * sh.here.size for sh in shapes])
+        inside = np.array([sh.column for sh in shapes])
         fr = np.array([sh.front_range for sh in shapes])
         dm = np.array([sh.m_high - sh.m_low for sh in shapes])
         ml = np.array([sh.m_low for sh in shapes])
@@ -218,6 +224,9 @@ class ExtractionParams(Params):
     alpha_m: float = Field(20.0, gt=0, description="rate of the centre-line switch")
     r: float = Field(0.15, gt=0, description="centre-line switch radius (m)")
     front_range: float = Field(0.1, gt=0, description="metric on while y₁ < front_range (m)")
+    column_scale: float = Field(
+        0.75, gt=0, description="metric on within column_scale × size of the cubby's centre line"
+    )
     a1: float = Field(0.0, ge=0)
     a2: float = Field(1.0, ge=0)
     a3: float = Field(10.0, ge=0)
@@ -241,7 +250,7 @@ class CubbyExtraction(TermType):
                 FabricTerm(
                     f"{term}:{c.name}",
                     layer,
-                    ExtractionMetric(c, target, p.m_high, p.m_low, p.alpha_m, p.r, p.front_range),
+                    ExtractionMetric(c, target, p.m_high, p.m_low, p.alpha_m, p.r, p.front_range, p.column_scale),
                     FrontPlanePotential(c, barrier, p.front_range + c.size),
                     role,
                     form,
