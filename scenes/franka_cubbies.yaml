@@ -1,8 +1,9 @@
 # yaml-language-server: $schema=../behaviors/schemas/scene.schema.json
 # Franka Panda navigating cubbies (paper Sec. IX): a 2 × 3 shelf in front, a column of two on each side;
-# every cubby a 0.3 m cube of box walls, its target at its centre. Ten cubbies, 90 ordered pairs.
+# every cubby a 0.3 m cube of box walls, its target on the centre line `target_depth` behind the opening.
+# Ten cubbies, 90 ordered pairs.
 name: franka_cubbies
-description: Panda moves its tool from the centre of one cubby to the centre of another without contact.
+description: Panda moves its tool from the target point of one cubby to that of another without contact.
 system:
   type: robot
   robot: ../behaviors/robots/panda.yaml

@@ -94,7 +94,7 @@ class SceneRuntime:
         return [self.cubby_problem(a, b) for a, b in self.config.cubbies.default]
 
     def cubby_problem(self, start: str, goal: str) -> ProblemConfig:
-        """Start at rest inside cubby ``start`` (IK, collision-free), target the centre of cubby ``goal``."""
+        """Start at rest inside cubby ``start`` (IK, collision-free), target cubby ``goal``'s target point."""
         for name in (start, goal):
             if name not in self.cubbies:
                 from fabricctl.config.errors import unknown_name_hint
@@ -105,7 +105,7 @@ class SceneRuntime:
         return ProblemConfig(
             id=f"{start}->{goal}",
             start=list(self.start_configuration(start)),
-            target=list(self.cubbies[goal].center),
+            target=list(self.cubbies[goal].target),
             goal_cubby=goal,
         )
 
