@@ -364,8 +364,9 @@ def test_overridden_values_are_positioned_at_origin(tmp_path):
     src = load_source(write(tmp_path, GOOD)).with_overrides(["layers[0].terms[1].params.k_b=.nan", "dt=3"])
     err = errors_of(validate, src, Behaviour)
     rendered = [str(i).splitlines()[0] for i in err.issues]
-    assert "--set:1:1: dt: 3 is out of range: must be less than 1" in rendered
-    assert any(r.startswith("--set:1:1: layers[0].terms[1].params.k_b: nan") for r in rendered)
+    # --set:N:COL: the N-th override, the column of its value
+    assert "--set:2:4: dt: 3 is out of range: must be less than 1" in rendered
+    assert any(r.startswith("--set:1:31: layers[0].terms[1].params.k_b: nan") for r in rendered)
     # untouched entries keep their file positions
     assert src.locate(("layers", 0, "terms", 0, "name")) == (str(tmp_path / "behaviour.yaml"), 6, 15)
 

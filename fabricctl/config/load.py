@@ -14,6 +14,7 @@
 
 from __future__ import annotations
 
+import os
 import re
 from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import dataclass, field, replace
@@ -25,7 +26,7 @@ from pydantic import ValidationError
 from fabricctl.config.behavior import BehaviorConfig, LayerConfig, LayerFile, SpeedControlConfig, TermConfig
 from fabricctl.config.errors import ConfigError, Issue, IssueCollector, KeyPath, format_keypath, unknown_name_hint
 from fabricctl.config.scene import PointSystemConfig, ProblemConfig, SceneConfig
-from fabricctl.config.source import Source, issues_from_validation_error, load_source, validate
+from fabricctl.config.source import Source, file_problem, issues_from_validation_error, load_source, read_text, validate
 from fabricctl.terms import REGISTRY
 
 
@@ -35,11 +36,9 @@ def load_yaml(path: str | Path) -> Source:
     try:
         return load_source(path)
     except ConfigError as err:
-        text = ""
-        try:
-            text = Path(path).read_text(encoding="utf-8")
-        except (OSError, UnicodeDecodeError):
-            raise err from None
+        if err.issues[0].line <= 0 or not err.issues[0].message.startswith(("invalid YAML", "duplicate key")):
+            raise  # not a syntax error: the file was not read, or it is over a limit
+        text = read_text(path)
         raise ConfigError([_with_syntax_key(i, text) for i in err.issues]) from None
 
 
@@ -143,12 +142,28 @@ class MergedSource(Source):
         )
 
 
+def _real(path: str | Path) -> Path:
+    """``path`` with symlinks resolved as far as they go (a symlink loop stays as it is, for the reader to
+    report: ``Path.resolve`` raises on one)."""
+    return Path(os.path.realpath(path))
+
+
 def _shown(path: Path) -> Path:
     """``path`` relative to the working directory when it lies below it (shorter messages)."""
     try:
-        return path.resolve().relative_to(Path.cwd())
+        return _real(path).relative_to(Path.cwd())
     except ValueError:
         return path
+
+
+def _check_named(src: Source, kp: KeyPath, path: Path, what: str, hint: str) -> None:
+    """A file named at ``kp`` of ``src`` (``extends``, a layer, the robot, the behaviour) that cannot be read:
+    reported there, before anything opens it."""
+    problem = file_problem(path)
+    if problem is not None:
+        msg, why = problem
+        text = f"{what} not found: {path}" if msg == "file not found" else f"{what} {path}: {msg}"
+        raise ConfigError.at(src, kp, text, hint if msg == "file not found" else why)
 
 
 def _kind(d: dict) -> Any:
@@ -169,22 +184,29 @@ def _overlay(base: Any, child: Any, kp: KeyPath, owners: dict, src: Source) -> A
     return child
 
 
+MAX_EXTENDS = 32
+"""Longest ``extends`` chain."""
+
+
 def load_behavior_source(path: Path, _chain: tuple[Path, ...] = ()) -> MergedSource:
     """The behaviour file with its ``extends`` chain merged."""
     src = load_yaml(path)
-    here = Path(path).resolve()
+    here = _real(path)
     owners: dict[KeyPath, Source] = {(): src}
     data = src.data
     base_name = data.get("extends") if isinstance(data, dict) else None
     if base_name is not None:
         if not isinstance(base_name, str):
             raise ConfigError.at(src, ("extends",), "must be a file name", "e.g. `extends: base.yaml`")
-        base_path = (here.parent / base_name).resolve()
+        base_path = _real(here.parent / base_name)
         if base_path in (*_chain, here):
             cycle = " -> ".join(p.name for p in (*_chain, here, base_path))
             raise ConfigError.at(src, ("extends",), f"circular extends: {cycle}", "remove one of the extends")
-        if not base_path.exists():
-            raise ConfigError.at(src, ("extends",), f"file not found: {base_path}", "paths are relative to this file")
+        if len(_chain) >= MAX_EXTENDS:
+            raise ConfigError.at(
+                src, ("extends",), f"extends chain longer than {MAX_EXTENDS} files", "merge some of the files"
+            )
+        _check_named(src, ("extends",), base_path, "file", "paths are relative to this file")
         base = load_behavior_source(_shown(base_path), (*_chain, here))
         owners = dict(base.owners)
         child = {k: v for k, v in data.items() if k != "extends"}
@@ -359,15 +381,9 @@ def load_behavior(path: str | Path, sets: Sequence[str] = (), layers: Iterable[i
 
 def _load_layer_file(src: MergedSource, i: int, entry: str, issues: IssueCollector) -> tuple[Any, Source | None]:
     owner = src.owner(("layers", i))
-    lpath = Path(owner.path).resolve().parent / entry
+    lpath = _real(owner.path).parent / entry
     with issues.catch():
-        if not lpath.exists():
-            raise ConfigError.at(
-                src,
-                ("layers", i),
-                f"layer file not found: {lpath}",
-                "layer paths are relative to the file that lists them",
-            )
+        _check_named(src, ("layers", i), lpath, "layer file", "layer paths are relative to the file that lists them")
         lsrc = load_yaml(_shown(lpath))
         if isinstance(lsrc.data, dict) and "layers" in lsrc.data and "terms" not in lsrc.data:
             raise ConfigError.at(
@@ -480,13 +496,12 @@ def load_robot_file(
     from fabricctl.robots import RobotFile, load_robot, resolve_uri
 
     path = _shown(Path(path))
-    if referenced_from is not None and not path.exists():
-        rsrc, rkp = referenced_from
-        raise ConfigError.at(rsrc, rkp, f"robot file not found: {path}", "the robot file is relative to the scene")
+    if referenced_from is not None:
+        _check_named(*referenced_from, path, "robot file", "the robot file is relative to the scene")
     src = load_yaml(path)
     desc = validate(src, RobotFile)
     try:
-        urdf = resolve_uri(desc.urdf, path.resolve().parent)
+        urdf = resolve_uri(desc.urdf, _real(path).parent)
     except FileNotFoundError as exc:
         raise ConfigError.at(
             src,
@@ -577,7 +592,7 @@ def load_scene_runtime(path: str | Path, sets: Sequence[str] = ()) -> tuple[Scen
 
     path = Path(path)
     cfg, src = load_scene(path, sets)
-    base = path.resolve().parent
+    base = _real(path).parent
     issues = IssueCollector()
     sysc = cfg.system
     nq: int | None = None
@@ -636,13 +651,15 @@ def load_scene_runtime(path: str | Path, sets: Sequence[str] = ()) -> tuple[Scen
                     ("cubbies", "sets", k, "row_names"),
                     f"expected {s.rows} names (one per row), found {len(s.row_names)}",
                 )
-    if cfg.behavior is not None and not (base / cfg.behavior).exists():
-        issues.at(
-            src,
-            ("behavior",),
-            f"behaviour file not found: {(base / cfg.behavior).resolve()}",
-            "the default behaviour is relative to the scene file",
-        )
+    if cfg.behavior is not None:
+        with issues.catch():
+            _check_named(
+                src,
+                ("behavior",),
+                _real(base / cfg.behavior),
+                "behaviour file",
+                "the default behaviour is relative to the scene file",
+            )
     _raise_all(issues)
     try:
         runtime = SceneRuntime.build(cfg, base)
@@ -920,9 +937,9 @@ def validate_file(path: str | Path, *, sets: Sequence[str] = (), scene: str | Pa
             cfg = validate(src, SceneConfig)  # schema passed: the problem is in the robot/semantics (raised above)
         n = len(cfg.problems) or (len(cfg.cubbies.default) if cfg.cubbies is not None else 0)
         summary = f"scene {cfg.name!r}: {n} problems"
-        if cfg.behavior is not None and (path.resolve().parent / cfg.behavior).exists():
+        if cfg.behavior is not None and file_problem(_real(path).parent / cfg.behavior) is None:
             with issues.catch():
-                lb = load_behavior(path.resolve().parent / cfg.behavior, sets)
+                lb = load_behavior(_real(path).parent / cfg.behavior, sets)
                 if runtime is not None:
                     check_against_scene(lb, runtime)
                 summary += f", default behaviour {cfg.behavior} ok"
@@ -956,7 +973,7 @@ def preflight(
             cfg, src, runtime = load_scene_runtime(scene)
     paths = [Path(b) for b in behaviors]
     if not paths and cfg is not None and cfg.behavior is not None:
-        paths = [(Path(scene).parent / cfg.behavior).resolve()]
+        paths = [_real(Path(scene).parent / cfg.behavior)]
     for b in paths:
         with issues.catch():
             lb = load_behavior(b, sets, layers)

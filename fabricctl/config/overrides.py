@@ -22,7 +22,8 @@ Examples::
 ``apply_overrides`` sets values on a copy of the data, creating missing mapping keys on the way; it fails
 (with the keypath and a hint listing what exists at the failing level) when a step cannot be taken:
 indexing a list past its end, indexing a mapping with ``[i]``, using a key on a list, or descending into
-a scalar.  Errors and positions of overridden values are reported as ``--set:1:1`` (the *origin*).
+a scalar.  Errors and positions of overridden values are reported as ``--set:N:COL`` (the *origin*; ``N`` counts
+the ``--set`` options from 1, ``COL`` is the column in that option: of the key path, or of the value).
 """
 
 from __future__ import annotations
@@ -54,20 +55,20 @@ def _find_equals(expr: str) -> int:
     return -1
 
 
-def parse_set(expr: str, *, origin: str = "--set") -> tuple[KeyPath, Any]:
+def parse_set(expr: str, *, origin: str = "--set", line: int = 1) -> tuple[KeyPath, Any]:
     """``"layers[0].terms[1].params.k_b=30"`` -> ``(("layers", 0, "terms", 1, "params", "k_b"), 30)``.
 
-    Raises :class:`ConfigError` (at ``ORIGIN:1:COL``, COL = column inside ``expr``) for a missing ``=``,
-    a malformed key path, or a value that is not valid YAML.
+    Raises :class:`ConfigError` (at ``ORIGIN:LINE:COL``, COL = column inside ``expr``) for a missing ``=``,
+    a malformed key path, or a value that is not valid YAML or over the loader's limits.
     """
-    from .source import PositionLoader  # local: source imports this module lazily too
+    from .source import PositionLoader, _LimitError  # local: source imports this module lazily too
 
     eq = _find_equals(expr)
     if eq == -1:
         raise ConfigError(
             Issue(
                 origin,
-                1,
+                line,
                 1,
                 expr.strip(),
                 f"expected KEY.PATH=VALUE, got {expr!r}",
@@ -83,7 +84,7 @@ def parse_set(expr: str, *, origin: str = "--set") -> tuple[KeyPath, Any]:
         raise ConfigError(
             Issue(
                 origin,
-                1,
+                line,
                 lead + exc.offset + 1,
                 key_text,
                 f"bad key path: {exc}",
@@ -92,26 +93,27 @@ def parse_set(expr: str, *, origin: str = "--set") -> tuple[KeyPath, Any]:
         ) from None
     if not keypath:
         raise ConfigError(
-            Issue(origin, 1, 1, "", f"missing key path before '=' in {expr!r}", "example: --set sim.dt=0.002")
+            Issue(origin, line, 1, "", f"missing key path before '=' in {expr!r}", "example: --set sim.dt=0.002")
         )
     try:
         value = yaml.load(raw_value, Loader=PositionLoader) if raw_value.strip() else None
     except yaml.MarkedYAMLError as exc:
         mark = exc.problem_mark
         col = eq + 2 + (mark.column if mark is not None and mark.line == 0 else 0)
+        limit = isinstance(exc, _LimitError)
         raise ConfigError(
             Issue(
                 origin,
-                1,
+                line,
                 col,
                 format_keypath(keypath),
-                f"value is not valid YAML: {exc.problem}",
-                "quote the value if it is meant as text, e.g. --set name='\"a: b\"'",
+                exc.problem if limit else f"value is not valid YAML: {exc.problem}",
+                exc.hint if limit else "quote the value if it is meant as text, e.g. --set name='\"a: b\"'",
             )
         ) from None
     except yaml.YAMLError as exc:
         raise ConfigError(
-            Issue(origin, 1, eq + 2, format_keypath(keypath), f"value is not valid YAML: {exc}", None)
+            Issue(origin, line, eq + 2, format_keypath(keypath), f"value is not valid YAML: {exc}", None)
         ) from None
     return keypath, value
 
@@ -172,12 +174,14 @@ def _named_items_hint(items: list[Any], name: Any, here: KeyPath) -> str:
     return listing
 
 
-def _set_one(root: dict[str, Any], keypath: KeyPath, value: Any, origin: str) -> KeyPath:
-    """Set ``keypath`` in ``root`` in place; returns the keypath with negative indices normalised."""
+def _set_one(root: dict[str, Any], keypath: KeyPath, value: Any, origin: str, line: int = 1) -> KeyPath:
+    """Set ``keypath`` in ``root`` in place; returns the keypath with negative indices normalised, cut after
+    the first key it had to create (everything from there on is the override's)."""
     shown = format_keypath(keypath)
+    created: int | None = None
 
     def fail(message: str, hint: str | None) -> ConfigError:
-        return ConfigError(Issue(origin, 1, 1, shown, message, hint))
+        return ConfigError(Issue(origin, line, 1, shown, message, hint))
 
     cur: Any = root
     parent: Any = None
@@ -189,6 +193,8 @@ def _set_one(root: dict[str, Any], keypath: KeyPath, value: Any, origin: str) ->
         if isinstance(cur, dict):
             if isinstance(part, int) and not isinstance(part, bool) and part not in cur:
                 raise fail(f"{_where(here)} is a mapping, not a list: cannot use [{part}]", _keys_text(cur))
+            if created is None and part not in cur:
+                created = len(norm) + 1
             if last:
                 cur[part] = value
                 norm.append(part)
@@ -203,6 +209,7 @@ def _set_one(root: dict[str, Any], keypath: KeyPath, value: Any, origin: str) ->
                         f"{origin} {format_keypath((*here, part))}=[...]",
                     )
                 child = cur[part] = {}
+                created = len(norm) + 2 if created is None else created
             parent, cur = cur, child
             norm.append(part)
         elif isinstance(cur, list):
@@ -226,6 +233,7 @@ def _set_one(root: dict[str, Any], keypath: KeyPath, value: Any, origin: str) ->
             child = cur[idx]
             if child is None and isinstance(nxt_part, str):
                 child = cur[idx] = {}
+                created = len(norm) + 2 if created is None else created
             parent, cur = cur, child
             norm.append(idx)
         else:
@@ -236,27 +244,32 @@ def _set_one(root: dict[str, Any], keypath: KeyPath, value: Any, origin: str) ->
                 f"cannot set {format_keypath((*here, part))}: {_where(here)} is {_kind(cur)}, not a mapping or a list",
                 hint,
             )
-    return tuple(norm)
+    return tuple(norm[:created])
 
 
-def _apply_overrides(data: Any, overrides: Iterable[Any], *, origin: str = "--set") -> tuple[Any, list[KeyPath]]:
+def _apply_overrides(
+    data: Any, overrides: Iterable[Any], *, origin: str = "--set"
+) -> tuple[Any, list[tuple[KeyPath, int, int]]]:
+    """The overridden copy of ``data`` and, per override, ``(keypath, N, column of its value)``."""
     if not isinstance(data, dict):
         raise ConfigError(Issue(origin, 1, 1, "", "overrides need a mapping at the top level", None))
     new = _plain_copy(data)
     issues: list[Issue] = []
-    touched: list[KeyPath] = []
-    for item in overrides:
+    touched: list[tuple[KeyPath, int, int]] = []
+    for n, item in enumerate(overrides, start=1):
         try:
+            col = 1
             if isinstance(item, str):
-                keypath, value = parse_set(item, origin=origin)
+                keypath, value = parse_set(item, origin=origin, line=n)
+                col = _find_equals(item) + 2
             else:
                 raw_kp, value = item
                 keypath = as_keypath(raw_kp)
                 if not keypath:
-                    raise ConfigError(Issue(origin, 1, 1, "", "empty key path", None))
-            touched.append(_set_one(new, keypath, _plain_copy(value), origin))
+                    raise ConfigError(Issue(origin, n, 1, "", "empty key path", None))
+            touched.append((_set_one(new, keypath, _plain_copy(value), origin, n), n, col))
         except KeyPathSyntaxError as exc:
-            issues.append(Issue(origin, 1, exc.offset + 1, str(item[0]), f"bad key path: {exc}", None))
+            issues.append(Issue(origin, n, exc.offset + 1, str(item[0]), f"bad key path: {exc}", None))
         except ConfigError as err:
             issues.extend(err.issues)
     if issues:
@@ -267,5 +280,5 @@ def _apply_overrides(data: Any, overrides: Iterable[Any], *, origin: str = "--se
 def apply_overrides(data: Any, overrides: Iterable[Any], *, origin: str = "--set") -> Any:
     """Return a copy of ``data`` with ``overrides`` applied (``"k.path=value"`` strings from ``--set`` or
     ``(keypath, value)`` pairs; keypath as tuple or string).  All failing overrides are reported together
-    in one :class:`ConfigError` at ``ORIGIN:1:1``.  ``data`` itself is not modified."""
+    in one :class:`ConfigError` at ``ORIGIN:N:COL``.  ``data`` itself is not modified."""
     return _apply_overrides(data, overrides, origin=origin)[0]

@@ -8,8 +8,10 @@ table ``keypath -> (line, col)`` (1-based) for every mapping key, value and sequ
 from __future__ import annotations
 
 import collections.abc as cabc
+import errno
 import os
 import re
+import stat
 import types
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field, replace
@@ -61,8 +63,32 @@ class _DuplicateKeyError(yaml.constructor.ConstructorError):
         self.first = first
 
 
+MAX_NODES = 100_000
+"""Nodes a document may have with every alias expanded (a "billion laughs" bomb stops here)."""
+MAX_DEPTH = 100
+"""Nesting depth of mappings and lists."""
+MAX_FILE_MB = 4.0
+"""Largest file read, unless ``FABRICCTL_MAX_FILE_MB`` says otherwise."""
+
+
+def max_file_bytes() -> int:
+    try:
+        return int(float(os.environ.get("FABRICCTL_MAX_FILE_MB", MAX_FILE_MB)) * 2**20)
+    except ValueError:
+        return int(MAX_FILE_MB * 2**20)
+
+
+class _LimitError(yaml.MarkedYAMLError):
+    """A document over one of the limits above (raised while composing, before anything is built)."""
+
+    def __init__(self, problem: str, mark: yaml.Mark, hint: str):
+        super().__init__(problem=problem, problem_mark=mark)
+        self.hint = hint
+
+
 class PositionLoader(yaml.SafeLoader):
-    """``yaml.SafeLoader`` that rejects duplicate mapping keys (error at the second occurrence).
+    """``yaml.SafeLoader`` that rejects duplicate mapping keys (error at the second occurrence) and documents
+    over :data:`MAX_NODES` (aliases counted expanded) or :data:`MAX_DEPTH`, as soon as the parser gets there.
 
     Positions are collected after construction by :func:`_collect_positions` walking the node tree.
     """
@@ -70,6 +96,36 @@ class PositionLoader(yaml.SafeLoader):
     def __init__(self, stream: Any):
         super().__init__(stream)
         self._dup_checked: set[int] = set()
+        self._nodes = 0  # nodes so far, aliases expanded
+        self._depth = 0
+        self._sizes: dict[int, int] = {}  # anchored node -> its size expanded
+
+    def compose_node(self, parent: Node | None, index: Any) -> Node:
+        event = self.peek_event()
+        if isinstance(event, yaml.AliasEvent):
+            node = super().compose_node(parent, index)
+            self._nodes += self._sizes.get(id(node), 1)
+            if self._nodes > MAX_NODES:
+                raise _LimitError(
+                    f"alias expansion exceeds {MAX_NODES} nodes",
+                    event.start_mark,
+                    "each '*alias' copies its anchor: nested aliases multiply (a YAML bomb); write the values out",
+                )
+            return node
+        self._depth += 1
+        self._nodes += 1
+        if self._depth > MAX_DEPTH:
+            raise _LimitError(
+                f"nesting deeper than {MAX_DEPTH} levels", event.start_mark, "flatten the nested lists / mappings"
+            )
+        if self._nodes > MAX_NODES:
+            raise _LimitError(f"more than {MAX_NODES} values", event.start_mark, "split the file or shorten it")
+        start = self._nodes
+        node = super().compose_node(parent, index)
+        self._depth -= 1
+        if getattr(event, "anchor", None):
+            self._sizes[id(node)] = self._nodes - start + 1
+        return node
 
     def flatten_mapping(self, node: MappingNode) -> None:
         # Checked here (before merge keys are expanded in place) so "<<: *base" followed by an explicit
@@ -144,8 +200,9 @@ class Source:
     """A parsed YAML file: ``data`` (plain python) + positions.
 
     ``path``        the file (``Path``); ``name`` is ``str(path)`` as used in messages.
-    ``overridden``  keypath -> origin (e.g. ``"--set"``) for values replaced by :meth:`with_overrides`;
-                    anything at or below such a keypath is reported as ``ORIGIN:1:1``.
+    ``overridden``  keypath -> ``(origin, N, COL)`` (e.g. ``("--set", 2, 11)``) for values replaced by
+                    :meth:`with_overrides`; anything at or below such a keypath is reported as ``ORIGIN:N:COL``
+                    (the N-th override, the column of its value)
     """
 
     path: Path
@@ -154,7 +211,7 @@ class Source:
     key_positions: dict[KeyPath, Pos] = field(default_factory=dict, repr=False)
     value_positions: dict[KeyPath, Pos] = field(default_factory=dict, repr=False)
     collection_paths: set[KeyPath] = field(default_factory=set, repr=False)
-    overridden: dict[KeyPath, str] = field(default_factory=dict)
+    overridden: dict[KeyPath, tuple[str, int, int]] = field(default_factory=dict)
 
     # ------------------------------------------------------------------ construction
 
@@ -220,14 +277,14 @@ class Source:
         """New :class:`Source` with ``--set`` style overrides applied (see :mod:`.overrides`).
 
         ``overrides``: ``"key.path=value"`` strings and/or ``(keypath, value)`` pairs.  Positions of the
-        overridden values (and everything below them) are reported as ``ORIGIN:1:1``.
+        overridden values (and everything below them) are reported as ``ORIGIN:N:COL``.
         """
         from .overrides import _apply_overrides
 
         data, touched = _apply_overrides(self.data, overrides, origin=origin)
         new_overridden = dict(self.overridden)
-        for kp in touched:
-            new_overridden[kp] = origin
+        for kp, n, col in touched:
+            new_overridden[kp] = (origin, n, col)
         return Source(
             self.path,
             data,
@@ -285,20 +342,21 @@ class Source:
 
     def origin_of(self, keypath: KeyPath | Sequence[KeyPart] | str) -> str | None:
         """The override origin (``"--set"``) if ``keypath`` lies in an overridden value, else ``None``."""
-        kp = as_keypath(keypath)
-        best: tuple[int, str] | None = None
-        for prefix, origin in self.overridden.items():
-            if _is_prefix(prefix, kp) and (best is None or len(prefix) > best[0]):
-                best = (len(prefix), origin)
-        return best[1] if best else None
+        at = self._override_at(as_keypath(keypath))
+        return at[0] if at else None
+
+    def _override_at(self, kp: KeyPath) -> tuple[str, int, int] | None:
+        """``(origin, N, COL)`` of the last override whose value holds ``kp`` (``kp`` at or below its keypath)."""
+        hits = [(n, prefix) for prefix, (_, n, _) in self.overridden.items() if _is_prefix(prefix, kp)]
+        return self.overridden[max(hits)[1]] if hits else None
 
     def locate(self, keypath: KeyPath | Sequence[KeyPart] | str, *, where: Where = "auto") -> tuple[str, int, int]:
         """(file-or-origin, line, col) for messages.  ``where``: ``"key"``, ``"value"`` or ``"auto"``
         (value position for scalars, key position for mappings / lists / missing keys)."""
         kp = as_keypath(keypath)
-        origin = self.origin_of(kp)
-        if origin is not None:
-            return origin, 1, 1
+        at = self._override_at(kp)
+        if at is not None:  # a key: where the option's key path starts
+            return (at[0], at[1], 1) if where == "key" else at
         if where == "key":
             line, col = self.position(kp)
         elif where == "value":
@@ -320,26 +378,74 @@ _MISSING_SENTINEL: Any = object()
 def load_source(path: str | os.PathLike[str]) -> Source:
     """Read and parse the YAML file at ``path``.
 
-    Raises :class:`ConfigError` for: missing / unreadable file, YAML syntax errors (position from the
-    parser), duplicate keys (at the second occurrence), an empty file, a top level that is not a mapping.
+    Raises :class:`ConfigError` for: a file that is missing, not a regular file, a symlink loop, larger than
+    :func:`max_file_bytes` or unreadable; YAML syntax errors (position from the parser), duplicate keys (at the
+    second occurrence), documents over :data:`MAX_NODES` / :data:`MAX_DEPTH`, an empty file, a top level that
+    is not a mapping.
     """
+    return Source.from_string(read_text(path), Path(path))
+
+
+_KINDS = {stat.S_IFIFO: "a FIFO (named pipe)", stat.S_IFCHR: "a character device", stat.S_IFBLK: "a block device"}
+
+
+def file_problem(path: str | os.PathLike[str]) -> tuple[str, str | None] | None:
+    """``(message, hint)`` if ``path`` cannot be read as a configuration file, else ``None``; decided with
+    ``stat`` alone, so a FIFO or a device is never opened."""
     p = Path(path)
-    name = str(path)
     try:
-        text = p.read_text(encoding="utf-8")
+        st = os.stat(p)
     except FileNotFoundError:
-        raise ConfigError(Issue(name, 0, 0, "", "file not found", _missing_file_hint(p))) from None
-    except IsADirectoryError:
-        yamls = sorted(x.name for x in p.glob("*.y*ml")) if p.is_dir() else []
-        hint = f"YAML files in it: {', '.join(yamls)}" if yamls else "give the path of a .yaml file"
-        raise ConfigError(Issue(name, 0, 0, "", "is a directory, not a file", hint)) from None
+        return "file not found", _missing_file_hint(p)
+    except OSError as exc:
+        if exc.errno == errno.ELOOP:
+            return "symlink loop: the link leads back to itself", "point the link at a file"
+        return f"cannot read file: {exc.strerror or exc}", None
+    if stat.S_ISDIR(st.st_mode):
+        yamls = sorted(x.name for x in p.glob("*.y*ml"))
+        return "is a directory, not a file", f"YAML files in it: {', '.join(yamls)}" if yamls else "give a .yaml file"
+    if not stat.S_ISREG(st.st_mode):
+        kind = _KINDS.get(stat.S_IFMT(st.st_mode), "a socket or other special file")
+        return f"is {kind}, not a regular file", "give the path of a .yaml file"
+    if st.st_size > max_file_bytes():
+        return (
+            f"file is {st.st_size / 2**20:.1f} MB, over the limit of {max_file_bytes() / 2**20:g} MB",
+            "set FABRICCTL_MAX_FILE_MB to a larger value to read it",
+        )
+    return None
+
+
+def read_text(path: str | os.PathLike[str]) -> str:
+    """The UTF-8 text of a configuration file, after :func:`file_problem`'s checks (raised as ConfigError);
+    at most :func:`max_file_bytes` bytes are read, whatever the file does meanwhile."""
+    name = str(path)
+    problem = file_problem(path)
+    if problem is not None:
+        raise ConfigError(Issue(name, 0, 0, "", *problem))
+    limit = max_file_bytes()
+    try:
+        fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK | getattr(os, "O_NOCTTY", 0))
+        try:
+            if not stat.S_ISREG(os.fstat(fd).st_mode):  # replaced since the check
+                raise ConfigError(Issue(name, 0, 0, "", "is not a regular file", "give the path of a .yaml file"))
+            chunks: list[bytes] = []
+            while sum(map(len, chunks)) <= limit and (chunk := os.read(fd, limit + 1 - sum(map(len, chunks)))):
+                chunks.append(chunk)
+            data = b"".join(chunks)
+        finally:
+            os.close(fd)
+    except OSError as exc:
+        raise ConfigError(Issue(name, 0, 0, "", f"cannot read file: {exc.strerror or exc}", None)) from None
+    if len(data) > limit:
+        raise ConfigError(
+            Issue(name, 0, 0, "", f"file is over the limit of {limit / 2**20:g} MB", "set FABRICCTL_MAX_FILE_MB")
+        )
+    try:
+        return data.decode("utf-8")
     except UnicodeDecodeError as exc:
         raise ConfigError(
             Issue(name, 0, 0, "", f"file is not valid UTF-8 text ({exc.reason} at byte {exc.start})", None)
         ) from None
-    except OSError as exc:
-        raise ConfigError(Issue(name, 0, 0, "", f"cannot read file: {exc.strerror or exc}", None)) from None
-    return Source.from_string(text, p)
 
 
 def _missing_file_hint(p: Path) -> str:
@@ -360,6 +466,8 @@ def _missing_file_hint(p: Path) -> str:
 def _yaml_error(name: str, exc: yaml.MarkedYAMLError) -> ConfigError:
     mark = exc.problem_mark or exc.context_mark
     line, col = _pos(mark) if mark is not None else (0, 0)
+    if isinstance(exc, _LimitError):
+        return ConfigError(Issue(name, line, col, "", exc.problem, exc.hint))
     if isinstance(exc, _DuplicateKeyError):
         return ConfigError(
             Issue(
