@@ -9,7 +9,6 @@ from functools import wraps
 from pathlib import Path
 from typing import Annotated
 
-import numpy as np
 import typer
 
 from fabricctl.config.errors import ConfigError
@@ -25,10 +24,18 @@ SceneArg = Annotated[Path, typer.Argument(help="scene file (YAML)")]
 BehaviorOpt = Annotated[
     Path | None, typer.Option("--behavior", "-b", help="behaviour file; the scene's default if omitted")
 ]
-OutOpt = Annotated[Path | None, typer.Option("--out", help="directory for results.json, trajectories and figures")]
+OutOpt = Annotated[
+    Path | None,
+    typer.Option("--out", help="directory for results.json, effective_config.json, trajectories/*.npz, paths.png, "
+                 "speed.png (arm.png for planar arms; <id>.mp4 with --video)"),
+]
 JsonOpt = Annotated[bool, typer.Option("--json", help="print exactly one JSON document on stdout")]
 SetOpt = Annotated[list[str] | None, typer.Option("--set", help="override a behaviour parameter: key.path=value")]
 ProblemOpt = Annotated[list[str] | None, typer.Option("--problem", "-p", help="run only these problem ids")]
+FailUnderOpt = Annotated[
+    float | None,
+    typer.Option("--fail-under", min=0.0, max=1.0, metavar="RATE", help="exit 1 if the success rate is below RATE"),
+]
 
 
 def user_errors(fn: Callable) -> Callable:
@@ -94,6 +101,17 @@ def _log(msg: str) -> None:
     print(msg, file=sys.stderr, flush=True)
 
 
+def _exit(success_rate: float, fail_under: float | None) -> None:
+    """Exit 0 when the command ran; 1 when ``--fail-under`` is given and the success rate is below it."""
+    raise typer.Exit(1 if fail_under is not None and success_rate < fail_under else 0)
+
+
+def _progress(title: str, total: int):
+    from fabricctl.report.progress import ProblemProgress
+
+    return ProblemProgress(title, total)
+
+
 def _runtime(scene: Path, sets: list[str] | None = None):
     from fabricctl.config.load import load_scene
     from fabricctl.experiments.scene_runtime import SceneRuntime
@@ -115,65 +133,48 @@ def run(
     to: Annotated[str | None, typer.Option("--to", help="goal cubby, or a sequence A,B,C")] = None,
     layers: Annotated[str | None, typer.Option("--layers", help="behaviour layers to keep, e.g. 1,2")] = None,
     video: Annotated[bool, typer.Option("--video", help="also render an MP4 of each problem into --out")] = False,
+    fail_under: FailUnderOpt = None,
 ) -> None:
     """Run a scene's problems with a behaviour in MuJoCo and report success, time, error and path length."""
     from fabricctl.config.load import load_behavior
     from fabricctl.experiments.runs import default_behavior_path, run_goal_sequence, run_problems
     from fabricctl.report.results import run_document, write_run
+    from fabricctl.report.run_figures import run_figures, target_of
     from fabricctl.report.tables import console, results_table
 
+    if video and out is None:
+        raise ValueError("--video needs --out DIR")
+    if bool(from_) != bool(to):
+        raise ValueError("--from and --to go together (cubby names)")
     cfg, runtime = _runtime(scene)
     bpath = behavior or default_behavior_path(cfg, scene)
     keep = [int(k) for k in layers.split(",")] if layers else None
     b = load_behavior(bpath, set_ or [], layers=keep)
-    log = lambda r: _log(f"  {r.id}: {'ok' if r.success else r.reason}")  # noqa: E731
-    if from_ or to:
-        if not (from_ and to):
-            raise ValueError("--from and --to go together (cubby names)")
-        results = run_goal_sequence(runtime, b, from_, to.split(","), log)
-    else:
-        results = run_problems(runtime, b, problem, log)
+    name = b.config.name or bpath.stem
+    total = len(to.split(",")) if to else len(problem or runtime.problems())
+    with _progress(f"{cfg.name} · {name}", total) as progress:
+        done = lambda r: progress.update(r.summary())  # noqa: E731
+        if from_:
+            results = run_goal_sequence(runtime, b, from_, to.split(","), done)
+        else:
+            results = run_problems(runtime, b, problem, done)
     doc = run_document(str(scene), str(bpath), results)
     if out:
-        write_run(out, doc, results, {"behavior": b.config.model_dump(), "scene": cfg.model_dump(), "set": set_ or []})
-        _run_figures(out, runtime, results, b.config.name or bpath.stem)
+        effective = {"behavior": b.config.model_dump(), "scene": cfg.model_dump(), "set": set_ or [],
+                     "layers": keep, "problems": problem, "from": from_, "to": to}  # fmt: skip
+        write_run(out, doc, results, effective)
+        run_figures(out, runtime, results, name, b.config.execution)
     if video:
         from fabricctl.sim.video import render_video
 
-        if out is None:
-            raise ValueError("--video needs --out DIR")
         for r in results:
-            path = render_video(runtime.sim.model, r.trajectory["t"], r.trajectory["q"], out / f"{r.id}.mp4")
+            path = render_video(runtime.sim.model, r.trajectory, target_of(runtime, r.id)[1], out / f"{r.id}.mp4")
             _log(f"  video: {path}")
     if json_out:
         print(json.dumps(doc))
     else:
-        console.print(results_table(f"{cfg.name} · {b.config.name or bpath.stem}", results))
-    raise typer.Exit(0)
-
-
-def _run_figures(out: Path, runtime, results, title: str) -> None:
-    from fabricctl.experiments.runs import speed_profile
-    from fabricctl.report.figures import Panel, paths_figure, speed_figure
-
-    panel = Panel(
-        title,
-        {"paths": [r.trajectory["point"] for r in results]},
-        runtime.circles,
-        [np.array(p.target) for p in runtime.config.problems],
-    )
-    paths_figure([panel], out / "paths.png")
-    speed_figure([(title, [speed_profile(r) for r in results])], out / "speed.png")
-    _arm_figure(out, runtime, {title: results})
-
-
-def _arm_figure(out: Path, runtime, runs: dict) -> None:
-    """Fig. 3 for planar robots: the arm along its trajectories, one column per behaviour."""
-    robot = getattr(runtime.system, "robot", None)
-    if robot is not None and robot.planar:
-        from fabricctl.report.arm_figure import arm_figure
-
-        arm_figure(runs, runtime, out / "arm.png")
+        console.print(results_table(f"{cfg.name} · {name}", results))
+    _exit(doc["success_rate"], fail_under)
 
 
 @app.command()
@@ -182,7 +183,10 @@ def compare(
     scene: SceneArg,
     behavior: Annotated[list[Path], typer.Option("--behavior", "-b", help="behaviours to compare")],
     speeds: Annotated[str | None, typer.Option(help="desired speeds v_d, e.g. 2,4")] = None,
-    out: OutOpt = None,
+    out: Annotated[
+        Path | None,
+        typer.Option("--out", help="directory for compare.json, paths.png, speed.png (arm.png for planar arms)"),
+    ] = None,
     json_out: JsonOpt = False,
     set_: SetOpt = None,
     problem: ProblemOpt = None,
@@ -193,119 +197,29 @@ def compare(
     """Run several behaviours (each at several speeds, or on several layer subsets) side by side: success,
     path consistency across the speeds (arc-length integral in configuration space), speed statistics, and
     figures (Fig. 3 / 5 / 7 / 8)."""
-    from fabricctl.config.behavior import SpeedControlConfig
-    from fabricctl.config.load import load_behavior
-    from fabricctl.experiments.runs import consistency, run_speeds, speed_profile
-    from fabricctl.report.figures import Panel, paths_figure, speed_figure
+    from fabricctl.experiments.compare import run_comparison
+    from fabricctl.report.run_figures import compare_figures
+    from fabricctl.report.tables import compare_table, console
 
     cfg, runtime = _runtime(scene)
     vs = [float(v) for v in speeds.split(",")] if speeds else None
-    laws = [load_behavior(b, set_ or []).config.execution for b in behavior]
-    # the cruise phase ends where speed control's damping switch s_β reaches 0.1, the same for every behaviour
-    brake = max([x.r + 1.1 / x.alpha_beta for x in laws if isinstance(x, SpeedControlConfig)], default=0.5)
-    doc = {"scene": str(scene), "behaviors": [], "cruise_until_distance": brake}
-    panels, speed_panels, desired, arm_runs = [], [], [], {}
-    subsets = [None] if not layer_sets else [[int(k) for k in ls.split(",")] for ls in layer_sets]
-    targets = [np.array(p.target) for p in (runtime.problem(i) for i in problem)] if problem else [
-        np.array(p.target) for p in runtime.problems()
-    ]
-    for bpath, keep in ((b, k) for b in behavior for k in subsets):
-        name, runs = run_speeds(runtime, bpath, vs, set_ or [], problem, layers=keep)
-        if keep is not None:
-            name = f"{name} · layers {','.join(map(str, keep))}"
-        entry = {"behavior": str(bpath), "name": name, "runs": []}
-        for sr in runs:
-            profiles = [speed_profile(r) for r in sr.results]
-            entry["runs"].append(
-                {
-                    "v_d": sr.speed,
-                    "success_rate": sum(r.success for r in sr.results) / len(sr.results),
-                    "n": len(sr.results),
-                    "failures": {r.id: r.reason for r in sr.results if not r.success},
-                    "speed": _speed_stats(profiles, sr.speed, brake, sr.results),
-                }
-            )
-        if len(runs) > 1:
-            table, _ = consistency(runs)
-            entry["consistency"] = {
-                "speeds": [sr.speed for sr in runs],
-                "table": table.tolist(),
-                "mean_offdiagonal": float(table[~np.eye(len(runs), dtype=bool)].mean()),
-            }
-        doc["behaviors"].append(entry)
-        panels.append(
-            Panel(
-                name,
-                {f"v_d={sr.speed:g}": [r.trajectory["point"] for r in sr.results] for sr in runs},
-                runtime.circles,
-                targets,
-                boxes=runtime.boxes,
-            )
-        )
-        speed_panels.append((name, [speed_profile(r) for r in runs[0].results]))
-        arm_runs[name] = runs[0].results
-        desired.append(runs[0].speed if np.isfinite(runs[0].speed) else None)
-        _log(
-            f"{name}: "
-            + ", ".join(f"v_d={r['v_d']:g} {100 * r['success_rate']:.0f}%" for r in entry["runs"])
-            + (f", consistency {entry['consistency']['mean_offdiagonal']:.4f}" if "consistency" in entry else "")
-        )
+    try:
+        subsets = [[int(k) for k in ls.split(",")] for ls in layer_sets] if layer_sets else [None]
+    except ValueError:
+        raise ValueError(f"--layer-sets takes layer numbers like 1,2, not {layer_sets}") from None
+    total = len(behavior) * len(subsets) * len(vs or [None]) * len(problem or runtime.problems())
+    with _progress(f"compare · {cfg.name}", total) as progress:
+        comparison = run_comparison(runtime, scene, behavior, vs, set_ or [], problem, subsets,
+                                    lambda r: progress.update(r.summary()))
+    doc = comparison.document()
     if out:
         out.mkdir(parents=True, exist_ok=True)
         (out / "compare.json").write_text(json.dumps(doc, indent=2))
-        paths_figure(panels, out / "paths.png")
-        speed_figure(speed_panels, out / "speed.png", desired=desired)
-        _arm_figure(out, runtime, arm_runs)
+        compare_figures(out, runtime, comparison)
     if json_out:
         print(json.dumps(doc))
     else:
-        _print_compare(doc)
-
-
-def _speed_stats(profiles, v_d, brake, results) -> dict:
-    """Speed statistics over the cruise phase: from 1 s after the start until the point is within ``brake`` of
-    its final position (the damping region); the time to first reach 90 % of ``v_d``."""
-    stds, means, rise = [], [], []
-    for (t, v), r in zip(profiles, results, strict=True):
-        d = np.linalg.norm(r.trajectory["point"] - r.trajectory["point"][-1], axis=1)
-        cruise = (t >= 1.0) & (d > brake)
-        if cruise.sum() > 10:
-            stds.append(float(np.std(v[cruise])))
-            means.append(float(np.mean(v[cruise])))
-        if np.isfinite(v_d):
-            hit = np.flatnonzero(v >= 0.9 * v_d)
-            rise.append(float(t[hit[0]]) if hit.size else float("nan"))
-    out = {
-        "cruise_mean": float(np.mean(means)) if means else None,
-        "cruise_std": float(np.mean(stds)) if stds else None,
-    }
-    if rise:
-        out["rise_time_90"] = float(np.nanmean(rise))
-        if means:
-            out["cruise_within_10pct"] = bool(abs(np.mean(means) - v_d) <= 0.1 * v_d)
-    return out
-
-
-def _print_compare(doc: dict) -> None:
-    from rich.table import Table
-
-    from fabricctl.report.tables import console
-
-    t = Table(title=f"compare · {doc['scene']}", title_justify="left")
-    for col in ("behaviour", "v_d", "success", "cruise speed", "cruise std", "consistency"):
-        t.add_column(col)
-    for e in doc["behaviors"]:
-        for k, r in enumerate(e["runs"]):
-            s = r["speed"]
-            t.add_row(
-                e["name"] if k == 0 else "",
-                f"{r['v_d']:g}",
-                f"{100 * r['success_rate']:.1f} %",
-                "-" if s["cruise_mean"] is None else f"{s['cruise_mean']:.3f}",
-                "-" if s["cruise_std"] is None else f"{s['cruise_std']:.3f}",
-                f"{e['consistency']['mean_offdiagonal']:.4f}" if "consistency" in e and k == 0 else "",
-            )
-    console.print(t)
+        console.print(compare_table(doc))
 
 
 @app.command()
@@ -316,83 +230,37 @@ def consistency(
     targets: Annotated[str | None, typer.Option(help="cubbies or problem ids; the scene's default")] = None,
     behavior: Annotated[list[Path] | None, typer.Option("--behavior", "-b", help="behaviours to compare")] = None,
     workers: Annotated[int, typer.Option(help="worker processes")] = 1,
-    out: OutOpt = None,
+    out: Annotated[
+        Path | None, typer.Option("--out", help="directory for consistency.json, paths_speeds.png, speeds.png")
+    ] = None,
     json_out: JsonOpt = False,
     set_: SetOpt = None,
 ) -> None:
     """Path consistency across execution speeds (Table I): the average arc-length integral in configuration
-    space of each speed's path against each other speed's path, over the targets."""
-    from fabricctl.config.load import load_scene
-    from fabricctl.experiments.consistency import run_study
+    space of each speed's path against each other speed's path, over the targets, for each behaviour."""
+    from fabricctl.experiments.consistency import consistency_document, consistency_problems, run_study
     from fabricctl.experiments.runs import default_behavior_path
+    from fabricctl.report.run_figures import consistency_figures
+    from fabricctl.report.tables import consistency_tables, console
 
-    cfg, _ = load_scene(scene)
+    cfg, runtime = _runtime(scene)
     paths = behavior or [default_behavior_path(cfg, scene)]
     vs = [float(v) for v in speeds.split(",")]
     tg = targets.split(",") if targets else None
-    studies = []
-    for bpath in paths:
-        _log(f"consistency: {bpath} at v_d = {vs}")
-        studies.append(run_study(scene, bpath, vs, tg, set_ or [], workers))
-    main = studies[0]
-    table, per = main.table()
-    doc = {
-        "scene": str(scene),
-        "behavior": main.behavior,
-        "speeds": vs,
-        "targets": main.targets,
-        "table": table.tolist(),
-        "symmetrised": False,
-        "table_symmetric": main.table(symmetric=True)[0].tolist(),
-        "per_target": per,
-        "achieved_speed": main.achieved_speed(),
-        "success": {f"{v:g}": [main.runs[(i, t)].success for t in main.targets] for i, v in enumerate(vs)},
-        "comparison": {s.behavior: float(_offdiag(s.table()[0])) for s in studies},
-    }
+    total = len(paths) * len(vs) * len(consistency_problems(runtime, tg))
+    with _progress(f"consistency · {cfg.name}", total) as progress:
+        studies = [run_study(scene, bpath, vs, tg, set_ or [], workers, lambda r: progress.update(r.summary()))
+                   for bpath in paths]
+    doc = consistency_document(str(scene), studies)
     if out:
         out.mkdir(parents=True, exist_ok=True)
         (out / "consistency.json").write_text(json.dumps(doc, indent=2))
-        _consistency_figure(main, out / "paths_speeds.png")
+        consistency_figures(out, runtime, studies)
     if json_out:
         print(json.dumps(doc))
     else:
-        _print_consistency(doc)
-
-
-def _offdiag(t: np.ndarray) -> float:
-    return float(t[~np.eye(len(t), dtype=bool)].mean()) if len(t) > 1 else 0.0
-
-
-def _consistency_figure(study, out: Path) -> None:
-    from fabricctl.experiments.runs import speed_profile
-    from fabricctl.report.figures import Panel, paths_figure, speed_figure
-
-    groups = {
-        f"v_d={v:g}": [study.runs[i, t].trajectory["point"] for t in study.targets] for i, v in enumerate(study.speeds)
-    }
-    paths_figure([Panel("tool paths (top view)", groups)], out)
-    first = study.targets[0]
-    profiles = [speed_profile(study.runs[(i, first)]) for i in range(len(study.speeds))]
-    speed_figure([(f"tool speed, target {first}", profiles)], out.with_name("speeds.png"))
-
-
-def _print_consistency(doc: dict) -> None:
-    from rich.table import Table
-
-    from fabricctl.report.tables import console
-
-    t = Table(title=f"arc-length integrals in configuration space (rad), mean over {len(doc['targets'])} targets; "
-              "row = path, column = reference path (not symmetrised)", title_justify="left")
-    t.add_column("speed")
-    for v in doc["speeds"]:
-        t.add_column(f"{v:g}", justify="right")
-    for v, row in zip(doc["speeds"], doc["table"], strict=True):
-        t.add_row(f"{v:g}", *(f"{x:.4f}" for x in row))
-    console.print(t)
-    for b, m in doc["comparison"].items():
-        console.print(f"  mean off-diagonal  {m:.4f}  {b}")
-    for v, peaks in doc["achieved_speed"].items():
-        console.print(f"  v_d={v}: peak speed {np.mean(peaks):.3f} (min {np.min(peaks):.3f}, max {np.max(peaks):.3f})")
+        for table in consistency_tables(doc):
+            console.print(table)
 
 
 @app.command()
@@ -414,6 +282,7 @@ def sweep(
     json_out: JsonOpt = False,
     backend: Annotated[str, typer.Option("--backend", help="process (this machine) or ray")] = "process",
     address: Annotated[str | None, typer.Option("--address", help="Ray cluster address (default: local)")] = None,
+    fail_under: FailUnderOpt = None,
 ) -> None:
     """Run every problem of a split in parallel: a progress bar, each result appended to DIR/results.jsonl as it
     ends, a summary (success rate, failures by reason, slowest problems) and DIR/success_matrix.png. Ctrl-C keeps
@@ -424,7 +293,7 @@ def sweep(
     from fabricctl.experiments.splits import resolve_split
     from fabricctl.experiments.sweep import SweepJob, effective_config, make_backend, run_sweep, sweep_document
     from fabricctl.report.heatmap import success_matrix_figure
-    from fabricctl.report.sweep_report import SweepProgress, summary_tables
+    from fabricctl.report.sweep_report import summary_tables
     from fabricctl.report.tables import console
 
     if resume and overwrite:
@@ -446,8 +315,10 @@ def sweep(
         scene_path=scene, scene=cfg, behavior_path=bpath, behavior=b.config, sets=set_ or [], layers=keep,
         split=split, problems=problems,
     )  # fmt: skip
-    title = f"{cfg.name} · {split} · {b.config.name or bpath.stem}"
-    progress = SweepProgress(title, len(problems))
+    numbers = keep or range(1, len(b.config.layers) + 1)
+    names = ", ".join(layer.name for layer in b.config.layers)
+    title = f"{cfg.name} · {split} · {b.config.name or bpath.stem} · layers {','.join(map(str, numbers))} ({names})"
+    progress = _progress(title, len(problems))
     try:
         outcome = run_sweep(
             job, problems, out, backend=runner, effective=effective, resume=resume, overwrite=overwrite,
@@ -460,14 +331,16 @@ def sweep(
     matrix = any(p.start_cubby for p in problems) and bool(outcome.records)
     if matrix:
         success_matrix_figure(outcome.records, list(runtime.cubbies), out / "success_matrix.png", title)
-    for table in summary_tables(doc, title):
-        console.print(table)
     _log(f"results: {out}/results.jsonl, results.json" + (", success_matrix.png" if matrix else ""))
     if json_out:
         print(json.dumps(doc))
+    else:
+        for table in summary_tables(doc, title):
+            console.print(table)
     if outcome.interrupted:
         _log(f"interrupted: {len(outcome.records)} of {len(problems)} done; the same command with --resume continues")
         raise typer.Exit(130)
+    _exit(doc["success_rate"], fail_under)
 
 
 # ------------------------------------------------------------------- validate, schema, tree, check (issue 7)

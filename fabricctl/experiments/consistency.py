@@ -7,8 +7,8 @@ the path at speed ``i`` against the path at speed ``j`` (not symmetric; ``symmet
 
 from __future__ import annotations
 
-from collections.abc import Sequence
-from concurrent.futures import ProcessPoolExecutor
+from collections.abc import Callable, Sequence
+from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -17,6 +17,7 @@ import numpy as np
 from fabricctl.config.load import load_behavior, load_scene
 from fabricctl.config.scene import ProblemConfig
 from fabricctl.experiments.metrics import mean_table
+from fabricctl.experiments.runs import damping_radius
 from fabricctl.experiments.scene_runtime import SceneRuntime
 from fabricctl.sim.runner import RunResult
 
@@ -59,7 +60,12 @@ def peak_speed(r: RunResult) -> float:
 
 @dataclass
 class Study:
+    """One behaviour's runs ``(speed index, target) → result``."""
+
     behavior: str
+    name: str
+    damping_radius: float | None
+    """Where the damping region begins (distance to the target), ``None`` if the law has none."""
     speeds: list[float]
     targets: list[str]
     runs: dict[tuple[int, str], RunResult] = field(default_factory=dict)
@@ -72,21 +78,52 @@ class Study:
         """Peak speed of the system point per desired speed, one value per target."""
         return {f"{v:g}": [peak_speed(self.runs[(i, t)]) for t in self.targets] for i, v in enumerate(self.speeds)}
 
+    def document(self) -> dict:
+        table, per = self.table()
+        return {
+            "behavior": self.behavior,
+            "name": self.name,
+            "table": table.tolist(),
+            "table_symmetric": self.table(symmetric=True)[0].tolist(),
+            "mean_offdiagonal": float(table[~np.eye(len(table), dtype=bool)].mean()) if len(table) > 1 else 0.0,
+            "per_target": per,
+            "achieved_speed": self.achieved_speed(),
+            "success": {f"{v:g}": [self.runs[(i, t)].success for t in self.targets] for i, v in enumerate(self.speeds)},
+        }
+
+
+def consistency_document(scene: str, studies: Sequence[Study]) -> dict:
+    """The ``fabricctl consistency`` JSON: shared speeds and targets, one entry per behaviour. Tables are
+    ``T[i, j] = L(P_i, P_j)`` (row = path, column = reference; not symmetrised)."""
+    return {
+        "scene": scene,
+        "speeds": studies[0].speeds,
+        "targets": studies[0].targets,
+        "behaviors": [s.document() for s in studies],
+    }
+
 
 def run_study(scene: Path, behavior: Path, speeds: Sequence[float], targets: Sequence[str] | None,
-              sets: Sequence[str] = (), workers: int = 1) -> Study:
+              sets: Sequence[str] = (), workers: int = 1,
+              on_result: Callable[[RunResult], None] | None = None) -> Study:
+    """Run ``behavior`` towards every target at every speed; ``on_result`` is called as each run ends."""
     cfg, _ = load_scene(scene)
     runtime = SceneRuntime.build(cfg, scene.resolve().parent)
     problems = consistency_problems(runtime, targets)
-    study = Study(str(behavior), list(speeds), [p.id for p in problems])
+    b = load_behavior(behavior, sets)
+    study = Study(str(behavior), b.config.name or behavior.stem, damping_radius(b.config.execution), list(speeds),
+                  [p.id for p in problems])
     jobs = [(i, v, p) for i, v in enumerate(speeds) for p in problems]
     args = (str(scene.resolve()), str(behavior.resolve()), tuple(sets))
+    done = on_result or (lambda r: None)
     if workers <= 1:
         for i, v, p in jobs:
-            study.runs[(i, p.id)] = _run_one(*args, v, p)
+            study.runs[(i, p.id)] = r = _run_one(*args, v, p)
+            done(r)
     else:
         with ProcessPoolExecutor(max_workers=workers) as pool:
-            futures = {(i, p.id): pool.submit(_run_one, *args, v, p) for i, v, p in jobs}
-            for key, fut in futures.items():
-                study.runs[key] = fut.result()
+            futures = {pool.submit(_run_one, *args, v, p): (i, p.id) for i, v, p in jobs}
+            for fut in as_completed(futures):
+                study.runs[futures[fut]] = r = fut.result()
+                done(r)
     return study

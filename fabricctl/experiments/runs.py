@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
+from fabricctl.config.behavior import DampingConfig, Execution, SpeedControlConfig
 from fabricctl.config.load import LoadedBehavior, load_behavior
 from fabricctl.config.scene import SceneConfig
 from fabricctl.experiments.metrics import mean_table
@@ -70,8 +71,32 @@ def run_goal_sequence(
 
 @dataclass
 class SpeedRuns:
-    speed: float
+    """One behaviour's results under one execution law (``execution.v_d`` set per speed)."""
+
+    execution: Execution
     results: list[RunResult]
+
+    @property
+    def speed(self) -> float | None:
+        """The desired speed ``v_d``; ``None`` for laws without one (damping)."""
+        return getattr(self.execution, "v_d", None)
+
+    @property
+    def label(self) -> str:
+        """``v_d=2 m/s`` for speed control, ``damping β=4`` for basic damping, the law's name otherwise."""
+        if self.speed is not None:
+            return f"v_d={self.speed:g} m/s"
+        if isinstance(self.execution, DampingConfig):
+            return f"damping β={self.execution.beta:g}"
+        return self.execution.law
+
+
+def damping_radius(execution: Execution) -> float | None:
+    """Distance to the target inside which speed control's damping switch ``s_β`` (Eq. 8) exceeds 0.1:
+    ``r + 1.1/α_β``; ``None`` for other laws."""
+    if isinstance(execution, SpeedControlConfig):
+        return execution.r + 1.1 / execution.alpha_beta
+    return None
 
 
 def run_speeds(
@@ -91,8 +116,7 @@ def run_speeds(
         extra = [] if v is None else [f"execution.v_d={v}"]
         b = load_behavior(behavior_path, [*sets, *extra], layers=layers)
         name = b.config.name or behavior_path.stem
-        v_d = getattr(b.config.execution, "v_d", float("nan"))
-        out.append(SpeedRuns(v_d, run_problems(runtime, b, problem_ids, progress)))
+        out.append(SpeedRuns(b.config.execution, run_problems(runtime, b, problem_ids, progress)))
     return name, out
 
 

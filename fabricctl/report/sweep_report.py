@@ -1,69 +1,10 @@
-"""Terminal output of a sweep (stderr): a progress bar with successes and ETA, and the summary tables —
-success rate, failures grouped by the kind of their reason, slowest problems."""
+"""The summary tables of a sweep: success rate, failures grouped by the kind of their reason, slowest problems."""
 
 from __future__ import annotations
 
-from collections.abc import Sequence
-
-from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 from rich.table import Table
 
 from fabricctl.experiments.sweep import reason_kind
-from fabricctl.report.tables import console
-
-
-class SweepProgress:
-    """A live bar on a terminal; one line per finished problem otherwise (logs, CI)."""
-
-    def __init__(self, title: str, total: int):
-        self.title, self.total = title, total
-        self.done = self.ok = 0
-        self.live = console.is_terminal
-        self._progress: Progress | None = None
-        self._task = None
-
-    def start(self, earlier: Sequence[dict], to_run: int) -> None:
-        self.done = len(earlier)
-        self.ok = sum(bool(r["success"]) for r in earlier)
-        if earlier:
-            console.print(f"resuming: {self.done} of {self.total} already done ({self.ok} succeeded), {to_run} to run")
-        if not self.live:
-            console.print(f"{self.title}: {to_run} problems to run")
-            return
-        self._progress = Progress(
-            TextColumn("[bold]{task.description}"),
-            BarColumn(),
-            MofNCompleteColumn(),
-            TextColumn("[green]{task.fields[ok]} ok[/] [red]{task.fields[failed]} failed[/]"),
-            TimeElapsedColumn(),
-            TextColumn("ETA"),
-            TimeRemainingColumn(),
-            console=console,
-            transient=False,
-        )
-        self._progress.start()
-        self._task = self._progress.add_task(
-            self.title, total=self.total, completed=self.done, ok=self.ok, failed=self.done - self.ok
-        )
-
-    def update(self, rec: dict) -> None:
-        self.done += 1
-        self.ok += bool(rec["success"])
-        mark = "ok" if rec["success"] else f"failed: {rec['reason']}"
-        if self._progress is not None:
-            self._progress.update(self._task, advance=1, ok=self.ok, failed=self.done - self.ok)
-            if not rec["success"]:
-                self._progress.console.print(f"  [red]✗[/] {rec['id']}: {rec['reason']}")
-        else:
-            console.print(
-                f"  [{self.done}/{self.total}] {rec['id']}: {mark} ({rec['wall_s']:.1f} s) · {self.ok} ok so far",
-                highlight=False,
-            )
-
-    def stop(self) -> None:
-        if self._progress is not None:
-            self._progress.stop()
-            self._progress = None
 
 
 def summary_tables(doc: dict, title: str | None = None, slowest: int = 5) -> list[Table]:

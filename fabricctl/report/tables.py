@@ -1,4 +1,4 @@
-"""Terminal tables (rich), printed to stderr so stdout stays machine-readable."""
+"""Terminal tables (rich): results on stdout (``console``), progress and logs on stderr (``log_console``)."""
 
 from __future__ import annotations
 
@@ -9,7 +9,8 @@ from rich.table import Table
 
 from fabricctl.sim.runner import RunResult
 
-console = Console(stderr=True, width=None if sys.stderr.isatty() else 150)
+console = Console(width=None if sys.stdout.isatty() else 150)
+log_console = Console(stderr=True, width=None if sys.stderr.isatty() else 150)
 
 
 def results_table(title: str, results: list[RunResult]) -> Table:
@@ -34,3 +35,52 @@ def results_table(title: str, results: list[RunResult]) -> Table:
     ok = sum(r.success for r in results)
     table.caption = f"{ok}/{len(results)} succeeded ({100.0 * ok / max(1, len(results)):.1f} %)"
     return table
+
+
+def _num(x: float | None, fmt: str = ".3f") -> str:
+    return "-" if x is None else format(x, fmt)
+
+
+def compare_table(doc: dict) -> Table:
+    """``fabricctl compare``: per behaviour and execution setting, success and cruise-phase speed; the mean
+    off-diagonal path consistency across the behaviour's settings (configuration space, rad)."""
+    t = Table(title=f"compare · {doc['scene']}", title_justify="left",
+              caption=f"cruise phase: from 1 s until {doc['cruise_until_distance']:.2f} from the end")
+    for col in ("behaviour", "execution", "success", "cruise speed", "cruise std", "90 % of v_d at (s)",
+                "consistency (rad)"):
+        t.add_column(col, justify="left" if col in ("behaviour", "execution") else "right")
+    for e in doc["behaviors"]:
+        for k, r in enumerate(e["runs"]):
+            s = r["speed"]
+            t.add_row(
+                e["name"] if k == 0 else "",
+                r["execution"],
+                f"{round(r['success_rate'] * r['n'])}/{r['n']}",
+                _num(s["cruise_mean"]),
+                _num(s["cruise_std"]),
+                _num(s.get("rise_time_90"), ".2f"),
+                f"{e['consistency']['mean_offdiagonal']:.4f}" if "consistency" in e and k == 0 else "",
+            )
+    return t
+
+
+def consistency_tables(doc: dict) -> list[Table]:
+    """``fabricctl consistency``: per behaviour, the table of arc-length integrals and the peak speeds."""
+    out = []
+    n = len(doc["targets"])
+    for b in doc["behaviors"]:
+        ok = sum(sum(v) for v in b["success"].values())
+        t = Table(title=f"{b['name']}: arc-length integrals L(row, column) in configuration space (rad), mean over "
+                  f"{n} targets; row = path, column = reference (not symmetrised)", title_justify="left",
+                  caption=f"mean off-diagonal {b['mean_offdiagonal']:.4f} rad · {ok}/{n * len(doc['speeds'])} runs "
+                  "succeeded")
+        t.add_column("v_d (m/s)")
+        for v in doc["speeds"]:
+            t.add_column(f"{v:g}", justify="right")
+        t.add_column("peak speed mean (min–max)", justify="right")
+        for v, row in zip(doc["speeds"], b["table"], strict=True):
+            peaks = b["achieved_speed"][f"{v:g}"]
+            t.add_row(f"{v:g}", *(f"{x:.4f}" for x in row),
+                      f"{sum(peaks) / len(peaks):.3f} ({min(peaks):.3f}–{max(peaks):.3f})")
+        out.append(t)
+    return out
