@@ -75,7 +75,7 @@ CASES: dict[str, tuple[list[str], list[tuple[str, int | None, str | None, str]]]
     ),
     "out_of_range": (
         ["validate", b("out_of_range.yaml")],
-        [("out_of_range.yaml", 8, "layers[0].terms[0].params.k_b", "allowed range: value > 0")],
+        [("out_of_range.yaml", 8, "layers[0].terms[0].params.k_b", "allowed range: 0 < value <= 10000")],
     ),
     "negative_damping": (
         ["validate", b("negative_damping.yaml")],

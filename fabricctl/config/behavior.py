@@ -43,20 +43,20 @@ class SpeedControlConfig(StrictModel):
     """Speed control of Sec. V / VII-C on the execution energy ``L_ex = ½‖ẋ‖²`` of ``frame``."""
 
     law: Literal["speed_control"]
-    v_d: FiniteFloat = Field(gt=0, description="desired execution speed")
+    v_d: FiniteFloat = Field(gt=0, le=100, description="desired execution speed")
     frame: str | None = Field(None, description="execution space: a robot frame, or the system point/root")
-    alpha_eta: FiniteFloat = Field(4.0, ge=0, description="rate of the η switch (Eq. 9)")
-    alpha_shift: FiniteFloat = Field(0.0, description="offset of the η switch (Eq. 9)")
-    B: FiniteFloat = Field(6.0, ge=0, description="damping near the target")
-    B_low: FiniteFloat = Field(0.01, gt=0, description="baseline damping B̲ > 0")
-    alpha_beta: FiniteFloat = Field(10.0, ge=0, description="rate of the damping switch s_β (Eq. 8)")
-    r: FiniteFloat = Field(0.3, gt=0, description="radius where s_β is half on (Eq. 8)")
-    k_boost: FiniteFloat = Field(0.0, ge=0, description="boost gain k of α_boost")
-    eps: FiniteFloat = Field(1e-3, gt=0, description="ε of α_boost")
+    alpha_eta: FiniteFloat = Field(4.0, ge=0, le=1e3, description="rate of the η switch (Eq. 9)")
+    alpha_shift: FiniteFloat = Field(0.0, ge=-100, le=100, description="offset of the η switch (Eq. 9)")
+    B: FiniteFloat = Field(6.0, ge=0, le=1e4, description="damping near the target")
+    B_low: FiniteFloat = Field(0.01, gt=0, le=1e4, description="baseline damping B̲ > 0")
+    alpha_beta: FiniteFloat = Field(10.0, ge=0, le=1e3, description="rate of the damping switch s_β (Eq. 8)")
+    r: FiniteFloat = Field(0.3, gt=0, le=100, description="radius where s_β is half on (Eq. 8)")
+    k_boost: FiniteFloat = Field(0.0, ge=0, le=1e4, description="boost gain k of α_boost")
+    eps: FiniteFloat = Field(1e-3, gt=0, le=10, description="ε of α_boost")
     boost_max: float = Field(float("inf"), gt=0, description="cap on α_boost (1/s); unbounded if omitted")
     joint_speed_limit: float = Field(float("inf"), gt=0, description="‖q̇‖ (rad/s) at which the boost is off")
     brake_horizon: FiniteFloat = Field(
-        0.0, ge=0, description="τ (s): s_β switches on τ‖ẋ‖ farther out (the braking distance at damping 1/τ)"
+        0.0, ge=0, le=10, description="τ (s): s_β switches on τ‖ẋ‖ farther out (the braking distance at damping 1/τ)"
     )
 
 
@@ -64,7 +64,7 @@ class DampingConfig(StrictModel):
     """Basic damping ``q̈ = π_f + (α_Le − β) q̇``."""
 
     law: Literal["damping"]
-    beta: FiniteFloat = Field(gt=0, description="damping coefficient β")
+    beta: FiniteFloat = Field(gt=0, le=1e4, description="damping coefficient β")
 
 
 class EnergizedConfig(StrictModel):

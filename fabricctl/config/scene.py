@@ -16,8 +16,8 @@ class PointSystemConfig(StrictModel):
 
     type: Literal["point"]
     dim: int = Field(2, ge=1, le=3)
-    radius: FiniteFloat = Field(0.01, gt=0, description="radius of the point's contact sphere")
-    mass: FiniteFloat = Field(1.0, gt=0)
+    radius: FiniteFloat = Field(0.01, gt=0, le=10, description="radius of the point's contact sphere")
+    mass: FiniteFloat = Field(1.0, gt=0, le=1e4)
 
 
 class JointLimitsConfig(StrictModel):
@@ -40,7 +40,7 @@ System = Annotated[PointSystemConfig | RobotSystemConfig, Field(discriminator="t
 class CircleConfig(StrictModel):
     type: Literal["circle"]
     center: Vec
-    radius: FiniteFloat = Field(gt=0)
+    radius: FiniteFloat = Field(gt=0, le=100)
 
 
 class BoxConfig(StrictModel):
@@ -69,14 +69,14 @@ class CubbySetConfig(StrictModel):
     rows: int = Field(ge=1, le=3)
     cols: int = Field(ge=1, le=3)
     opening: Vec = Field(min_length=3, max_length=3, description="centre of the shelf's opening (m)")
-    yaw: FiniteFloat = Field(description="direction of the opening's outward normal (rad)")
+    yaw: FiniteFloat = Field(ge=-10, le=10, description="direction of the opening's outward normal (rad)")
     row_names: list[str] = Field(description="one name per row, top first")
 
 
 class CubbiesConfig(StrictModel):
-    size: FiniteFloat = Field(0.3, gt=0, description="inner size of every cubby (m)")
-    wall: FiniteFloat = Field(0.02, gt=0, description="wall thickness (m)")
-    target_depth: FiniteFloat = Field(0.15, gt=0, description="target point depth behind the opening (m)")
+    size: FiniteFloat = Field(0.3, gt=0, le=10, description="inner size of every cubby (m)")
+    wall: FiniteFloat = Field(0.02, gt=0, le=1, description="wall thickness (m)")
+    target_depth: FiniteFloat = Field(0.15, gt=0, le=10, description="target point depth behind the opening (m)")
     sets: list[CubbySetConfig] = Field(min_length=1)
     default: list[tuple[str, str]] = Field(min_length=1, description="problems run by default: [from, to] pairs")
     consistency_targets: list[str] = Field(default_factory=list, description="targets of `fabricctl consistency`")
@@ -94,15 +94,15 @@ class TrackingConfig(StrictModel):
     """MuJoCo tracks the integrated fabric by computed torque ``τ = M(q)(q̈_r + kp e + kd ė) + c(q, q̇)``."""
 
     dt: FiniteFloat = Field(0.001, gt=0, le=0.01, description="MuJoCo time step (s)")
-    kp: FiniteFloat = Field(400.0, ge=0)
-    kd: FiniteFloat = Field(40.0, ge=0)
+    kp: FiniteFloat = Field(400.0, ge=0, le=1e6, description="position gain (1/s²)")
+    kd: FiniteFloat = Field(40.0, ge=0, le=1e4, description="velocity gain (1/s)")
 
 
 class SuccessConfig(StrictModel):
-    tolerance: FiniteFloat = Field(0.05, gt=0, description="final distance to the target")
-    rest_speed: FiniteFloat = Field(0.05, gt=0, description="joint speed below which the system is at rest")
+    tolerance: FiniteFloat = Field(0.05, gt=0, le=10, description="final distance to the target")
+    rest_speed: FiniteFloat = Field(0.05, gt=0, le=100, description="joint speed below which the system is at rest")
     stop_at_rest: bool = Field(False, description="end the run once at the target and at rest")
-    max_speed: FiniteFloat = Field(100.0, gt=0, description="joint speed above which a run has diverged")
+    max_speed: FiniteFloat = Field(100.0, gt=0, le=1e4, description="joint speed above which a run has diverged")
 
 
 BaseOffset = tuple[FiniteFloat, FiniteFloat, FiniteFloat]
@@ -151,7 +151,7 @@ class SceneConfig(StrictModel):
     obstacles: list[Obstacle] = Field(default_factory=list)
     problems: list[ProblemConfig] = Field(default_factory=list)
     cubbies: CubbiesConfig | None = None
-    duration: FiniteFloat = Field(gt=0, description="time limit of a problem (s)")
+    duration: FiniteFloat = Field(gt=0, le=3600, description="time limit of a problem (s)")
     integrator: IntegratorConfig = Field(default_factory=IntegratorConfig)
     tracking: TrackingConfig = Field(default_factory=TrackingConfig)
     success: SuccessConfig = Field(default_factory=SuccessConfig)

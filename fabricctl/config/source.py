@@ -832,6 +832,11 @@ def _strip_msg(msg: str) -> str:
 
 
 def _num(v: Any) -> str:
+    if isinstance(v, str):  # YAML 1.1 reads 1e308 (no dot) as text; pydantic as a number
+        try:
+            v = float(v)
+        except ValueError:
+            return _short(v)
     if isinstance(v, float) and v.is_integer() and abs(v) < 1e15:
         return str(int(v))
     if isinstance(v, (int, float)) and not isinstance(v, bool):

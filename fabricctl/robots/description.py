@@ -70,7 +70,7 @@ class CollisionPointConfig(_Strict):
     name: Annotated[str, Field(min_length=1)]
     parent: str
     offset: Vec3 = (0.0, 0.0, 0.0)
-    radius: Annotated[float, Field(gt=0.0, allow_inf_nan=False)]
+    radius: Annotated[float, Field(gt=0.0, le=1.0, allow_inf_nan=False)]
 
 
 class JointLimitsConfig(_Strict):

@@ -145,6 +145,24 @@ def _hermite(q0, v0, q1, v1, s, h):
 
 Accel = Callable[[np.ndarray, np.ndarray], np.ndarray]
 
+_MJ_WARNINGS = {
+    mujoco.mjtWarning.mjWARN_INERTIA: "bad inertia (a mass matrix that is not positive definite)",
+    mujoco.mjtWarning.mjWARN_CONTACTFULL: "contact buffer overflow",
+    mujoco.mjtWarning.mjWARN_CNSTRFULL: "constraint buffer overflow",
+    mujoco.mjtWarning.mjWARN_BADQPOS: "simulation unstable (bad positions)",
+    mujoco.mjtWarning.mjWARN_BADQVEL: "simulation unstable (bad velocities)",
+    mujoco.mjtWarning.mjWARN_BADQACC: "simulation unstable (bad accelerations)",
+    mujoco.mjtWarning.mjWARN_BADCTRL: "bad control (torques not finite)",
+}
+
+
+def mujoco_warning(data: mujoco.MjData) -> str | None:
+    """MuJoCo's own warning (``mjData.warning``) raised since the last reset, as a failure reason, or None."""
+    for kind, text in _MJ_WARNINGS.items():
+        if data.warning[kind].number:
+            return f"MuJoCo: {text}, dof/index {data.warning[kind].lastinfo}"
+    return None
+
 
 def run(
     problem_id: str,
@@ -181,12 +199,14 @@ def run(
             failure = f"diverged at t={t:.3f}s: non-finite state"
             break
         if float(np.linalg.norm(qd1)) > settings.max_speed:
-            failure = f"diverged at t={t:.3f}s: speed {np.linalg.norm(qd1):.1f} > {settings.max_speed:g}"
+            failure = f"diverged at t={t:.3f}s: speed {np.linalg.norm(qd1):.4g} > {settings.max_speed:.4g}"
             break
         Qr, Vr, Ar = _hermite(q, qd, q1, qd1, fractions, h)
         Q, V, P = np.empty((n_sub, nq)), np.empty((n_sub, nq)), np.empty((n_sub, dim))
         for i in range(n_sub):
             sim.step(Qr[i], Vr[i], Ar[i], settings.kp, settings.kd, Q[i], V[i], P[i])
+            if failure is None and sim.data.warning.number.any():  # MuJoCo reset the state: the run ends here
+                failure = f"{mujoco_warning(sim.data)} at t={t + i * h / n_sub:.3f}s"
             if failure is None and sim.data.ncon:
                 hit = sim.contact()
                 if hit is not None:

@@ -16,12 +16,12 @@ from fabricctl.terms.shapes import RadialBasis, SmoothNorm, TanhSwitch
 class AttractionParams(Params):
     frame: str | None = Field(None, description="point to attract (robot frame); the system point if omitted")
     metric: Literal["rbf", "tanh"] = "rbf"
-    m_high: float = Field(2.0, gt=0, description="upper isotropic mass m̄")
-    m_low: float = Field(0.2, gt=0, description="lower isotropic mass m̲")
-    alpha_m: float = Field(0.75, gt=0, description="RBF width / tanh switch rate")
-    r0: float = Field(0.2, gt=0, description="tanh switch radius (metric: tanh)")
-    k: float = Field(10.0, gt=0, description="gradient strength of ψ₁ (Eq. 15)")
-    alpha_psi: float = Field(10.0, gt=0, description="transition rate of ∇ψ₁ (Eq. 15)")
+    m_high: float = Field(2.0, gt=0, le=1000, description="upper isotropic mass m̄")
+    m_low: float = Field(0.2, gt=0, le=1000, description="lower isotropic mass m̲")
+    alpha_m: float = Field(0.75, gt=0, le=1000, description="RBF width / tanh switch rate")
+    r0: float = Field(0.2, gt=0, le=100, description="tanh switch radius (metric: tanh)")
+    k: float = Field(10.0, gt=0, le=10000, description="gradient strength of ψ₁ (Eq. 15)")
+    alpha_psi: float = Field(10.0, gt=0, le=1000, description="transition rate of ∇ψ₁ (Eq. 15)")
 
 
 @register

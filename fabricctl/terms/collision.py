@@ -13,10 +13,10 @@ from fabricctl.terms.shapes import InversePower
 
 
 class BoxCollisionParams(Params):
-    k_b: float = Field(0.05, gt=0, description="barrier gain of the metric k_b/y²")
-    alpha_b: float = Field(1e-8, gt=0, description="barrier gain of ψ₁ = α_b/y^power")
-    power: float = Field(8.0, gt=0)
-    margin: float = Field(0.02, ge=0, description="added to each sphere radius (m)")
+    k_b: float = Field(0.05, gt=0, le=10000, description="barrier gain of the metric k_b/y²")
+    alpha_b: float = Field(1e-8, gt=0, le=10000, description="barrier gain of ψ₁ = α_b/y^power")
+    power: float = Field(8.0, gt=0, le=20)
+    margin: float = Field(0.02, ge=0, le=1, description="added to each sphere radius (m)")
     radius_scale: float = Field(
         1.0, ge=0, le=1, description="share of each sphere's radius subtracted: 1 its surface, 0 its centre (a point)"
     )

@@ -219,18 +219,18 @@ class ColumnMetric(Shape):
 
 
 class ExtractionParams(Params):
-    m_high: float = Field(2.0, ge=0, description="m̄ of Eq. 13")
-    m_low: float = Field(0.0, ge=0, description="m̲ of Eq. 13")
-    alpha_m: float = Field(20.0, gt=0, description="rate of the centre-line switch")
-    r: float = Field(0.15, gt=0, description="centre-line switch radius (m)")
-    front_range: float = Field(0.1, gt=0, description="metric on while y₁ < front_range (m)")
+    m_high: float = Field(2.0, ge=0, le=1000, description="m̄ of Eq. 13")
+    m_low: float = Field(0.0, ge=0, le=1000, description="m̲ of Eq. 13")
+    alpha_m: float = Field(20.0, gt=0, le=1000, description="rate of the centre-line switch")
+    r: float = Field(0.15, gt=0, le=10, description="centre-line switch radius (m)")
+    front_range: float = Field(0.1, gt=0, le=10, description="metric on while y₁ < front_range (m)")
     column_scale: float = Field(
         0.75, gt=0, description="metric on within column_scale × size of the cubby's centre line"
     )
-    a1: float = Field(0.0, ge=0)
-    a2: float = Field(1.0, ge=0)
-    a3: float = Field(10.0, ge=0)
-    a4: float = Field(0.0)
+    a1: float = Field(0.0, ge=0, le=10000)
+    a2: float = Field(1.0, ge=0, le=10000)
+    a3: float = Field(10.0, ge=0, le=10000)
+    a4: float = Field(0.0, ge=-10000, le=10000)
     frame: str | None = None
 
 
@@ -261,13 +261,13 @@ class CubbyExtraction(TermType):
 
 
 class CubbyAttractionParams(Params):
-    m_high: float = Field(2.0, ge=0)
-    m_low: float = Field(0.0, ge=0)
-    alpha_m: float = Field(20.0, gt=0)
-    r: float = Field(0.1, gt=0, description="radius of the cylinder aligned with the target cubby (m)")
-    front_range: float = Field(0.1, gt=0)
-    k: float = Field(2.0, gt=0)
-    alpha_psi: float = Field(10.0, gt=0)
+    m_high: float = Field(2.0, ge=0, le=1000)
+    m_low: float = Field(0.0, ge=0, le=1000)
+    alpha_m: float = Field(20.0, gt=0, le=1000)
+    r: float = Field(0.1, gt=0, le=10, description="radius of the cylinder aligned with the target cubby (m)")
+    front_range: float = Field(0.1, gt=0, le=10)
+    k: float = Field(2.0, gt=0, le=10000)
+    alpha_psi: float = Field(10.0, gt=0, le=1000)
     frame: str | None = None
 
 
@@ -285,14 +285,14 @@ class CubbyAttraction(TermType):
 
 
 class WaypointParams(Params):
-    ahead: float = Field(0.15, gt=0, description="way point distance in front of the opening (m)")
-    m_high: float = Field(2.0, gt=0)
-    m_low: float = Field(0.2, gt=0)
-    alpha_m: float = Field(2.0, gt=0)
-    switch_alpha: float = Field(20.0, gt=0, description="rate of the column switch")
-    r: float = Field(0.1, gt=0, description="column radius where the term switches off (m)")
-    k: float = Field(2.0, gt=0)
-    alpha_psi: float = Field(10.0, gt=0)
+    ahead: float = Field(0.15, gt=0, le=10, description="way point distance in front of the opening (m)")
+    m_high: float = Field(2.0, gt=0, le=1000)
+    m_low: float = Field(0.2, gt=0, le=1000)
+    alpha_m: float = Field(2.0, gt=0, le=1000)
+    switch_alpha: float = Field(20.0, gt=0, le=1000, description="rate of the column switch")
+    r: float = Field(0.1, gt=0, le=10, description="column radius where the term switches off (m)")
+    k: float = Field(2.0, gt=0, le=10000)
+    alpha_psi: float = Field(10.0, gt=0, le=1000)
     frame: str | None = None
 
 

@@ -13,11 +13,11 @@ from fabricctl.terms.shapes import Constant, SmoothNorm
 
 class DefaultConfigurationParams(Params):
     configuration: list[float] = Field(description="the nominal configuration q₀ (rad)")
-    lambda_dc: float = Field(0.1, gt=0, description="metric gain λ_dc")
-    k: float = Field(1.0, gt=0, description="gradient strength of ψ₁ (Eq. 15)")
-    alpha_psi: float = Field(1.0, gt=0, description="transition rate of ∇ψ₁ (Eq. 15)")
+    lambda_dc: float = Field(0.1, gt=0, le=1000, description="metric gain λ_dc")
+    k: float = Field(1.0, gt=0, le=10000, description="gradient strength of ψ₁ (Eq. 15)")
+    alpha_psi: float = Field(1.0, gt=0, le=1000, description="transition rate of ∇ψ₁ (Eq. 15)")
     region_center: list[float] | None = Field(None, description="goal region this posture serves (m)")
-    region_radius: float = Field(0.3, gt=0, description="λ_dc is scaled by exp(−(‖goal − centre‖/radius)²)")
+    region_radius: float = Field(0.3, gt=0, le=100, description="λ_dc is scaled by exp(−(‖goal − centre‖/radius)²)")
 
 
 @register

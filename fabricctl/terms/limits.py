@@ -13,12 +13,12 @@ from fabricctl.terms.shapes import InversePower, LimitBarrier
 
 
 class JointLimitParams(Params):
-    lam: float = Field(0.25, gt=0, description="metric gain λ of λ/x")
-    a1: float = Field(0.4, ge=0, description="α₁ of Eq. 12 (1/x² barrier)")
-    a2: float = Field(0.2, ge=0, description="α₂ of Eq. 12 (softplus gain)")
-    a3: float = Field(20.0, ge=0, description="α₃ of Eq. 12 (softplus rate)")
-    a4: float = Field(0.0, description="α₄ of Eq. 12 (softplus offset)")
-    margin: float = Field(0.0, ge=0, description="limits tightened by this margin (rad)")
+    lam: float = Field(0.25, gt=0, le=1000, description="metric gain λ of λ/x")
+    a1: float = Field(0.4, ge=0, le=10000, description="α₁ of Eq. 12 (1/x² barrier)")
+    a2: float = Field(0.2, ge=0, le=10000, description="α₂ of Eq. 12 (softplus gain)")
+    a3: float = Field(20.0, ge=0, le=10000, description="α₃ of Eq. 12 (softplus rate)")
+    a4: float = Field(0.0, ge=-10000, le=10000, description="α₄ of Eq. 12 (softplus offset)")
+    margin: float = Field(0.0, ge=0, le=1, description="limits tightened by this margin (rad)")
     metric_gate: bool = True
     policy_gate: bool = True
 

@@ -14,9 +14,9 @@ from fabricctl.terms.shapes import InversePower
 
 
 class CircleRepulsionParams(Params):
-    k_b: float = Field(20.0, gt=0, description="barrier gain of the metric k_b/x²")
-    alpha_b: float = Field(0.5, gt=0, description="barrier gain of ψ₁ = α_b/x^power")
-    power: float = Field(8.0, gt=0, description="exponent of ψ₁")
+    k_b: float = Field(20.0, gt=0, le=10000, description="barrier gain of the metric k_b/x²")
+    alpha_b: float = Field(0.5, gt=0, le=10000, description="barrier gain of ψ₁ = α_b/x^power")
+    power: float = Field(8.0, gt=0, le=20, description="exponent of ψ₁")
     metric_gate: bool = Field(True, description="G_b(x, ẋ): metric only while approaching (ẋ < 0)")
     policy_gate: bool = Field(True, description="geometry only while approaching (ẋ < 0)")
     points: list[str] | None = Field(None, description="collision points (frames); all if omitted")
