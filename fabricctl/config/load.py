@@ -510,10 +510,12 @@ def load_robot_file(
             "package://PKG/... is looked up in the installed packages (example-robot-data, fabricctl); "
             "other paths are relative to the robot file",
         ) from None
+    _check_named(src, ("urdf",), urdf, "URDF", "")
     try:
         full = pin.buildModelFromUrdf(str(urdf))
     except Exception as exc:  # noqa: BLE001 - a broken URDF is the user's file
         raise ConfigError.at(src, ("urdf",), f"cannot read the URDF {urdf}: {exc}") from None
+    _check_meshes(src, urdf)
     issues = IssueCollector()
     joints = [full.names[j] for j in range(1, full.njoints)]
     frames = [f.name for f in full.frames if f.name != "universe"]
@@ -564,6 +566,30 @@ def load_robot_file(
         if referenced_from is not None and str(msg).startswith("joint_limits"):
             raise ConfigError.at(*referenced_from, str(msg)) from None
         raise ConfigError.at(src, (), f"cannot build the robot: {msg}") from None
+
+
+def _check_meshes(src: Source, urdf: Path) -> None:
+    """Every collision mesh of the URDF resolves to a regular file (what MuJoCo loads for a run)."""
+    import xml.etree.ElementTree as ET
+
+    from fabricctl.robots import resolve_uri
+
+    issues = IssueCollector()
+    for link in ET.parse(urdf).getroot().iter("link"):
+        for mesh in link.findall("collision/geometry/mesh"):
+            uri = mesh.get("filename", "")
+            try:
+                problem = file_problem(resolve_uri(uri, urdf.parent))
+            except FileNotFoundError:
+                problem = (
+                    "not found",
+                    "package://PKG/... is looked up in the installed packages; other paths are relative to the URDF",
+                )
+            if problem is not None and not problem[0].startswith("file is"):  # meshes may be larger than YAML
+                issues.at(
+                    src, ("urdf",), f"collision mesh {uri!r} of link {link.get('name')!r}: {problem[0]}", problem[1]
+                )
+    _raise_all(issues)
 
 
 # ============================================================================================ scenes

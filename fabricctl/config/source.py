@@ -260,7 +260,7 @@ class Source:
             if loader is not None:
                 loader.dispose()
         if not isinstance(data, dict):
-            kind = "a list" if isinstance(data, list) else f"a single value ({_short(data)})"
+            kind = "a list" if isinstance(data, list) else f"a single value ({_short(data, 30)})"
             raise ConfigError(
                 Issue(
                     name,
@@ -563,7 +563,30 @@ def validate(
             return model.model_validate(data, context=context)  # type: ignore[return-value]
         return TypeAdapter(model).validate_python(data, context=context)
     except ValidationError as exc:
+        if not prefix:
+            _expect_kind(source, model, data)
         raise ConfigError(_issues_from_validation(source, model, data, prefix, exc)) from None
+
+
+_KIND_NAMES = {"BehaviorConfig": "behaviour", "LayerFile": "layer", "SceneConfig": "scene", "RobotFile": "robot"}
+
+
+def _expect_kind(source: Source, model: Any, data: Any) -> None:
+    """A file none of whose keys the model knows is another kind of file: say so once (its keys, which may be
+    anything at all, are not listed)."""
+    names = _field_names(_Slot(model, []))
+    if not names or not isinstance(data, dict) or not data or any(k in names for k in data):
+        return
+    kind = _KIND_NAMES.get(getattr(model, "__name__", ""), getattr(model, "__name__", "this"))
+    raise ConfigError(
+        Issue(
+            source.name,
+            *source.position(()),
+            "",
+            f"not a {kind} file: none of its {len(data)} top-level keys is a {kind} file key",
+            f"a {kind} file has: {', '.join(names)}",
+        )
+    )
 
 
 def issues_from_validation_error(
@@ -739,7 +762,7 @@ def _convert_error(
     if etype == "extra_forbidden":
         where = "key"
         key = rel[-1] if rel else "?"
-        message = f"unknown key '{key}'"
+        message = f"unknown key {_short(str(key), 40)}"
         names = _field_names(_resolve(model, data, rel[:-1]))
         hint = unknown_name_hint(str(key), names) if names is not None else None
     elif etype == "missing":
