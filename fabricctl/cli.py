@@ -388,6 +388,19 @@ def schema_cmd(
     print(dumps(schemas[kind] if kind else schemas), end="")
 
 
+@app.command("terms")
+@user_errors
+def terms_cmd(
+    name: Annotated[str | None, typer.Argument(help="one term type or execution law; all if omitted")] = None,
+) -> None:
+    """Every term type and execution law with each parameter: type, range, default, unit and description."""
+    from fabricctl.report.tables import console
+    from fabricctl.report.terms_table import terms_tables
+
+    for table in terms_tables(name):
+        console.print(table)
+
+
 @app.command("tree")
 @user_errors
 def tree_cmd(

@@ -93,12 +93,13 @@ def consistency_figures(out: Path, runtime: SceneRuntime, studies: Sequence[Stud
     for s in studies:
         groups = [PathGroup(f"v_d={v:g} m/s", [s.runs[(i, t)].trajectory["point"] for t in s.targets])
                   for i, v in enumerate(s.speeds)]
-        panels.append(_panel(runtime, f"{s.name}: {len(s.targets)} targets × {len(s.speeds)} speeds", groups,
+        what = "targets" if runtime.cubbies else "problems"
+        panels.append(_panel(runtime, f"{s.name}: {len(s.targets)} {what} × {len(s.speeds)} speeds", groups,
                              list(s.runs.values())))
         first = s.targets[0]
         series = [speed_series(s.runs[(i, first)], f"v_d={v:g} m/s", v, s.damping_radius)
                   for i, v in enumerate(s.speeds)]
-        speeds.append((f"{s.name}: {speed_label(runtime)}, target {first}", series))
+        speeds.append((f"{s.name}: {speed_label(runtime)}, {what[:-1]} {first}", series))
     paths_figure(panels, out / "paths_speeds.png", views=views(runtime))
     speed_figure(speeds, out / "speeds.png", ylabel=speed_label(runtime))
 

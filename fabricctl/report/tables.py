@@ -43,11 +43,11 @@ def _num(x: float | None, fmt: str = ".3f") -> str:
 
 def compare_table(doc: dict) -> Table:
     """``fabricctl compare``: per behaviour and execution setting, success and cruise-phase speed; the mean
-    off-diagonal path consistency across the behaviour's settings (configuration space, rad)."""
+    off-diagonal path consistency across the behaviour's settings (in configuration space)."""
     t = Table(title=f"compare · {doc['scene']}", title_justify="left",
               caption=f"cruise phase: from 1 s until {doc['cruise_until_distance']:.2f} from the end")
     for col in ("behaviour", "execution", "success", "cruise speed", "cruise std", "90 % of v_d at (s)",
-                "consistency (rad)"):
+                "consistency"):
         t.add_column(col, justify="left" if col in ("behaviour", "execution") else "right")
     for e in doc["behaviors"]:
         for k, r in enumerate(e["runs"]):
@@ -70,10 +70,9 @@ def consistency_tables(doc: dict) -> list[Table]:
     n = len(doc["targets"])
     for b in doc["behaviors"]:
         ok = sum(sum(v) for v in b["success"].values())
-        t = Table(title=f"{b['name']}: arc-length integrals L(row, column) in configuration space (rad), mean over "
-                  f"{n} targets; row = path, column = reference (not symmetrised)", title_justify="left",
-                  caption=f"mean off-diagonal {b['mean_offdiagonal']:.4f} rad · {ok}/{n * len(doc['speeds'])} runs "
-                  "succeeded")
+        t = Table(title=f"{b['name']}: L(path = row, reference = column), mean over {n} targets", title_justify="left",
+                  caption=f"arc-length integrals in configuration space (not symmetrised); mean off-diagonal "
+                  f"{b['mean_offdiagonal']:.4f}; {ok}/{n * len(doc['speeds'])} runs succeeded")
         t.add_column("v_d (m/s)")
         for v in doc["speeds"]:
             t.add_column(f"{v:g}", justify="right")
