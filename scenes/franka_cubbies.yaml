@@ -22,7 +22,7 @@ cubbies:
   default:
     - [front_top_left, right_low]
 duration: 15.0                      # time limit of a problem (s)
-integrator: {method: rk4, dt: 0.005}   # the y⁻⁸ wall barriers are stiff: 5 ms steps
+integrator: {method: rk43, dt: 0.005}  # RK4 with error control, steps ≤ 5 ms (shorter where the y⁻⁸ walls are stiff)
 tracking: {dt: 0.001, kp: 400.0, kd: 40.0}
 success: {tolerance: 0.02, rest_speed: 0.1, stop_at_rest: true, max_speed: 20.0}
 behavior: ../behaviors/franka/cubbies.yaml

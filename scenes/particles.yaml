@@ -6,7 +6,7 @@ system: {type: point, dim: 2, radius: 0.01, mass: 1.0}
 obstacles:
   - {type: circle, center: [0.0, 0.0], radius: 1.0}
 duration: 15.0
-integrator: {method: rk4, dt: 0.01}
+integrator: {method: rk43, dt: 0.01}
 tracking: {dt: 0.001, kp: 400.0, kd: 40.0}
 success: {tolerance: 0.05, rest_speed: 0.05}
 behavior: ../behaviors/particles/geometric_gated_vd2.yaml

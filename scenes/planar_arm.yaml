@@ -21,7 +21,7 @@ system:
 obstacles:
   - {type: circle, center: [0.75, -0.1, 0.0], radius: 0.1}   # a cylinder along z in MuJoCo
 duration: 10.0
-integrator: {method: rk4, dt: 0.01}
+integrator: {method: rk43, dt: 0.01}
 tracking: {dt: 0.001, kp: 400.0, kd: 40.0}
 success: {tolerance: 0.01, rest_speed: 0.05, stop_at_rest: false}
 behavior: ../behaviors/planar_arm/geometric.yaml

@@ -86,8 +86,17 @@ class CubbiesConfig(StrictModel):
 
 
 class IntegratorConfig(StrictModel):
-    method: Literal["euler", "rk4"] = "rk4"
-    dt: FiniteFloat = Field(0.01, gt=0, le=0.1, description="fabric integration step (s)")
+    """The fabric's reference integrator. ``rk43`` (default): RK4 with an embedded third-order error estimate,
+    steps rejected and shortened where the state is stiff, never longer than ``dt``; ``rk4``/``euler``: fixed
+    steps of ``dt``."""
+
+    method: Literal["rk43", "rk4", "euler"] = "rk43"
+    dt: FiniteFloat = Field(0.01, gt=0, le=0.1, description="interval of the reference and longest step (s)")
+    atol: FiniteFloat = Field(1e-4, gt=0, le=1.0, description="rk43: absolute error tolerance per step (rad, rad/s)")
+    rtol: FiniteFloat = Field(1e-3, gt=0, le=1.0, description="rk43: relative error tolerance per step")
+    min_dt: FiniteFloat = Field(
+        1e-8, gt=0, le=0.01, description="rk43: a step this short ends the problem as stiff (s)"
+    )
 
 
 class TrackingConfig(StrictModel):

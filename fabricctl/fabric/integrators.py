@@ -1,8 +1,17 @@
-"""Integrators for ``q̈ = a(q, q̇)``: explicit Euler (1 ms in the paper) and classical RK4 (10 ms)."""
+"""Integrators for ``q̈ = a(q, q̇)``: explicit Euler, classical RK4, and RK4 with error control (``rk43``).
+
+``rk43`` is classical RK4 with an embedded third-order solution that costs no extra evaluation: with the
+first-same-as-last stage ``k₅ = a(q₁, q̇₁)`` (the next step's ``k₁``), the weights ``(1/6, 1/3, 1/3, 0, 1/6)``
+satisfy the four order conditions of order three, so ``y₄ − y₃ = h/6 (k₄ − k₅)`` estimates the local error of
+the third-order solution (an upper bound for RK4's). Steps whose scaled error exceeds 1, or whose stages
+overflow, are rejected and retried shorter; the solution propagated is RK4's, so where no step is rejected
+``rk43`` reproduces fixed-step RK4 bit for bit.
+"""
 
 from __future__ import annotations
 
 from collections.abc import Callable
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -17,14 +26,81 @@ def euler(a: Accel, q: np.ndarray, qd: np.ndarray, dt: float) -> tuple[np.ndarra
 
 def rk4(a: Accel, q: np.ndarray, qd: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
     """Fourth-order Runge–Kutta on the first-order system ``(q, q̇)' = (q̇, a(q, q̇))``."""
-    k1q, k1v = qd, a(q, qd)
+    return _rk4(a, q, qd, dt, a(q, qd))[:2]
+
+
+def _rk4(a: Accel, q, qd, dt, k1v):
+    """RK4 from ``k₁ = (q̇, k1v)``; also returns ``k₃``'s velocity and ``k₄``'s acceleration."""
+    k1q = qd
     k2q, k2v = qd + 0.5 * dt * k1v, a(q + 0.5 * dt * k1q, qd + 0.5 * dt * k1v)
     k3q, k3v = qd + 0.5 * dt * k2v, a(q + 0.5 * dt * k2q, qd + 0.5 * dt * k2v)
     k4q, k4v = qd + dt * k3v, a(q + dt * k3q, qd + dt * k3v)
     return (
         q + dt / 6.0 * (k1q + 2 * k2q + 2 * k3q + k4q),
         qd + dt / 6.0 * (k1v + 2 * k2v + 2 * k3v + k4v),
+        k4q,
+        k4v,
     )
 
 
 INTEGRATORS: dict[str, Callable[..., tuple[np.ndarray, np.ndarray]]] = {"euler": euler, "rk4": rk4}
+"""The fixed-step methods (``rk43`` is :class:`ErrorControl`)."""
+
+
+class StepTooSmall(RuntimeError):
+    """The error control asked for a step below the minimum: the state is stiffer than the method can follow."""
+
+
+@dataclass(frozen=True)
+class ErrorControl:
+    """Adaptive ``rk43`` steps: error ``eᵢ = |y₄ − y₃|ᵢ / (atol + rtol·|yᵢ|)`` over ``y = (q, q̇)`` (scaled by the
+    state the step starts from, so a runaway cannot accept itself), accepted if ``max eᵢ ≤ 1``; the next step is ``h·min(grow, max(shrink, 0.9·e^(−1/4)))``, never above
+    ``max_dt``. A stage that overflows counts as ``e = ∞``."""
+
+    atol: float = 1e-4
+    rtol: float = 1e-3
+    max_dt: float = 0.005
+    min_dt: float = 1e-8
+    grow: float = 4.0
+    shrink: float = 0.2
+
+    def advance(self, a: Accel, q, qd, a0, t_end: float, h: float):
+        """Integrate from ``(q, q̇)`` at time 0 (``a0 = a(q, q̇)``) to ``t_end`` with steps ≤ ``max_dt``.
+
+        Returns ``(knots, a_end, h_next, rejected)``: the accepted states ``[(t, q, q̇), …]`` from 0 to
+        ``t_end`` inclusive, ``a`` at the end (for the next call), the step to try next and the number of
+        rejected steps. An accepted step never shortens the next one. Raises :class:`StepTooSmall` below
+        ``min_dt``."""
+        knots = [(0.0, q, qd)]
+        t, rejected = 0.0, 0
+        h = min(h, self.max_dt)
+        while t < t_end:
+            step = min(h, t_end - t)
+            last = step == t_end - t
+            e, out = self._try(a, q, qd, a0, step)
+            factor = self.grow if e == 0.0 else min(self.grow, max(self.shrink, 0.9 * e**-0.25))
+            if e <= 1.0:
+                q, qd, a0 = out
+                t = t_end if last else t + step
+                knots.append((t, q, qd))
+                h = min(self.max_dt, max(h, step * factor))
+            else:
+                rejected += 1
+                h = step * factor
+                if h < self.min_dt:
+                    raise StepTooSmall(f"step below min_dt={self.min_dt:g} s at t+{t:.6f} s (scaled error {e:.3g})")
+        return knots, a0, h, rejected
+
+    def _try(self, a: Accel, q, qd, a0, h):
+        try:
+            with np.errstate(over="raise", invalid="raise", divide="raise"):
+                q1, qd1, k4q, k4v = _rk4(a, q, qd, h, a0)
+                a1 = a(q1, qd1)
+                eq = (h / 6.0) * np.abs(k4q - qd1) / (self.atol + self.rtol * np.abs(q))
+                ev = (h / 6.0) * np.abs(k4v - a1) / (self.atol + self.rtol * np.abs(qd))
+                e = max(float(eq.max()), float(ev.max()))
+        except (FloatingPointError, OverflowError, ZeroDivisionError, np.linalg.LinAlgError):
+            return np.inf, None
+        if not np.isfinite(e):
+            return np.inf, None
+        return e, (q1, qd1, a1)

@@ -19,8 +19,9 @@ _JIT = {"cache": True, "fastmath": False, "nogil": True, "error_model": "numpy"}
 
 # ------------------------------------------------------------------------------------------- 1-D shapes
 INV_POWER, LIMIT_BARRIER = 0, 1
-# bank term row: [mkind, m0..m3, pkind, p0..p3, lagrangian, forcing role, metric gate, policy gate]
-BANK_WIDTH = 14
+# bank term row: [mkind, m0..m4, pkind, p0..p4, lagrangian, forcing role, metric gate, policy gate]
+LAG, FORCING, MGATE, PGATE = 12, 13, 14, 15
+BANK_WIDTH = 16
 
 
 def encode_1d(shape) -> tuple[int, list[float]] | None:
@@ -28,9 +29,9 @@ def encode_1d(shape) -> tuple[int, list[float]] | None:
     from fabricctl.terms.shapes import InversePower, LimitBarrier
 
     if type(shape) is InversePower:
-        return INV_POWER, [float(shape.c), float(shape.p), 0.0, 0.0]
+        return INV_POWER, [float(shape.c), float(shape.p), float(shape.y0), 0.0, 0.0]
     if type(shape) is LimitBarrier:
-        return LIMIT_BARRIER, [float(shape.a1), float(shape.a2), float(shape.a3), float(shape.a4)]
+        return LIMIT_BARRIER, [float(shape.a1), float(shape.a2), float(shape.a3), float(shape.a4), float(shape.y0)]
     return None
 
 
@@ -61,36 +62,49 @@ def _pow(s, p):
 
 
 @njit(**_JIT)
-def _shape1(kind, a0, a1, a2, a3, x):
-    s = x if x > 1e-9 else 1e-9  # np.maximum(x, 1e-9)
+def continued_power(c, p, y0, x):
+    """``(f, f')`` of ``c/x^p`` above ``y₀``, its quadratic Taylor polynomial at ``y₀`` below
+    (``shapes.continued_power1``)."""
+    s = x if x > y0 else y0
+    f = c / _pow(s, p)
+    df = -p * f / s
+    if x >= y0:
+        return f, df
+    d = x - y0
+    d2f = (p + 1.0) * (-df) / s
+    return f + d * (df + 0.5 * d2f * d), df + d2f * d
+
+
+@njit(**_JIT)
+def _shape1(kind, a0, a1, a2, a3, a4, x):
     if kind == INV_POWER:
-        f = a0 / _pow(s, a1)
-        return f, -a1 * f / s
-    z = -a2 * (s - a3)
+        return continued_power(a0, a1, a2, x)
+    z = -a2 * (x - a3)
     softplus = max(z, 0.0) + math.log1p(math.exp(-abs(z)))
     sigmoid = 0.5 * (1.0 + math.tanh(0.5 * z))
-    return a0 / s**2 + a1 * softplus, -2.0 * a0 / s**3 - a1 * a2 * sigmoid
+    b, db = continued_power(a0, 2.0, a4, x)
+    return b + a1 * softplus, db - a1 * a2 * sigmoid
 
 
 @njit(**_JIT)
 def _bank1(t, x, xd):
     """``(Me, f_geometry, f_forcing, f_energy)`` of one 1-D term (``separable.bank_1d``)."""
-    g, dg = _shape1(int(t[0]), t[1], t[2], t[3], t[4], x)
-    _, dpsi = _shape1(int(t[5]), t[6], t[7], t[8], t[9], x)
+    g, dg = _shape1(int(t[0]), t[1], t[2], t[3], t[4], t[5], x)
+    _, dpsi = _shape1(int(t[6]), t[7], t[8], t[9], t[10], t[11], x)
     xx = xd * xd
-    if t[12] != 0.0:
+    if t[MGATE] != 0.0:
         s = 1.0 if xd < 0.0 else 0.0
         Me = 2.0 * s * g
         fe = s * xx * dg
     else:
         Me = 2.0 * g
         fe = xx * dg
-    if t[10] != 0.0:  # Lagrangian
+    if t[LAG] != 0.0:  # Lagrangian
         return Me, fe, 2.0 * g * dpsi, fe
-    if t[11] != 0.0:  # forcing
+    if t[FORCING] != 0.0:  # forcing
         return Me, 0.0, Me * dpsi, fe
     pi = xx * dpsi
-    if t[13] != 0.0 and not xd < 0.0:
+    if t[PGATE] != 0.0 and not xd < 0.0:
         pi = 0.0 * pi
     return Me, Me * pi, 0.0, fe
 
@@ -106,7 +120,7 @@ def limit_block(q, qd, idx, sign, limit, terms, channel, M, f):
         x = s * (q[i] - limit[r])
         for t in range(terms.shape[0]):
             tr = terms[t]
-            if tr[12] != 0.0 and tr[13] != 0.0 and tr[10] == 0.0 and not xd < 0.0:
+            if tr[MGATE] != 0.0 and tr[PGATE] != 0.0 and tr[LAG] == 0.0 and not xd < 0.0:
                 continue  # both gates closed, geometric form: exactly zero
             Me, fg, ff, fe = _bank1(tr, x, xd)
             M[channel, i, i] += s * s * Me
@@ -134,7 +148,7 @@ def box_block(P, V, J, C, rows, R, cen, half, off, terms, M, f):
     nw = np.zeros(3)
     used = np.zeros(2, dtype=np.bool_)
     for t in range(T):
-        used[1 if (terms[t, 10] == 0.0 and terms[t, 11] != 0.0) else 0] = True
+        used[1 if (terms[t, LAG] == 0.0 and terms[t, FORCING] != 0.0) else 0] = True
     for kk in range(K):
         k = rows[kk]
         A[:] = 0.0
@@ -171,7 +185,7 @@ def box_block(P, V, J, C, rows, R, cen, half, off, terms, M, f):
                 tr = terms[t]
                 Me, fg, ff, fe = _bank1(tr, y, xd)
                 mJd = Me * Jd
-                if tr[10] == 0.0 and tr[11] != 0.0:
+                if tr[LAG] == 0.0 and tr[FORCING] != 0.0:
                     ch = 1
                     g0 = fg
                     g1 = ff + mJd
@@ -244,7 +258,7 @@ def encode_iso(term) -> tuple[list[float], list[float], list[float]] | None:
         pk, pp = P_SMOOTHNORM, [p.k, p.alpha_psi]
     elif type(p) is FrontPlanePotential:
         b = p.barrier
-        pk, pp = P_FRONTPLANE, [*p.cubby.front, *p.cubby.normal, p.offset, b.a1, b.a2, b.a3, b.a4]
+        pk, pp = P_FRONTPLANE, [*p.cubby.front, *p.cubby.normal, p.offset, b.a1, b.a2, b.a3, b.a4, b.y0]
     else:
         return None
     kind = 2 if term.form == "lagrangian" else (1 if term.role == "forcing" else 0)
@@ -342,9 +356,8 @@ def _potential(kind, pr, z, dp):
         return
     y1 = (z[0] - pr[0]) * pr[3] + (z[1] - pr[1]) * pr[4] + (z[2] - pr[2]) * pr[5]
     s = y1 + pr[6]
-    s = s if s > 1e-9 else 1e-9
     sigmoid = 0.5 * (1.0 + math.tanh(0.5 * (-pr[9] * (s - pr[10]))))
-    g = -2.0 * pr[7] / s**3 - pr[8] * pr[9] * sigmoid
+    g = continued_power(pr[7], 2.0, pr[11], s)[1] - pr[8] * pr[9] * sigmoid
     dp[0], dp[1], dp[2] = g * pr[3], g * pr[4], g * pr[5]
 
 

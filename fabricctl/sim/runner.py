@@ -1,8 +1,11 @@
 """The runner: integrate the fabric as a reference generator and track it in MuJoCo by computed torque.
 
-Each fabric step ``(q, q̇) → (q', q̇')`` (Euler or RK4, step ``dt``) is interpolated by a cubic Hermite
-curve; at every MuJoCo step the joint torques are ``τ = M(q)(q̈_r + k_p (q_r − q) + k_d (q̇_r − q̇)) + c(q, q̇)``
-(``mj_step1`` → torques → ``mj_step2``). Success is judged on MuJoCo's state and contacts only.
+The fabric advances in intervals of ``dt``: one Euler or RK4 step, or (``rk43``, the default) as many
+error-controlled steps as the state needs (``fabric/integrators.py``). The accepted states are interpolated by
+cubic Hermite curves; at every MuJoCo step the joint torques are
+``τ = M(q)(q̈_r + k_p (q_r − q) + k_d (q̇_r − q̇)) + c(q, q̇)`` (``mj_step1`` → torques → ``mj_step2``). Success is
+judged on MuJoCo's state and contacts only. A non-finite state or a speed above ``max_speed`` is reported as a
+divergence — the last line of defence: with barriers defined on every state and error control, it is a bug.
 """
 
 from __future__ import annotations
@@ -15,14 +18,17 @@ from dataclasses import dataclass, field
 import mujoco
 import numpy as np
 
-from fabricctl.fabric.integrators import INTEGRATORS
+from fabricctl.fabric.integrators import INTEGRATORS, ErrorControl, StepTooSmall
 
 
 @dataclass(frozen=True)
 class RunSettings:
     duration: float
-    method: str = "rk4"
+    method: str = "rk43"
     dt: float = 0.01
+    atol: float = 1e-4
+    rtol: float = 1e-3
+    min_dt: float = 1e-8
     kp: float = 400.0
     kd: float = 40.0
     tolerance: float = 0.05
@@ -43,6 +49,8 @@ class RunResult:
     path_length: float
     wall_s: float
     min_clearance: float | None = None
+    steps: int = 0
+    rejected_steps: int = 0
     trajectory: dict[str, np.ndarray] = field(default_factory=dict, repr=False)
 
     def summary(self) -> dict:
@@ -54,6 +62,8 @@ class RunResult:
             "duration_s": round(self.duration_s, 4),
             "path_length": round(self.path_length, 6),
             "wall_s": round(self.wall_s, 3),
+            "steps": self.steps,
+            "rejected_steps": self.rejected_steps,
         }
         if self.min_clearance is not None:
             out["min_clearance"] = round(self.min_clearance, 6)
@@ -134,13 +144,29 @@ class Simulation:
 
 
 def _hermite(q0, v0, q1, v1, s, h):
-    """Cubic Hermite positions, velocities and accelerations at the fractions ``s`` (column) of a step ``h``."""
+    """Cubic Hermite positions, velocities and accelerations at the fractions ``s`` of a step ``h`` (``s`` and
+    ``h`` scalars or columns broadcasting against the states)."""
     s = s[:, None]
+    h = h[:, None] if isinstance(h, np.ndarray) else h
     s2, s3 = s * s, s * s * s
     p = (2 * s3 - 3 * s2 + 1) * q0 + (s3 - 2 * s2 + s) * h * v0 + (-2 * s3 + 3 * s2) * q1 + (s3 - s2) * h * v1
     v = ((6 * s2 - 6 * s) * q0 + (3 * s2 - 4 * s + 1) * h * v0 + (-6 * s2 + 6 * s) * q1 + (3 * s2 - 2 * s) * h * v1) / h
     a = ((12 * s - 6) * q0 + (6 * s - 4) * h * v0 + (-12 * s + 6) * q1 + (6 * s - 2) * h * v1) / (h * h)
     return p, v, a
+
+
+def _reference(knots, fractions, h):
+    """Reference ``(q_r, q̇_r, q̈_r)`` at the fractions of an interval ``h`` from its accepted states: one Hermite
+    curve per accepted step."""
+    if len(knots) == 2:
+        (_, q0, v0), (_, q1, v1) = knots
+        return _hermite(q0, v0, q1, v1, fractions, h)
+    t = np.array([k[0] for k in knots])
+    Q = np.array([k[1] for k in knots])
+    V = np.array([k[2] for k in knots])
+    j = np.minimum(np.searchsorted(t, fractions * h, side="right") - 1, len(knots) - 2)
+    hs = t[j + 1] - t[j]
+    return _hermite(Q[j], V[j], Q[j + 1], V[j + 1], (fractions * h - t[j]) / hs, hs)
 
 
 Accel = Callable[[np.ndarray, np.ndarray], np.ndarray]
@@ -177,8 +203,12 @@ def run(
     Recorded at every MuJoCo step (1 ms): time, MuJoCo joint positions and velocities, the reference and
     the tool point, each row one consistent state."""
     wall0 = time.perf_counter()
-    integrate = INTEGRATORS[settings.method]
     h = settings.dt
+    control = None
+    if settings.method == "rk43":
+        control = ErrorControl(settings.atol, settings.rtol, max_dt=h, min_dt=settings.min_dt)
+    else:
+        integrate = INTEGRATORS[settings.method]
     n_sub = max(1, round(h / sim.model.opt.timestep))
     fractions = np.arange(n_sub) / n_sub
     n_steps = math.ceil(settings.duration / h)
@@ -188,20 +218,34 @@ def run(
     blocks: list[tuple[np.ndarray, ...]] = []
     settled_at, failure = None, None
     t = 0.0
+    steps = rejected = 0
+    a0, h_try = None, h
     for k in range(n_steps):
         try:
             with np.errstate(over="raise", invalid="raise", divide="raise"):
-                q1, qd1 = integrate(accel, q, qd, h)
+                if control is None:
+                    q1, qd1 = integrate(accel, q, qd, h)
+                    knots = [(0.0, q, qd), (h, q1, qd1)]
+                else:
+                    if a0 is None:
+                        a0 = accel(q, qd)
+                    knots, a0, h_try, r = control.advance(accel, q, qd, a0, h, h_try)
+                    q1, qd1 = knots[-1][1], knots[-1][2]
+                    rejected += r
+        except StepTooSmall as exc:
+            failure = f"stiff at t={t:.3f}s: {exc}"
+            break
         except (FloatingPointError, OverflowError, ZeroDivisionError, np.linalg.LinAlgError) as exc:
             failure = f"diverged at t={t:.3f}s: {exc}"
             break
+        steps += len(knots) - 1
         if not (np.all(np.isfinite(q1)) and np.all(np.isfinite(qd1))):
             failure = f"diverged at t={t:.3f}s: non-finite state"
             break
         if float(np.linalg.norm(qd1)) > settings.max_speed:
             failure = f"diverged at t={t:.3f}s: speed {np.linalg.norm(qd1):.4g} > {settings.max_speed:.4g}"
             break
-        Qr, Vr, Ar = _hermite(q, qd, q1, qd1, fractions, h)
+        Qr, Vr, Ar = _reference(knots, fractions, h)
         Q, V, P = np.empty((n_sub, nq)), np.empty((n_sub, nq)), np.empty((n_sub, dim))
         for i in range(n_sub):
             sim.step(Qr[i], Vr[i], Ar[i], settings.kp, settings.kd, Q[i], V[i], P[i])
@@ -252,5 +296,7 @@ def run(
         settled_at if settled_at is not None else t,
         path,
         time.perf_counter() - wall0,
+        steps=steps,
+        rejected_steps=rejected,
         trajectory=traj,
     )

@@ -1,5 +1,10 @@
 """Layer 3 collision avoidance (Sec. IX-A3): every collision sphere against every box wall,
-``G_b = k_b/y²``, ``ψ₁ = α_b/y^p`` on the surface distance ``y``, as one bank of 1-D terms."""
+``G_b = k_b/y²``, ``ψ₁ = α_b/y^p`` on the surface distance ``y``, as one bank of 1-D terms.
+
+Both continue below ``y₀`` as their quadratic Taylor polynomials (``shapes.continued_power``), so a sphere inside
+the margin or overlapping a wall (``y ≤ 0``, normal: the spheres are conservative) sees a finite, C², monotone
+barrier. An approach never reaches ``y₀`` from outside: along the HD2 geometry ``ÿ = −ẏ² ψ₁'(y)`` the approach
+speed obeys ``|ẏ(y)| = |ẏ(y_s)| exp(−(ψ₁(y) − ψ₁(y_s)))``, and ``ψ₁(y₀) ≫ 1``."""
 
 from __future__ import annotations
 
@@ -16,6 +21,12 @@ class BoxCollisionParams(Params):
     k_b: float = Field(0.05, gt=0, le=10000, description="barrier gain of the metric k_b/y²")
     alpha_b: float = Field(1e-8, gt=0, le=10000, description="barrier gain of ψ₁ = α_b/y^power")
     power: float = Field(8.0, gt=0, le=20)
+    y0: float = Field(
+        0.005,
+        gt=0,
+        description="continuation point (m): below it k_b/y² and α_b/y^power continue as their quadratic Taylor "
+        "polynomials, finite and outward-pushing on every state (y ≤ 0: a sphere overlapping a wall)",
+    )
     margin: float = Field(0.02, ge=0, le=1, description="added to each sphere radius (m)")
     radius_scale: float = Field(
         1.0, ge=0, le=1, description="share of each sphere's radius subtracted: 1 its surface, 0 its centre (a point)"
@@ -53,8 +64,8 @@ class BoxCollision(TermType):
         t = SeparableTerm(
             term,
             layer,
-            InversePower(p.k_b, 2.0),
-            InversePower(p.alpha_b, p.power),
+            InversePower(p.k_b, 2.0, p.y0),
+            InversePower(p.alpha_b, p.power, p.y0),
             role,
             form,
             p.metric_gate,

@@ -24,7 +24,7 @@ from fabricctl.maps.basic import Offset
 from fabricctl.maps.cubbies import Cubby
 from fabricctl.terms.base import Params, Placement, TermType, register
 from fabricctl.terms.fabric_term import FabricTerm
-from fabricctl.terms.shapes import LimitBarrier, RadialBasis, Shape, SmoothNorm
+from fabricctl.terms.shapes import LimitBarrier, RadialBasis, Shape, SmoothNorm, continued_power
 
 
 def _switch(y: float, alpha: float, r: float, sign: float) -> tuple[float, float]:
@@ -158,12 +158,13 @@ class FrontPlanePotential(Shape):
         F = np.array([sh.cubby.front for sh in shapes])
         N = np.array([sh.cubby.normal for sh in shapes])
         off = np.array([sh.offset for sh in shapes])
-        a1, a2, a3, a4 = (np.array([getattr(sh.barrier, a) for sh in shapes]) for a in ("a1", "a2", "a3", "a4"))
+        names = ("a1", "a2", "a3", "a4", "y0")
+        a1, a2, a3, a4, y0 = (np.array([getattr(sh.barrier, a) for sh in shapes]) for a in names)
 
         def run(X):
-            s = np.maximum(np.einsum("ti,ti->t", X - F, N) + off, 1e-9)
+            s = np.einsum("ti,ti->t", X - F, N) + off
             sigmoid = 0.5 * (1.0 + np.tanh(0.5 * (-a3 * (s - a4))))
-            dpsi = -2.0 * a1 / s**3 - a2 * a3 * sigmoid
+            dpsi = continued_power(a1, 2.0, y0, s)[1] - a2 * a3 * sigmoid
             return np.full(s.shape, np.nan), dpsi[:, None] * N
 
         return run
@@ -231,6 +232,7 @@ class ExtractionParams(Params):
     a2: float = Field(1.0, ge=0, le=10000)
     a3: float = Field(10.0, ge=0, le=10000)
     a4: float = Field(0.0, ge=-10000, le=10000)
+    y0: float = Field(0.005, gt=0, description="continuation point (m) of Eq. 12's α₁/s² below which it is quadratic")
     frame: str | None = None
 
 
@@ -243,7 +245,7 @@ class CubbyExtraction(TermType):
         target = ctx.goal_cubby()
         point = ctx.point_space(p.frame)
         space = ctx.add_space(f"{point}/world", point, Offset(np.zeros(3)))
-        barrier = LimitBarrier(p.a1, p.a2, p.a3, p.a4)
+        barrier = LimitBarrier(p.a1, p.a2, p.a3, p.a4, p.y0)
         return [
             Placement(
                 space,

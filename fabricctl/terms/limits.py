@@ -1,5 +1,6 @@
 """Joint-limit avoidance (Sec. VIII): two 1-D maps per joint, ``x = q_j − q̲_j`` and ``x = q̄_j − q_j``;
-metric ``G_l = s(ẋ) λ/x`` (velocity-gated), potential Eq. 12."""
+metric ``G_l = s(ẋ) λ/x`` (velocity-gated), potential Eq. 12; the ``λ/x`` and ``α₁/x²`` singularities continue
+below ``y0`` as quadratic Taylor polynomials, so a start inside the margin (``x ≤ 0``) is an ordinary state."""
 
 from __future__ import annotations
 
@@ -19,6 +20,10 @@ class JointLimitParams(Params):
     a3: float = Field(20.0, ge=0, le=10000, description="α₃ of Eq. 12 (softplus rate)")
     a4: float = Field(0.0, ge=-10000, le=10000, description="α₄ of Eq. 12 (softplus offset)")
     margin: float = Field(0.0, ge=0, le=1, description="limits tightened by this margin (rad)")
+    y0: float = Field(
+        0.005, gt=0, description="continuation point (rad): below it λ/x and α₁/x² continue as quadratic Taylor "
+        "polynomials (finite inside the margin and beyond the limit)"
+    )
     metric_gate: bool = True
     policy_gate: bool = True
 
@@ -37,8 +42,8 @@ class JointLimits(TermType):
                 t = FabricTerm(
                     term,
                     layer,
-                    InversePower(p.lam, 1.0),
-                    LimitBarrier(p.a1, p.a2, p.a3, p.a4),
+                    InversePower(p.lam, 1.0, p.y0),
+                    LimitBarrier(p.a1, p.a2, p.a3, p.a4, p.y0),
                     role,
                     form,
                     metric_gate=p.metric_gate,

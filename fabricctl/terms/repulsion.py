@@ -1,6 +1,7 @@
 """Circular-object repulsion (App. A-B, Sec. VIII): ``x = ‖p − c‖/r − 1`` for every collision point and
 every circular obstacle; metric ``G_b = k_b/x²`` (optionally velocity-gated, ``G_b(x, ẋ)``), potential
-``ψ₁ = α_b/x^p``, geometry ``π = −s(ẋ) ẋ² ∂ψ₁``."""
+``ψ₁ = α_b/x^p``, geometry ``π = −s(ẋ) ẋ² ∂ψ₁``; both shapes continue below ``x₀ = y0`` as their quadratic
+Taylor polynomials (finite inside the circle, ``x ≤ 0``)."""
 
 from __future__ import annotations
 
@@ -17,6 +18,9 @@ class CircleRepulsionParams(Params):
     k_b: float = Field(20.0, gt=0, le=10000, description="barrier gain of the metric k_b/x²")
     alpha_b: float = Field(0.5, gt=0, le=10000, description="barrier gain of ψ₁ = α_b/x^power")
     power: float = Field(8.0, gt=0, le=20, description="exponent of ψ₁")
+    y0: float = Field(
+        0.1, gt=0, description="continuation point (radii): below it both shapes are quadratic Taylor polynomials"
+    )
     metric_gate: bool = Field(True, description="G_b(x, ẋ): metric only while approaching (ẋ < 0)")
     policy_gate: bool = Field(True, description="geometry only while approaching (ẋ < 0)")
     points: list[str] | None = Field(None, description="collision points (frames); all if omitted")
@@ -37,8 +41,8 @@ class CircleRepulsion(TermType):
                 t = FabricTerm(
                     term,
                     layer,
-                    InversePower(p.k_b, 2.0),
-                    InversePower(p.alpha_b, p.power),
+                    InversePower(p.k_b, 2.0, p.y0),
+                    InversePower(p.alpha_b, p.power, p.y0),
                     role,
                     form,
                     metric_gate=p.metric_gate,

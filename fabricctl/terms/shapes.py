@@ -134,23 +134,47 @@ class Elementwise(Shape):
         return float(f[0]), df
 
 
+def continued_power(c: float, p: float, y0: float, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``f(x) = c/x^p`` for ``x ≥ y₀``, its second-order Taylor polynomial at ``y₀`` below:
+    ``f(y₀) + f'(y₀) d + ½ f''(y₀) d²``, ``d = x − y₀ < 0``. Finite for every ``x``, C², and (for ``c > 0``)
+    positive and strictly decreasing on the whole line: ``f' = f'(y₀) + f''(y₀) d < f'(y₀) < 0``.
+    Returns ``(f, f')``."""
+    s = np.maximum(x, y0)
+    f = c / s**p
+    df = -p * f / s
+    d = np.minimum(x - y0, 0.0)
+    d2f = (p + 1.0) * (-df) / s
+    return f + d * (df + 0.5 * d2f * d), df + d2f * d
+
+
+def continued_power1(c: float, p: float, y0: float, x: float) -> tuple[float, float]:
+    """:func:`continued_power` of one float."""
+    s = x if x > y0 else y0
+    f = c / s**p
+    df = -p * f / s
+    if x >= y0:
+        return f, df
+    d = x - y0
+    d2f = (p + 1.0) * (-df) / s
+    return f + d * (df + 0.5 * d2f * d), df + d2f * d
+
+
 @dataclass(frozen=True)
 class InversePower(Elementwise):
-    """1-D ``f(x) = c / x^p`` (barrier metric ``k_b/x²``, limit metric ``λ/x``, barrier potential ``α_b/x⁸``)."""
+    """1-D ``f(x) = c / x^p`` (barrier metric ``k_b/x²``, limit metric ``λ/x``, barrier potential ``α_b/x⁸``),
+    continued below ``y0`` by its quadratic Taylor polynomial (:func:`continued_power`): defined on every state,
+    including ``x ≤ 0`` (a conservative collision sphere overlapping a wall)."""
 
     c: float
     p: float
+    y0: float
 
     def elementwise(self, x):
-        s = np.maximum(x, 1e-9)
-        f = self.c / s**self.p
-        return f, -self.p * f / s
+        return continued_power(self.c, self.p, self.y0, x)
 
     def scalar1(self, x: float) -> tuple[float, float]:
         """``elementwise`` of one float."""
-        s = x if x > 1e-9 else 1e-9
-        f = self.c / s**self.p
-        return f, -self.p * f / s
+        return continued_power1(self.c, self.p, self.y0, x)
 
 
 @dataclass(frozen=True)
@@ -195,22 +219,23 @@ class SmoothNorm(Shape):
 
 @dataclass(frozen=True)
 class LimitBarrier(Elementwise):
-    """Eq. 12: ``ψ = α₁/x² + α₂ log(exp(−α₃ (x − α₄)) + 1)`` on a 1-D distance ``x > 0``."""
+    """Eq. 12: ``ψ = α₁/x² + α₂ log(exp(−α₃ (x − α₄)) + 1)`` on a 1-D distance ``x``; the ``α₁/x²`` barrier is
+    continued below ``y0`` (:func:`continued_power`), the softplus is smooth everywhere."""
 
     a1: float
     a2: float
     a3: float
     a4: float
+    y0: float
 
     def elementwise(self, x):
-        s = np.maximum(x, 1e-9)
-        z = -self.a3 * (s - self.a4)
+        z = -self.a3 * (x - self.a4)
         softplus = np.maximum(z, 0.0) + np.log1p(np.exp(-np.abs(z)))
         sigmoid = 0.5 * (1.0 + np.tanh(0.5 * z))
-        return self.a1 / s**2 + self.a2 * softplus, -2.0 * self.a1 / s**3 - self.a2 * self.a3 * sigmoid
+        b, db = continued_power(self.a1, 2.0, self.y0, x)
+        return b + self.a2 * softplus, db - self.a2 * self.a3 * sigmoid
 
     def scalar1(self, x: float) -> tuple[float, float]:
         """Gradient of ``elementwise`` at one float (value returned as NaN)."""
-        s = x if x > 1e-9 else 1e-9
-        sigmoid = 0.5 * (1.0 + math.tanh(0.5 * (-self.a3 * (s - self.a4))))
-        return math.nan, -2.0 * self.a1 / s**3 - self.a2 * self.a3 * sigmoid
+        sigmoid = 0.5 * (1.0 + math.tanh(0.5 * (-self.a3 * (x - self.a4))))
+        return math.nan, continued_power1(self.a1, 2.0, self.y0, x)[1] - self.a2 * self.a3 * sigmoid
