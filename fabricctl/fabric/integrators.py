@@ -53,9 +53,10 @@ class StepTooSmall(RuntimeError):
 
 @dataclass(frozen=True)
 class ErrorControl:
-    """Adaptive ``rk43`` steps: error ``eᵢ = |y₄ − y₃|ᵢ / (atol + rtol·|yᵢ|)`` over ``y = (q, q̇)`` (scaled by the
-    state the step starts from, so a runaway cannot accept itself), accepted if ``max eᵢ ≤ 1``; the next step is ``h·min(grow, max(shrink, 0.9·e^(−1/4)))``, never above
-    ``max_dt``. A stage that overflows counts as ``e = ∞``."""
+    """Adaptive ``rk43`` steps: error ``eᵢ = |y₄ − y₃|ᵢ / (atol + rtol·|yᵢ|)`` over ``y = (q, q̇)``, scaled by the
+    state the step starts from (so a runaway cannot accept itself); accepted if ``max eᵢ ≤ 1``. The next step is
+    ``h·min(grow, max(shrink, 0.9·e^(−1/4)))``, never above ``max_dt``, and never shorter after an accepted step.
+    A stage that overflows counts as ``e = ∞``."""
 
     atol: float = 1e-4
     rtol: float = 1e-3
