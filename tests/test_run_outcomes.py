@@ -1,0 +1,77 @@
+"""Real runs in MuJoCo that must fail for the right reason, and the Fig. 5 layer ablation.
+
+A failure's reason is checked against MuJoCo's own state: the contact is present in the last recorded state, the
+crossed joint is outside its limit there.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from fabricctl.config.load import load_behavior, load_scene
+from fabricctl.config.scene import JointLimitsConfig
+from fabricctl.experiments.scene_runtime import SceneRuntime
+
+ROOT = Path(__file__).resolve().parents[1]
+PAIR = ("front_top_left", "right_low")  # a training pair
+
+
+def _runtime(scene: str) -> SceneRuntime:
+    cfg, _ = load_scene(ROOT / "scenes" / scene)
+    return SceneRuntime.build(cfg, ROOT / "scenes")
+
+
+@pytest.fixture(scope="module")
+def franka() -> SceneRuntime:
+    return _runtime("franka_cubbies.yaml")
+
+
+@pytest.fixture(scope="module")
+def ablation(franka) -> dict[str, object]:
+    """The training pair with layers 1, 1–2 and 1–3 of the shipped cubby behaviour (paper Fig. 5)."""
+    problem = franka.cubby_problem(*PAIR)
+    out = {}
+    for layers in ([1], [1, 2], [1, 2, 3]):
+        b = load_behavior(ROOT / "behaviors/franka/cubbies.yaml", layers=layers)
+        out[",".join(map(str, layers))] = franka.run_problem(b.config, problem)
+    return out
+
+
+def test_a_real_contact_fails_the_run(franka, ablation):
+    r = ablation["1"]
+    assert not r.success
+    assert r.reason.startswith("contact "), r.reason
+    wall = r.reason.split()[1].split("/")[0]
+    assert wall in franka.obstacle_names
+    franka.sim.enable_obstacles(None)
+    franka.sim.reset(r.trajectory["q"][-1])  # MuJoCo's last recorded state touches that wall
+    assert franka.sim.contact_now() is not None
+    assert r.duration_s < 5.0  # stopped at the contact, not at the time limit
+
+
+def test_fig5_ablation_fails_fails_succeeds(ablation):
+    outcome = {layers: r.success for layers, r in ablation.items()}
+    assert outcome == {"1": False, "1,2": False, "1,2,3": True}, {k: r.reason for k, r in ablation.items()}
+    assert ablation["1,2"].reason.startswith("contact ")
+
+
+def test_a_joint_limit_crossing_fails_the_run():
+    """The planar arm without its joint-limit term, on a problem whose joint 1 may move only ±0.05 rad: the
+    reach needs more, so MuJoCo's state crosses the limit and the run fails naming that joint."""
+    arm = _runtime("planar_arm.yaml")
+    b = load_behavior(ROOT / "behaviors/planar_arm/geometric.yaml", ["disable=[limits]"])
+    problem = arm.problem("near_obstacle")
+    q0 = np.array(problem.start)
+    lower, upper = q0 - [0.05, 3.0, 3.0], q0 + [0.05, 3.0, 3.0]
+    tight = problem.model_copy(update={"joint_limits": JointLimitsConfig(lower=list(lower), upper=list(upper))})
+    r = arm.run_problem(b.config, tight)
+    assert not r.success
+    assert r.reason.startswith("joint limit crossed: joint 1 "), r.reason
+    q = r.trajectory["q"][-1]
+    assert q[0] < lower[0] or q[0] > upper[0]
+    assert np.all((q[1:] >= lower[1:]) & (q[1:] <= upper[1:]))
+    free = arm.run_problem(b.config, problem)  # the same run under the arm's own limits reaches
+    assert free.success, free.reason
