@@ -47,3 +47,16 @@ splits:
     description: the training pairs under 6 base offsets
     pairs: train
     base_offsets: {dx: [-0.1], dy: [-0.1, 0.1], dtheta: [-0.5235987755982988, 0.0, 0.5235987755982988]}
+  # A stress family (never tuned on): 100 shelves drawn around this one — cubby size, shelf distance and height,
+  # side columns dropped, base pose — with tight starts (the first contact-free IK start, whatever its clearance),
+  # 5 cubby pairs on each.
+  stress:
+    description: 500 pairs on 100 drawn shelves (size, distance, height, side columns, base pose), tight starts
+    family: {seed: 12, variants: 100, pairs: 5, size: [0.24, 0.34], distance: [-0.05, 0.03], height: [-0.1, 0.05],
+             optional_sets: [left, right], keep_probability: 0.7, dx: [-0.15, 0.15], dy: [-0.15, 0.15],
+             dtheta: [-0.6, 0.6], start_clearance: 0.0}
+  stress_sample:                      # the first 3 variants of `stress` (the same seed and ranges), 2 pairs each
+    description: a small sample of the stress family, for CI
+    family: {seed: 12, variants: 3, pairs: 2, size: [0.24, 0.34], distance: [-0.05, 0.03], height: [-0.1, 0.05],
+             optional_sets: [left, right], keep_probability: 0.7, dx: [-0.15, 0.15], dy: [-0.15, 0.15],
+             dtheta: [-0.6, 0.6], start_clearance: 0.0}

@@ -77,6 +77,13 @@ class CubbiesConfig(StrictModel):
     size: FiniteFloat = Field(0.3, gt=0, le=10, description="inner size of every cubby (m)")
     wall: FiniteFloat = Field(0.02, gt=0, le=1, description="wall thickness (m)")
     target_depth: FiniteFloat = Field(0.15, gt=0, le=10, description="target point depth behind the opening (m)")
+    start_clearance: FiniteFloat = Field(
+        0.03,
+        ge=0,
+        le=1,
+        description="clearance (m) wanted between collision spheres and walls at an IK start; a start with less "
+        "is reported with its problems",
+    )
     sets: list[CubbySetConfig] = Field(min_length=1)
     default: list[tuple[str, str]] = Field(min_length=1, description="problems run by default: [from, to] pairs")
     consistency_targets: list[str] = Field(default_factory=list, description="targets of `fabricctl consistency`")
@@ -125,6 +132,29 @@ class OffsetGridConfig(StrictModel):
     dtheta: list[FiniteFloat] = Field(default_factory=lambda: [0.0], min_length=1)
 
 
+Range = tuple[FiniteFloat, FiniteFloat]
+
+
+class FamilyConfig(StrictModel):
+    """A stress family: ``variants`` cubby scenes drawn around the scene's own, each value uniform in its range
+    (a seeded generator: the same seed, the same problems), with ``pairs`` cubby pairs drawn per variant."""
+
+    seed: int = Field(0, ge=0)
+    variants: int = Field(100, ge=1, le=100000)
+    pairs: int = Field(5, ge=1, le=1000, description="cubby pairs drawn per variant")
+    size: Range = Field((0.3, 0.3), description="inner cubby size (m)")
+    distance: Range = Field((0.0, 0.0), description="every shelf moved along its opening's normal (m, + away)")
+    height: Range = Field((0.0, 0.0), description="every shelf moved up (m)")
+    optional_sets: list[str] = Field(default_factory=list, description="cubby sets each variant may drop")
+    keep_probability: FiniteFloat = Field(0.5, ge=0, le=1, description="chance an optional set is kept")
+    dx: Range = Field((0.0, 0.0), description="base offset along x (m)")
+    dy: Range = Field((0.0, 0.0), description="base offset along y (m)")
+    dtheta: Range = Field((0.0, 0.0), description="base yaw offset (rad)")
+    start_clearance: FiniteFloat | None = Field(
+        None, ge=0, le=1, description="the variants' cubbies.start_clearance (0: tight starts)"
+    )
+
+
 class SplitConfig(StrictModel):
     """A named problem set: cubby ``pairs`` (cubby scenes) or scene ``problems`` (by id), optionally run with the
     robot base moved by ``(Δx, Δy, Δθ)`` — one ``base_offset`` for every problem, or every problem once per entry
@@ -141,13 +171,18 @@ class SplitConfig(StrictModel):
     base_offsets: list[BaseOffset] | OffsetGridConfig | None = Field(
         None, description="run every problem once per offset: a list of (dx, dy, dtheta) or a {dx, dy, dtheta} grid"
     )
+    family: FamilyConfig | None = Field(None, description="problems on drawn variants of the scene (cubby scenes)")
 
     @model_validator(mode="after")
     def _one_source(self) -> SplitConfig:
-        if self.pairs is None and self.problems is None:
-            raise ValueError("a split needs `pairs` (cubby scenes) or `problems` (problem ids)")
-        if self.pairs is not None and self.problems is not None:
-            raise ValueError("a split lists `pairs` (cubby scenes) or `problems` (problem ids), not both")
+        sources = [k for k in ("pairs", "problems", "family") if getattr(self, k) is not None]
+        if len(sources) != 1:
+            raise ValueError(
+                "a split needs exactly one of `pairs` (cubby scenes), `problems` (problem ids) or `family`"
+                + (f", not both {' and '.join(sources)}" if sources else "")
+            )
+        if self.family is not None and (self.base_offset is not None or self.base_offsets is not None):
+            raise ValueError("a `family` draws its own base offsets (dx, dy, dtheta): no `base_offset(s)`")
         if self.base_offset is not None and self.base_offsets is not None:
             raise ValueError("give `base_offset` (one offset) or `base_offsets` (several), not both")
         return self

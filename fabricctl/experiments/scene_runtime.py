@@ -10,6 +10,7 @@ import numpy as np
 from fabricctl.compile import PointSystem, RobotSystem, compile_fabric
 from fabricctl.config.behavior import BehaviorConfig
 from fabricctl.config.scene import CircleConfig, PointSystemConfig, ProblemConfig, SceneConfig
+from fabricctl.experiments.start_check import tight_start
 from fabricctl.fabric import Fabric
 from fabricctl.geometry import Box, Circle
 from fabricctl.maps.boxes import SpheresToBoxes
@@ -30,7 +31,10 @@ class SceneRuntime:
     obstacle_names: list[str]
     boxes: list[Box] = field(default_factory=list)
     cubbies: dict[str, Cubby] = field(default_factory=dict)
+    box_names: list[str] = field(default_factory=list)
     _starts: dict[str, np.ndarray] = field(default_factory=dict)
+    start_notes: dict[str, str] = field(default_factory=dict)
+    """Cubbies whose start has less than ``cubbies.start_clearance``: how close it is."""
 
     @staticmethod
     def build(config: SceneConfig, base_dir: Path) -> SceneRuntime:
@@ -86,9 +90,8 @@ class SceneRuntime:
         )
         circles = [(np.array(o.center, dtype=float), o.radius) for o in obstacles if isinstance(o, Circle)]
         boxes = [o for o in obstacles if isinstance(o, Box)]
-        return SceneRuntime(config, base_dir, system, sim, settings, circles, names, boxes, cubbies)
-
-    START_CLEARANCE = 0.03
+        box_names = [n for n, o in zip(names, obstacles, strict=True) if isinstance(o, Box)]
+        return SceneRuntime(config, base_dir, system, sim, settings, circles, names, boxes, cubbies, box_names)
 
     def problems(self) -> list[ProblemConfig]:
         """The scene's problems: listed ones, or its default cubby pairs."""
@@ -120,11 +123,13 @@ class SceneRuntime:
 
     def _reach(self, c: Cubby) -> np.ndarray:
         """IK from seeds facing the cubby, the tool along ``−n`` or tilted down by 20° / 35°: the first
-        collision-free solution with ``START_CLEARANCE`` between spheres and walls, else the clearest one."""
+        collision-free solution with ``cubbies.start_clearance`` between spheres and walls, else the clearest one,
+        noted in :attr:`start_notes` (reported with every problem that starts there)."""
         robot = self.system.robot
         x, y, yaw = robot.base_pose
         base_yaw = float(np.arctan2(c.target[1] - y, c.target[0] - x) - yaw)
         clearance = self._clearance_map()
+        wanted = self.config.cubbies.start_clearance
         best, best_err = None, (np.inf, None)
         for tilt in (0.0, 0.35, 0.6):
             approach = -c.normal * np.cos(tilt) - np.array([0.0, 0.0, np.sin(tilt)])
@@ -135,7 +140,7 @@ class SceneRuntime:
                 hit = self.sim.contact_now()
                 if err < 1e-3 and hit is None:
                     gap = clearance(q)
-                    if gap >= self.START_CLEARANCE:
+                    if gap >= wanted:
                         return q
                     if best is None or gap > best[0]:
                         best = (gap, q)
@@ -146,6 +151,10 @@ class SceneRuntime:
                 f"cubby {c.name!r}: no collision-free configuration reaches its target {c.target.round(3).tolist()} "
                 f"(best IK error {best_err[0]:.3f} m, contact {best_err[1]}); move the shelf or the base pose"
             )
+        self.start_notes[c.name] = (
+            f"start in {c.name}: no IK solution with {wanted:g} m between the collision spheres and the walls; "
+            f"the clearest has {best[0]:.4f} m"
+        )
         return best[1]
 
     def _clearance_map(self):
@@ -203,7 +212,11 @@ class SceneRuntime:
         self.sim.enable_obstacles(
             None if problem.obstacles is None else [self.obstacle_names[i] for i in problem.obstacles]
         )
-        result = run(problem.id, fabric.accel, self.sim, np.array(problem.start), target, settings)
+        q0 = np.array(problem.start, dtype=float)
+        notes = [n for c, n in self.start_notes.items() if np.array_equal(self._starts[c], q0)]
+        notes += tight_start(fabric, q0, self.box_names)
+        result = run(problem.id, fabric.accel, self.sim, q0, target, settings)
+        result.notes = notes
         if circles and isinstance(self.system, PointSystem):
             result.min_clearance = min_circle_clearance(result.trajectory["point"], circles)
         elif isinstance(self.system, RobotSystem) and self.obstacle_names:

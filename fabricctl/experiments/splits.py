@@ -7,7 +7,9 @@ unique within a split and stable (they depend only on the problem, never on its 
 - ``front_top_left->right_low`` — a cubby pair with the scene's base pose,
 - ``front_top_left->right_low@dx=-0.1,dy=0.1,dth=0.5236`` — the same pair with the base moved by
   ``(Δx, Δy, Δθ)`` (values rounded to 4 decimals in the id, never in the run),
-- ``p03`` / ``p03@dx=…`` — a problem listed in the scene.
+- ``p03`` / ``p03@dx=…`` — a problem listed in the scene,
+- ``v017:left_high->front_top_left@dx=…`` — a cubby pair on variant 17 of a ``family`` split (a stress family: cubby
+  scenes drawn around the scene's own from ranges, with a seed).
 
 A scene with no split named ``default`` has an implicit one: its ``cubbies.default`` pairs or its listed problems.
 """
@@ -15,11 +17,14 @@ A scene with no split named ``default`` has an implicit one: its ``cubbies.defau
 from __future__ import annotations
 
 import itertools
+import math
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass
 
+import numpy as np
+
 from fabricctl.config.errors import ConfigError, unknown_name_hint
-from fabricctl.config.scene import OffsetGridConfig, PointSystemConfig, SceneConfig, SplitConfig
+from fabricctl.config.scene import FamilyConfig, OffsetGridConfig, PointSystemConfig, SceneConfig, SplitConfig
 from fabricctl.config.source import Source
 
 Offset = tuple[float, float, float]
@@ -29,13 +34,15 @@ ZERO: Offset = (0.0, 0.0, 0.0)
 @dataclass(frozen=True)
 class SplitProblem:
     """One problem of a split: a cubby pair (``start_cubby → goal_cubby``) or a scene problem (``problem``),
-    run with the robot base moved by ``base_offset``."""
+    run with the robot base moved by ``base_offset`` — on the scene's own cubbies, or on ``world`` (a family
+    variant's ``cubbies`` block, as JSON)."""
 
     id: str
     base_offset: Offset = ZERO
     start_cubby: str | None = None
     goal_cubby: str | None = None
     problem: str | None = None
+    world: str | None = None
 
     def as_dict(self) -> dict:
         d = asdict(self)
@@ -155,7 +162,53 @@ class _Resolver:
             return [(float(x), float(y), float(t)) for x, y, t in itertools.product(g.dx, g.dy, g.dtheta)]
         return [tuple(map(float, o)) for o in sc.base_offsets]
 
+    def family(self, name: str, f: FamilyConfig) -> list[SplitProblem]:
+        """``f.variants`` scenes, each with every shelf moved by ``distance`` along its opening's normal and by
+        ``height`` up, cubbies of ``size``, the optional sets each kept with ``keep_probability``, a base offset
+        ``(dx, dy, dtheta)``, and ``f.pairs`` distinct cubby pairs; variant ``v`` drawn from a generator seeded
+        ``(f.seed, v)``, so the first variants of a family are those of a larger one with the same seed."""
+        from fabricctl.maps.cubbies import CubbySet
+
+        base = self.scene.cubbies
+        if base is None:
+            raise self.error(("splits", name, "family"), "a `family` needs a cubby scene")
+        unknown = [n for n in f.optional_sets if n not in {sc.name for sc in base.sets}]
+        if unknown:
+            raise self.error(("splits", name, "family", "optional_sets"), f"unknown cubby sets {unknown}")
+        out = []
+        for v in range(f.variants):
+            rng = np.random.default_rng([f.seed, v])  # variant v is the same whatever the split's size
+            size, dist, up = (float(rng.uniform(*r)) for r in (f.size, f.distance, f.height))
+            kept = {n: bool(rng.random() < f.keep_probability) for n in f.optional_sets}
+            offset = tuple(float(rng.uniform(*r)) for r in (f.dx, f.dy, f.dtheta))
+            sets = []
+            for sc in base.sets:
+                if kept.get(sc.name, True):
+                    n = (math.cos(sc.yaw), math.sin(sc.yaw))
+                    o = sc.opening
+                    sets.append(sc.model_copy(update={"opening": [o[0] - dist * n[0], o[1] - dist * n[1], o[2] + up]}))
+            names = [
+                c.name
+                for sc in sets
+                for c in CubbySet(sc.name, sc.rows, sc.cols, np.array(sc.opening), sc.yaw, tuple(sc.row_names),
+                                  size, base.wall, base.target_depth).cubbies()
+            ]
+            pairs = [(a, b) for a in names for b in names if a != b]
+            update = {"size": size, "sets": sets, "default": [pairs[0]], "consistency_targets": []}
+            if f.start_clearance is not None:
+                update["start_clearance"] = f.start_clearance
+            world = base.model_copy(update=update).model_dump_json()
+            for i in rng.choice(len(pairs), size=min(f.pairs, len(pairs)), replace=False):
+                a, b = pairs[int(i)]
+                out.append(SplitProblem(problem_id(f"v{v:03d}:{a}->{b}", offset), offset, a, b, world=world))
+        return out
+
     def resolve(self, name: str) -> list[SplitProblem]:
+        sc = self.split(name)
+        if sc.family is not None:
+            if isinstance(self.scene.system, PointSystemConfig):
+                raise self.error(("splits", name, "family"), "a `family` needs a robot among cubbies")
+            return self.family(name, sc.family)
         bases = self.bases(name)
         offsets = self.offsets(name)
         kp = ("splits", name)

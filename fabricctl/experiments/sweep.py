@@ -89,21 +89,30 @@ def failure_record(sp: SplitProblem, reason: str, wall_s: float = 0.0) -> Record
 
 
 class Worker:
-    """Runs split problems; keeps one runtime per base offset (built on first use)."""
+    """Runs split problems; keeps the runtimes of the last few worlds (base offset, family variant) it met."""
+
+    KEEP = 8
 
     def __init__(self, job: SweepJob):
         self.job = job
-        self._runtimes: dict[Offset, Any] = {}
+        self._runtimes: dict[tuple[Offset, str | None], Any] = {}
 
-    def runtime(self, offset: Offset):
+    def runtime(self, offset: Offset, world: str | None = None):
+        from fabricctl.config.scene import CubbiesConfig
         from fabricctl.experiments.scene_runtime import build_with_base_offset
 
-        if offset not in self._runtimes:
+        key = (offset, world)
+        if key not in self._runtimes:
+            scene = self.job.scene
+            if world is not None:
+                scene = scene.model_copy(update={"cubbies": CubbiesConfig.model_validate_json(world)})
             try:
-                self._runtimes[offset] = build_with_base_offset(self.job.scene, Path(self.job.base_dir), offset)
-            except Exception as exc:  # a base pose the scene cannot be built with: every problem on it fails
-                self._runtimes[offset] = exc
-        rt = self._runtimes[offset]
+                self._runtimes[key] = build_with_base_offset(scene, Path(self.job.base_dir), offset)
+            except Exception as exc:  # a world the scene cannot be built in: every problem in it fails
+                self._runtimes[key] = exc
+            while len(self._runtimes) > self.KEEP:
+                self._runtimes.pop(next(iter(self._runtimes)))
+        rt = self._runtimes[key]
         if isinstance(rt, Exception):
             raise rt
         return rt
@@ -117,7 +126,7 @@ class Worker:
     def run(self, sp: SplitProblem) -> Record:
         t0 = time.perf_counter()
         try:
-            rt = self.runtime(sp.base_offset)
+            rt = self.runtime(sp.base_offset, sp.world)
             problem = self.problem(rt, sp)
         except Exception as exc:
             return failure_record(sp, f"setup: {_describe(exc)}", time.perf_counter() - t0)

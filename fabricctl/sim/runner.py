@@ -51,6 +51,8 @@ class RunResult:
     min_clearance: float | None = None
     steps: int = 0
     rejected_steps: int = 0
+    notes: list[str] = field(default_factory=list)
+    """What the user should know about the start (e.g. inside a barrier's margin)."""
     trajectory: dict[str, np.ndarray] = field(default_factory=dict, repr=False)
 
     def summary(self) -> dict:
@@ -67,6 +69,8 @@ class RunResult:
         }
         if self.min_clearance is not None:
             out["min_clearance"] = round(self.min_clearance, 6)
+        if self.notes:
+            out["notes"] = list(self.notes)
         return out
 
 

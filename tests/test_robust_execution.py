@@ -1,0 +1,155 @@
+"""Robust execution (issue 12): barriers defined on every state, error-controlled integration, honest starts,
+and a stress family of scenes that ships with the project."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from fabricctl.compile import CompileContext, PointSystem
+from fabricctl.config.load import load_behavior, load_scene
+from fabricctl.experiments.scene_runtime import SceneRuntime
+from fabricctl.experiments.splits import resolve_split
+from fabricctl.fabric import EnergizedGeometry, TransformTree, kernels, rk4
+from fabricctl.fabric.integrators import ErrorControl
+from fabricctl.terms import REGISTRY
+from fabricctl.terms.shapes import InversePower, LimitBarrier, continued_power1
+
+ROOT = Path(__file__).resolve().parents[1]
+SCENE = ROOT / "scenes" / "franka_cubbies.yaml"
+BEHAVIOR = ROOT / "behaviors" / "franka" / "cubbies.yaml"
+
+P = {name: REGISTRY[name].Params() for name in ("box_collision", "joint_limits", "circle_repulsion")}
+# (shape, deepest state it must be defined at): the shipped barriers' shapes with their terms' continuation points
+BARRIERS = {
+    "wall metric k_b/y²": (InversePower(0.005, 2.0, P["box_collision"].y0), -0.08),
+    "wall potential α_b/y⁸": (InversePower(1e-15, 8.0, P["box_collision"].y0), -0.08),
+    "limit metric λ/x": (InversePower(0.1, 1.0, P["joint_limits"].y0), -0.3),
+    "limit potential Eq. 12": (LimitBarrier(0.01, 0.5, 20.0, 0.2, P["joint_limits"].y0), -0.3),
+    "circle potential α_b/x⁸": (InversePower(0.5, 8.0, P["circle_repulsion"].y0), -1.0),
+}
+
+
+def _value_and_slope(shape, x):
+    f, df = shape.elementwise(np.array([x]))
+    return float(f[0]), float(df[0])
+
+
+@pytest.mark.parametrize("name", list(BARRIERS))
+def test_barrier_continuation_is_c1_monotone_and_finite(name):
+    shape, deepest = BARRIERS[name]
+    y0 = shape.y0
+    # C¹ at the joint: value and slope agree from both sides
+    (fl, dl), (fr, dr) = _value_and_slope(shape, y0 * (1 - 1e-9)), _value_and_slope(shape, y0 * (1 + 1e-9))
+    assert fl == pytest.approx(fr, rel=1e-6)
+    assert dl == pytest.approx(dr, rel=1e-6)
+    # the slope returned is the derivative of the value, on both sides of the joint and far inside
+    for x in (deepest, 0.0, 0.5 * y0, 2.0 * y0):
+        h = 1e-7 * max(abs(x), y0)
+        fd = (_value_and_slope(shape, x + h)[0] - _value_and_slope(shape, x - h)[0]) / (2 * h)
+        assert _value_and_slope(shape, x)[1] == pytest.approx(fd, rel=1e-5)
+    # finite, positive and strictly decreasing from the deepest state to well outside the joint
+    xs = np.linspace(deepest, 4.0 * y0, 2001)
+    f, df = shape.elementwise(xs)
+    assert np.all(np.isfinite(f)) and np.all(np.isfinite(df))
+    assert np.all(f > 0) and np.all(df < 0) and np.all(np.diff(f) < 0)
+
+
+def test_kernel_continuation_equals_the_shapes():
+    for c, p, y0 in ((0.005, 2.0, 0.005), (1e-15, 8.0, 0.005), (0.1, 1.0, 0.005)):
+        for x in np.linspace(-0.1, 0.02, 97):
+            assert kernels.continued_power(c, p, y0, x) == pytest.approx(continued_power1(c, p, y0, x), rel=1e-12)
+
+
+def _stiff_barrier_fabric():
+    """A 2-D point moving fast past a circle under its plain barrier geometry and a constant-metric attraction
+    geometry (a full-rank energy), energized (no forcing)."""
+    tree = TransformTree(2)
+    ctx = CompileContext(tree, PointSystem(2), np.array([-2.0, 0.0]), [(np.zeros(2), 0.5)])
+    terms = {
+        "circle_repulsion": {"metric_gate": False, "policy_gate": False, "k_b": 0.2, "alpha_b": 0.05},
+        "attraction": {"m_high": 1.0, "m_low": 1.0, "k": 0.5},
+    }
+    for kind, params in terms.items():
+        t = REGISTRY[kind]()
+        for pl in t.place(t.Params.model_validate(params), ctx, kind, "test", "geometry", "geometric"):
+            tree.add_term(pl.space, pl.term)
+    law = EnergizedGeometry()
+
+    def accel(q, qd):
+        return law.accel(tree.evaluate(q, qd), qd, 1.0)
+
+    def energy(q, qd):
+        tree.forward(q, qd)
+        return sum(term.energy_value(n.x, n.xd) for n in tree.nodes() for term in n.terms)
+
+    return accel, energy
+
+
+def test_adaptive_steps_keep_energy_where_fixed_rk4_at_the_same_mean_step_does_not():
+    accel, energy = _stiff_barrier_fabric()
+    q0, qd0 = np.array([1.5, 0.1]), np.array([-8.0, 0.0])  # grazes the circle at 8 m/s
+    e0, duration = energy(q0, qd0), 1.0
+    control = ErrorControl(atol=1e-6, rtol=1e-6, max_dt=0.02)
+    knots, _, _, rejected = control.advance(accel, q0, qd0, accel(q0, qd0), duration, 0.02)
+    q, qd = knots[-1][1], knots[-1][2]
+    assert rejected > 0  # the stiff passage was met
+    assert abs(energy(q, qd) - e0) < 1e-4 * e0
+    n = len(knots) - 1  # fixed RK4 at the adaptive run's mean step
+    q, qd = q0.copy(), qd0.copy()
+    with np.errstate(all="ignore"):
+        for _ in range(n):
+            q, qd = rk4(accel, q, qd, duration / n)
+        drift = abs(energy(q, qd) - e0) / e0 if np.all(np.isfinite(qd)) else np.inf
+    assert drift > 1e-2
+
+
+def test_family_split_is_seeded_and_draws_different_worlds():
+    cfg, src = load_scene(SCENE)
+    rt = SceneRuntime.build(cfg, SCENE.parent)
+    a = resolve_split(cfg, "stress", list(rt.cubbies), src)
+    b = resolve_split(cfg, "stress", list(rt.cubbies), src)
+    assert [p.id for p in a] == [p.id for p in b] and len(a) >= 500
+    assert len({p.id for p in a}) == len(a)
+    worlds = {p.world for p in a}
+    assert len(worlds) == cfg.splits["stress"].family.variants
+    sizes = [json.loads(w)["size"] for w in worlds]
+    lo, hi = cfg.splits["stress"].family.size
+    assert lo <= min(sizes) < max(sizes) <= hi
+    assert any(len(json.loads(w)["sets"]) < len(cfg.cubbies.sets) for w in worlds)  # side columns dropped
+    sample = resolve_split(cfg, "stress_sample", list(rt.cubbies), src)
+    assert {p.world for p in sample} <= worlds  # the sample's shelves are the family's first ones
+
+
+def _walls_margin_start(extra: float):
+    """A cubby start and the wall margin that puts its closest sphere ``extra`` inside it."""
+    cfg, _ = load_scene(SCENE)
+    rt = SceneRuntime.build(cfg, SCENE.parent)
+    problem = rt.cubby_problem("front_top_left", "right_low")
+    gap = rt._clearance_map()(np.array(problem.start))
+    return rt, problem, gap + extra
+
+
+def test_start_5mm_inside_a_wall_margin_runs_without_divergence():
+    rt, problem, margin = _walls_margin_start(0.005)
+    behavior = load_behavior(BEHAVIOR, [f"overrides.walls.margin={margin}"])
+    result = rt.run_problem(behavior.config, problem)
+    assert any("inside the margin" in n and "0.0050 m" in n for n in result.notes), result.notes
+    assert not result.reason.startswith(("diverged", "stiff")), result.reason
+    assert result.success, result.reason
+
+
+def test_start_inside_the_joint_limit_margin_is_reported_and_runs():
+    cfg, _ = load_scene(SCENE)
+    rt = SceneRuntime.build(cfg, SCENE.parent)
+    problem = rt.cubby_problem("front_top_left", "right_low")
+    q = np.array(problem.start)
+    q[6] = rt.system.robot.upper[6] - 0.009  # the wrist 9 mrad from its limit, 11 mrad inside the 0.02 rad margin
+    problem = problem.model_copy(update={"start": q.tolist()})
+    result = rt.run_problem(load_behavior(BEHAVIOR).config, problem)
+    assert any("joint 7 upper limit 0.0110 rad inside the margin" in n for n in result.notes), result.notes
+    assert not result.reason.startswith(("diverged", "stiff")), result.reason
+    assert result.success, result.reason
