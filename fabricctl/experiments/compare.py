@@ -10,7 +10,14 @@ from pathlib import Path
 import numpy as np
 
 from fabricctl.config.load import load_behavior
-from fabricctl.experiments.runs import SpeedRuns, consistency, damping_radius, run_speeds, speed_profile
+from fabricctl.experiments.runs import (
+    SpeedRuns,
+    consistency,
+    damping_radius,
+    min_clearance,
+    run_speeds,
+    speed_profile,
+)
 from fabricctl.experiments.scene_runtime import SceneRuntime
 from fabricctl.sim.runner import RunResult
 
@@ -57,6 +64,7 @@ class CompareEntry:
                 "success_rate": sum(r.success for r in sr.results) / len(sr.results),
                 "n": len(sr.results),
                 "failures": {r.id: r.reason for r in sr.results if not r.success},
+                "min_clearance": min_clearance(sr.results),
                 "speed": speed_stats(sr.results, sr.speed, brake),
             })
         if len(self.runs) > 1:

@@ -17,7 +17,7 @@ import numpy as np
 from fabricctl.config.load import load_behavior, load_scene
 from fabricctl.config.scene import ProblemConfig
 from fabricctl.experiments.metrics import mean_table
-from fabricctl.experiments.runs import damping_radius
+from fabricctl.experiments.runs import damping_radius, min_clearance
 from fabricctl.experiments.scene_runtime import SceneRuntime
 from fabricctl.sim.runner import RunResult
 
@@ -88,6 +88,7 @@ class Study:
             "mean_offdiagonal": float(table[~np.eye(len(table), dtype=bool)].mean()) if len(table) > 1 else 0.0,
             "per_target": per,
             "achieved_speed": self.achieved_speed(),
+            "min_clearance": min_clearance(list(self.runs.values())),
             "success": {f"{v:g}": [self.runs[(i, t)].success for t in self.targets] for i, v in enumerate(self.speeds)},
         }
 

@@ -91,6 +91,12 @@ class SpeedRuns:
         return self.execution.law
 
 
+def min_clearance(results: Sequence[RunResult]) -> float | None:
+    """The smallest clearance to the scene's obstacles over the runs, ``None`` if none was measured."""
+    gaps = [r.min_clearance for r in results if r.min_clearance is not None]
+    return min(gaps) if gaps else None
+
+
 def damping_radius(execution: Execution) -> float | None:
     """Distance to the target inside which speed control's damping switch ``s_β`` (Eq. 8) exceeds 0.1:
     ``r + 1.1/α_β``; ``None`` for other laws."""
