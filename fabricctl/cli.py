@@ -291,7 +291,14 @@ def sweep(
     from fabricctl.experiments.runs import default_behavior_path
     from fabricctl.experiments.scene_runtime import SceneRuntime
     from fabricctl.experiments.splits import resolve_split
-    from fabricctl.experiments.sweep import SweepJob, effective_config, make_backend, run_sweep, sweep_document
+    from fabricctl.experiments.sweep import (
+        SweepJob,
+        effective_config,
+        interrupt_once,
+        make_backend,
+        run_sweep,
+        sweep_document,
+    )
     from fabricctl.report.heatmap import success_matrix_figure
     from fabricctl.report.sweep_report import summary_tables
     from fabricctl.report.tables import console
@@ -318,29 +325,31 @@ def sweep(
     numbers = keep or range(1, len(b.config.layers) + 1)
     names = ", ".join(layer.name for layer in b.config.layers)
     title = f"{cfg.name} · {split} · {b.config.name or bpath.stem} · layers {','.join(map(str, numbers))} ({names})"
-    progress = _progress(title, len(problems))
-    try:
-        outcome = run_sweep(
-            job, problems, out, backend=runner, effective=effective, resume=resume, overwrite=overwrite,
-            on_result=progress.update, on_plan=lambda n, earlier: progress.start(earlier, n),
-        )  # fmt: skip
-    finally:
-        progress.stop()
-    doc = sweep_document(str(scene), str(bpath), split, outcome, backend, getattr(runner, "used_workers", workers))
-    (out / "results.json").write_text(json.dumps(doc, indent=2) + "\n")
-    matrix = any(p.start_cubby for p in problems) and bool(outcome.records)
-    if matrix:
-        success_matrix_figure(outcome.records, list(runtime.cubbies), out / "success_matrix.png", title)
-    _log(f"results: {out}/results.jsonl, results.json" + (", success_matrix.png" if matrix else ""))
-    if json_out:
-        print(json.dumps(doc))
-    else:
-        for table in summary_tables(doc, title):
-            console.print(table)
-    if outcome.interrupted:
-        _log(f"interrupted: {len(outcome.records)} of {len(problems)} done; the same command with --resume continues")
-        raise typer.Exit(130)
-    _exit(doc["success_rate"], fail_under)
+    with interrupt_once():  # a second Ctrl-C does not stop results.json and the summary being written
+        progress = _progress(title, len(problems))
+        try:
+            outcome = run_sweep(
+                job, problems, out, backend=runner, effective=effective, resume=resume, overwrite=overwrite,
+                on_result=progress.update, on_plan=lambda n, earlier: progress.start(earlier, n),
+            )  # fmt: skip
+        finally:
+            progress.stop()
+        doc = sweep_document(str(scene), str(bpath), split, outcome, backend, getattr(runner, "used_workers", workers))
+        (out / "results.json").write_text(json.dumps(doc, indent=2) + "\n")
+        matrix = any(p.start_cubby for p in problems) and bool(outcome.records)
+        if matrix:
+            success_matrix_figure(outcome.records, list(runtime.cubbies), out / "success_matrix.png", title)
+        _log(f"results: {out}/results.jsonl, results.json" + (", success_matrix.png" if matrix else ""))
+        if json_out:
+            print(json.dumps(doc))
+        else:
+            for table in summary_tables(doc, title):
+                console.print(table)
+        if outcome.interrupted:
+            done = f"{len(outcome.records)} of {len(problems)} done"
+            _log(f"interrupted: {done}; the same command with --resume continues")
+            raise typer.Exit(130)
+        _exit(doc["success_rate"], fail_under)
 
 
 # ------------------------------------------------------------------- validate, schema, tree, check (issue 7)

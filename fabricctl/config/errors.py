@@ -183,7 +183,8 @@ class Issue:
 
     def render(self) -> str:
         where = f"{self.path}:{self.line}:{self.col}" if self.line > 0 else f"{self.path}"
-        head = f"{where}: {self.keypath}: {self.message}" if self.keypath else f"{where}: {self.message}"
+        kp = _one_line(self.keypath)
+        head = f"{where}: {kp}: {self.message}" if kp else f"{where}: {self.message}"
         if not self.hint:
             return head
         hint_lines = self.hint.splitlines() or [""]
@@ -210,6 +211,13 @@ class Issue:
         kp = as_keypath(keypath)
         path, line, col = source.locate(kp, where=where)
         return cls(path, line, col, format_keypath(kp), message, hint)
+
+
+def _one_line(text: str, limit: int = 80) -> str:
+    """``text`` on one line (control characters escaped), cut to ``limit`` characters: key paths come from files."""
+    if not text.isprintable():
+        text = text.encode("unicode_escape").decode("ascii")
+    return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
 class ConfigError(Exception):

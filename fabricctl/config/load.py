@@ -568,28 +568,53 @@ def load_robot_file(
         raise ConfigError.at(src, (), f"cannot build the robot: {msg}") from None
 
 
-def _check_meshes(src: Source, urdf: Path) -> None:
-    """Every collision mesh of the URDF resolves to a regular file (what MuJoCo loads for a run)."""
+def _collision_meshes(urdf: Path) -> list[tuple[str, str, Path | None]]:
+    """``(link, filename as written, resolved path or None)`` of every collision mesh of the URDF."""
     import xml.etree.ElementTree as ET
 
     from fabricctl.robots import resolve_uri
 
-    issues = IssueCollector()
+    out = []
     for link in ET.parse(urdf).getroot().iter("link"):
         for mesh in link.findall("collision/geometry/mesh"):
             uri = mesh.get("filename", "")
             try:
-                problem = file_problem(resolve_uri(uri, urdf.parent))
+                out.append((link.get("name", ""), uri, resolve_uri(uri, urdf.parent)))
             except FileNotFoundError:
-                problem = (
-                    "not found",
-                    "package://PKG/... is looked up in the installed packages; other paths are relative to the URDF",
-                )
-            if problem is not None and not problem[0].startswith("file is"):  # meshes may be larger than YAML
-                issues.at(
-                    src, ("urdf",), f"collision mesh {uri!r} of link {link.get('name')!r}: {problem[0]}", problem[1]
-                )
+                out.append((link.get("name", ""), uri, None))
+    return out
+
+
+def _check_meshes(src: Source, urdf: Path) -> None:
+    """Every collision mesh of the URDF resolves to a regular file (what MuJoCo loads for a run)."""
+    issues = IssueCollector()
+    for link, uri, path in _collision_meshes(urdf):
+        problem = file_problem(path) if path is not None else ("not found", _MESH_HINT)
+        if problem is not None and not problem[0].startswith("file is"):  # meshes may be larger than YAML
+            issues.at(src, ("urdf",), f"collision mesh {uri!r} of link {link!r}: {problem[0]}", problem[1])
     _raise_all(issues)
+
+
+_MESH_HINT = "package://PKG/... is looked up in the installed packages; other paths are relative to the URDF"
+
+
+def input_files(scene: str | Path, behavior: str | Path) -> list[Path]:
+    """Every file a run of ``behavior`` on ``scene`` reads (real paths, no repeats): the scene, the behaviour with
+    its ``extends`` chain and layer files, and for a robot its robot file, URDF and collision meshes."""
+    from fabricctl.robots import RobotFile, resolve_uri
+
+    files = [_real(scene)]
+    bsrc = load_behavior_source(Path(behavior))
+    files += [_real(s.path) for s in (bsrc, *bsrc.owners.values())]
+    for i, entry in enumerate(bsrc.data.get("layers") or []):
+        if isinstance(entry, str):
+            files.append(_real(_real(bsrc.owner(("layers", i)).path).parent / entry))
+    cfg, _ = load_scene(scene)
+    if not isinstance(cfg.system, PointSystemConfig):
+        robot = _real(files[0].parent / cfg.system.robot)
+        urdf = resolve_uri(validate(load_yaml(robot), RobotFile).urdf, robot.parent)
+        files += [robot, urdf] + [path for _, _, path in _collision_meshes(urdf) if path is not None]
+    return list(dict.fromkeys(files))
 
 
 # ============================================================================================ scenes

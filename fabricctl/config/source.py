@@ -71,11 +71,18 @@ MAX_FILE_MB = 4.0
 """Largest file read, unless ``FABRICCTL_MAX_FILE_MB`` says otherwise."""
 
 
-def max_file_bytes() -> int:
+def max_file_mb() -> float:
     try:
-        return int(float(os.environ.get("FABRICCTL_MAX_FILE_MB", MAX_FILE_MB)) * 2**20)
+        return float(os.environ.get("FABRICCTL_MAX_FILE_MB", MAX_FILE_MB))
     except ValueError:
-        return int(MAX_FILE_MB * 2**20)
+        return MAX_FILE_MB
+
+
+def _too_big(size: int) -> tuple[str, str]:
+    return (
+        f"file is {size / 2**20:.4g} MB, over the limit of {max_file_mb():g} MB",
+        "set FABRICCTL_MAX_FILE_MB to a larger value to read it",
+    )
 
 
 class _LimitError(yaml.MarkedYAMLError):
@@ -379,7 +386,7 @@ def load_source(path: str | os.PathLike[str]) -> Source:
     """Read and parse the YAML file at ``path``.
 
     Raises :class:`ConfigError` for: a file that is missing, not a regular file, a symlink loop, larger than
-    :func:`max_file_bytes` or unreadable; YAML syntax errors (position from the parser), duplicate keys (at the
+    :func:`max_file_mb` or unreadable; YAML syntax errors (position from the parser), duplicate keys (at the
     second occurrence), documents over :data:`MAX_NODES` / :data:`MAX_DEPTH`, an empty file, a top level that
     is not a mapping.
     """
@@ -407,22 +414,19 @@ def file_problem(path: str | os.PathLike[str]) -> tuple[str, str | None] | None:
     if not stat.S_ISREG(st.st_mode):
         kind = _KINDS.get(stat.S_IFMT(st.st_mode), "a socket or other special file")
         return f"is {kind}, not a regular file", "give the path of a .yaml file"
-    if st.st_size > max_file_bytes():
-        return (
-            f"file is {st.st_size / 2**20:.1f} MB, over the limit of {max_file_bytes() / 2**20:g} MB",
-            "set FABRICCTL_MAX_FILE_MB to a larger value to read it",
-        )
+    if st.st_size > max_file_mb() * 2**20:
+        return _too_big(st.st_size)
     return None
 
 
 def read_text(path: str | os.PathLike[str]) -> str:
     """The UTF-8 text of a configuration file, after :func:`file_problem`'s checks (raised as ConfigError);
-    at most :func:`max_file_bytes` bytes are read, whatever the file does meanwhile."""
+    at most :func:`max_file_mb` are read, whatever the file does meanwhile."""
     name = str(path)
     problem = file_problem(path)
     if problem is not None:
         raise ConfigError(Issue(name, 0, 0, "", *problem))
-    limit = max_file_bytes()
+    limit = int(max_file_mb() * 2**20)
     try:
         fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK | getattr(os, "O_NOCTTY", 0))
         try:
@@ -437,9 +441,7 @@ def read_text(path: str | os.PathLike[str]) -> str:
     except OSError as exc:
         raise ConfigError(Issue(name, 0, 0, "", f"cannot read file: {exc.strerror or exc}", None)) from None
     if len(data) > limit:
-        raise ConfigError(
-            Issue(name, 0, 0, "", f"file is over the limit of {limit / 2**20:g} MB", "set FABRICCTL_MAX_FILE_MB")
-        )
+        raise ConfigError(Issue(name, 0, 0, "", *_too_big(len(data))))
     try:
         return data.decode("utf-8")
     except UnicodeDecodeError as exc:

@@ -17,21 +17,29 @@ Determinism
 Resuming
     ``results.jsonl`` holds one JSON object a line, written with a single ``write`` and ``fsync`` the moment a
     problem ends; a line cut short by a kill is dropped (and rerun) on resume. ``effective_config.json`` records
-    everything a result depends on; a resume with a different one is refused.
+    everything a result depends on — the configuration, the ``fabricctl`` version and the SHA-256 of every file the
+    run reads (scene, behaviour, layers, robot file, URDF, meshes); a resume with a different one is refused.
+
+One sweep per directory
+    ``DIR/sweep.lock`` is held (``flock``, with the owner's pid in it) while a sweep runs: a second sweep on the
+    same ``--out`` is refused. The lock dies with its process, so a killed sweep leaves no stale lock behind.
 """
 
 from __future__ import annotations
 
+import fcntl
+import hashlib
 import json
 import math
 import multiprocessing as mp
 import os
 import signal
+import sys
 import threading
 import time
 from collections import deque
-from collections.abc import Callable, Sequence
-from contextlib import contextmanager
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager, nullcontext
 from dataclasses import dataclass, field
 from multiprocessing.connection import wait
 from pathlib import Path
@@ -454,7 +462,7 @@ class ResultsLog:
 
 
 _SCENE_NOT_COMPARED = ("splits", "behavior", "description", "problems")
-COMPARED_KEYS = ("scene", "behavior", "split", "problems")
+COMPARED_KEYS = ("fabricctl", "scene", "behavior", "split", "problems", "inputs")
 """What a result depends on; a resume needs them equal. The rest of ``effective_config.json`` is for people."""
 
 
@@ -469,8 +477,10 @@ def effective_config(
     split: str,
     problems: Sequence[SplitProblem],
 ) -> dict:
-    """Everything the sweep's results depend on (and how it was asked for), as plain JSON."""
+    """Everything the sweep's results depend on (and how it was asked for), as plain JSON; ``inputs`` holds the
+    SHA-256 of every file the run reads."""
     from fabricctl import __version__
+    from fabricctl.config.load import input_files
 
     scene_d = scene.model_dump(mode="json", exclude=set(_SCENE_NOT_COMPARED))
     if scene_d.get("cubbies"):
@@ -492,8 +502,17 @@ def effective_config(
         "scene": scene_d,
         "behavior": behavior.model_dump(mode="json"),
         "problems": probs,
+        "inputs": {str(p): _sha256(p) for p in input_files(scene_path, behavior_path)},
     }
     return json.loads(json.dumps(doc))
+
+
+def _sha256(path: Path) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for chunk in iter(lambda: f.read(1 << 20), b""):
+            h.update(chunk)
+    return h.hexdigest()
 
 
 def config_differences(old: Any, new: Any, path: str = "", limit: int = 6) -> list[str]:
@@ -542,8 +561,65 @@ class SweepOutcome:
     extra: dict = field(default_factory=dict)
 
 
-def _raise_interrupt(signum, frame):  # SIGTERM ends a sweep like Ctrl-C
+_stopping = threading.Event()
+
+
+def _on_interrupt(signum, frame):
+    if _stopping.is_set():
+        print("stopping: the finished results are being written", file=sys.stderr, flush=True)
+        return
+    _stopping.set()
     raise KeyboardInterrupt
+
+
+@contextmanager
+def interrupt_once() -> Iterator[None]:
+    """Inside, the first Ctrl-C (or SIGTERM) raises ``KeyboardInterrupt`` and later ones are ignored, so that an
+    interrupted sweep still writes ``results.json`` and its summary. After an interrupt the process is ending:
+    both signals stay ignored (``SIG_IGN``, which interpreter shutdown keeps) until it exits; otherwise the
+    handlers are restored. Outside the main thread it does nothing."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    _stopping.clear()
+    old = {s: signal.signal(s, _on_interrupt) for s in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield
+    finally:
+        for s, handler in old.items():
+            signal.signal(s, signal.SIG_IGN if _stopping.is_set() else handler)
+
+
+@contextmanager
+def sweep_lock(out: Path) -> Iterator[None]:
+    """Hold ``out/sweep.lock`` (an advisory ``flock``, the owner's pid written in it); a ``ValueError`` naming the
+    owner if another process holds it. A lock left by a killed sweep is not held by anyone: it is taken over."""
+    path = Path(out) / "sweep.lock"
+    while True:
+        fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            owner = os.read(fd, 32).decode(errors="replace").strip() or "?"
+            os.close(fd)
+            raise ValueError(
+                f"{out} is in use by another sweep (pid {owner}, {path.name}); "
+                "wait for it to end or choose another --out"
+            ) from None
+        try:  # the file we locked may have been removed by its previous owner meanwhile: lock the one in place
+            same = os.fstat(fd).st_ino == os.stat(path).st_ino
+        except FileNotFoundError:
+            same = False
+        if same:
+            break
+        os.close(fd)
+    try:
+        os.ftruncate(fd, 0)
+        os.write(fd, f"{os.getpid()}\n".encode())
+        yield
+    finally:
+        path.unlink(missing_ok=True)
+        os.close(fd)
 
 
 def run_sweep(
@@ -560,70 +636,82 @@ def run_sweep(
 ) -> SweepOutcome:
     """Run the problems not yet in ``out/results.jsonl`` (all of them unless ``resume``), appending each result
     as it ends. Ctrl-C (or SIGTERM) stops the workers and returns with ``interrupted=True``; finished results are
-    kept. ``on_plan(n_to_run, earlier_results)`` is called once before the first problem starts."""
+    kept. ``on_plan(n_to_run, earlier_results)`` is called once before the first problem starts. ``out`` is locked
+    for the run (:func:`sweep_lock`); a resume is refused if ``effective`` differs in :data:`COMPARED_KEYS`."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    log = ResultsLog(out / "results.jsonl")
-    eff_path = out / "effective_config.json"
-    if resume:
-        if eff_path.exists():
-            old = json.loads(eff_path.read_text())
-            diffs = config_differences({k: old.get(k) for k in COMPARED_KEYS}, {k: effective[k] for k in COMPARED_KEYS})
-            if diffs:
-                raise ValueError(
-                    f"cannot resume {out}: the configuration differs from {eff_path.name}:\n  "
-                    + "\n  ".join(diffs)
-                    + "\nrun with the same scene, behaviour, --set, --layers and --split, or choose another --out"
+    with sweep_lock(out):
+        log = ResultsLog(out / "results.jsonl")
+        eff_path = out / "effective_config.json"
+        if resume:
+            if eff_path.exists():
+                old = json.loads(eff_path.read_text())
+                diffs = config_differences(
+                    {k: old.get(k) for k in COMPARED_KEYS}, {k: effective[k] for k in COMPARED_KEYS}
                 )
-        elif log.load(repair=False):
-            raise ValueError(f"cannot resume {out}: results.jsonl without effective_config.json to check it against")
-        done = log.load()
-    else:
-        if log.load(repair=False) and not overwrite:
-            raise ValueError(
-                f"{out} already holds results of a sweep; --resume to continue it, --overwrite to start again, "
-                "or choose another --out"
-            )
-        for name in ("results.jsonl", "results.json", "success_matrix.png"):
-            (out / name).unlink(missing_ok=True)
-        done = {}
-    eff_path.write_text(json.dumps(effective, indent=2) + "\n")
-    wanted = {p.id for p in problems}
-    done = {k: v for k, v in done.items() if k in wanted}
-    earlier = [done[p.id] for p in problems if p.id in done]
-    todo = [p for p in problems if p.id not in done]
-    if on_plan is not None:
-        on_plan(len(todo), earlier)
+                if diffs:
+                    raise ValueError(
+                        f"cannot resume {out}: the configuration differs from {eff_path.name}:\n  "
+                        + "\n  ".join(diffs)
+                        + "\nrun with the same files, --set, --layers, --split and fabricctl version, "
+                        "or choose another --out"
+                    )
+            elif log.load(repair=False):
+                raise ValueError(
+                    f"cannot resume {out}: results.jsonl without effective_config.json to check it against"
+                )
+            done = log.load()
+        else:
+            if log.load(repair=False) and not overwrite:
+                raise ValueError(
+                    f"{out} already holds results of a sweep; --resume to continue it, --overwrite to start again, "
+                    "or choose another --out"
+                )
+            for name in ("results.jsonl", "results.json", "success_matrix.png"):
+                (out / name).unlink(missing_ok=True)
+            done = {}
+        eff_path.write_text(json.dumps(effective, indent=2) + "\n")
+        wanted = {p.id for p in problems}
+        done = {k: v for k, v in done.items() if k in wanted}
+        earlier = [done[p.id] for p in problems if p.id in done]
+        todo = [p for p in problems if p.id not in done]
+        if on_plan is not None:
+            on_plan(len(todo), earlier)
 
-    ran = 0
+        ran = 0
 
-    def finished(rec: Record) -> None:
-        nonlocal ran
-        if rec["id"] in done:  # never twice (a crashed worker's late answer, say)
-            return
-        log.append(rec)
-        done[rec["id"]] = rec
-        ran += 1
-        if on_result is not None:
-            on_result(rec)
+        def finished(rec: Record) -> None:
+            nonlocal ran
+            if rec["id"] in done:  # never twice (a crashed worker's late answer, say)
+                return
+            log.append(rec)
+            done[rec["id"]] = rec
+            ran += 1
+            if on_result is not None:
+                on_result(rec)
 
-    interrupted = False
-    in_main = threading.current_thread() is threading.main_thread()
-    old_term = signal.signal(signal.SIGTERM, _raise_interrupt) if in_main else None
-    t0 = time.perf_counter()
-    try:
-        backend.run(job, todo, finished)
-    except KeyboardInterrupt:
-        interrupted = True
-    finally:
-        if in_main:
-            signal.signal(signal.SIGTERM, old_term)
-    wall = time.perf_counter() - t0
-    records = [done[p.id] for p in problems if p.id in done]
-    return SweepOutcome(list(problems), records, wall, interrupted, len(earlier), ran)
+        interrupted = False
+        nested = signal.getsignal(signal.SIGINT) is _on_interrupt  # the caller shields more than the run
+        t0 = time.perf_counter()
+        with nullcontext() if nested else interrupt_once():
+            try:
+                backend.run(job, todo, finished)
+            except KeyboardInterrupt:
+                interrupted = True
+                for rec in log.load(repair=False).values():  # one appended just as the interrupt came
+                    if rec["id"] in wanted and rec["id"] not in done:
+                        done[rec["id"]] = rec
+                        ran += 1
+        wall = time.perf_counter() - t0
+        records = [done[p.id] for p in problems if p.id in done]
+        return SweepOutcome(list(problems), records, wall, interrupted, len(earlier), ran)
 
 
 # --------------------------------------------------------------------------------------------- reading results
+
+
+NUMERICAL = ("diverged", "stiff")
+"""Failure kinds that are numerical, not physical: the fabric or its integration is wrong for that state."""
 
 
 def reason_kind(reason: str) -> str:
@@ -638,6 +726,8 @@ def reason_kind(reason: str) -> str:
         return "joint limit"
     if r.startswith("diverged"):
         return "diverged"
+    if r.startswith("stiff"):
+        return "stiff"
     if r.startswith("timeout: stalled"):
         return "timeout (stalled)"
     if r.startswith("timeout: at the target"):
@@ -656,7 +746,8 @@ def sweep_document(
     scene: str, behavior: str, split: str, outcome: SweepOutcome, backend: str, workers: int | None
 ) -> dict:
     """The run JSON contract (``scene``, ``behavior``, ``problems``, ``success_rate``, ``n``) plus ``split``,
-    ``wall_s`` (this invocation) and what a sweep adds: ``n_total``, ``interrupted``, ``resumed``, ``failures``."""
+    ``wall_s`` (this invocation) and what a sweep adds: ``n_total``, ``interrupted``, ``resumed``, ``failures``,
+    ``divergences`` (numerical failures, ``diverged`` or ``stiff``: each one a bug, README § Divergences)."""
     recs = outcome.records
     n = len(recs)
     ok = sum(bool(r["success"]) for r in recs)
@@ -679,4 +770,5 @@ def sweep_document(
         "backend": backend,
         "workers": workers,
         "failures": dict(sorted(kinds.items(), key=lambda kv: -kv[1])),
+        "divergences": sum(kinds.get(k, 0) for k in NUMERICAL),
     }
