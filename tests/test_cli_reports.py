@@ -60,7 +60,7 @@ def test_compare_of_a_damping_law_writes_valid_json_without_nan(tmp_path, figure
     assert run["v_d"] is None and run["execution"] == "damping β=4"
     assert "nan" not in r.stdout.lower()
     (title, series), = figures["speed.png"]
-    assert series[0].v_d is None and series[0].label == "damping β=4"
+    assert series[0].v_d is None and series[0].label == "p00 · damping β=4"
 
 
 def test_consistency_reports_every_behaviour(tmp_path, figures):

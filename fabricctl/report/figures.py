@@ -29,11 +29,12 @@ _AXES = "xyz"
 
 @dataclass
 class PathGroup:
-    """Paths drawn in one colour and style under one legend entry; ``names`` label each path's end."""
+    """Paths drawn in one colour and style under one legend entry; ``failures`` the kind of each path's
+    failure (``""`` for a success), written in red at its end."""
 
     label: str
     paths: list[np.ndarray]
-    names: list[str] = field(default_factory=list)
+    failures: list[str] = field(default_factory=list)
 
 
 @dataclass
@@ -60,7 +61,7 @@ def _box_outline(b: Box, i: int, j: int) -> np.ndarray:
 
 def paths_figure(panels: Sequence[Panel], out: Path, *, views: Sequence[View] = (TOP,), unit: str = "m") -> Path:
     """Rows are views, columns panels. Walls light grey under the paths; ``o`` marks a path's start, ``x`` its
-    end, a green star each target."""
+    end (a red ``X`` and the kind of failure if it failed), a green star each target."""
     rows, cols = len(views), len(panels)
     fig, axes = plt.subplots(rows, cols, figsize=(4.8 * cols, 4.4 * rows), squeeze=False)
     for c, panel in enumerate(panels):
@@ -77,6 +78,10 @@ def paths_figure(panels: Sequence[Panel], out: Path, *, views: Sequence[View] = 
                     ax.plot(p[:, i], p[:, j], style, color=color, lw=1.2, zorder=3, label=g.label if n == 0 else None)
                     ax.plot(p[0, i], p[0, j], "o", color=color, ms=5, mfc="white", zorder=4)
                     ax.plot(p[-1, i], p[-1, j], "x", color=color, ms=6, zorder=4)
+                    if n < len(g.failures) and g.failures[n]:
+                        ax.plot(p[-1, i], p[-1, j], "X", color="red", mec="darkred", ms=9, zorder=5)
+                        ax.annotate(g.failures[n], (p[-1, i], p[-1, j]), xytext=(5, -10), textcoords="offset points",
+                                    fontsize=7, color="darkred", zorder=6)
             for name, t in panel.targets:
                 ax.plot(t[i], t[j], "*", color="green", mec="darkgreen", ms=13, zorder=5)
                 if name:
@@ -95,6 +100,8 @@ def paths_figure(panels: Sequence[Panel], out: Path, *, views: Sequence[View] = 
                 Line2D([], [], ls="", marker="x", color="0.2", label="end"),
                 Line2D([], [], ls="", marker="*", color="green", ms=10, label="target"),
             ]
+            if any(any(g.failures) for g in panel.groups):
+                handles.append(Line2D([], [], ls="", marker="X", color="red", mec="darkred", label="failed"))
             if panel.boxes:
                 handles.append(Patch(facecolor="0.55", alpha=0.25, label="walls"))
             ax.legend(handles=handles, fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.13), ncol=3,

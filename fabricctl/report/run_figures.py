@@ -16,6 +16,9 @@ from fabricctl.experiments.scene_runtime import SceneRuntime
 from fabricctl.report.figures import FRONT, TOP, Panel, PathGroup, SpeedSeries, View, paths_figure, speed_figure
 from fabricctl.sim.runner import RunResult
 
+FEW = 6
+"""Up to this many problems get a colour each in a speed plot."""
+
 
 def views(runtime: SceneRuntime) -> tuple[View, ...]:
     robot = getattr(runtime.system, "robot", None)
@@ -44,6 +47,14 @@ def targets(runtime: SceneRuntime, results: Sequence[RunResult]) -> list[tuple[s
     return [(next(iter(names)) if len(names) == 1 else "", point) for names, point in found.values()]
 
 
+def group(label: str, results: Sequence[RunResult]) -> PathGroup:
+    """The results' paths of the system point, each failure marked with its kind (contact, joint limit …)."""
+    from fabricctl.experiments.sweep import reason_kind
+
+    return PathGroup(label, [r.trajectory["point"] for r in results],
+                     ["" if r.success else reason_kind(r.reason) for r in results])
+
+
 def _panel(runtime: SceneRuntime, title: str, groups: list[PathGroup], results: Sequence[RunResult]) -> Panel:
     return Panel(title, groups, runtime.circles, runtime.boxes, targets(runtime, results))
 
@@ -63,23 +74,24 @@ def run_figures(out: Path, runtime: SceneRuntime, results: Sequence[RunResult], 
                 execution: Execution) -> None:
     """``paths.png``, ``speed.png`` and, for planar robots, ``arm.png`` of one behaviour's results."""
     runs = SpeedRuns(execution, list(results))
-    group = PathGroup(f"{title} · {runs.label}", [r.trajectory["point"] for r in results])
-    paths_figure([_panel(runtime, title, [group], results)], out / "paths.png", views=views(runtime))
+    paths = group(f"{title} · {runs.label}", results)
+    paths_figure([_panel(runtime, title, [paths], results)], out / "paths.png", views=views(runtime))
     series = [speed_series(r, r.id, runs.speed, damping_radius(execution)) for r in results]
     speed_figure([(f"{title} · {runs.label}", series)], out / "speed.png", ylabel=speed_label(runtime))
     arm_figure(out, runtime, {title: list(results)})
 
 
 def compare_figures(out: Path, runtime: SceneRuntime, comparison: Comparison) -> None:
-    """One column per behaviour: its paths at every execution setting; its speed profiles (one colour per
-    setting, every problem)."""
+    """One column per behaviour: its paths at every execution setting; its speed profiles, one colour per
+    setting (per problem when the behaviour ran at one setting on a few problems)."""
     panels, speeds = [], []
     for e in comparison.entries:
         results = [r for sr in e.runs for r in sr.results]
-        groups = [PathGroup(sr.label, [r.trajectory["point"] for r in sr.results]) for sr in e.runs]
+        groups = [group(sr.label, sr.results) for sr in e.runs]
         panels.append(_panel(runtime, e.name, groups, results))
-        series = [speed_series(r, sr.label, sr.speed, damping_radius(sr.execution))
-                  for sr in e.runs for r in sr.results]
+        by_problem = len(e.runs) == 1 and len(results) <= FEW
+        series = [speed_series(r, f"{r.id} · {sr.label}" if by_problem else sr.label, sr.speed,
+                               damping_radius(sr.execution)) for sr in e.runs for r in sr.results]
         speeds.append((f"{e.name}: {speed_label(runtime)}", series))
     paths_figure(panels, out / "paths.png", views=views(runtime))
     speed_figure(speeds, out / "speed.png", ylabel=speed_label(runtime))
@@ -91,8 +103,7 @@ def consistency_figures(out: Path, runtime: SceneRuntime, studies: Sequence[Stud
     speed; ``speeds.png``: per behaviour, the speed towards the first target at every speed."""
     panels, speeds = [], []
     for s in studies:
-        groups = [PathGroup(f"v_d={v:g} m/s", [s.runs[(i, t)].trajectory["point"] for t in s.targets])
-                  for i, v in enumerate(s.speeds)]
+        groups = [group(f"v_d={v:g} m/s", [s.runs[(i, t)] for t in s.targets]) for i, v in enumerate(s.speeds)]
         what = "targets" if runtime.cubbies else "problems"
         panels.append(_panel(runtime, f"{s.name}: {len(s.targets)} {what} × {len(s.speeds)} speeds", groups,
                              list(s.runs.values())))
