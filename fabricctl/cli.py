@@ -325,7 +325,7 @@ def sweep(
     numbers = keep or range(1, len(b.config.layers) + 1)
     names = ", ".join(layer.name for layer in b.config.layers)
     title = f"{cfg.name} · {split} · {b.config.name or bpath.stem} · layers {','.join(map(str, numbers))} ({names})"
-    with interrupt_once():  # a second Ctrl-C does not stop results.json and the summary being written
+    with interrupt_once(ending=True):  # a second Ctrl-C does not stop results.json and the summary being written
         progress = _progress(title, len(problems))
         try:
             outcome = run_sweep(

@@ -573,11 +573,12 @@ def _on_interrupt(signum, frame):
 
 
 @contextmanager
-def interrupt_once() -> Iterator[None]:
+def interrupt_once(ending: bool = False) -> Iterator[None]:
     """Inside, the first Ctrl-C (or SIGTERM) raises ``KeyboardInterrupt`` and later ones are ignored, so that an
-    interrupted sweep still writes ``results.json`` and its summary. After an interrupt the process is ending:
-    both signals stay ignored (``SIG_IGN``, which interpreter shutdown keeps) until it exits; otherwise the
-    handlers are restored. Outside the main thread it does nothing."""
+    interrupted sweep still writes ``results.json`` and its summary. The handlers are restored on the way out,
+    unless ``ending`` (a command whose process ends with it) and an interrupt came: then both signals stay
+    ignored (``SIG_IGN``, which interpreter shutdown keeps) until it exits. Outside the main thread it does
+    nothing."""
     if threading.current_thread() is not threading.main_thread():
         yield
         return
@@ -587,7 +588,7 @@ def interrupt_once() -> Iterator[None]:
         yield
     finally:
         for s, handler in old.items():
-            signal.signal(s, signal.SIG_IGN if _stopping.is_set() else handler)
+            signal.signal(s, signal.SIG_IGN if ending and _stopping.is_set() else handler)
 
 
 @contextmanager
