@@ -20,7 +20,7 @@ from pathlib import Path
 import pytest
 import yaml
 
-from fabricctl.config.source import MAX_DEPTH, MAX_NODES
+from fabricctl.config.source import MAX_DEPTH, MAX_FILE_MB, MAX_NODES
 
 ROOT = Path(__file__).resolve().parents[1]
 PARTICLES = ROOT / "scenes/particles.yaml"
@@ -110,7 +110,17 @@ def test_a_50_mb_file_is_refused_unread_with_the_limit_and_how_to_raise_it(tmp_p
         f.write("name: huge\nlayers:\n")
         f.write("  - x\n" * (50 * 2**20 // 6))
     res = measured("validate", path)
-    rejected(res, f"{path}: file is 50 MB, over the limit of 4 MB", "FABRICCTL_MAX_FILE_MB")
+    rejected(res, f"{path}: file is 50 MB, over the limit of {MAX_FILE_MB:g} MB", "FABRICCTL_MAX_FILE_MB")
+    cheap(res)
+
+
+@pytest.mark.parametrize("shape", ["flow", "block"])
+def test_a_file_just_under_the_size_limit_stops_at_the_node_limit(tmp_path, shape):
+    n = int(0.95 * MAX_FILE_MB * 2**20) // 6
+    body = "x: [" + "1, " * n + "1]\n" if shape == "flow" else "layers:\n" + "  - x\n" * n
+    path = write(tmp_path / "big.yaml", "name: big\n" + body)
+    res = measured("validate", path)
+    rejected(res, f"{path}:", f"more than {MAX_NODES} values")
     cheap(res)
 
 

@@ -63,11 +63,11 @@ class _DuplicateKeyError(yaml.constructor.ConstructorError):
         self.first = first
 
 
-MAX_NODES = 100_000
+MAX_NODES = 20_000
 """Nodes a document may have with every alias expanded (a "billion laughs" bomb stops here)."""
 MAX_DEPTH = 100
 """Nesting depth of mappings and lists."""
-MAX_FILE_MB = 4.0
+MAX_FILE_MB = 2.0
 """Largest file read, unless ``FABRICCTL_MAX_FILE_MB`` says otherwise."""
 
 
