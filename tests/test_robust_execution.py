@@ -4,6 +4,8 @@ and a stress family of scenes that ships with the project."""
 from __future__ import annotations
 
 import json
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -13,6 +15,7 @@ from fabricctl.compile import CompileContext, PointSystem
 from fabricctl.config.load import load_behavior, load_scene
 from fabricctl.experiments.scene_runtime import SceneRuntime
 from fabricctl.experiments.splits import resolve_split
+from fabricctl.experiments.sweep import NUMERICAL, reason_kind
 from fabricctl.fabric import EnergizedGeometry, TransformTree, kernels, rk4
 from fabricctl.fabric.integrators import ErrorControl
 from fabricctl.terms import REGISTRY
@@ -153,3 +156,19 @@ def test_start_inside_the_joint_limit_margin_is_reported_and_runs():
     assert any("joint 7 upper limit 0.0110 rad inside the margin" in n for n in result.notes), result.notes
     assert not result.reason.startswith(("diverged", "stiff")), result.reason
     assert result.success, result.reason
+
+
+def test_stress_sample_sweeps_with_no_divergence(tmp_path):
+    """The CI sample of the stress family (3 drawn shelves, tight starts) through `fabricctl sweep`."""
+    out = tmp_path / "stress"
+    proc = subprocess.run(
+        [sys.executable, "-m", "fabricctl", "sweep", str(SCENE), "--split", "stress_sample", "--workers", "2",
+         "--out", str(out)],
+        capture_output=True, text=True, timeout=600,
+    )
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    doc = json.loads((out / "results.json").read_text())
+    assert doc["n"] == 6 and doc["divergences"] == 0, doc["failures"]
+    assert not set(doc["failures"]) & set(NUMERICAL)
+    assert sum(r["success"] for r in doc["problems"]) >= 5, [r["reason"] for r in doc["problems"]]
+    assert reason_kind("stiff at t=1.000s: step below min_dt=1e-08 s") == "stiff"

@@ -23,6 +23,9 @@ def summary_tables(doc: dict, title: str | None = None, slowest: int = 5) -> lis
     w = doc.get("workers")
     how = doc.get("backend", "") + ("" if not w else f", {w} worker" + ("s" if w > 1 else ""))
     head.add_row("wall time", f"{doc['wall_s']:.1f} s ({how})")
+    if "divergences" in doc:
+        d = doc["divergences"]
+        head.add_row("divergences", "0" if not d else f"[red]{d}[/] (each a bug: README § Divergences)")
     tables = [head]
 
     groups: dict[str, list[dict]] = {}
