@@ -129,9 +129,10 @@ def place_term(ctx: CompileContext, cfg: TermConfig, layer: str, fabric_kind: st
     return placements
 
 
-def execution_law(cfg: Any) -> ExecutionLaw:
+def execution_law(cfg: Any, joint_speed_limits: np.ndarray | None = None) -> ExecutionLaw:
     if isinstance(cfg, SpeedControlConfig):
-        return SpeedControl(**cfg.model_dump(exclude={"law", "frame"}))
+        limits = None if joint_speed_limits is None else tuple(float(v) for v in joint_speed_limits)
+        return SpeedControl(**cfg.model_dump(exclude={"law", "frame"}), joint_speed_limits=limits)
     if isinstance(cfg, DampingConfig):
         return BasicDamping(cfg.beta)
     return EnergizedGeometry()
@@ -165,7 +166,8 @@ def compile_fabric(
     if behavior.objective is not None and behavior.objective.name not in disabled:
         goal_space = place_term(ctx, behavior.objective, "objective", behavior.fabric)[0].space
     tree.add_term(system.frame_space(tree, getattr(behavior.execution, "frame", None)), ExecutionEnergy())
-    law = execution_law(behavior.execution)
+    rated = system.robot.rated if isinstance(system, RobotSystem) else None
+    law = execution_law(behavior.execution, None if rated is None else rated.velocity)
     plan = None
     if fast:
         from fabricctl.fabric.plan import NotPlannable, build_plan

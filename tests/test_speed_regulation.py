@@ -15,9 +15,9 @@ from fabricctl.terms import REGISTRY
 LAW = dict(v_d=1.0, alpha_eta=20.0, alpha_shift=2.0, B=8.0, B_low=0.5, alpha_beta=20.0, r=0.08, k_boost=1.0)
 
 
-def regulation(law: SpeedControl, speed: float, distance: float, joint_speed: float = 1.0) -> float:
+def regulation(law: SpeedControl, speed: float, distance: float, speed_ratio: float = 0.0) -> float:
     """``α_reg`` with the energization coefficients set to zero, at tool speed ``speed``."""
-    return law.regulation(0.0, 0.0, 0.0, 0.5 * speed**2, distance, joint_speed)
+    return law.regulation(0.0, 0.0, 0.0, 0.5 * speed**2, distance, speed_ratio)
 
 
 def test_zero_brake_horizon_is_eq8_and_a_horizon_brakes_earlier_in_proportion_to_speed():
@@ -31,13 +31,15 @@ def test_zero_brake_horizon_is_eq8_and_a_horizon_brakes_earlier_in_proportion_to
     assert regulation(ahead, 2.0, 0.3) < regulation(eq8, 2.0, 0.3) - 0.5 * LAW["B"]
 
 
-def test_boost_is_off_at_the_joint_speed_limit():
-    limited = SpeedControl(**LAW, joint_speed_limit=6.0)
+def test_boost_is_off_once_a_joint_reaches_its_rated_speed():
+    limited = SpeedControl(**LAW, joint_speed_limits=(2.0, 1.0))
     no_boost = SpeedControl(**{**LAW, "k_boost": 0.0})
     far = 1.0
-    assert regulation(limited, 0.2, far, joint_speed=1.0) > regulation(no_boost, 0.2, far) + 1.0
-    for js in (6.0, 9.0):
-        assert regulation(limited, 0.2, far, joint_speed=js) == pytest.approx(regulation(no_boost, 0.2, far))
+    assert limited.speed_ratio(np.array([1.0, -0.5])) == pytest.approx(0.5)
+    assert regulation(limited, 0.2, far, limited.speed_ratio(np.array([1.0, 0.2]))) > regulation(no_boost, 0.2, far) + 1
+    for qd in ([0.1, 1.0], [-2.0, 0.0], [3.0, -2.0]):  # the second joint, the first, both at or above their limits
+        ratio = limited.speed_ratio(np.array(qd))
+        assert regulation(limited, 0.2, far, ratio) == pytest.approx(regulation(no_boost, 0.2, far))
 
 
 def geodesic_radii(k: float, start_radius: float, length: float) -> np.ndarray:

@@ -23,4 +23,3 @@ execution:
   brake_horizon: 0.125  # = 1/B: brake τ‖ẋ‖ earlier, so a 2 m/s run slows before the cubby as a 0.5 m/s run does
   k_boost: 1.0
   boost_max: 6.0      # cap α_boost: no unbounded injection while only the null space moves
-  joint_speed_limit: 6.0  # rad/s, ≈ ‖q̇‖ with every Panda joint at its rated speed (2.2–2.6 rad/s): boost off

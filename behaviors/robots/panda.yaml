@@ -6,6 +6,15 @@ locked_joints: {panda_finger_joint1: 0.04, panda_finger_joint2: 0.04}
 tcp: {parent: panda_hand, offset: [0, 0, 0.1034]}   # = the URDF's panda_hand_tcp
 default_configuration: [0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785]
 planar: false
+# Rated limits: Franka's published control limits for the Panda (FCI "Robot and interface specifications";
+# the same values NVlabs' FABRICS and libfranka use). The judge fails a run that exceeds velocity (2 % tolerance)
+# or needs clipped torques for longer than one control period; the runner scales time to stay within them.
+limits:
+  velocity: [2.175, 2.175, 2.175, 2.175, 2.61, 2.61, 2.61]          # rad/s
+  acceleration: [15.0, 7.5, 10.0, 12.5, 15.0, 20.0, 20.0]             # rad/s²
+  jerk: [7500.0, 3750.0, 5000.0, 6250.0, 7500.0, 10000.0, 10000.0]   # rad/s³
+  effort: [87.0, 87.0, 87.0, 87.0, 12.0, 12.0, 12.0]                  # N·m
+  tool_speed: 1.7                                                     # m/s, the tcp's Cartesian speed
 # 19 collision spheres (links 1-7, hand, fingers), fitted (k-centre on vertices + 20 random surface
 # samples per triangle, centres rounded to 5 mm, radii rounded up to 5 mm) so that every point of each
 # link's collision geometry lies within radius + 0.015 m of a sphere of that link.

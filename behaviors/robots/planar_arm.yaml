@@ -10,6 +10,14 @@ default_configuration: [1.5707963267948966, -1.5707963267948966, -1.570796326794
 joint_limits:
   lower: [-3.141592653589793, -3.141592653589793, -3.141592653589793]
   upper: [3.141592653589793, 3.141592653589793, 3.141592653589793]
+# Rated limits of this project's (fictitious, paper-scale) arm — the paper gives none: 3 rad/s, 30 rad/s²,
+# 3000 rad/s³ and 50 N·m per joint, about twice what its three experiments ask at the tracked gains, so the
+# judge checks the arm as it checks the Panda without making the paper's experiments about actuators.
+limits:
+  velocity: [3.0, 3.0, 3.0]
+  acceleration: [30.0, 30.0, 30.0]
+  jerk: [3000.0, 3000.0, 3000.0]
+  effort: [50.0, 50.0, 50.0]
 # Three points per link at 1/6, 1/2 and 5/6 of its length.
 collision_points:
   - {name: link1_a, parent: link1, offset: [0.08333333333333333, 0, 0], radius: 0.03}

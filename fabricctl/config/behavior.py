@@ -54,7 +54,6 @@ class SpeedControlConfig(StrictModel):
     k_boost: FiniteFloat = Field(0.0, ge=0, le=1e4, description="boost gain k of α_boost")
     eps: FiniteFloat = Field(1e-3, gt=0, le=10, description="ε of α_boost")
     boost_max: float = Field(float("inf"), gt=0, description="cap on α_boost (1/s); unbounded if omitted")
-    joint_speed_limit: float = Field(float("inf"), gt=0, description="‖q̇‖ (rad/s) at which the boost is off")
     brake_horizon: FiniteFloat = Field(
         0.0, ge=0, le=10, description="τ (s): s_β switches on τ‖ẋ‖ farther out (the braking distance at damping 1/τ)"
     )

@@ -203,3 +203,17 @@ class SceneConfig(StrictModel):
     splits: dict[str, SplitConfig] = Field(
         default_factory=dict, description="named problem sets for `fabricctl sweep --split NAME`"
     )
+    time_scaling: bool = Field(
+        True, description="run the fabric on a slower clock where the robot's rated limits need it"
+    )
+    reference_limits: bool = Field(
+        False,
+        description="robots with rated limits: also fail a run whose reference acceleration or jerk exceeds them "
+        "(they are reported in `peaks` either way)",
+    )
+    orientation_tolerance_deg: FiniteFloat | None = Field(
+        None,
+        gt=0,
+        le=180,
+        description="pose goals: largest final orientation error of a success (deg); unchecked if omitted",
+    )

@@ -46,7 +46,7 @@ class SceneRuntime:
         ]
         sysc = config.system
         spec = new_spec(config.tracking.dt, gravity=not isinstance(sysc, PointSystemConfig))
-        lower = upper = None
+        lower = upper = rated = None
         if isinstance(sysc, PointSystemConfig):
             system = PointSystem(sysc.dim)
             add_point(spec, sysc.dim, sysc.radius, sysc.mass)
@@ -58,7 +58,7 @@ class SceneRuntime:
             robot = load_robot(base_dir / sysc.robot, base_pose=tuple(sysc.base_pose), joint_limits=limits)
             system = RobotSystem(robot)
             add_robot(spec, robot)
-            lower, upper = robot.lower, robot.upper
+            lower, upper, rated = robot.lower, robot.upper, robot.rated
         cubbies: dict[str, Cubby] = {}
         if config.cubbies is not None:
             cc = config.cubbies
@@ -107,6 +107,9 @@ class SceneRuntime:
 
                 raise ValueError(
                     f"unknown cubby {name!r}; " + unknown_name_hint(name, list(self.cubbies), what="cubbies")
+            rated=rated,
+            time_scaling=config.tracking.time_scaling,
+            reference_limits=s.reference_limits,
                 )
         return ProblemConfig(
             id=f"{start}->{goal}",

@@ -11,8 +11,9 @@ With ``M = M_geometry + M_forcing``:
   ``η = ½(tanh(−α_η (L_ex − L_ex,d) − α_shift) + 1)`` (Eq. 9),
   ``s_β = ½(tanh(−α_β (‖x‖ − r − τ‖ẋ_ex‖)) + 1)`` (Eq. 8 with a braking horizon ``τ``: damping starts
   ``τ‖ẋ_ex‖`` earlier, the distance covered while ``B`` halts the motion when ``τ = 1/B``; ``τ = 0`` is Eq. 8),
-  ``α_boost = min(k η (1 − s_β) s_q / (‖ẋ_ex‖ + ε), boost_max)``, ``s_q = max(0, 1 − (‖q̇‖/q̇_max)⁴)``: no
-  boost while the joints move at their speed limit ``q̇_max`` (the boost acts on all of ``q̇``, null space included).
+  ``α_boost = min(k η (1 − s_β) s_q / (‖ẋ_ex‖ + ε), boost_max)``, ``s_q = max(0, 1 − ρ⁴)`` with
+  ``ρ = maxⱼ |q̇ⱼ|/q̇ⱼ,max`` over the robot's rated joint speeds: no boost while a joint moves at its rated speed
+  (the boost acts on all of ``q̇``, null space included; ``ρ = 0`` without rated limits).
   Since ``α_reg − α_Le ≤ −s_β B − B̲ + α_boost``, the system is the energized fabric with positive damping
   wherever the (transient) boost is off.
 The execution energy is ``L_ex = ½ ẋᵀẋ`` on the execution space, desired ``L_ex,d = ½ v_d²``.
@@ -89,12 +90,19 @@ class SpeedControl(ExecutionLaw):
     eps: float = 1e-3
     boost_max: float = math.inf
     brake_horizon: float = 0.0
-    joint_speed_limit: float = math.inf
+    joint_speed_limits: tuple[float, ...] | None = None
+    """The robot's rated joint speeds (from its robot file, at compile time)."""
+
+    def speed_ratio(self, qd: np.ndarray) -> float:
+        """``ρ = maxⱼ |q̇ⱼ|/q̇ⱼ,max`` (0 without rated limits)."""
+        if self.joint_speed_limits is None:
+            return 0.0
+        return float(np.max(np.abs(qd) / np.asarray(self.joint_speed_limits)))
 
     def regulation(
-        self, a_ex0: float, a_exf: float, alpha_le: float, l_ex: float, goal_distance: float, joint_speed: float
+        self, a_ex0: float, a_exf: float, alpha_le: float, l_ex: float, goal_distance: float, speed_ratio: float
     ) -> float:
-        """``α_reg`` from the energization coefficients, the execution energy, the goal distance and ``‖q̇‖``.
+        """``α_reg`` from the energization coefficients, the execution energy, the goal distance and ``ρ``.
 
         ``α_boost`` is capped at ``boost_max`` (s⁻¹): where the execution space barely moves while the
         configuration does (null-space motion), ``k/‖ẋ_ex‖`` would otherwise inject unbounded energy."""
@@ -103,7 +111,7 @@ class SpeedControl(ExecutionLaw):
         s_beta = 0.5 * (math.tanh(-self.alpha_beta * (goal_distance - self.r - self.brake_horizon * speed)) + 1.0)
         a_eta = eta * a_ex0 + (1.0 - eta) * a_exf
         beta_reg = s_beta * self.B + self.B_low + max(0.0, a_eta - alpha_le)
-        s_q = max(0.0, 1.0 - (joint_speed / self.joint_speed_limit) ** 4)
+        s_q = max(0.0, 1.0 - speed_ratio**4)
         boost = min(self.k_boost * eta * (1.0 - s_beta) * s_q / (speed + self.eps), self.boost_max)
         return a_eta - beta_reg + boost
 
@@ -113,7 +121,7 @@ class SpeedControl(ExecutionLaw):
         a_ex0 = energization(r.pi0, qd, ex)
         a_exf = energization(r.pi_forced, qd, ex)
         l_ex = 0.5 * float(qd @ ex.M @ qd)
-        return r, self.regulation(a_ex0, a_exf, r.alpha_le, l_ex, goal_distance, float(np.linalg.norm(qd)))
+        return r, self.regulation(a_ex0, a_exf, r.alpha_le, l_ex, goal_distance, self.speed_ratio(qd))
 
     def accel(self, ch: Channels, qd: np.ndarray, goal_distance: float) -> np.ndarray:
         r, alpha_reg = self.coefficients(ch, qd, goal_distance)

@@ -680,8 +680,7 @@ class Plan:
             return (a_le - law.beta) * qd - X[:, 1]
         a_ex0 = 0.0 if qMxq <= _TINY else -(-x0Mx + s_fx) / qMxq
         a_exf = 0.0 if qMxq <= _TINY else -(-x1Mx + s_fx) / qMxq
-        joint_speed = math.sqrt(float(qd @ qd))
-        return law.regulation(a_ex0, a_exf, a_le, 0.5 * qMxq, self.goal_distance(), joint_speed) * qd - X[:, 1]
+        return law.regulation(a_ex0, a_exf, a_le, 0.5 * qMxq, self.goal_distance(), law.speed_ratio(qd)) * qd - X[:, 1]
 
 
 def build_plan(tree: TransformTree, law: ExecutionLaw, goal_space: str, min_group: int = 2) -> Plan:

@@ -89,6 +89,38 @@ class JointLimitsConfig(_Strict):
         return self
 
 
+Positive = Annotated[float, Field(gt=0.0, le=1e6, allow_inf_nan=False)]
+
+
+class RatedLimitsConfig(_Strict):
+    """Rated limits, one entry per joint in the robot's order (the data sheet's, what a real controller accepts):
+    the judge fails a run that exceeds them and the execution scales time to stay within them."""
+
+    velocity: list[Positive] = Field(description="joint speed (rad/s; m/s for a prismatic joint)")
+    acceleration: list[Positive] = Field(description="joint acceleration (rad/s²)")
+    jerk: list[Positive] = Field(description="joint jerk (rad/s³)")
+    effort: list[Positive] = Field(description="joint torque (N·m; N for a prismatic joint)")
+    tool_speed: Positive | None = Field(None, description="Cartesian speed of the tcp (m/s)")
+
+    @model_validator(mode="after")
+    def _same_length(self) -> RatedLimitsConfig:
+        sizes = {k: len(getattr(self, k)) for k in ("velocity", "acceleration", "jerk", "effort")}
+        if len(set(sizes.values())) != 1:
+            raise ValueError(f"every limit needs one entry per joint; got {sizes}")
+        return self
+
+
+@dataclass(frozen=True)
+class RatedLimits:
+    """:class:`RatedLimitsConfig` as arrays in the Pinocchio joint order."""
+
+    velocity: np.ndarray
+    acceleration: np.ndarray
+    jerk: np.ndarray
+    effort: np.ndarray
+    tool_speed: float | None = None
+
+
 class RobotFile(_Strict):
     """Schema of a robot file (``behaviors/robots/*.yaml``)."""
 
@@ -99,6 +131,7 @@ class RobotFile(_Strict):
     default_configuration: list[Finite]
     collision_points: list[CollisionPointConfig] = Field(default_factory=list)
     joint_limits: JointLimitsConfig | None = None
+    limits: RatedLimitsConfig | None = Field(None, description="rated speed, acceleration, jerk and torque limits")
     planar: bool = False
 
     @field_validator("collision_points")
@@ -226,6 +259,8 @@ class Robot:
     package_dirs: list[str]
     description: RobotFile = field(repr=False)
     source_path: Path | None = None
+    rated: RatedLimits | None = None
+    """Rated joint limits (``None``: the robot file gives none; nothing is enforced)."""
 
     @property
     def nq(self) -> int:
@@ -385,6 +420,15 @@ def load_robot(
         a.flags.writeable = False
         return a
 
+    rated = None
+    if desc.limits is not None:
+        lim = desc.limits
+        if len(lim.velocity) != model.nq:
+            raise ValueError(f"limits: {len(lim.velocity)} entries per limit, the robot has nq={model.nq}")
+        rated = RatedLimits(
+            *(frozen(getattr(lim, k)) for k in ("velocity", "acceleration", "jerk", "effort")), lim.tool_speed
+        )
+
     return Robot(
         name=desc.name,
         model=model,
@@ -401,4 +445,5 @@ def load_robot(
         package_dirs=package_dirs(),
         description=desc,
         source_path=source_path,
+        rated=rated,
     )

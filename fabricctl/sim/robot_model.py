@@ -12,8 +12,9 @@ Pinocchio one:
 * collision geometry only (``<visual>`` is dropped): boxes, cylinders, spheres, capsules and STL/OBJ
   meshes, with ``contype=2, conaffinity=0`` (no self-collision; scene geoms use ``contype=0,
   conaffinity=2`` so that only robot–scene contacts are generated);
-* joints without damping, armature, friction loss or limits; one ``motor`` actuator per joint,
-  gear 1, no control range, named after the joint;
+* joints without damping, armature or friction loss, limited to the robot's position range (MuJoCo enforces
+  it); one ``motor`` actuator per joint, gear 1, named after the joint, its control range ``±effort`` of the
+  robot's rated limits (none without them);
 * sites ``prefix + "tcp"`` and ``prefix + point.name`` for each collision point (a sphere of that radius).
 """
 
@@ -266,6 +267,7 @@ def add_robot(spec: mujoco.MjSpec, robot: Robot, *, prefix: str = "") -> RobotIn
     if len(roots) != 1:
         raise ValueError(f"{urdf_path.name}: expected one root link, found {roots}")
     q_index = {name: i for i, name in enumerate(robot.joint_names)}
+    limits = {n: (float(robot.lower[i]), float(robot.upper[i])) for n, i in q_index.items()}
 
     # Order siblings like Pinocchio's depth-first numbering so that MuJoCo's qpos order matches q.
     def first_q(link: str) -> float:
@@ -317,7 +319,8 @@ def add_robot(spec: mujoco.MjSpec, robot: Robot, *, prefix: str = "") -> RobotIn
                     damping=0.0,
                     armature=0.0,
                     frictionloss=0.0,
-                    limited=mujoco.mjtLimited.mjLIMITED_FALSE,
+                    limited=mujoco.mjtLimited.mjLIMITED_TRUE,
+                    range=list(limits[j.name]),
                 )
                 mj_joints[j.name] = prefix + j.name
             geom_names += _add_collision_geoms(spec, body, links[j.child], urdf_path.parent, prefix)
@@ -357,12 +360,17 @@ def add_robot(spec: mujoco.MjSpec, robot: Robot, *, prefix: str = "") -> RobotIn
         point_sites[p.name] = name
 
     actuators = []
-    for jname in robot.joint_names:
+    for i, jname in enumerate(robot.joint_names):
         act = spec.add_actuator(name=mj_joints[jname], target=mj_joints[jname])
         act.trntype = mujoco.mjtTrn.mjTRN_JOINT
         act.set_to_motor()
         act.gear = [1.0, 0.0, 0.0, 0.0, 0.0, 0.0]
-        act.ctrllimited = mujoco.mjtLimited.mjLIMITED_FALSE
+        if robot.rated is None:
+            act.ctrllimited = mujoco.mjtLimited.mjLIMITED_FALSE
+        else:  # the robot gets the clipped torque, as a real one does
+            act.ctrllimited = mujoco.mjtLimited.mjLIMITED_TRUE
+            tau = float(robot.rated.effort[i])
+            act.ctrlrange = [-tau, tau]
         act.forcelimited = mujoco.mjtLimited.mjLIMITED_FALSE
         actuators.append(act.name)
 

@@ -19,6 +19,9 @@ import mujoco
 import numpy as np
 
 from fabricctl.fabric.integrators import INTEGRATORS, ErrorControl, StepTooSmall
+from fabricctl.fabric.time_scaling import TimeScaling
+from fabricctl.robots.description import RatedLimits
+from fabricctl.sim.judge import Judge
 
 
 @dataclass(frozen=True)
@@ -37,6 +40,11 @@ class RunSettings:
     max_speed: float = 100.0
     lower: np.ndarray | None = None
     upper: np.ndarray | None = None
+    rated: RatedLimits | None = None
+    """The robot's rated limits: judged, and kept by time scaling (``fabric/time_scaling.py``)."""
+    time_scaling: bool = True
+    reference_limits: bool = False
+    """Fail a run whose reference acceleration or jerk exceeds the rated limits (else only reported)."""
 
 
 @dataclass
@@ -49,10 +57,17 @@ class RunResult:
     path_length: float
     wall_s: float
     min_clearance: float | None = None
+    orientation_error_deg: float | None = None
+    """Pose goals: the goal frame's final orientation error (deg)."""
     steps: int = 0
     rejected_steps: int = 0
     notes: list[str] = field(default_factory=list)
     """What the user should know about the start (e.g. inside a barrier's margin)."""
+    peaks: dict = field(default_factory=dict)
+    """Per joint, the run's peak speed, reference acceleration and jerk, and commanded torque, as shares of the
+    rated limits (empty without them)."""
+    slowest_clock: float = 1.0
+    """The smallest time-scaling clock ``σ = dτ/dt`` of the run (1: the fabric ran at its own speed)."""
     trajectory: dict[str, np.ndarray] = field(default_factory=dict, repr=False)
 
     def summary(self) -> dict:
@@ -67,10 +82,15 @@ class RunResult:
             "steps": self.steps,
             "rejected_steps": self.rejected_steps,
         }
+        if self.orientation_error_deg is not None:
+            out["orientation_error_deg"] = round(self.orientation_error_deg, 3)
         if self.min_clearance is not None:
             out["min_clearance"] = round(self.min_clearance, 6)
         if self.notes:
             out["notes"] = list(self.notes)
+        if self.peaks:
+            out["peaks"] = self.peaks
+            out["slowest_clock"] = round(self.slowest_clock, 4)
         return out
 
 
@@ -85,6 +105,8 @@ class Simulation:
         self.site = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, "tcp")
         self.scene_geoms = {mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, g) for g in scene_geoms}
         self._Ma = np.zeros(model.nv)
+        self._scratch = mujoco.MjData(model)
+        self._jac = np.zeros((3, model.nv))
         self._conaffinity = model.geom_conaffinity.copy()
 
     def enable_obstacles(self, names: list[str] | None) -> None:
@@ -99,16 +121,28 @@ class Simulation:
         self.data.qpos[: self.nq] = q
         mujoco.mj_forward(self.model, self.data)
 
-    def step(self, q_r, qd_r, a_r, kp: float, kd: float, q_out, qd_out, point_out) -> None:
+    def step(self, q_r, qd_r, a_r, kp: float, kd: float, q_out, qd_out, point_out, tau_out, applied_out) -> None:
         """One MuJoCo step tracking the reference; writes the state it started from (positions, velocities
-        and the tool point, all consistent: ``mj_step1`` has just computed them) into the ``*_out`` rows."""
+        and the tool point, all consistent: ``mj_step1`` has just computed them), the torque commanded from it
+        and the torque MuJoCo applied (clipped to the actuators' control range) into the ``*_out`` rows."""
         m, d = self.model, self.data
         mujoco.mj_step1(m, d)
         q, qd = d.qpos[: self.nq], d.qvel[: self.nq]
         q_out[:], qd_out[:], point_out[:] = q, qd, d.site_xpos[self.site, : self.point_dim]
         mujoco.mj_mulM(m, d, self._Ma, a_r + kp * (q_r - q) + kd * (qd_r - qd))
-        d.ctrl[:] = self._Ma + d.qfrc_bias
+        tau_out[:] = self._Ma + d.qfrc_bias
+        d.ctrl[:] = tau_out
         mujoco.mj_step2(m, d)
+        applied_out[:] = d.actuator_force[: self.nq]
+
+    def tool_speed(self, q: np.ndarray, qd: np.ndarray) -> float:
+        """``‖J_tcp(q) q̇‖`` (on scratch data: the simulation's state is untouched)."""
+        m, d = self.model, self._scratch
+        d.qpos[: self.nq] = q
+        mujoco.mj_kinematics(m, d)
+        mujoco.mj_comPos(m, d)
+        mujoco.mj_jacSite(m, d, self._jac, None, self.site)
+        return float(np.linalg.norm(self._jac[:, : self.nq] @ qd))
 
     def point(self) -> np.ndarray:
         return self.data.site_xpos[self.site, : self.point_dim].copy()
@@ -159,18 +193,18 @@ def _hermite(q0, v0, q1, v1, s, h):
     return p, v, a
 
 
-def _reference(knots, fractions, h):
-    """Reference ``(q_r, q̇_r, q̈_r)`` at the fractions of an interval ``h`` from its accepted states: one Hermite
-    curve per accepted step."""
+def _reference(knots, tau):
+    """Fabric state ``(q, q', q'')`` at the virtual times ``tau`` of an interval from its accepted states: one
+    Hermite curve per accepted step."""
     if len(knots) == 2:
-        (_, q0, v0), (_, q1, v1) = knots
-        return _hermite(q0, v0, q1, v1, fractions, h)
+        (_, q0, v0), (h, q1, v1) = knots
+        return _hermite(q0, v0, q1, v1, tau / h, h)
     t = np.array([k[0] for k in knots])
     Q = np.array([k[1] for k in knots])
     V = np.array([k[2] for k in knots])
-    j = np.minimum(np.searchsorted(t, fractions * h, side="right") - 1, len(knots) - 2)
+    j = np.minimum(np.searchsorted(t, tau, side="right") - 1, len(knots) - 2)
     hs = t[j + 1] - t[j]
-    return _hermite(Q[j], V[j], Q[j + 1], V[j + 1], (fractions * h - t[j]) / hs, hs)
+    return _hermite(Q[j], V[j], Q[j + 1], V[j + 1], (tau - t[j]) / hs, hs)
 
 
 Accel = Callable[[np.ndarray, np.ndarray], np.ndarray]
@@ -194,6 +228,7 @@ def mujoco_warning(data: mujoco.MjData) -> str | None:
     return None
 
 
+
 def run(
     problem_id: str,
     accel: Accel,
@@ -204,8 +239,10 @@ def run(
 ) -> RunResult:
     """Run one problem to its time limit (or to rest at the target if ``stop_at_rest``).
 
-    Recorded at every MuJoCo step (1 ms): time, MuJoCo joint positions and velocities, the reference and
-    the tool point, each row one consistent state."""
+    Each control interval ``h`` of real time advances the fabric by ``Δτ = σ h + ½ σ̇ h²`` of its own time
+    (``σ ≡ 1`` without rated limits or time scaling). Recorded at every MuJoCo step (1 ms): time, MuJoCo joint
+    positions and velocities, the reference position and acceleration, the commanded torque and the tool point,
+    each row one consistent state."""
     wall0 = time.perf_counter()
     h = settings.dt
     control = None
@@ -213,9 +250,14 @@ def run(
         control = ErrorControl(settings.atol, settings.rtol, max_dt=h, min_dt=settings.min_dt)
     else:
         integrate = INTEGRATORS[settings.method]
+    rated = settings.rated
+    clock = None
+    if rated is not None and settings.time_scaling:
+        clock = TimeScaling(rated.velocity, rated.acceleration, rated.tool_speed)
     n_sub = max(1, round(h / sim.model.opt.timestep))
     fractions = np.arange(n_sub) / n_sub
     n_steps = math.ceil(settings.duration / h)
+    judge = Judge(rated, settings.lower, settings.upper, clip_steps=n_sub)
     q, qd = np.array(q0, dtype=float), np.zeros_like(q0, dtype=float)
     sim.reset(q)
     nq, dim = q.shape[0], sim.point_dim
@@ -224,16 +266,27 @@ def run(
     t = 0.0
     steps = rejected = 0
     a0, h_try = None, h
+    sigma, slowest = 1.0, 1.0
     for k in range(n_steps):
         try:
             with np.errstate(over="raise", invalid="raise", divide="raise"):
+                rate = 0.0
+                if clock is not None:
+                    if a0 is None:
+                        a0 = accel(q, qd)
+                    tool = sim.tool_speed(q, qd) if rated.tool_speed is not None else None
+                    if k == 0:
+                        sigma = clock.target(qd, a0, tool)
+                    rate = clock.rate(sigma, qd, a0, h, tool)
+                span = h if sigma == 1.0 and rate == 0.0 else sigma * h + 0.5 * rate * h * h
                 if control is None:
-                    q1, qd1 = integrate(accel, q, qd, h)
-                    knots = [(0.0, q, qd), (h, q1, qd1)]
+                    q1, qd1 = integrate(accel, q, qd, span)
+                    knots = [(0.0, q, qd), (span, q1, qd1)]
+                    a0 = None
                 else:
                     if a0 is None:
                         a0 = accel(q, qd)
-                    knots, a0, h_try, r = control.advance(accel, q, qd, a0, h, h_try)
+                    knots, a0, h_try, r = control.advance(accel, q, qd, a0, span, h_try)
                     q1, qd1 = knots[-1][1], knots[-1][2]
                     rejected += r
         except StepTooSmall as exc:
@@ -249,25 +302,32 @@ def run(
         if float(np.linalg.norm(qd1)) > settings.max_speed:
             failure = f"diverged at t={t:.3f}s: speed {np.linalg.norm(qd1):.4g} > {settings.max_speed:.4g}"
             break
-        Qr, Vr, Ar = _reference(knots, fractions, h)
+        if span == h:  # the fabric's own clock
+            Qr, Vr, Ar = _reference(knots, fractions * h)
+        else:  # q̇ = σ q', q̈ = σ² q'' + σ̇ q'
+            s = fractions * h
+            sig = (sigma + rate * s)[:, None]
+            Qr, V1, A1 = _reference(knots, sigma * s + 0.5 * rate * s * s)
+            Vr, Ar = sig * V1, sig * sig * A1 + rate * V1
         Q, V, P = np.empty((n_sub, nq)), np.empty((n_sub, nq)), np.empty((n_sub, dim))
+        U, F = np.empty((n_sub, nq)), np.empty((n_sub, nq))
         for i in range(n_sub):
-            sim.step(Qr[i], Vr[i], Ar[i], settings.kp, settings.kd, Q[i], V[i], P[i])
-            if failure is None and sim.data.warning.number.any():  # MuJoCo reset the state: the run ends here
-                failure = f"{mujoco_warning(sim.data)} at t={t + i * h / n_sub:.3f}s"
-            if failure is None and sim.data.ncon:
-                hit = sim.contact()
-                if hit is not None:
-                    failure = f"contact {hit} at t={t + i * h / n_sub:.3f}s"
-        blocks.append((t + fractions * h, Q, V, Qr, P))
+            sim.step(Qr[i], Vr[i], Ar[i], settings.kp, settings.kd, Q[i], V[i], P[i], U[i], F[i])
+            if failure is not None:
+                continue
+            ti = t + i * h / n_sub
+            if sim.data.warning.number.any():  # MuJoCo reset the state: the run ends here
+                failure = f"{mujoco_warning(sim.data)} at t={ti:.3f}s"
+            elif sim.data.ncon and (hit := sim.contact()) is not None:
+                failure = f"contact {hit} at t={ti:.3f}s"
+            else:
+                failure = judge.step(ti, Q[i], V[i], U[i])
+        blocks.append((t + fractions * h, Q, V, Qr, Ar, U, F, P))
         q, qd, t = q1, qd1, (k + 1) * h
+        slowest = min(slowest, sigma)
+        sigma = min(1.0, sigma + rate * h)
         if failure:
             break
-        if settings.lower is not None:
-            bad = np.flatnonzero((Q[-1] < settings.lower) | (Q[-1] > settings.upper))
-            if bad.size:
-                failure = f"joint limit crossed: joint {int(bad[0]) + 1} at t={t:.3f}s"
-                break
         err = float(np.linalg.norm(P[-1] - target))
         if err < settings.tolerance and float(np.linalg.norm(V[-1])) < settings.rest_speed:
             if settled_at is None:
@@ -278,9 +338,16 @@ def run(
             settled_at = None
     mujoco.mj_forward(sim.model, sim.data)  # the final state, consistent
     last = (np.array([t]), sim.data.qpos[None, :nq].copy(), sim.data.qvel[None, :nq].copy(), q[None, :].copy(),
+            np.zeros((1, nq)), sim.data.ctrl[None, :nq].copy(), sim.data.actuator_force[None, :nq].copy(),
             sim.data.site_xpos[None, sim.site, :dim].copy())
-    ts, qs, qds, qrs, pts = (np.concatenate(parts) for parts in zip(*blocks, last, strict=True))
-    traj = {"t": ts, "q": qs, "qd": qds, "q_ref": qrs, "point": pts}
+    ts, qs, qds, qrs, qdd_r, taus, applied, pts = (np.concatenate(p) for p in zip(*blocks, last, strict=True))
+    traj = {"t": ts, "q": qs, "qd": qds, "q_ref": qrs, "qdd_ref": qdd_r, "tau": taus, "tau_applied": applied,
+            "point": pts}
+    peaks, over = judge.reference(ts[:-1], qdd_r[:-1])
+    if over is not None:
+        peaks["over"] = over
+        if settings.reference_limits:
+            failure = failure or over
     final_err = float(np.linalg.norm(pts[-1] - target))
     path = float(np.sum(np.linalg.norm(np.diff(traj["point"], axis=0), axis=1)))
     speed = float(np.linalg.norm(qds[-1]))
@@ -302,5 +369,7 @@ def run(
         time.perf_counter() - wall0,
         steps=steps,
         rejected_steps=rejected,
+        peaks=peaks,
+        slowest_clock=slowest,
         trajectory=traj,
     )

@@ -1,0 +1,90 @@
+"""The judge of a robot's rated limits, on MuJoCo's state at every step.
+
+A run fails, with the joint, the quantity, its value, the limit and the time, if a measured joint speed exceeds
+its rated speed by more than ``tolerance`` (2 %), a joint leaves its position range, or a commanded torque has
+to be clipped to the rated effort (MuJoCo applies the clipped one, as a real robot does) for longer than one
+control period. After the run, :meth:`Judge.reference` finds the reference's peak acceleration and jerk
+(1 ms differences) and the first one over its limit by more than ``tolerance`` (a failure where the scene sets
+``success.reference_limits``). Peaks of every quantity are reported as shares of the limits.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from fabricctl.robots.description import RatedLimits
+
+
+@dataclass
+class Judge:
+    rated: RatedLimits | None
+    lower: np.ndarray | None
+    upper: np.ndarray | None
+    clip_steps: int
+    """MuJoCo steps a torque may stay clipped: one control period."""
+    tolerance: float = 0.02
+    peak_speed: np.ndarray | None = field(default=None, init=False)
+    peak_torque: np.ndarray | None = field(default=None, init=False)
+    _clipped: np.ndarray | None = field(default=None, init=False)
+
+    def __post_init__(self):
+        if self.rated is not None:
+            n = self.rated.velocity.shape[0]
+            self.peak_speed, self.peak_torque = np.zeros(n), np.zeros(n)
+            self._clipped = np.zeros(n, dtype=int)
+
+    def step(self, t: float, q: np.ndarray, qd: np.ndarray, tau: np.ndarray) -> str | None:
+        """Judge one MuJoCo state ``(q, q̇)`` and the torque ``tau`` commanded from it."""
+        if self.lower is not None:
+            bad = np.flatnonzero((q < self.lower) | (q > self.upper))
+            if bad.size:
+                j = int(bad[0])
+                side, lim = ("<", self.lower[j]) if q[j] < self.lower[j] else (">", self.upper[j])
+                return f"joint limit crossed: joint {j + 1} at {q[j]:.4g} {side} {lim:.4g} rad at t={t:.3f}s"
+        r = self.rated
+        if r is None:
+            return None
+        speed = np.abs(qd) / r.velocity
+        torque = np.abs(tau) / r.effort
+        np.maximum(self.peak_speed, speed, out=self.peak_speed)
+        np.maximum(self.peak_torque, torque, out=self.peak_torque)
+        over = np.flatnonzero(speed > 1.0 + self.tolerance)
+        if over.size:
+            j = int(over[0])
+            return f"joint {j + 1} speed {abs(qd[j]):.4g} > {r.velocity[j]:.4g} rad/s at t={t:.3f}s"
+        clipped = torque > 1.0
+        self._clipped = np.where(clipped, self._clipped + 1, 0)
+        long = np.flatnonzero(self._clipped > self.clip_steps)
+        if long.size:
+            j = int(long[0])
+            return (
+                f"joint {j + 1} torque {abs(tau[j]):.4g} clipped to {r.effort[j]:.4g} N·m for longer than one "
+                f"control period at t={t:.3f}s"
+            )
+        return None
+
+    def reference(self, t: np.ndarray, qdd: np.ndarray) -> tuple[dict, str | None]:
+        """Peaks of the reference's acceleration and jerk (1 ms differences) over the run, and a failure if one
+        exceeds its limit by more than ``tolerance``."""
+        r = self.rated
+        if r is None or qdd.shape[0] < 2:
+            return {}, None
+        acc = np.abs(qdd) / r.acceleration
+        jerk = np.abs(np.diff(qdd, axis=0)) / np.diff(t)[:, None] / r.jerk
+        peaks = {
+            "speed": self.peak_speed.round(4).tolist(),
+            "acceleration": acc.max(axis=0).round(4).tolist(),
+            "jerk": jerk.max(axis=0).round(4).tolist(),
+            "torque": self.peak_torque.round(4).tolist(),
+        }
+        for name, ratio, unit, limit, values in (
+            ("acceleration", acc, "rad/s²", r.acceleration, np.abs(qdd)),
+            ("jerk", jerk, "rad/s³", r.jerk, None),
+        ):
+            k, j = np.unravel_index(int(np.argmax(ratio)), ratio.shape)
+            if ratio[k, j] > 1.0 + self.tolerance:
+                value = ratio[k, j] * limit[j] if values is None else values[k, j]
+                return peaks, f"joint {j + 1} reference {name} {value:.4g} > {limit[j]:.4g} {unit} at t={t[k]:.3f}s"
+        return peaks, None
