@@ -87,6 +87,9 @@ class SceneRuntime:
             max_speed=s.max_speed,
             lower=lower,
             upper=upper,
+            rated=rated,
+            time_scaling=config.tracking.time_scaling,
+            reference_limits=s.reference_limits,
         )
         circles = [(np.array(o.center, dtype=float), o.radius) for o in obstacles if isinstance(o, Circle)]
         boxes = [o for o in obstacles if isinstance(o, Box)]
@@ -107,9 +110,6 @@ class SceneRuntime:
 
                 raise ValueError(
                     f"unknown cubby {name!r}; " + unknown_name_hint(name, list(self.cubbies), what="cubbies")
-            rated=rated,
-            time_scaling=config.tracking.time_scaling,
-            reference_limits=s.reference_limits,
                 )
         return ProblemConfig(
             id=f"{start}->{goal}",
