@@ -20,12 +20,12 @@ from fabricctl.config import (
     StrictModel,
     apply_overrides,
     format_keypath,
-    load_model,
     load_source,
     parse_keypath,
     parse_set,
     suggest,
     validate,
+    with_overrides,
 )
 
 # ----------------------------------------------------------------------------- models (behaviour-like)
@@ -361,7 +361,8 @@ def test_apply_overrides_nested_and_list_paths(tmp_path):
 
 
 def test_overridden_values_are_positioned_at_origin(tmp_path):
-    src = load_source(write(tmp_path, GOOD)).with_overrides(["layers[0].terms[1].params.k_b=.nan", "dt=3"])
+    src = with_overrides(load_source(write(tmp_path, GOOD)), ["layers[0].terms[1].params.k_b=.nan", "dt=3"])
+    assert src.origin_of(("dt",)) == "--set" and src.origin_of(("name",)) is None
     err = errors_of(validate, src, Behaviour)
     rendered = [str(i).splitlines()[0] for i in err.issues]
     # --set:N:COL: the N-th override, the column of its value
@@ -414,18 +415,7 @@ def test_issue_collector_and_at(tmp_path):
     with issues.catch():
         raise ConfigError.at(src, "obstacles.ball", "obstacle outside workspace")
     issues.add(Issue("other.yaml", 2, 3, "frame", "unknown frame"))
-    with pytest.raises(ConfigError) as info:
-        issues.raise_if_any()
-    a, b, c = info.value.issues
+    a, b, c = issues.issues
     assert (a.line, a.col, a.keypath) == (7, 15, "layers[0].terms[0].type")  # scalar -> value position
     assert (b.line, b.col) == (14, 3)  # mapping -> key position
     assert str(c) == "other.yaml:2:3: frame: unknown frame"
-    with pytest.raises(ConfigError):
-        with IssueCollector() as coll:
-            coll.add(Issue("f", 1, 1, "", "boom"))
-
-
-def test_load_model_convenience(tmp_path):
-    src, model = load_model(write(tmp_path, GOOD), Behaviour, overrides=["dt=0.004"])
-    assert model.dt == 0.004
-    assert src.origin_of(("dt",)) == "--set"

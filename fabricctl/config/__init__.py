@@ -2,9 +2,9 @@
 
 Typical use::
 
-    from fabricctl.config import ConfigError, load_source, validate
+    from fabricctl.config import ConfigError, load_source, validate, with_overrides
 
-    src = load_source("behaviors/reach.yaml").with_overrides(cli_sets)   # --set k.path=value
+    src = with_overrides(load_source("behaviors/reach.yaml"), cli_sets)   # --set k.path=value
     behaviour = validate(src, BehaviourFile)                               # raises ConfigError
 
 ``str(ConfigError)`` renders ``FILE:LINE:COL: key.path: message`` lines with ``  hint: ...`` lines.
@@ -21,14 +21,13 @@ from .errors import (
     suggest,
     unknown_name_hint,
 )
-from .overrides import apply_overrides, parse_set
+from .overrides import apply_overrides, parse_set, with_overrides
 from .source import (
     FiniteFloat,
     PositionLoader,
     Source,
     StrictModel,
     issues_from_validation_error,
-    load_model,
     load_source,
     validate,
 )
@@ -46,11 +45,11 @@ __all__ = [
     "apply_overrides",
     "format_keypath",
     "issues_from_validation_error",
-    "load_model",
     "load_source",
     "parse_keypath",
     "parse_set",
     "suggest",
     "unknown_name_hint",
     "validate",
+    "with_overrides",
 ]

@@ -266,9 +266,7 @@ class ConfigError(Exception):
 
 
 class IssueCollector:
-    """Collect issues from many checks, raise them all at once.
-
-    ::
+    """Collect issues from many checks, raise them all at once::
 
         issues = IssueCollector()
         for i, term in enumerate(terms):
@@ -277,12 +275,8 @@ class IssueCollector:
                           unknown_name_hint(term.type, REGISTRY, what="term types"))
             with issues.catch():          # a ConfigError raised inside is recorded, not propagated
                 build(term)
-        issues.raise_if_any()
-
-    It is also a context manager that raises on exit if anything was collected::
-
-        with IssueCollector() as issues:
-            ...
+        if issues:
+            raise ConfigError(issues.issues)
     """
 
     def __init__(self) -> None:
@@ -314,24 +308,8 @@ class IssueCollector:
         except ConfigError as err:
             self.extend(err)
 
-    def raise_if_any(self) -> None:
-        if self.issues:
-            raise ConfigError(self.issues)
-
     def __bool__(self) -> bool:
         return bool(self.issues)
 
     def __len__(self) -> int:
         return len(self.issues)
-
-    def __enter__(self) -> IssueCollector:
-        return self
-
-    def __exit__(self, exc_type, exc, tb) -> bool:
-        if exc_type is None:
-            self.raise_if_any()
-            return False
-        if isinstance(exc, ConfigError):
-            self.extend(exc)
-            raise ConfigError(self.issues) from None
-        return False

@@ -25,6 +25,7 @@ from pydantic import ValidationError
 
 from fabricctl.config.behavior import BehaviorConfig, LayerConfig, LayerFile, SpeedControlConfig, TermConfig
 from fabricctl.config.errors import ConfigError, Issue, IssueCollector, KeyPath, format_keypath, unknown_name_hint
+from fabricctl.config.overrides import with_overrides
 from fabricctl.config.scene import PointSystemConfig, ProblemConfig, SceneConfig
 from fabricctl.config.source import Source, file_problem, issues_from_validation_error, load_source, read_text, validate
 from fabricctl.terms import REGISTRY
@@ -134,12 +135,6 @@ class MergedSource(Source):
             return super().locate(kp, where=where)
         src = self.owner(kp if isinstance(kp, tuple) else ())
         return Source.locate(src, kp, where=where) if src is not self else super().locate(kp, where=where)
-
-    def with_overrides(self, overrides, *, origin="--set"):
-        s = super().with_overrides(overrides, origin=origin)
-        return MergedSource(
-            s.path, s.data, s.text, s.key_positions, s.value_positions, s.collection_paths, s.overridden, self.owners
-        )
 
 
 def _real(path: str | Path) -> Path:
@@ -271,7 +266,7 @@ def load_behavior(path: str | Path, sets: Sequence[str] = (), layers: Iterable[i
     path = Path(path)
     src = load_behavior_source(path)
     if sets:
-        src = src.with_overrides(list(sets))
+        src = with_overrides(src, sets)
     issues = IssueCollector()
     try:
         cfg = validate(src, BehaviorConfig)
@@ -472,7 +467,7 @@ def _validate_params(model, params: dict, tsrc: Source, tkp: KeyPath, osrc: Sour
 def load_scene(path: str | Path, sets: Sequence[str] = ()) -> tuple[SceneConfig, Source]:
     src = load_yaml(path)
     if sets:
-        src = src.with_overrides(list(sets))
+        src = with_overrides(src, sets)
     return validate(src, SceneConfig), src
 
 

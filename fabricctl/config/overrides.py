@@ -29,13 +29,15 @@ the ``--set`` options from 1, ``COL`` is the column in that option: of the key p
 from __future__ import annotations
 
 from collections.abc import Iterable
+from dataclasses import replace
 from typing import Any
 
 import yaml
 
 from .errors import ConfigError, Issue, KeyPath, KeyPathSyntaxError, as_keypath, format_keypath
+from .source import PositionLoader, S, _LimitError
 
-__all__ = ["apply_overrides", "parse_set"]
+__all__ = ["apply_overrides", "parse_set", "with_overrides"]
 
 _MISSING: Any = object()
 
@@ -61,8 +63,6 @@ def parse_set(expr: str, *, origin: str = "--set", line: int = 1) -> tuple[KeyPa
     Raises :class:`ConfigError` (at ``ORIGIN:LINE:COL``, COL = column inside ``expr``) for a missing ``=``,
     a malformed key path, or a value that is not valid YAML or over the loader's limits.
     """
-    from .source import PositionLoader, _LimitError  # local: source imports this module lazily too
-
     eq = _find_equals(expr)
     if eq == -1:
         raise ConfigError(
@@ -282,3 +282,11 @@ def apply_overrides(data: Any, overrides: Iterable[Any], *, origin: str = "--set
     ``(keypath, value)`` pairs; keypath as tuple or string).  All failing overrides are reported together
     in one :class:`ConfigError` at ``ORIGIN:N:COL``.  ``data`` itself is not modified."""
     return _apply_overrides(data, overrides, origin=origin)[0]
+
+
+def with_overrides(source: S, overrides: Iterable[Any], *, origin: str = "--set") -> S:
+    """``source`` (of whatever :class:`~.source.Source` kind) with ``--set`` style overrides applied: the data
+    replaced, and the overridden values (and everything below them) positioned at ``ORIGIN:N:COL``."""
+    data, touched = _apply_overrides(source.data, overrides, origin=origin)
+    overridden = {**source.overridden, **{kp: (origin, n, col) for kp, n, col in touched}}
+    return replace(source, data=data, overridden=overridden)

@@ -112,6 +112,9 @@ class TrackingConfig(StrictModel):
     dt: FiniteFloat = Field(0.001, gt=0, le=0.01, description="MuJoCo time step (s)")
     kp: FiniteFloat = Field(400.0, ge=0, le=1e6, description="position gain (1/s²)")
     kd: FiniteFloat = Field(40.0, ge=0, le=1e4, description="velocity gain (1/s)")
+    time_scaling: bool = Field(
+        True, description="run the fabric on a slower clock where the robot's rated limits need it"
+    )
 
 
 class SuccessConfig(StrictModel):
@@ -119,6 +122,11 @@ class SuccessConfig(StrictModel):
     rest_speed: FiniteFloat = Field(0.05, gt=0, le=100, description="joint speed below which the system is at rest")
     stop_at_rest: bool = Field(False, description="end the run once at the target and at rest")
     max_speed: FiniteFloat = Field(100.0, gt=0, le=1e4, description="joint speed above which a run has diverged")
+    reference_limits: bool = Field(
+        False,
+        description="robots with rated limits: also fail a run whose reference acceleration or jerk exceeds them "
+        "(they are reported in `peaks` either way)",
+    )
 
 
 BaseOffset = tuple[FiniteFloat, FiniteFloat, FiniteFloat]
@@ -202,18 +210,4 @@ class SceneConfig(StrictModel):
     behavior: str | None = Field(None, description="default behaviour file, relative to the scene file")
     splits: dict[str, SplitConfig] = Field(
         default_factory=dict, description="named problem sets for `fabricctl sweep --split NAME`"
-    )
-    time_scaling: bool = Field(
-        True, description="run the fabric on a slower clock where the robot's rated limits need it"
-    )
-    reference_limits: bool = Field(
-        False,
-        description="robots with rated limits: also fail a run whose reference acceleration or jerk exceeds them "
-        "(they are reported in `peaks` either way)",
-    )
-    orientation_tolerance_deg: FiniteFloat | None = Field(
-        None,
-        gt=0,
-        le=180,
-        description="pose goals: largest final orientation error of a success (deg); unchecked if omitted",
     )

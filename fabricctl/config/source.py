@@ -41,7 +41,6 @@ __all__ = [
     "Source",
     "StrictModel",
     "issues_from_validation_error",
-    "load_model",
     "load_source",
     "validate",
 ]
@@ -208,8 +207,8 @@ class Source:
 
     ``path``        the file (``Path``); ``name`` is ``str(path)`` as used in messages.
     ``overridden``  keypath -> ``(origin, N, COL)`` (e.g. ``("--set", 2, 11)``) for values replaced by
-                    :meth:`with_overrides`; anything at or below such a keypath is reported as ``ORIGIN:N:COL``
-                    (the N-th override, the column of its value)
+                    :func:`.overrides.with_overrides`; anything at or below such a keypath is reported as
+                    ``ORIGIN:N:COL`` (the N-th override, the column of its value)
     """
 
     path: Path
@@ -280,28 +279,6 @@ class Source:
         key_pos, val_pos, colls = positions
         return cls(Path(path), data, text, key_pos, val_pos, colls)
 
-    def with_overrides(self, overrides: Iterable[Any], *, origin: str = "--set") -> Source:
-        """New :class:`Source` with ``--set`` style overrides applied (see :mod:`.overrides`).
-
-        ``overrides``: ``"key.path=value"`` strings and/or ``(keypath, value)`` pairs.  Positions of the
-        overridden values (and everything below them) are reported as ``ORIGIN:N:COL``.
-        """
-        from .overrides import _apply_overrides
-
-        data, touched = _apply_overrides(self.data, overrides, origin=origin)
-        new_overridden = dict(self.overridden)
-        for kp, n, col in touched:
-            new_overridden[kp] = (origin, n, col)
-        return Source(
-            self.path,
-            data,
-            self.text,
-            self.key_positions,
-            self.value_positions,
-            self.collection_paths,
-            new_overridden,
-        )
-
     # ------------------------------------------------------------------ access
 
     @property
@@ -324,9 +301,6 @@ class Source:
                     raise KeyError(format_keypath(as_keypath(keypath))) from None
                 return default
         return cur
-
-    def has(self, keypath: KeyPath | Sequence[KeyPart] | str) -> bool:
-        return self.get(keypath, _MISSING_SENTINEL) is not _MISSING_SENTINEL
 
     def _nearest(self, table: dict[KeyPath, Pos], kp: KeyPath) -> tuple[Pos, KeyPath]:
         for n in range(len(kp), -1, -1):
@@ -374,9 +348,6 @@ class Source:
             else:
                 line, col = self.position(kp)
         return self.name, line, col
-
-
-_MISSING_SENTINEL: Any = object()
 
 
 # ------------------------------------------------------------------------------------------ file loading
@@ -538,6 +509,7 @@ class StrictModel(BaseModel):
 
 
 M = TypeVar("M")
+S = TypeVar("S", bound=Source)
 
 
 def validate(
@@ -1197,21 +1169,3 @@ def _field_names(slot: _Slot | None) -> list[str] | None:
     if slot is None or not _is_model(slot.tp):
         return None
     return [_field_key(name, f) for name, f in slot.tp.model_fields.items()]
-
-
-# ------------------------------------------------------------------------------------------ convenience
-
-
-def load_model(
-    path: str | os.PathLike[str],
-    model: type[M],
-    *,
-    overrides: Iterable[Any] = (),
-    origin: str = "--set",
-) -> tuple[Source, M]:
-    """``load_source`` + optional ``--set`` overrides + ``validate``; returns ``(source, instance)``."""
-    source = load_source(path)
-    overrides = list(overrides)
-    if overrides:
-        source = source.with_overrides(overrides, origin=origin)
-    return source, validate(source, model)
