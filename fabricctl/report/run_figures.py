@@ -76,7 +76,8 @@ def run_figures(out: Path, runtime: SceneRuntime, results: Sequence[RunResult], 
     runs = SpeedRuns(execution, list(results))
     paths = group(f"{title} · {runs.label}", results)
     paths_figure([_panel(runtime, title, [paths], results)], out / "paths.png", views=views(runtime))
-    series = [speed_series(r, r.id, runs.speed, damping_radius(execution)) for r in results]
+    label = (lambda r: r.id) if len(results) <= FEW else (lambda r: f"{len(results)} problems · {runs.label}")
+    series = [speed_series(r, label(r), runs.speed, damping_radius(execution)) for r in results]
     speed_figure([(f"{title} · {runs.label}", series)], out / "speed.png", ylabel=speed_label(runtime))
     arm_figure(out, runtime, {title: list(results)})
 
