@@ -167,13 +167,15 @@ def table_one(ctx: Context) -> list[Row]:
     runs = sum(sum(v) for v in geo["success"].values())
     n = sum(len(v) for v in geo["success"].values())
     peaks = " / ".join(f"{sum(p) / len(p):.2f}" for p in geo["achieved_speed"].values())
+    top = max(list(geo["achieved_speed"].values())[-1])
     tuned = FRANKA_TUNED + "; Table I's runs seen while setting the goal and cubby gains (c12da35)"
     return [
         Row(f"Franka Table I ({len(geo['per_target'])} targets, {runs}/{n} runs succeed), entries / mean "
             "off-diagonal L (rad)",
             f"geometric {min(off):.3f}–{max(off):.3f} / {geo['mean_offdiagonal']:.3f} (1.5 vs 2.0: {T[3][4]:.3f}; "
             f"0.5 vs 2.0: {T[0][4]:.3f}), Lagrangian mean {lag['mean_offdiagonal']:.3f}", tuned),
-        Row(f"Franka Table I, peak tool speed at v_d {' / '.join(vs)} m/s (mean over targets)", f"{peaks} m/s", tuned),
+        Row(f"Franka Table I, peak tool speed at v_d {' / '.join(vs)} m/s (mean over targets)",
+            f"{peaks} m/s (highest at v_d {vs[-1]}: {top:.2f} m/s)", tuned),
     ]
 
 

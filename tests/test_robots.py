@@ -177,7 +177,9 @@ def test_mujoco_model_structure(panda: Robot, planar: Robot) -> None:
         assert info.actuator_names == info.joint_names == tuple(robot.joint_names)
         assert np.all(model.jnt_type == mujoco.mjtJoint.mjJNT_HINGE)
         assert np.all(model.dof_damping == 0) and np.all(model.dof_armature == 0)
-        assert np.all(model.actuator_gear[:, 0] == 1) and np.all(model.actuator_ctrllimited == 0)
+        assert np.all(model.actuator_gear[:, 0] == 1) and np.all(model.actuator_ctrllimited == 1)
+        np.testing.assert_array_equal(model.actuator_ctrlrange[:, 1], robot.rated.effort)  # the rated torques
+        np.testing.assert_allclose(model.jnt_range, np.stack([robot.lower, robot.upper], axis=1))  # in radians
         assert np.all(model.actuator_trntype == mujoco.mjtTrn.mjTRN_JOINT)
         assert np.all(model.actuator_gainprm[:, 0] == 1) and np.all(model.actuator_biastype == 0)
         assert model.opt.gravity[2] < 0

@@ -56,8 +56,8 @@ def add_point(spec: mujoco.MjSpec, dim: int, radius: float, mass: float) -> None
 
 def new_spec(timestep: float, gravity: bool) -> mujoco.MjSpec:
     spec = mujoco.MjSpec()
+    spec.compiler.degree = False  # joint ranges in radians, like everything else
     spec.option.timestep = timestep
     spec.option.gravity = [0.0, 0.0, -9.81 if gravity else 0.0]
     spec.worldbody.add_light(pos=[0.0, -1.0, 3.0], dir=[0.0, 0.3, -1.0], diffuse=[0.7, 0.7, 0.7])
     return spec
-    spec.compiler.degree = False  # joint ranges in radians, like everything else
