@@ -271,7 +271,8 @@ def test_bad_yaml_syntax_position(tmp_path):
     (issue,) = errors_of(load_source, p).issues
     assert (issue.line, issue.col) == (3, 4)
     assert issue.message.startswith("invalid YAML")
-    assert str(issue).startswith(f"{p}:3:4: invalid YAML")
+    assert issue.keypath == "layers"  # the key the broken flow list belongs to, read off the text
+    assert str(issue).startswith(f"{p}:3:4: layers: invalid YAML")
 
 
 def test_tab_indentation_hint(tmp_path):

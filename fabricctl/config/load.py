@@ -17,7 +17,7 @@ from __future__ import annotations
 import os
 import re
 from collections.abc import Iterable, Iterator, Sequence
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -27,93 +27,8 @@ from fabricctl.config.behavior import BehaviorConfig, LayerConfig, LayerFile, Sp
 from fabricctl.config.errors import ConfigError, Issue, IssueCollector, KeyPath, format_keypath, unknown_name_hint
 from fabricctl.config.overrides import with_overrides
 from fabricctl.config.scene import PointSystemConfig, ProblemConfig, SceneConfig
-from fabricctl.config.source import Source, file_problem, issues_from_validation_error, load_source, read_text, validate
+from fabricctl.config.source import Source, file_problem, issues_from_validation_error, load_source, validate
 from fabricctl.terms import REGISTRY
-
-
-def load_yaml(path: str | Path) -> Source:
-    """:func:`load_source`, with the key a YAML syntax error lies in added to the error (by indentation: the
-    file does not parse, so the key path is read off the text; list items are counted)."""
-    try:
-        return load_source(path)
-    except ConfigError as err:
-        if err.issues[0].line <= 0 or not err.issues[0].message.startswith(("invalid YAML", "duplicate key")):
-            raise  # not a syntax error: the file was not read, or it is over a limit
-        text = read_text(path)
-        raise ConfigError([_with_syntax_key(i, text) for i in err.issues]) from None
-
-
-_CONTEXT_AT = re.compile(r"at line (\d+), column (\d+)\)$")
-_KEY = re.compile(r"([^\s#'\"\[\]{}:,][^#:\[\]{},]*?)\s*:(?:\s|$)")
-
-
-def _with_syntax_key(issue: Issue, text: str) -> Issue:
-    if issue.keypath or issue.line <= 0:
-        return issue
-    line, col = issue.line, issue.col
-    m = _CONTEXT_AT.search(issue.message)
-    if m:  # e.g. "while parsing a flow mapping at line 4, column 12": the construct that is broken
-        line, col = int(m.group(1)), int(m.group(2))
-    parts = _enclosing_keys(text.splitlines(), line, col)
-    dup = re.match(r"duplicate key '(.*)'$", issue.message)
-    if dup:
-        parts = (*parts, dup.group(1))
-    return replace(issue, keypath=format_keypath(parts)) if parts else issue
-
-
-def _enclosing_keys(lines: list[str], line: int, col: int) -> tuple[Any, ...]:
-    """Key path of the mapping entries (and list items) that contain position ``line:col`` (1-based)."""
-    if not 1 <= line <= len(lines):
-        return ()
-    own = lines[line - 1]
-    lead = len(own) - len(own.lstrip(" \t"))
-    limit = max(col - 1, lead + 1) if "\t" in own[:lead] else col - 1
-    parts: list[Any] = []
-    dash_at = None
-    body = own.lstrip(" ")
-    km = _KEY.match(body)
-    if km and lead + km.end() <= col - 1:  # the position is inside the value of a key on its own line
-        parts.append(km.group(1))
-        limit = lead
-    for i in range(line - 2, -1, -1):
-        if limit <= 0:
-            break
-        raw = lines[i]
-        body = raw.lstrip(" ")
-        indent = len(raw) - len(body)
-        if not body or body.startswith("#") or indent >= limit:
-            continue
-        if body.startswith("-") and body[1:2] in (" ", ""):
-            if dash_at == indent:
-                continue  # an earlier item of the same list
-            inner = body[1:].lstrip(" ")
-            km = _KEY.match(inner)
-            inner_at = indent + (len(body) - len(inner))
-            if km and inner_at < limit:
-                parts.append(km.group(1))
-            parts.append(_item_index(lines, i, indent))
-            limit, dash_at = indent + 1, indent
-            continue
-        km = _KEY.match(body)
-        if km:
-            parts.append(km.group(1))
-            limit, dash_at = indent, None
-    return tuple(reversed(parts))
-
-
-def _item_index(lines: list[str], i: int, indent: int) -> int:
-    """Index of the list item starting on line ``i`` (0-based): earlier ``-`` lines at the same indent."""
-    n = 0
-    for raw in reversed(lines[:i]):
-        body = raw.lstrip(" ")
-        here = len(raw) - len(body)
-        if not body or body.startswith("#") or here > indent:
-            continue
-        if here == indent and body.startswith("-") and body[1:2] in (" ", ""):
-            n += 1
-            continue
-        break
-    return n
 
 
 @dataclass
@@ -185,7 +100,7 @@ MAX_EXTENDS = 32
 
 def load_behavior_source(path: Path, _chain: tuple[Path, ...] = ()) -> MergedSource:
     """The behaviour file with its ``extends`` chain merged."""
-    src = load_yaml(path)
+    src = load_source(path)
     here = _real(path)
     owners: dict[KeyPath, Source] = {(): src}
     data = src.data
@@ -379,7 +294,7 @@ def _load_layer_file(src: MergedSource, i: int, entry: str, issues: IssueCollect
     lpath = _real(owner.path).parent / entry
     with issues.catch():
         _check_named(src, ("layers", i), lpath, "layer file", "layer paths are relative to the file that lists them")
-        lsrc = load_yaml(_shown(lpath))
+        lsrc = load_source(_shown(lpath))
         if isinstance(lsrc.data, dict) and "layers" in lsrc.data and "terms" not in lsrc.data:
             raise ConfigError.at(
                 src,
@@ -465,7 +380,7 @@ def _validate_params(model, params: dict, tsrc: Source, tkp: KeyPath, osrc: Sour
 
 
 def load_scene(path: str | Path, sets: Sequence[str] = ()) -> tuple[SceneConfig, Source]:
-    src = load_yaml(path)
+    src = load_source(path)
     if sets:
         src = with_overrides(src, sets)
     return validate(src, SceneConfig), src
@@ -493,7 +408,7 @@ def load_robot_file(
     path = _shown(Path(path))
     if referenced_from is not None:
         _check_named(*referenced_from, path, "robot file", "the robot file is relative to the scene")
-    src = load_yaml(path)
+    src = load_source(path)
     desc = validate(src, RobotFile)
     try:
         urdf = resolve_uri(desc.urdf, _real(path).parent)
@@ -607,7 +522,7 @@ def input_files(scene: str | Path, behavior: str | Path) -> list[Path]:
     cfg, _ = load_scene(scene)
     if not isinstance(cfg.system, PointSystemConfig):
         robot = _real(files[0].parent / cfg.system.robot)
-        urdf = resolve_uri(validate(load_yaml(robot), RobotFile).urdf, robot.parent)
+        urdf = resolve_uri(validate(load_source(robot), RobotFile).urdf, robot.parent)
         files += [robot, urdf] + [path for _, _, path in _collision_meshes(urdf) if path is not None]
     return list(dict.fromkeys(files))
 
@@ -948,7 +863,7 @@ def validate_file(path: str | Path, *, sets: Sequence[str] = (), scene: str | Pa
     given. Raises :class:`ConfigError` with every problem found.
     """
     path = Path(path)
-    src = load_yaml(path)
+    src = load_source(path)
     kind = detect_kind(src)
     if kind is None:
         raise ConfigError.at(

@@ -252,8 +252,10 @@ class Source:
                     )
                 )
             positions = _collect_positions(loader, root)
-        except yaml.MarkedYAMLError as exc:
+        except _LimitError as exc:
             raise _yaml_error(name, exc) from None
+        except yaml.MarkedYAMLError as exc:
+            raise ConfigError([_with_syntax_key(i, text) for i in _yaml_error(name, exc).issues]) from None
         except yaml.YAMLError as exc:  # e.g. ReaderError (control characters)
             line, col = _reader_position(text, exc)
             reason = getattr(exc, "reason", None) or str(exc).splitlines()[0]
@@ -463,6 +465,81 @@ def _yaml_error(name: str, exc: yaml.MarkedYAMLError) -> ConfigError:
     elif exc.context:
         message += f" ({exc.context})"
     return ConfigError(Issue(name, line, col, "", message, _yaml_hint(message)))
+
+
+_CONTEXT_AT = re.compile(r"at line (\d+), column (\d+)\)$")
+_KEY = re.compile(r"([^\s#'\"\[\]{}:,][^#:\[\]{},]*?)\s*:(?:\s|$)")
+
+
+def _with_syntax_key(issue: Issue, text: str) -> Issue:
+    """``issue`` (a YAML syntax error or duplicate key) with the key path it lies in, read off the text by
+    indentation (the file does not parse); list items are counted."""
+    if issue.keypath or issue.line <= 0:
+        return issue
+    line, col = issue.line, issue.col
+    m = _CONTEXT_AT.search(issue.message)
+    if m:  # e.g. "while parsing a flow mapping at line 4, column 12": the construct that is broken
+        line, col = int(m.group(1)), int(m.group(2))
+    parts = _enclosing_keys(text.splitlines(), line, col)
+    dup = re.match(r"duplicate key '(.*)'$", issue.message)
+    if dup:
+        parts = (*parts, dup.group(1))
+    return replace(issue, keypath=format_keypath(parts)) if parts else issue
+
+
+def _enclosing_keys(lines: list[str], line: int, col: int) -> tuple[Any, ...]:
+    """Key path of the mapping entries (and list items) that contain position ``line:col`` (1-based)."""
+    if not 1 <= line <= len(lines):
+        return ()
+    own = lines[line - 1]
+    lead = len(own) - len(own.lstrip(" \t"))
+    limit = max(col - 1, lead + 1) if "\t" in own[:lead] else col - 1
+    parts: list[Any] = []
+    dash_at = None
+    body = own.lstrip(" ")
+    km = _KEY.match(body)
+    if km and lead + km.end() <= col - 1:  # the position is inside the value of a key on its own line
+        parts.append(km.group(1))
+        limit = lead
+    for i in range(line - 2, -1, -1):
+        if limit <= 0:
+            break
+        raw = lines[i]
+        body = raw.lstrip(" ")
+        indent = len(raw) - len(body)
+        if not body or body.startswith("#") or indent >= limit:
+            continue
+        if body.startswith("-") and body[1:2] in (" ", ""):
+            if dash_at == indent:
+                continue  # an earlier item of the same list
+            inner = body[1:].lstrip(" ")
+            km = _KEY.match(inner)
+            inner_at = indent + (len(body) - len(inner))
+            if km and inner_at < limit:
+                parts.append(km.group(1))
+            parts.append(_item_index(lines, i, indent))
+            limit, dash_at = indent + 1, indent
+            continue
+        km = _KEY.match(body)
+        if km:
+            parts.append(km.group(1))
+            limit, dash_at = indent, None
+    return tuple(reversed(parts))
+
+
+def _item_index(lines: list[str], i: int, indent: int) -> int:
+    """Index of the list item starting on line ``i`` (0-based): earlier ``-`` lines at the same indent."""
+    n = 0
+    for raw in reversed(lines[:i]):
+        body = raw.lstrip(" ")
+        here = len(raw) - len(body)
+        if not body or body.startswith("#") or here > indent:
+            continue
+        if here == indent and body.startswith("-") and body[1:2] in (" ", ""):
+            n += 1
+            continue
+        break
+    return n
 
 
 def _yaml_hint(problem: str) -> str | None:

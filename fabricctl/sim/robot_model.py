@@ -268,6 +268,7 @@ def add_robot(spec: mujoco.MjSpec, robot: Robot, *, prefix: str = "") -> RobotIn
         raise ValueError(f"{urdf_path.name}: expected one root link, found {roots}")
     q_index = {name: i for i, name in enumerate(robot.joint_names)}
     limits = {n: (float(robot.lower[i]), float(robot.upper[i])) for n, i in q_index.items()}
+    angle = 180.0 / np.pi if spec.compiler.degree else 1.0  # the spec's unit of hinge ranges
 
     # Order siblings like Pinocchio's depth-first numbering so that MuJoCo's qpos order matches q.
     def first_q(link: str) -> float:
@@ -320,7 +321,7 @@ def add_robot(spec: mujoco.MjSpec, robot: Robot, *, prefix: str = "") -> RobotIn
                     armature=0.0,
                     frictionloss=0.0,
                     limited=mujoco.mjtLimited.mjLIMITED_TRUE,
-                    range=list(limits[j.name]),
+                    range=[v * (angle if hinge else 1.0) for v in limits[j.name]],
                 )
                 mj_joints[j.name] = prefix + j.name
             geom_names += _add_collision_geoms(spec, body, links[j.child], urdf_path.parent, prefix)
