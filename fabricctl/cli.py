@@ -456,5 +456,40 @@ def check_cmd(
 check_cmd.__wrapped__.preflight = False
 
 
+# ------------------------------------------------------------------- import (issue 14)
+
+import_app = typer.Typer(help="Convert external benchmark problems into a scene file.", no_args_is_help=True)
+app.add_typer(import_app, name="import")
+
+
+@import_app.command("robometrics")
+@user_errors
+def import_robometrics_cmd(
+    file: Annotated[Path, typer.Argument(help="robometrics problem file (YAML: sets of problems)")],
+    set_name: Annotated[str, typer.Option("--set", help="the problem set to import")],
+    out: Annotated[Path, typer.Option("--out", help="scene file to write")],
+    limit: Annotated[int | None, typer.Option("--limit", min=1, help="only the first N problems")] = None,
+    behavior: Annotated[
+        Path | None, typer.Option("--behavior", "-b", help="default behaviour [behaviors/franka/generic.yaml]")
+    ] = None,
+    robot: Annotated[
+        Path | None, typer.Option("--robot", help="robot file of the Panda [behaviors/robots/panda.yaml]")
+    ] = None,
+) -> None:
+    """A robometrics set as one scene: per-problem obstacles, pose goals of panda_hand, robometrics' success rule
+    (hand within 1 cm, no collision, no joint limit crossed) and a split named after the set."""
+    from fabricctl.config.robometrics import convert, write_scene
+
+    shipped = Path(__file__).resolve().parents[1] / "behaviors"
+    behavior = behavior or shipped / "franka/generic.yaml"
+    robot = robot or shipped / "robots/panda.yaml"
+    scene = convert(file, set_name, limit, out, robot, behavior)
+    write_scene(scene, out, file, set_name)
+    _log(f"{out}: {len(scene['problems'])} problems, {len(scene['obstacles'])} obstacles, split {set_name!r}")
+
+
+import_robometrics_cmd.__wrapped__.preflight = False
+
+
 def main() -> None:  # pragma: no cover
     app()

@@ -74,6 +74,9 @@ class CompileContext:
     walls: list[Any] = field(default_factory=list)
     shelves: list[Any] = field(default_factory=list)
     target_cubby: Any = None
+    obstacle_solids: list[Any] = field(default_factory=list)
+    target_frame: str | None = None
+    target_rotation: np.ndarray | None = None
 
     @property
     def nq(self) -> int:
@@ -101,6 +104,18 @@ class CompileContext:
 
     def boxes(self) -> list[Any]:
         return self.walls
+
+    def solids(self) -> list[Any]:
+        """Obstacles other than boxes and circles (spheres, cylinders, capsules, meshes)."""
+        return self.obstacle_solids
+
+    def goal_frame(self) -> str | None:
+        """The frame a pose target is for (``None`` for a position target)."""
+        return self.target_frame
+
+    def goal_rotation(self) -> np.ndarray | None:
+        """The goal orientation of a pose target (world axes of the goal frame, as columns); ``None`` without."""
+        return self.target_rotation
 
     def cubbies(self) -> list[Any]:
         return self.shelves
@@ -148,12 +163,25 @@ def compile_fabric(
     cubbies: list[Any] = (),
     target_cubby: Any = None,
     fast: bool = False,
+    solids: list[Any] = (),
+    goal_frame: str | None = None,
+    goal_rotation: np.ndarray | None = None,
 ) -> Fabric:
     """Build the transform tree of ``behavior`` for one problem (layers already resolved to inline layers);
     with ``fast`` also its flat evaluation plan, which :meth:`Fabric.accel` then runs."""
     tree = TransformTree(system.nq, system.prepare)
     ctx = CompileContext(
-        tree, system, np.asarray(target, dtype=float), list(obstacles), limits, list(boxes), list(cubbies), target_cubby
+        tree,
+        system,
+        np.asarray(target, dtype=float),
+        list(obstacles),
+        limits,
+        list(boxes),
+        list(cubbies),
+        target_cubby,
+        list(solids),
+        goal_frame,
+        goal_rotation,
     )
     disabled = set(behavior.disable)
     for layer in behavior.layers:

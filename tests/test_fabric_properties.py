@@ -38,6 +38,7 @@ CASES = {
 
 
 ROBOT_TYPES = {"box_collision", "cubby_extraction", "cubby_attraction", "waypoint_attraction"}  # test_franka.py
+ROBOT_TYPES |= {"orientation_attraction"}  # test_worlds.py (FrameOffsetPoint Jacobians, `check` of generic.yaml)
 
 
 def test_every_registered_type_is_covered():

@@ -170,7 +170,7 @@ CASES: dict[str, tuple[list[str], list[tuple[str, int | None, str | None, str]]]
     ),
     "scene_unknown_obstacle_type": (
         ["validate", b("scene_unknown_obstacle_type.yaml")],
-        [("scene_unknown_obstacle_type.yaml", 5, "obstacles[0]", "valid type values: box, circle")],
+        [("scene_unknown_obstacle_type.yaml", 5, "obstacles[0]", "valid type values: box, capsule, circle, cylinder")],
     ),
     "scene_dt_out_of_range": (
         ["validate", b("scene_dt_out_of_range.yaml")],

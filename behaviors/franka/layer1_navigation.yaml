@@ -6,7 +6,8 @@ terms:
   - name: ee_attraction
     type: attraction
     role: geometry
-    params: {frame: tcp, m_high: 0.2, m_low: 0.05, alpha_m: 2.0, k: 1.0, alpha_psi: 10.0}
+    # no frame: the target's (a pose goal's frame, else the tool point tcp)
+    params: {m_high: 0.2, m_low: 0.05, alpha_m: 2.0, k: 1.0, alpha_psi: 10.0}
   - name: joint_limits
     type: joint_limits
     # a4 0.2 (was 0.1): the soft wall of Eq. 12 engages 0.2 rad before the limit, so left↔right crossings over the

@@ -26,7 +26,7 @@ from pydantic import ValidationError
 from fabricctl.config.behavior import BehaviorConfig, LayerConfig, LayerFile, SpeedControlConfig, TermConfig
 from fabricctl.config.errors import ConfigError, Issue, IssueCollector, KeyPath, format_keypath, unknown_name_hint
 from fabricctl.config.overrides import with_overrides
-from fabricctl.config.scene import PointSystemConfig, ProblemConfig, SceneConfig
+from fabricctl.config.scene import PointSystemConfig, PoseTargetConfig, ProblemConfig, SceneConfig
 from fabricctl.config.source import Source, file_problem, issues_from_validation_error, load_source, validate
 from fabricctl.terms import REGISTRY
 
@@ -571,6 +571,8 @@ def load_scene_runtime(path: str | Path, sets: Sequence[str] = ()) -> tuple[Scen
             if sysc.joint_limits is not None:
                 _check_limits(src, ("system", "joint_limits"), sysc.joint_limits, nq, issues)
     n_obs = len(cfg.obstacles)
+    obstacle_names = [o.name or f"obstacle{k}" for k, o in enumerate(cfg.obstacles)]
+    flag_duplicates(issues, src, ("obstacles",), obstacle_names, "name", "obstacle name")
     for k, o in enumerate(cfg.obstacles):
         if o.type == "circle" and len(o.center) != dim:
             issues.at(
@@ -579,12 +581,32 @@ def load_scene_runtime(path: str | Path, sets: Sequence[str] = ()) -> tuple[Scen
                 f"expected {dim} coordinates, found {len(o.center)}",
                 f"positions in this scene are {dim}-D",
             )
+        elif o.type != "circle" and isinstance(sysc, PointSystemConfig):
+            issues.at(
+                src, ("obstacles", k, "type"), f"a {o.type} needs a robot scene", "point scenes take `circle` obstacles"
+            )
+        if o.type == "mesh":
+            with issues.catch():
+                _check_named(
+                    src, ("obstacles", k, "file"), _real(base / o.file), "mesh file", "relative to the scene file"
+                )
     flag_duplicates(issues, src, ("problems",), [p.id for p in cfg.problems], "id", "problem id")
     for i, p in enumerate(cfg.problems):
         if nq is not None and len(p.start) != nq:
             what = "coordinates" if isinstance(sysc, PointSystemConfig) else "joint values"
             issues.at(src, ("problems", i, "start"), f"expected {nq} {what}, found {len(p.start)}")
-        if len(p.target) != dim:
+        if isinstance(p.target, PoseTargetConfig):
+            frames = robot.frame_names if not isinstance(sysc, PointSystemConfig) and robot is not None else []
+            if isinstance(sysc, PointSystemConfig) or (frames and p.target.frame not in frames):
+                issues.at(
+                    src,
+                    ("problems", i, "target", "frame"),
+                    f"no robot frame {p.target.frame!r}",
+                    unknown_name_hint(p.target.frame, frames, what="frames")
+                    if frames
+                    else "point scenes take positions",
+                )
+        elif len(p.target) != dim:
             issues.at(
                 src,
                 ("problems", i, "target"),
@@ -592,7 +614,15 @@ def load_scene_runtime(path: str | Path, sets: Sequence[str] = ()) -> tuple[Scen
                 f"targets in this scene are {dim}-D positions",
             )
         for k, j in enumerate(p.obstacles or []):
-            if not 0 <= j < n_obs:
+            if isinstance(j, str):
+                if j not in obstacle_names:
+                    issues.at(
+                        src,
+                        ("problems", i, "obstacles", k),
+                        f"no obstacle named {j!r}",
+                        unknown_name_hint(j, obstacle_names, what="obstacles"),
+                    )
+            elif not 0 <= j < n_obs:
                 issues.at(
                     src,
                     ("problems", i, "obstacles", k),
@@ -811,7 +841,9 @@ def _compile_term(
     """Compile one term for one problem the way ``SceneRuntime.run_problem`` does; the error text or None.
     Obstacle indices out of range are the scene's error (reported there), not the term's: they are dropped."""
     if problem.obstacles is not None:
-        problem = problem.model_copy(update={"obstacles": [i for i in problem.obstacles if i < len(runtime.circles)]})
+        names = runtime.obstacle_names[: len(runtime.config.obstacles)]
+        keep = [o for o in problem.obstacles if (o in names if isinstance(o, str) else 0 <= o < len(names))]
+        problem = problem.model_copy(update={"obstacles": keep})
     one = BehaviorConfig(fabric=behavior.fabric, layers=[LayerConfig(name=layer, terms=[t])])
     try:
         runtime.compile(one, problem, fast=False)

@@ -39,26 +39,120 @@ System = Annotated[PointSystemConfig | RobotSystemConfig, Field(discriminator="t
 
 class CircleConfig(StrictModel):
     type: Literal["circle"]
+    name: str | None = Field(None, min_length=1, description="name a problem's `obstacles` may list")
     center: Vec
     radius: FiniteFloat = Field(gt=0, le=100)
 
 
-class BoxConfig(StrictModel):
+Quaternion = Annotated[list[FiniteFloat], Field(min_length=4, max_length=4)]
+Rpy = Annotated[list[FiniteFloat], Field(min_length=3, max_length=3)]
+
+
+class _Posed(StrictModel):
+    """A 3-D obstacle at ``center``, oriented by ``orientation`` (unit quaternion ``wxyz``) or ``rpy``
+    (roll, pitch, yaw in rad: ``R = R_z R_y R_x``); unrotated if neither is given."""
+
+    name: str | None = Field(None, min_length=1, description="name a problem's `obstacles` may list")
+    center: Vec = Field(min_length=3, max_length=3, description="position of the shape's centre (m)")
+    orientation: Quaternion | None = Field(None, description="unit quaternion w, x, y, z")
+    rpy: Rpy | None = Field(None, description="roll, pitch, yaw (rad), R = R_z(yaw) R_y(pitch) R_x(roll)")
+
+    @model_validator(mode="after")
+    def _one_orientation(self):
+        given = [k for k in ("orientation", "rpy", "yaw") if getattr(self, k, None) not in (None, 0.0)]
+        if len(given) > 1:
+            raise ValueError(f"give one of `orientation`, `rpy` or `yaw`, not {' and '.join(given)}")
+        if self.orientation is not None and not 0.9 < sum(v * v for v in self.orientation) ** 0.5 < 1.1:
+            raise ValueError("`orientation` must be a unit quaternion [w, x, y, z] (its norm is far from 1)")
+        return self
+
+    def quat(self) -> tuple[float, float, float, float]:
+        from fabricctl.geometry import rpy_quat
+
+        if self.orientation is not None:
+            n = sum(v * v for v in self.orientation) ** 0.5
+            return tuple(v / n for v in self.orientation)
+        if self.rpy is not None:
+            return rpy_quat(*self.rpy)
+        yaw = getattr(self, "yaw", 0.0)
+        return rpy_quat(0.0, 0.0, yaw)
+
+
+class BoxConfig(_Posed):
     type: Literal["box"]
-    center: Vec = Field(min_length=3, max_length=3)
     size: Vec = Field(min_length=3, max_length=3, description="full extents (m)")
-    yaw: FiniteFloat = 0.0
+    yaw: FiniteFloat = Field(0.0, description="rotation about z (rad); or `orientation` / `rpy`")
 
 
-Obstacle = Annotated[CircleConfig | BoxConfig, Field(discriminator="type")]
+class SphereConfig(_Posed):
+    type: Literal["sphere"]
+    radius: FiniteFloat = Field(gt=0, le=100)
+
+
+class CylinderConfig(_Posed):
+    """A cylinder along its local z axis."""
+
+    type: Literal["cylinder"]
+    radius: FiniteFloat = Field(gt=0, le=100)
+    height: FiniteFloat = Field(gt=0, le=100, description="full length along the axis (m)")
+
+
+class CapsuleConfig(_Posed):
+    """A capsule: the points within ``radius`` of a segment of ``length`` along its local z axis."""
+
+    type: Literal["capsule"]
+    radius: FiniteFloat = Field(gt=0, le=100)
+    length: FiniteFloat = Field(gt=0, le=100, description="length of the axis segment (m)")
+
+
+class MeshConfig(_Posed):
+    """A triangle mesh (STL or OBJ), its vertices scaled then placed at ``center`` with the orientation."""
+
+    type: Literal["mesh"]
+    file: str = Field(min_length=1, description="STL or OBJ file, relative to the scene file")
+    scale: FiniteFloat = Field(1.0, gt=0, le=1000, description="factor on the file's coordinates (0.001: mm)")
+    convex: bool = Field(
+        False,
+        description="true: the fabric sees the mesh's convex hull (signed distances inside); false: its surface",
+    )
+
+
+Obstacle = Annotated[
+    CircleConfig | BoxConfig | SphereConfig | CylinderConfig | CapsuleConfig | MeshConfig,
+    Field(discriminator="type"),
+]
+
+
+class PoseTargetConfig(StrictModel):
+    """A pose goal: the robot frame ``frame`` at ``position`` with ``orientation`` (unit quaternion ``wxyz``)."""
+
+    frame: str = Field(min_length=1, description="robot frame the goal is for (e.g. panda_hand)")
+    position: Vec = Field(min_length=3, max_length=3, description="goal position of the frame's origin (m)")
+    orientation: Quaternion | None = Field(None, description="goal orientation, unit quaternion w, x, y, z")
+
+    @model_validator(mode="after")
+    def _unit(self):
+        if self.orientation is not None and not 0.9 < sum(v * v for v in self.orientation) ** 0.5 < 1.1:
+            raise ValueError("`orientation` must be a unit quaternion [w, x, y, z] (its norm is far from 1)")
+        return self
 
 
 class ProblemConfig(StrictModel):
     id: str = Field(min_length=1)
     start: Vec = Field(description="start configuration (at rest)")
-    target: Vec = Field(description="target position of the point / tool frame")
+    target: Vec | PoseTargetConfig = Field(
+        description="target position of the point / tool frame, or a pose {frame, position, orientation}"
+    )
     joint_limits: JointLimitsConfig | None = Field(None, description="limits of this problem (the system's if omitted)")
-    obstacles: list[int] | None = Field(None, description="indices of the scene obstacles present (all if omitted)")
+    obstacles: list[int | str] | None = Field(
+        None,
+        description="the scene obstacles present, by index in `obstacles` or by name (all if omitted); "
+        "cubby walls are always present",
+    )
+
+    def position(self) -> list[float]:
+        """The target position (of the pose's frame for a pose target)."""
+        return list(self.target.position) if isinstance(self.target, PoseTargetConfig) else list(self.target)
     goal_cubby: str | None = Field(None, description="the cubby the target lies in (cubby scenes)")
 
 
@@ -126,6 +220,12 @@ class SuccessConfig(StrictModel):
         False,
         description="robots with rated limits: also fail a run whose reference acceleration or jerk exceeds them "
         "(they are reported in `peaks` either way)",
+    )
+    orientation_tolerance_deg: FiniteFloat | None = Field(
+        None,
+        gt=0,
+        le=180,
+        description="pose goals: largest final orientation error of a success (deg); unchecked if omitted",
     )
 
 

@@ -197,8 +197,9 @@ def load_for_scene(
 def _barrier_maps() -> tuple[type, ...]:
     from fabricctl.maps.basic import CoordinateLimit, SphereDistance
     from fabricctl.maps.boxes import SpheresToBoxes
+    from fabricctl.maps.shapes import SpheresToShapes
 
-    return (CoordinateLimit, SphereDistance, SpheresToBoxes)
+    return (CoordinateLimit, SphereDistance, SpheresToBoxes, SpheresToShapes)
 
 
 def _valid(tree: TransformTree, margin: float = 0.01) -> bool:
@@ -226,7 +227,7 @@ def sample_states(
         lo, hi = lo + 0.05 * span, hi - 0.05 * span
         spread = 0.15
     else:
-        pts = [*starts] + [np.array(p.target, dtype=float) for p in problems if len(p.target) == nq]
+        pts = [*starts] + [np.array(p.position(), dtype=float) for p in problems if len(p.position()) == nq]
         pts += [np.asarray(c, dtype=float) for c, _ in getattr(runtime, "circles", []) if len(c) == nq]
         pts = np.array(pts) if pts else np.zeros((1, nq))
         lo, hi = pts.min(axis=0) - 1.0, pts.max(axis=0) + 1.0

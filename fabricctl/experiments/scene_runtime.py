@@ -5,14 +5,23 @@ from __future__ import annotations
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
+import mujoco
 import numpy as np
 
 from fabricctl.compile import PointSystem, RobotSystem, compile_fabric
 from fabricctl.config.behavior import BehaviorConfig
-from fabricctl.config.scene import CircleConfig, PointSystemConfig, ProblemConfig, SceneConfig
+from fabricctl.config.scene import (
+    BoxConfig,
+    CircleConfig,
+    MeshConfig,
+    PointSystemConfig,
+    PoseTargetConfig,
+    ProblemConfig,
+    SceneConfig,
+)
 from fabricctl.experiments.start_check import tight_start
 from fabricctl.fabric import Fabric
-from fabricctl.geometry import Box, Circle
+from fabricctl.geometry import Box, Circle, Solid, load_mesh, quat_matrix
 from fabricctl.maps.boxes import SpheresToBoxes
 from fabricctl.maps.cubbies import Cubby, CubbySet
 from fabricctl.robots.ik import solve_ik
@@ -30,20 +39,22 @@ class SceneRuntime:
     circles: list[tuple[np.ndarray, float]]
     obstacle_names: list[str]
     boxes: list[Box] = field(default_factory=list)
+    """Every box of the scene (listed ones and cubby walls); a problem's own are :meth:`problem_world`'s."""
     cubbies: dict[str, Cubby] = field(default_factory=dict)
     box_names: list[str] = field(default_factory=list)
     _starts: dict[str, np.ndarray] = field(default_factory=dict)
     start_notes: dict[str, str] = field(default_factory=dict)
     """Cubbies whose start has less than ``cubbies.start_clearance``: how close it is."""
+    obstacles: list[Circle | Box | Solid] = field(default_factory=list)
+    """The listed obstacles (``obstacles:``, in order) then the cubby walls."""
+    obstacle_geoms: list[list[str]] = field(default_factory=list)
+    """The MuJoCo geoms of each obstacle."""
+    goal_sites: dict[str, int] = field(default_factory=dict)
+    """MuJoCo site of each pose goal's frame."""
 
     @staticmethod
     def build(config: SceneConfig, base_dir: Path) -> SceneRuntime:
-        obstacles = [
-            Circle(np.array(o.center), o.radius)
-            if isinstance(o, CircleConfig)
-            else Box(np.array(o.center), np.array(o.size), o.yaw)
-            for o in config.obstacles
-        ]
+        obstacles = [obstacle_geometry(o, i, base_dir) for i, o in enumerate(config.obstacles)]
         sysc = config.system
         spec = new_spec(config.tracking.dt, gravity=not isinstance(sysc, PointSystemConfig))
         lower = upper = rated = None
@@ -69,8 +80,17 @@ class SceneRuntime:
                 )
                 obstacles.extend(cs.walls())
                 cubbies.update({c.name: c for c in cs.cubbies()})
-        names = add_obstacles(spec, obstacles)
-        sim = Simulation(spec.compile(), names, sysc.dim if isinstance(sysc, PointSystemConfig) else 3)
+        geoms = add_obstacles(spec, obstacles)
+        names = [g[0] for g in geoms]
+        frames = sorted({p.target.frame for p in config.problems if isinstance(p.target, PoseTargetConfig)})
+        for frame in frames:
+            body = spec.body(frame)
+            if body is None:
+                raise ValueError(f"pose goal frame {frame!r} is not a link of the robot")
+            body.add_site(name=f"goal:{frame}", size=[0.01, 0.0, 0.0], group=4)
+        model = spec.compile()
+        sim = Simulation(model, [g for gs in geoms for g in gs], sysc.dim if isinstance(sysc, PointSystemConfig) else 3)
+        sites = {f: mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, f"goal:{f}") for f in frames}
         s = config.success
         settings = RunSettings(
             duration=config.duration,
@@ -94,7 +114,10 @@ class SceneRuntime:
         circles = [(np.array(o.center, dtype=float), o.radius) for o in obstacles if isinstance(o, Circle)]
         boxes = [o for o in obstacles if isinstance(o, Box)]
         box_names = [n for n, o in zip(names, obstacles, strict=True) if isinstance(o, Box)]
-        return SceneRuntime(config, base_dir, system, sim, settings, circles, names, boxes, cubbies, box_names)
+        return SceneRuntime(
+            config, base_dir, system, sim, settings, circles, names, boxes, cubbies, box_names,
+            obstacles=obstacles, obstacle_geoms=geoms, goal_sites=sites,
+        )
 
     def problems(self) -> list[ProblemConfig]:
         """The scene's problems: listed ones, or its default cubby pairs."""
@@ -183,8 +206,23 @@ class SceneRuntime:
             return self.cubby_problem(*problem_id.split("->", 1))
         raise KeyError(f"no problem {problem_id!r}; known: {', '.join(p.id for p in self.problems())}")
 
+    def world_indices(self, problem: ProblemConfig) -> list[int]:
+        """Indices (into :attr:`obstacles`) of the obstacles ``problem`` sees: those it lists (by index into
+        the scene's ``obstacles:`` or by name), all listed ones if it lists none, and every cubby wall."""
+        n = len(self.config.obstacles)
+        if problem.obstacles is None:
+            return list(range(len(self.obstacles)))
+        by_name = {name: i for i, name in enumerate(self.obstacle_names[:n])}
+        chosen = [by_name[o] if isinstance(o, str) else o for o in problem.obstacles]
+        return sorted(set(chosen)) + list(range(n, len(self.obstacles)))
+
+    def problem_world(self, problem: ProblemConfig) -> list[Circle | Box | Solid]:
+        """The obstacles ``problem`` sees (:meth:`world_indices`)."""
+        return [self.obstacles[i] for i in self.world_indices(problem)]
+
     def problem_circles(self, problem: ProblemConfig) -> list[tuple[np.ndarray, float]]:
-        return self.circles if problem.obstacles is None else [self.circles[i] for i in problem.obstacles]
+        world = self.problem_world(problem)
+        return [(np.array(o.center, dtype=float), o.radius) for o in world if isinstance(o, Circle)]
 
     def problem_limits(self, problem: ProblemConfig) -> tuple[np.ndarray, np.ndarray] | None:
         if problem.joint_limits is None:
@@ -194,37 +232,76 @@ class SceneRuntime:
     def compile(self, behavior: BehaviorConfig, problem: ProblemConfig, *, fast: bool = True) -> Fabric:
         """The fabric of ``behavior`` for ``problem``: its target, obstacles, limits and target cubby. ``fast``
         evaluates it through the flat plan (fabric/plan.py); the tree stays the reference."""
+        world = self.problem_world(problem)
+        target = problem.target
+        pose = target if isinstance(target, PoseTargetConfig) else None
         return compile_fabric(
             behavior,
             self.system,
-            np.array(problem.target, dtype=float),
+            np.array(problem.position(), dtype=float),
             self.problem_circles(problem),
             self.problem_limits(problem),
-            self.boxes,
+            [o for o in world if isinstance(o, Box)],
             list(self.cubbies.values()),
             self.cubbies.get(problem.goal_cubby) if problem.goal_cubby else None,
             fast=fast,
+            solids=[o for o in world if isinstance(o, Solid)],
+            goal_frame=pose.frame if pose else None,
+            goal_rotation=quat_matrix(pose.orientation) if pose and pose.orientation else None,
         )
 
     def run_problem(self, behavior: BehaviorConfig, problem: ProblemConfig) -> RunResult:
-        target = np.array(problem.target, dtype=float)
+        target = np.array(problem.position(), dtype=float)
+        world = self.world_indices(problem)
         circles = self.problem_circles(problem)
         limits = self.problem_limits(problem)
         settings = self.settings if limits is None else replace(self.settings, lower=limits[0], upper=limits[1])
         fabric = self.compile(behavior, problem)
-        self.sim.enable_obstacles(
-            None if problem.obstacles is None else [self.obstacle_names[i] for i in problem.obstacles]
-        )
+        self.sim.enable_obstacles([g for i in world for g in self.obstacle_geoms[i]])
+        pose = problem.target if isinstance(problem.target, PoseTargetConfig) else None
+        self.sim.site = self.goal_sites[pose.frame] if pose else self.tcp_site
         q0 = np.array(problem.start, dtype=float)
         notes = [n for c, n in self.start_notes.items() if np.array_equal(self._starts[c], q0)]
-        notes += tight_start(fabric, q0, self.box_names)
+        notes += tight_start(fabric, q0, [self.obstacle_names[i] for i in world if isinstance(self.obstacles[i], Box)])
         result = run(problem.id, fabric.accel, self.sim, q0, target, settings)
         result.notes = notes
+        if pose is not None and pose.orientation is not None:
+            self._judge_orientation(result, pose)
         if circles and isinstance(self.system, PointSystem):
             result.min_clearance = min_circle_clearance(result.trajectory["point"], circles)
-        elif isinstance(self.system, RobotSystem) and self.obstacle_names:
+        elif isinstance(self.system, RobotSystem) and world:
             result.min_clearance = self.sim.min_distance(result.trajectory["q"][::50])  # every 50 ms
         return result
+
+    @property
+    def tcp_site(self) -> int:
+        return mujoco.mj_name2id(self.sim.model, mujoco.mjtObj.mjOBJ_SITE, "tcp")
+
+    def _judge_orientation(self, result: RunResult, pose: PoseTargetConfig) -> None:
+        """``orientation_error_deg``: the angle of ``R_goalᵀ R`` of the goal frame in MuJoCo's final state; with
+        ``success.orientation_tolerance_deg`` a larger one fails the run."""
+        R = self.sim.data.site_xmat[self.sim.site].reshape(3, 3)
+        c = (np.trace(quat_matrix(pose.orientation).T @ R) - 1.0) / 2.0
+        result.orientation_error_deg = float(np.degrees(np.arccos(np.clip(c, -1.0, 1.0))))
+        tol = self.config.success.orientation_tolerance_deg
+        if tol is not None and result.success and result.orientation_error_deg > tol:
+            result.success = False
+            result.reason = f"orientation {result.orientation_error_deg:.1f}° off the goal (tolerance {tol:g}°)"
+
+
+def obstacle_geometry(o, index: int, base_dir: Path) -> Circle | Box | Solid:
+    """The geometry of a scene's ``obstacles[index]`` (a mesh file read relative to ``base_dir``)."""
+    name = o.name or f"obstacle{index}"
+    if isinstance(o, CircleConfig):
+        return Circle(np.array(o.center, dtype=float), o.radius, name)
+    if isinstance(o, BoxConfig):
+        quat = None if o.orientation is None and o.rpy is None else o.quat()
+        return Box(np.array(o.center, dtype=float), np.array(o.size, dtype=float), o.yaw, name, quat)
+    center = np.array(o.center, dtype=float)
+    if isinstance(o, MeshConfig):
+        V, F = load_mesh(base_dir / o.file, o.scale)
+        return Solid("mesh", center, o.quat(), vertices=V, faces=F, convex=o.convex, name=name)
+    return Solid(o.type, center, o.quat(), o.radius, getattr(o, "height", getattr(o, "length", 0.0)), name=name)
 
 
 def min_circle_clearance(points: np.ndarray, circles: list[tuple[np.ndarray, float]]) -> float:

@@ -10,6 +10,7 @@ import numpy as np
 from fabricctl.fabric import Fabric
 from fabricctl.maps.basic import CoordinateLimit
 from fabricctl.maps.boxes import SpheresToBoxes
+from fabricctl.maps.shapes import SpheresToShapes
 
 
 def _is_barrier(term) -> bool:
@@ -22,6 +23,9 @@ def _coordinate(node, i: int, box_names: list[str]) -> str:
         k, b = divmod(i, len(m.centers))
         box = box_names[b] if b < len(box_names) else f"box {b}"
         return f"sphere {m.frames[k]} to {box}"
+    if isinstance(m, SpheresToShapes):
+        k, s = divmod(i, len(m.shapes))
+        return f"sphere {m.frames[k]} to {m.shapes[s].name or f'shape {s}'}"
     if isinstance(m, CoordinateLimit):
         return f"joint {m.index + 1} {'lower' if m.sign > 0 else 'upper'} limit"
     return node.name
@@ -37,7 +41,7 @@ def tight_start(fabric: Fabric, q: np.ndarray, box_names: list[str] = ()) -> lis
         barriers = [t for t in node.terms if _is_barrier(t)]
         if not barriers or node.x is None:
             continue
-        unit = {CoordinateLimit: "rad", SpheresToBoxes: "m"}.get(type(node.map), "")
+        unit = {CoordinateLimit: "rad", SpheresToBoxes: "m", SpheresToShapes: "m"}.get(type(node.map), "")
         for i in np.flatnonzero(node.x <= 0.0):
             depth = float(-node.x[i])
             where = _coordinate(node, int(i), list(box_names))

@@ -12,7 +12,8 @@ and term and pulls every spec back one edge at a time. The plan computes the sam
   (``Shape.batch``);
 - **all coordinate limits as one map** ``x = s ∘ (q[idx] − limit)``, pulled back by one scatter matrix;
 - **all collision spheres × all boxes** as one array computation (component-major ``(3, B, K)`` layout),
-  pulled back through the sphere Jacobians as ``Σ_k J_kᵀ (Σ_b m n nᵀ) J_k``;
+  pulled back through the sphere Jacobians as ``Σ_k J_kᵀ (Σ_b m n nᵀ) J_k``; spheres × other shapes the same
+  way from coal's distances and normals at the batch's sphere centres;
 - anything else is evaluated by the tree's own code for that subtree (``Fallback``), so every tree has a
   plan, and the known kinds run without per-term objects in the loop;
 - the execution law resolves with one Cholesky factorisation (LAPACK ``potrf``/``potrs``) for both
@@ -485,8 +486,6 @@ class _BoxBlock:
             )
 
     def __call__(self, q, qd, M, f):
-        from fabricctl.terms.separable import bank_1d
-
         b = self.batch
         if self.kernel is not None:
             kernels.box_block(b.P, b.V, b.J, b.C, *self.kernel, M, f)
@@ -511,29 +510,53 @@ class _BoxBlock:
         Jd = (nl * cl).sum(axis=0) + (vv - xd * xd) / dist
         y = dist - self.off
         n = (self.R4 * nl[None]).sum(axis=1)  # world normals (3, B, K)
-        G = np.zeros((3, B, K))  # geometry, forcing, energy leaf forces, each with its m J̇q̇
-        A: list = [None, None]  # Σ_b m n nᵀ per sphere (K, 3, 3) for the geometry and forcing channels
-        nT = n.transpose(2, 1, 0)  # (K, B, 3)
-        for metric, potential, role, form, mgate, pgate, forcing in self.terms:
-            Me, fg, ff, fe = bank_1d(metric, potential, role, form, mgate, pgate, y, xd)
-            mJd = Me * Jd
-            Ak = np.matmul((n * Me).transpose(2, 0, 1), nT)
-            ch = 1 if forcing else 0
-            A[ch] = Ak if A[ch] is None else A[ch] + Ak
-            if forcing:
-                G[0] += fg
-                G[1] += ff + mJd
-            else:
-                G[0] += fg + mJd
-                if ff is not None:
-                    G[1] += ff
-            G[2] += fe + mJd
-        JpR = Jp.reshape(3 * K, -1)
-        for ch in (0, 1):
-            if A[ch] is not None:
-                M[ch] += JpR.T @ (A[ch] @ Jp).reshape(3 * K, -1)
-        H = (n[:, None] * G[None]).sum(axis=2)  # (3, 3, K): [i, channel, k]
-        f[:3] += H.transpose(1, 2, 0).reshape(3, 3 * K) @ JpR
+        _pull_pairs(self.terms, y, xd, Jd, n, Jp, M, f)
+
+
+class _ShapeBlock:
+    """Every collision sphere × every coal shape (``SpheresToShapes``): the pairs' distances, normals and
+    curvature terms from coal at the batch's sphere centres, pulled back as :class:`_BoxBlock`'s."""
+
+    def __init__(self, m, batch, rows, terms):
+        self.map, self.batch, self.rows = m, batch, np.asarray(rows)
+        self.terms = [(t.metric, t.potential, t.role, t.form, t.metric_gate, t.policy_gate, _forcing(t)) for t in terms]
+
+    def __call__(self, q, qd, M, f):
+        b, r = self.batch, self.rows
+        Jp = b.J[r]
+        y, xd, Jd, n = self.map.pairs(b.P[r], b.V[r], b.C[r])
+        _pull_pairs(self.terms, y, xd, Jd, n, Jp, M, f)
+
+
+def _pull_pairs(terms, y, xd, Jd, n, Jp, M, f):
+    """Sphere–obstacle pairs ``(y, ẏ, J̇q̇)`` (each ``(B, K)``) with normals ``n`` ``(3, B, K)`` and their 1-D term
+    banks, pulled back through the sphere Jacobians ``Jp`` ``(K, 3, nq)``."""
+    from fabricctl.terms.separable import bank_1d
+
+    _, B, K = n.shape
+    G = np.zeros((3, B, K))  # geometry, forcing, energy leaf forces, each with its m J̇q̇
+    A: list = [None, None]  # Σ_b m n nᵀ per sphere (K, 3, 3) for the geometry and forcing channels
+    nT = n.transpose(2, 1, 0)  # (K, B, 3)
+    for metric, potential, role, form, mgate, pgate, forcing in terms:
+        Me, fg, ff, fe = bank_1d(metric, potential, role, form, mgate, pgate, y, xd)
+        mJd = Me * Jd
+        Ak = np.matmul((n * Me).transpose(2, 0, 1), nT)
+        ch = 1 if forcing else 0
+        A[ch] = Ak if A[ch] is None else A[ch] + Ak
+        if forcing:
+            G[0] += fg
+            G[1] += ff + mJd
+        else:
+            G[0] += fg + mJd
+            if ff is not None:
+                G[1] += ff
+        G[2] += fe + mJd
+    JpR = Jp.reshape(3 * K, -1)
+    for ch in (0, 1):
+        if A[ch] is not None:
+            M[ch] += JpR.T @ (A[ch] @ Jp).reshape(3 * K, -1)
+    H = (n[:, None] * G[None]).sum(axis=2)  # (3, 3, K): [i, channel, k]
+    f[:3] += H.transpose(1, 2, 0).reshape(3, 3 * K) @ JpR
 
 
 # --------------------------------------------------------------------------------------------- fallback
@@ -688,6 +711,7 @@ def build_plan(tree: TransformTree, law: ExecutionLaw, goal_space: str, min_grou
     from fabricctl.maps.basic import CoordinateLimit, Offset
     from fabricctl.maps.boxes import SpheresToBoxes
     from fabricctl.maps.frame import FramePoint
+    from fabricctl.maps.shapes import SpheresToShapes
     from fabricctl.terms.fabric_term import FabricTerm
     from fabricctl.terms.separable import SeparableTerm
     from fabricctl.terms.shapes import Elementwise
@@ -703,8 +727,9 @@ def build_plan(tree: TransformTree, law: ExecutionLaw, goal_space: str, min_grou
             if nm not in entry[1]:
                 entry[1].append(nm)
 
+    pairs = SpheresToBoxes | SpheresToShapes
     for node in root.children:
-        if isinstance(node.map, SpheresToBoxes) and all(isinstance(t, SeparableTerm) for t in node.terms):
+        if isinstance(node.map, pairs) and all(isinstance(t, SeparableTerm) for t in node.terms):
             want(node.map.kinematics, node.map.frames)
     for node in root.children:
         if isinstance(node.map, FramePoint):
@@ -740,7 +765,7 @@ def build_plan(tree: TransformTree, law: ExecutionLaw, goal_space: str, min_grou
                 placed.extend((t, c.map.origin) for t in c.terms)
                 bases[c.name] = base
                 _goal_origins[c.name] = c.map.origin
-            elif node is root and isinstance(c.map, CoordinateLimit | SpheresToBoxes | FramePoint):
+            elif node is root and isinstance(c.map, CoordinateLimit | SpheresToBoxes | SpheresToShapes | FramePoint):
                 continue  # handled below
             else:
                 blocks.append(_Fallback(c, base, n))
@@ -787,9 +812,9 @@ def build_plan(tree: TransformTree, law: ExecutionLaw, goal_space: str, min_grou
             base = frame_base(c.map.kinematics, c.map.frame)
             bases[c.name] = base
             point_block(base, c)
-    # sphere-box banks
+    # sphere-box and sphere-shape banks
     for c in root.children:
-        if not isinstance(c.map, SpheresToBoxes):
+        if not isinstance(c.map, pairs):
             continue
         if c.children or not c.terms or not all(isinstance(t, SeparableTerm) for t in c.terms):
             blocks.append(_Fallback(c, root_base, n))
@@ -798,7 +823,8 @@ def build_plan(tree: TransformTree, law: ExecutionLaw, goal_space: str, min_grou
             continue
         kin = c.map.kinematics
         names = frames[id(kin)][1]
-        blocks.append(_BoxBlock(c.map, batches[id(kin)], [names.index(nm) for nm in c.map.frames], c.terms))
+        block = _BoxBlock if isinstance(c.map, SpheresToBoxes) else _ShapeBlock
+        blocks.append(block(c.map, batches[id(kin)], [names.index(nm) for nm in c.map.frames], c.terms))
     # goal space
     if goal_space in _goal_origins:
         goal = (bases[goal_space], _goal_origins[goal_space])

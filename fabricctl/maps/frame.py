@@ -1,9 +1,12 @@
-"""Position of a robot frame, from one shared kinematics pass per step (Pinocchio)."""
+"""Positions of a robot frame and of points fixed in it, from one shared kinematics pass per step (Pinocchio)."""
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 from typing import Any
+
+import numpy as np
+import pinocchio as pin
 
 from fabricctl.fabric.tree import TaskMap
 
@@ -19,3 +22,30 @@ class FramePoint(TaskMap):
 
     def __call__(self, q, qd):
         return self.kinematics.point(self.frame)
+
+
+@dataclass
+class FrameOffsetPoint(TaskMap):
+    """A point fixed in a robot frame, ``x = p_f(q) + R_f(q) o``: with the frame's world Jacobians ``J_v, J_ω``,
+    ``r = R_f o`` and ``ω = J_ω q̇``: ``J = J_v − [r]_× J_ω`` and ``J̇q̇ = a_f + α × r + ω × (ω × r)`` (``a_f``, ``α``
+    the frame's classical linear and angular accelerations at ``q̈ = 0``); reads the tree's kinematics pass."""
+
+    kinematics: Any
+    frame: str
+    offset: np.ndarray
+    dim: int = 3
+
+    def __post_init__(self):
+        self._id = self.kinematics.frame_id(self.frame)
+
+    def __call__(self, q, qd):
+        model, data = self.kinematics.model, self.kinematics.data
+        R = data.oMf[self._id].rotation
+        r = R @ self.offset
+        J6 = pin.getFrameJacobian(model, data, self._id, pin.LOCAL_WORLD_ALIGNED)
+        a = pin.getFrameClassicalAcceleration(model, data, self._id, pin.LOCAL_WORLD_ALIGNED)
+        Jw = J6[3:]
+        w = Jw @ qd
+        J = J6[:3] - np.cross(r, Jw, axis=0)
+        Jdqd = a.linear + np.cross(a.angular, r) + np.cross(w, np.cross(w, r))
+        return data.oMf[self._id].translation + r, J, Jdqd

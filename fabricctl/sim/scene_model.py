@@ -7,32 +7,74 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
-from fabricctl.geometry import Box, Circle
+from fabricctl.geometry import Box, Circle, Solid
 
 SYSTEM_CONTYPE, SCENE_CONAFFINITY = 2, 2
 _AXES = "xyz"
 
 
-Obstacle = Circle | Box
+Obstacle = Circle | Box | Solid
 
 
-def add_obstacles(spec: mujoco.MjSpec, obstacles: list[Obstacle]) -> list[str]:
-    """Scene geoms: circles as tall cylinders along z, boxes as boxes; returns their names."""
+def add_obstacles(spec: mujoco.MjSpec, obstacles: list[Obstacle]) -> list[list[str]]:
+    """Scene geoms: circles as tall cylinders along z, boxes, spheres, cylinders and capsules as themselves,
+    meshes as MuJoCo meshes — one per connected part of the mesh (MuJoCo collides with the convex hull of each),
+    or the whole mesh for a ``convex`` one. Returns the geom names of each obstacle."""
     names = []
     for i, ob in enumerate(obstacles):
         name = getattr(ob, "name", "") or f"obstacle{i}"
-        common = dict(name=name, contype=0, conaffinity=SCENE_CONAFFINITY, rgba=[0.8, 0.5, 0.3, 1])
+        common = dict(contype=0, conaffinity=SCENE_CONAFFINITY, rgba=[0.8, 0.5, 0.3, 1])
         if isinstance(ob, Circle):
             c = np.zeros(3)
             c[: len(ob.center)] = ob.center
-            spec.worldbody.add_geom(type=mujoco.mjtGeom.mjGEOM_CYLINDER, size=[ob.radius, 1.0, 0], pos=c, **common)
-        else:
-            quat = [np.cos(ob.yaw / 2), 0, 0, np.sin(ob.yaw / 2)]
             spec.worldbody.add_geom(
-                type=mujoco.mjtGeom.mjGEOM_BOX, size=list(0.5 * ob.size), pos=list(ob.center), quat=quat, **common
+                name=name, type=mujoco.mjtGeom.mjGEOM_CYLINDER, size=[ob.radius, 1.0, 0], pos=c, **common
             )
-        names.append(name)
+            names.append([name])
+            continue
+        pose = dict(pos=list(map(float, ob.center)), quat=list(ob.quaternion() if isinstance(ob, Box) else ob.quat))
+        if isinstance(ob, Box):
+            spec.worldbody.add_geom(
+                name=name, type=mujoco.mjtGeom.mjGEOM_BOX, size=list(0.5 * ob.size), **pose, **common
+            )
+            names.append([name])
+        elif ob.kind == "mesh":
+            parts = [np.arange(len(ob.faces))] if ob.convex else mesh_parts(ob.faces)
+            geoms = []
+            for j, tri in enumerate(parts):
+                gname = name if j == 0 else f"{name}/{j}"
+                used, faces = np.unique(ob.faces[tri], return_inverse=True)
+                spec.add_mesh(
+                    name=f"mesh:{gname}",
+                    uservert=ob.vertices[used].reshape(-1).tolist(),
+                    userface=faces.reshape(-1).tolist(),
+                )
+                spec.worldbody.add_geom(
+                    name=gname, type=mujoco.mjtGeom.mjGEOM_MESH, meshname=f"mesh:{gname}", **pose, **common
+                )
+                geoms.append(gname)
+            names.append(geoms)
+        else:
+            kind = {
+                "sphere": mujoco.mjtGeom.mjGEOM_SPHERE,
+                "cylinder": mujoco.mjtGeom.mjGEOM_CYLINDER,
+                "capsule": mujoco.mjtGeom.mjGEOM_CAPSULE,
+            }[ob.kind]
+            spec.worldbody.add_geom(name=name, type=kind, size=[ob.radius, 0.5 * ob.length, 0], **pose, **common)
+            names.append([name])
     return names
+
+
+def mesh_parts(faces: np.ndarray) -> list[np.ndarray]:
+    """The triangles of each connected part of a mesh (triangles sharing a vertex are connected)."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    nv = int(faces.max()) + 1
+    rows = np.repeat(np.arange(len(faces)), 3)
+    incidence = coo_matrix((np.ones(rows.size), (rows, faces.reshape(-1))), shape=(len(faces), nv)).tocsr()
+    _, label = connected_components(incidence @ incidence.T, directed=False)
+    return [np.flatnonzero(label == c) for c in range(label.max() + 1)]
 
 
 def add_point(spec: mujoco.MjSpec, dim: int, radius: float, mass: float) -> None:

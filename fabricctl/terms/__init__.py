@@ -6,6 +6,7 @@ from fabricctl.terms import (  # noqa: F401  (registration)
     cubby,
     default_configuration,
     limits,
+    orientation,
     repulsion,
 )
 from fabricctl.terms.base import REGISTRY, BuildContext, Placement, TermType

@@ -14,7 +14,9 @@ from fabricctl.terms.shapes import RadialBasis, SmoothNorm, TanhSwitch
 
 
 class AttractionParams(Params):
-    frame: str | None = Field(None, description="point to attract (robot frame); the system point if omitted")
+    frame: str | None = Field(
+        None, description="point to attract (robot frame); the pose target's frame, else the system point, if omitted"
+    )
     metric: Literal["rbf", "tanh"] = "rbf"
     m_high: float = Field(2.0, gt=0, le=1000, description="upper isotropic mass m̄")
     m_low: float = Field(0.2, gt=0, le=1000, description="lower isotropic mass m̲")
@@ -31,7 +33,7 @@ class Attraction(TermType):
     role = "forcing"
 
     def place(self, p, ctx, term, layer, role, form):
-        point = ctx.point_space(p.frame)
+        point = ctx.point_space(p.frame or ctx.goal_frame())
         space = ctx.add_space(f"{point}/{term}", point, Offset(ctx.goal()))
         metric = (
             RadialBasis(p.m_high, p.m_low, p.alpha_m)

@@ -33,6 +33,9 @@ class BuildContext(Protocol):
     def goal(self) -> np.ndarray:
         """The problem's target position."""
 
+    def goal_frame(self) -> str | None:
+        """The frame of a pose target (``None`` for a position target)."""
+
     def circles(self) -> list[tuple[np.ndarray, float]]:
         """Circular/spherical obstacles ``(centre, radius)``."""
 

@@ -1,5 +1,7 @@
-"""Layer 3 collision avoidance (Sec. IX-A3): every collision sphere against every box wall,
-``G_b = k_b/y²``, ``ψ₁ = α_b/y^p`` on the surface distance ``y``, as one bank of 1-D terms.
+"""Layer 3 collision avoidance (Sec. IX-A3): every collision sphere against every obstacle of the problem's
+world, ``G_b = k_b/y²``, ``ψ₁ = α_b/y^p`` on the surface distance ``y``, as one bank of 1-D terms per map:
+boxes by the vectorised sphere-box map (``maps/boxes.py``), spheres, cylinders, capsules and meshes by coal
+(``maps/shapes.py``; equal to the box map on boxes, ``tests/test_shapes.py``).
 
 Both continue below ``y₀`` as their quadratic Taylor polynomials (``shapes.continued_power``), so a sphere inside
 the margin or overlapping a wall (``y ≤ 0``, normal: the spheres are conservative) sees a finite, C², monotone
@@ -12,6 +14,7 @@ import numpy as np
 from pydantic import Field
 
 from fabricctl.maps.boxes import SpheresToBoxes
+from fabricctl.maps.shapes import SpheresToShapes
 from fabricctl.terms.base import Params, Placement, TermType, register
 from fabricctl.terms.separable import SeparableTerm
 from fabricctl.terms.shapes import InversePower
@@ -47,28 +50,34 @@ class BoxCollision(TermType):
         unknown = [n for n in names if n not in points]
         if unknown:
             raise ValueError(f"unknown collision points {unknown}; known: {', '.join(points)}")
+        radii = p.radius_scale * np.array([points[n] for n in names])
+        maps = []
         boxes = ctx.boxes()
-        if not boxes:
-            return []
-        R = np.array([b.rotation() for b in boxes])
-        m = SpheresToBoxes(
-            ctx.kinematics(),
-            names,
-            p.radius_scale * np.array([points[n] for n in names]),
-            np.array([b.center for b in boxes]),
-            R,
-            np.array([0.5 * b.size for b in boxes]),
-            p.margin,
-        )
-        space = ctx.add_space(f"{term}/distances", "root", m)
-        t = SeparableTerm(
-            term,
-            layer,
-            InversePower(p.k_b, 2.0, p.y0),
-            InversePower(p.alpha_b, p.power, p.y0),
-            role,
-            form,
-            p.metric_gate,
-            p.policy_gate,
-        )
-        return [Placement(space, t)]
+        if boxes:
+            R = np.array([b.rotation() for b in boxes])
+            half = np.array([0.5 * b.size for b in boxes])
+            maps.append(
+                (
+                    "distances",
+                    SpheresToBoxes(
+                        ctx.kinematics(), names, radii, np.array([b.center for b in boxes]), R, half, p.margin
+                    ),
+                )
+            )
+        if ctx.solids():
+            maps.append(("shapes", SpheresToShapes(ctx.kinematics(), names, radii, ctx.solids(), p.margin)))
+        placements = []
+        for suffix, m in maps:
+            space = ctx.add_space(f"{term}/{suffix}", "root", m)
+            t = SeparableTerm(
+                term,
+                layer,
+                InversePower(p.k_b, 2.0, p.y0),
+                InversePower(p.alpha_b, p.power, p.y0),
+                role,
+                form,
+                p.metric_gate,
+                p.policy_gate,
+            )
+            placements.append(Placement(space, t))
+        return placements

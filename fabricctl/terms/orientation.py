@@ -1,0 +1,56 @@
+"""Orientation attraction for pose goals: points ``o_i = a e_i`` fixed in the goal frame (``i`` in ``axes``) are
+each attracted to their goal positions ``p* + R* o_i``, ``x_i = p_f + R_f o_i − (p* + R* o_i)``, with the
+attraction's metric (RBF, Eq. 14) and potential (Eq. 15). With the frame's origin attracted to ``p*`` (the
+objective), the points' common minimum is the goal pose; each is an ordinary attraction term, so HD2 and energy
+conservation hold as for ``attraction``. A forcing term by default; no term for a goal without an orientation."""
+
+from __future__ import annotations
+
+from typing import Literal
+
+import numpy as np
+from pydantic import Field
+
+from fabricctl.maps.basic import Offset
+from fabricctl.maps.frame import FrameOffsetPoint
+from fabricctl.terms.base import Params, Placement, TermType, register
+from fabricctl.terms.fabric_term import FabricTerm
+from fabricctl.terms.shapes import RadialBasis, SmoothNorm
+
+_AXES = {"x": 0, "y": 1, "z": 2}
+
+
+class OrientationAttractionParams(Params):
+    frame: str | None = Field(None, description="robot frame to orient; the pose target's frame if omitted")
+    distance: float = Field(0.1, gt=0, le=10, description="distance a of the attracted points from the origin (m)")
+    axes: list[Literal["x", "y", "z"]] = Field(
+        ["x", "y", "z"], min_length=1, max_length=3, description="the frame axes carrying a point"
+    )
+    m_high: float = Field(2.0, gt=0, le=1000, description="upper isotropic mass m̄")
+    m_low: float = Field(0.2, gt=0, le=1000, description="lower isotropic mass m̲")
+    alpha_m: float = Field(0.75, gt=0, le=1000, description="RBF width")
+    k: float = Field(10.0, gt=0, le=10000, description="gradient strength of ψ₁ (Eq. 15)")
+    alpha_psi: float = Field(10.0, gt=0, le=1000, description="transition rate of ∇ψ₁ (Eq. 15)")
+
+
+@register
+class OrientationAttraction(TermType):
+    name = "orientation_attraction"
+    Params = OrientationAttractionParams
+    role = "forcing"
+
+    def place(self, p, ctx, term, layer, role, form):
+        frame = p.frame or ctx.goal_frame()
+        R_goal = ctx.goal_rotation()
+        if R_goal is None:
+            return []
+        kin = ctx.kinematics()
+        placements = []
+        for axis in dict.fromkeys(p.axes):
+            offset = p.distance * np.eye(3)[_AXES[axis]]
+            point = ctx.add_space(f"{term}/{axis}", "root", FrameOffsetPoint(kin, frame, offset))
+            space = ctx.add_space(f"{point}/goal", point, Offset(ctx.goal() + R_goal @ offset))
+            metric = RadialBasis(p.m_high, p.m_low, p.alpha_m)
+            t = FabricTerm(term, layer, metric, SmoothNorm(p.k, p.alpha_psi), role, form)
+            placements.append(Placement(space, t))
+        return placements
