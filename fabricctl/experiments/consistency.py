@@ -14,10 +14,11 @@ from pathlib import Path
 
 import numpy as np
 
+from fabricctl.config.behavior import Execution
 from fabricctl.config.load import load_behavior, load_scene
 from fabricctl.config.scene import ProblemConfig
 from fabricctl.experiments.metrics import mean_table
-from fabricctl.experiments.runs import damping_radius, min_clearance
+from fabricctl.experiments.runs import min_clearance
 from fabricctl.experiments.scene_runtime import SceneRuntime
 from fabricctl.sim.runner import RunResult
 
@@ -64,8 +65,8 @@ class Study:
 
     behavior: str
     name: str
-    damping_radius: float | None
-    """Where the damping region begins (distance to the target), ``None`` if the law has none."""
+    execution: Execution
+    """The behaviour's execution law (``v_d`` set per speed in its runs)."""
     speeds: list[float]
     targets: list[str]
     runs: dict[tuple[int, str], RunResult] = field(default_factory=dict)
@@ -112,7 +113,7 @@ def run_study(scene: Path, behavior: Path, speeds: Sequence[float], targets: Seq
     runtime = SceneRuntime.build(cfg, scene.resolve().parent)
     problems = consistency_problems(runtime, targets)
     b = load_behavior(behavior, sets)
-    study = Study(str(behavior), b.config.name or behavior.stem, damping_radius(b.config.execution), list(speeds),
+    study = Study(str(behavior), b.config.name or behavior.stem, b.config.execution, list(speeds),
                   [p.id for p in problems])
     jobs = [(i, v, p) for i, v in enumerate(speeds) for p in problems]
     args = (str(scene.resolve()), str(behavior.resolve()), tuple(sets))

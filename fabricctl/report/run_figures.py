@@ -35,7 +35,7 @@ def target_of(runtime: SceneRuntime, problem_id: str) -> tuple[str, np.ndarray]:
     goal = problem_id.split("@")[0].split("->")[-1]
     if goal in runtime.cubbies:
         return goal, runtime.cubbies[goal].target
-    return problem_id, np.array(runtime.problem(problem_id).position(), dtype=float)
+    return problem_id, np.array(runtime.problem(problem_id).target, dtype=float)
 
 
 def targets(runtime: SceneRuntime, results: Sequence[RunResult]) -> list[tuple[str, np.ndarray]]:
@@ -59,13 +59,14 @@ def _panel(runtime: SceneRuntime, title: str, groups: list[PathGroup], results: 
     return Panel(title, groups, runtime.circles, runtime.boxes, targets(runtime, results))
 
 
-def speed_series(result: RunResult, label: str, v_d: float | None, radius: float | None) -> SpeedSeries:
-    """``result``'s speed; it enters the damping region when within ``radius`` of its final position."""
+def speed_series(result: RunResult, label: str, v_d: float | None, execution: Execution) -> SpeedSeries:
+    """``result``'s speed; it enters speed control's damping region when ``s_β > 0.1``: within
+    ``r + 1.1/α_β + τ‖ẋ‖`` of its final position (``τ`` the braking horizon)."""
     t, v = speed_profile(result)
-    t_damp = None
+    radius, t_damp = damping_radius(execution), None
     if radius is not None:
-        inside = np.flatnonzero(np.linalg.norm(result.trajectory["point"] - result.trajectory["point"][-1], axis=1)
-                                < radius)
+        d = np.linalg.norm(result.trajectory["point"] - result.trajectory["point"][-1], axis=1)
+        inside = np.flatnonzero(d - execution.brake_horizon * v < radius)
         t_damp = float(t[inside[0]]) if inside.size else None
     return SpeedSeries(label, t, v, v_d, t_damp)
 
@@ -77,7 +78,7 @@ def run_figures(out: Path, runtime: SceneRuntime, results: Sequence[RunResult], 
     paths = group(f"{title} · {runs.label}", results)
     paths_figure([_panel(runtime, title, [paths], results)], out / "paths.png", views=views(runtime))
     label = (lambda r: r.id) if len(results) <= FEW else (lambda r: f"{len(results)} problems · {runs.label}")
-    series = [speed_series(r, label(r), runs.speed, damping_radius(execution)) for r in results]
+    series = [speed_series(r, label(r), runs.speed, execution) for r in results]
     speed_figure([(f"{title} · {runs.label}", series)], out / "speed.png", ylabel=speed_label(runtime))
     arm_figure(out, runtime, {title: list(results)})
 
@@ -91,8 +92,8 @@ def compare_figures(out: Path, runtime: SceneRuntime, comparison: Comparison) ->
         groups = [group(sr.label, sr.results) for sr in e.runs]
         panels.append(_panel(runtime, e.name, groups, results))
         by_problem = len(e.runs) == 1 and len(results) <= FEW
-        series = [speed_series(r, f"{r.id} · {sr.label}" if by_problem else sr.label, sr.speed,
-                               damping_radius(sr.execution)) for sr in e.runs for r in sr.results]
+        series = [speed_series(r, f"{r.id} · {sr.label}" if by_problem else sr.label, sr.speed, sr.execution)
+                  for sr in e.runs for r in sr.results]
         speeds.append((f"{e.name}: {speed_label(runtime)}", series))
     paths_figure(panels, out / "paths.png", views=views(runtime))
     speed_figure(speeds, out / "speed.png", ylabel=speed_label(runtime))
@@ -109,7 +110,7 @@ def consistency_figures(out: Path, runtime: SceneRuntime, studies: Sequence[Stud
         panels.append(_panel(runtime, f"{s.name}: {len(s.targets)} {what} × {len(s.speeds)} speeds", groups,
                              list(s.runs.values())))
         first = s.targets[0]
-        series = [speed_series(s.runs[(i, first)], f"v_d={v:g} m/s", v, s.damping_radius)
+        series = [speed_series(s.runs[(i, first)], f"v_d={v:g} m/s", v, s.execution)
                   for i, v in enumerate(s.speeds)]
         speeds.append((f"{s.name}: {speed_label(runtime)}, {what[:-1]} {first}", series))
     paths_figure(panels, out / "paths_speeds.png", views=views(runtime))
