@@ -315,6 +315,22 @@ def test_resume_refuses_after_a_robot_file_edit(tmp_path):
     assert f"cannot resume {out}" in err and f"inputs.{robot}" in err, err
 
 
+def test_the_fingerprint_lists_every_file_a_run_reads(tmp_path):
+    from fabricctl.config.load import input_files
+
+    write(tmp_path / "base.yaml", GATED.read_text().replace("[obstacle_gated.yaml]", "[layer.yaml]"))
+    write(tmp_path / "layer.yaml", (GATED.parent / "obstacle_gated.yaml").read_text())
+    behaviour = write(tmp_path / "b.yaml", "extends: base.yaml\nname: child\n")
+    scene = _scene_copy(tmp_path, ROOT / "scenes/planar_arm.yaml")
+    data = yaml.safe_load(scene.read_text())
+    data["obstacles"].append({"type": "mesh", "file": "rock.stl", "center": [2.0, 2.0, 0.0]})
+    write(scene, yaml.safe_dump(data, sort_keys=False))
+    write(tmp_path / "rock.stl", "solid rock\nendsolid rock\n")
+    names = [p.name for p in input_files(scene, behaviour)]
+    assert names[0] == scene.name and len(names) == len(set(names))
+    assert {"rock.stl", "b.yaml", "base.yaml", "layer.yaml", "planar_arm.yaml", "planar_arm.urdf"} <= set(names)
+
+
 def _particles_sweep_scene(tmp_path: Path, duration: float) -> Path:
     scene = _scene_copy(tmp_path, PARTICLES, duration=duration)
     data = yaml.safe_load(scene.read_text())

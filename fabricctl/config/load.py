@@ -509,8 +509,9 @@ _MESH_HINT = "package://PKG/... is looked up in the installed packages; other pa
 
 
 def input_files(scene: str | Path, behavior: str | Path) -> list[Path]:
-    """Every file a run of ``behavior`` on ``scene`` reads (real paths, no repeats): the scene, the behaviour with
-    its ``extends`` chain and layer files, and for a robot its robot file, URDF and collision meshes."""
+    """Every file a run of ``behavior`` on ``scene`` reads (real paths, no repeats): the scene, its mesh obstacles,
+    the behaviour with its ``extends`` chain and layer files, and for a robot its robot file, URDF and collision
+    meshes."""
     from fabricctl.robots import RobotFile, resolve_uri
 
     files = [_real(scene)]
@@ -520,6 +521,7 @@ def input_files(scene: str | Path, behavior: str | Path) -> list[Path]:
         if isinstance(entry, str):
             files.append(_real(_real(bsrc.owner(("layers", i)).path).parent / entry))
     cfg, _ = load_scene(scene)
+    files += [_real(files[0].parent / o.file) for o in cfg.obstacles if o.type == "mesh"]
     if not isinstance(cfg.system, PointSystemConfig):
         robot = _real(files[0].parent / cfg.system.robot)
         urdf = resolve_uri(validate(load_source(robot), RobotFile).urdf, robot.parent)
