@@ -11,8 +11,9 @@ joint_limits:
   lower: [-3.141592653589793, -3.141592653589793, -3.141592653589793]
   upper: [3.141592653589793, 3.141592653589793, 3.141592653589793]
 # Rated limits of this project's (fictitious, paper-scale) arm — the paper gives none: 3 rad/s, 30 rad/s²,
-# 3000 rad/s³ and 50 N·m per joint, about twice what its three experiments ask at the tracked gains, so the
-# judge checks the arm as it checks the Panda without making the paper's experiments about actuators.
+# 3000 rad/s³ and 50 N·m per joint. Its three experiments (geometric fabric) peak at 43 % of the speed, 25 % of
+# the acceleration, 42 % of the jerk and 7 % of the torque: the judge checks the arm as it checks the Panda
+# without making the paper's experiments about actuators.
 limits:
   velocity: [3.0, 3.0, 3.0]
   acceleration: [30.0, 30.0, 30.0]

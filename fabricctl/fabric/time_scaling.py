@@ -9,10 +9,10 @@ the clock moves linearly, ``σ(t) = σ_k + σ̇_k (t − t_k)``, so the referenc
 
     ``σ* = min(1, c v_j/|q'_j|, c v_tool/‖ẋ'_tool‖, √(c a_j/|q''_j|))``  (``c`` a safety share below 1),
 
-the largest clock that keeps every joint speed, the tool speed and the fabric's own acceleration ``σ² q''``
-within the limits, reached with time constant ``T``; ``σ̇`` is then kept, where the state allows, inside the
-interval where ``|σ² q''_j + σ̇ q'_j| ≤ c a_j`` for every joint. Where no limit binds, ``σ ≡ 1``, ``σ̇ = 0`` and the
-robot runs the fabric as it is.
+the largest clock that keeps every joint speed (``|q'_j|`` looked ahead to ``|q'_j + q''_j T|``), the tool speed
+and the fabric's own acceleration ``σ² q''`` within the limits, reached with time constant ``T``; ``σ̇`` is then
+kept, where the state allows, inside the interval where ``|σ² q''_j + σ̇ q'_j| ≤ c a_j`` for every joint. Where no
+limit binds, ``σ ≡ 1``, ``σ̇ = 0`` and the robot runs the fabric as it is.
 """
 
 from __future__ import annotations
@@ -33,10 +33,11 @@ class TimeScaling:
     sigma_min: float = 0.02
 
     def target(self, qd: np.ndarray, qdd: np.ndarray, tool_speed: float | None = None) -> float:
-        """``σ*`` at the fabric state ``(q', q'')`` (``tool_speed = ‖ẋ'_tool‖``)."""
+        """``σ*`` at the fabric state ``(q', q'')`` (``tool_speed = ‖ẋ'_tool‖``); the joint speeds are taken as
+        the larger of ``|q'|`` and ``|q' + q'' T|``, where they are headed within the clock's time constant."""
         c = self.share
         s = 1.0
-        vq = np.abs(qd)
+        vq = np.maximum(np.abs(qd), np.abs(qd + qdd * self.time_constant))
         if vq.max() > 0.0:
             s = min(s, float(np.min(c * self.velocity / np.maximum(vq, 1e-300))))
         if self.tool_speed is not None and tool_speed is not None and tool_speed > 0.0:
