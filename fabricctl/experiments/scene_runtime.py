@@ -150,17 +150,25 @@ class SceneRuntime:
     def _reach(self, c: Cubby) -> np.ndarray:
         """IK from seeds facing the cubby, the tool along ``−n`` or tilted down by 20° / 35°: the first
         collision-free solution with ``cubbies.start_clearance`` between spheres and walls, else the clearest one,
-        noted in :attr:`start_notes` (reported with every problem that starts there)."""
+        noted in :attr:`start_notes` (reported with every problem that starts there). Only if none of these
+        seeds is collision-free, a wider set (tool tilted up to 50° down or 20° up, other shoulder, elbow and
+        wrist angles) is tried the same way."""
         robot = self.system.robot
         x, y, yaw = robot.base_pose
         base_yaw = float(np.arctan2(c.target[1] - y, c.target[0] - x) - yaw)
         clearance = self._clearance_map()
         wanted = self.config.cubbies.start_clearance
         best, best_err = None, (np.inf, None)
-        for tilt in (0.0, 0.35, 0.6):
-            approach = -c.normal * np.cos(tilt) - np.array([0.0, 0.0, np.sin(tilt)])
-            for lift, wrist in ((0.3, 0.0), (0.0, 0.0), (0.6, 0.0), (0.3, 0.5), (0.3, -0.5)):
-                seed = np.array([base_yaw, lift, 0.0, -2.0, wrist, 2.3, 0.78])
+        first = [(t, lift, -2.0, w) for t in (0.0, 0.35, 0.6) for lift, w in
+                 ((0.3, 0.0), (0.0, 0.0), (0.6, 0.0), (0.3, 0.5), (0.3, -0.5))]
+        wider = [(t, lift, e, w) for t in (-0.35, 0.0, 0.35, 0.6, 0.9) for lift in (-0.3, 0.0, 0.3, 0.6, 0.9)
+                 for e in (-2.0, -1.2, -2.6) for w in (0.0, 0.5, -0.5)]
+        for seeds in (first, [s for s in wider if s not in first]):
+            if best is not None:
+                break
+            for tilt, lift, elbow, wrist in seeds:
+                approach = -c.normal * np.cos(tilt) - np.array([0.0, 0.0, np.sin(tilt)])
+                seed = np.array([base_yaw, lift, 0.0, elbow, wrist, 2.3, 0.78])
                 q, err = solve_ik(robot, "tcp", c.target, approach, seed, margin=0.15)
                 self.sim.reset(q)
                 hit = self.sim.contact_now()
