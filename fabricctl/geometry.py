@@ -86,16 +86,13 @@ def rpy_quat(roll: float, pitch: float, yaw: float) -> tuple[float, float, float
 
 
 def load_mesh(path, scale: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
-    """Vertices ``(V, 3)`` (scaled) and triangles ``(T, 3)`` of an STL or OBJ file (coal's loader), coincident
-    vertices merged (to 1e-9 m) so that triangles of one part share them."""
+    """Vertices ``(V, 3)`` (scaled) and triangles ``(T, 3)`` of an STL or OBJ file (coal's loader: coincident
+    vertices of one object or solid are one vertex, objects of an OBJ file stay apart)."""
     import coal
 
     m = coal.MeshLoader().load(str(path), np.full(3, float(scale)))
     if m.num_tris == 0:
         raise ValueError(f"{path}: no triangles")
-    V = np.asarray(m.vertices(), dtype=float)
     tri = m.tri_indices
     F = np.array([[t[0], t[1], t[2]] for t in (tri(i) for i in range(m.num_tris))], dtype=np.int64)
-    key = np.round(V / 1e-9).astype(np.int64)
-    _, first, inverse = np.unique(key, axis=0, return_index=True, return_inverse=True)
-    return V[first], inverse.reshape(-1)[F]
+    return np.asarray(m.vertices(), dtype=float), F

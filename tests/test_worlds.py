@@ -27,7 +27,7 @@ from fabricctl.sim.scene_model import add_obstacles, new_spec
 from tests.helpers import check_map
 
 ROOT = Path(__file__).resolve().parents[1]
-DEMO = ROOT.parent / "shared/data/robometrics/demo_set.yaml"
+DEMO = ROOT / "tests/data/robometrics/demo_set.yaml"  # with its licences (LICENSE, Licenses, README.md)
 RNG = np.random.default_rng(14)
 RUNNER = CliRunner()
 

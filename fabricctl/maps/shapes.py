@@ -50,6 +50,14 @@ def coal_geometry(shape: Box | Solid) -> tuple[Any, coal.Transform3s]:
     return geom, T
 
 
+def _triangles(shape: Box | Solid) -> np.ndarray | None:
+    """The world-frame triangles ``(T, 3, 3)`` of a non-convex mesh (coal's BVH), else ``None``."""
+    if not isinstance(shape, Solid) or shape.kind != "mesh" or shape.convex:
+        return None
+    V = np.asarray(shape.vertices, dtype=float) @ shape.rotation().T + np.asarray(shape.center, dtype=float)
+    return V[np.asarray(shape.faces)]
+
+
 @dataclass
 class SpheresToShapes(TaskMap):
     kinematics: Any
@@ -67,34 +75,53 @@ class SpheresToShapes(TaskMap):
         self._T = coal.Transform3s()
         self._req = coal.DistanceRequest()
         self._res = coal.DistanceResult()
+        self._I = coal.Transform3s()
+        self._triangles = [_triangles(s) for s in self.shapes]
+        self._one: dict[tuple[int, int], Any] = {}
 
-    def _pair(self, geom, T, sphere, p: np.ndarray) -> tuple[float, np.ndarray]:
-        self._T.setTranslation(p)
-        res = self._res
-        res.clear()
-        d = coal.distance(geom, T, sphere, self._T, self._req, res)
-        return d, np.array(res.normal)
+    def _triangle(self, s: int, t: int):
+        """Triangle ``t`` of mesh ``s`` as a one-triangle BVH in world coordinates (cached)."""
+        key = (s, t)
+        if key not in self._one:
+            bvh = coal.BVHModelOBBRSS()
+            bvh.beginModel(1, 3)
+            bvh.addVertices(self._triangles[s][t])
+            bvh.addTriangles(np.array([[0, 1, 2]], dtype=np.int64))
+            bvh.endModel()
+            self._one[key] = bvh
+        return self._one[key]
 
     def pairs(self, P: np.ndarray, V: np.ndarray, C: np.ndarray):
         """``(y, ẏ, J̇q̇, n)`` of every pair for sphere centres ``P``, velocities ``V`` and curvature terms ``C``
-        (each ``(K, 3)``): ``y, ẏ, J̇q̇`` as ``(S, K)``, the normals ``(3, S, K)`` (the layout of ``_BoxBlock``)."""
+        (each ``(K, 3)``): ``y, ẏ, J̇q̇`` as ``(S, K)``, the normals ``(3, S, K)`` (the layout of ``_BoxBlock``).
+        On a BVH mesh the normal's difference quotient uses the closest triangle alone (the same for ``±h``)."""
         S, K = len(self._coal), len(self._spheres)
         y = np.empty((S, K))
-        n = np.empty((3, S, K))
-        curv = np.zeros((S, K))
+        N, Np, Nm = np.empty((S, K, 3)), np.zeros((S, K, 3)), np.zeros((S, K, 3))
         speed = np.sqrt((V * V).sum(axis=1))
+        moving = (speed > 0.0).tolist()
+        step = (_H / np.where(speed > 0.0, speed, 1.0))[:, None] * V
+        P, Pp, Pm = list(P), list(P + step), list(P - step)
+        T2, req, res, distance = self._T, self._req, self._res, coal.distance
         for s, (geom, T) in enumerate(self._coal):
+            mesh = self._triangles[s]
             for k, sphere in enumerate(self._spheres):
-                p = P[k]
-                d, nk = self._pair(geom, T, sphere, p)
-                y[s, k] = d
-                n[:, s, k] = nk
-                if speed[k] > 0.0:
-                    step = (_H / speed[k]) * V[k]
-                    dn = self._pair(geom, T, sphere, p + step)[1] - self._pair(geom, T, sphere, p - step)[1]
-                    curv[s, k] = float(dn @ V[k]) * speed[k] / (2.0 * _H)
+                T2.setTranslation(P[k])
+                res.clear()
+                y[s, k] = distance(geom, T, sphere, T2, req, res)
+                N[s, k] = res.normal
+                if not moving[k]:
+                    continue
+                g, Tg = (geom, T) if mesh is None else (self._triangle(s, res.b1), self._I)
+                for Pk, out in ((Pp[k], Np), (Pm[k], Nm)):
+                    T2.setTranslation(Pk)
+                    res.clear()
+                    distance(g, Tg, sphere, T2, req, res)
+                    out[s, k] = res.normal
         y -= self.margin
+        n = N.transpose(2, 0, 1)
         xd = np.einsum("isk,ki->sk", n, V)
+        curv = np.einsum("ski,ki->sk", Np - Nm, V) * (speed / (2.0 * _H))
         Jd = np.einsum("isk,ki->sk", n, C) + curv
         return y, xd, Jd, n
 
