@@ -11,8 +11,9 @@ the clock moves linearly, ``σ(t) = σ_k + σ̇_k (t − t_k)``, so the referenc
 
 the largest clock that keeps every joint speed (``|q'_j|`` looked ahead to ``|q'_j + q''_j T|``), the tool speed
 and the fabric's own acceleration ``σ² q''`` within the limits, reached with time constant ``T``; ``σ̇`` is then
-kept, where the state allows, inside the interval where ``|σ² q''_j + σ̇ q'_j| ≤ c a_j`` for every joint. Where no
-limit binds, ``σ ≡ 1``, ``σ̇ = 0`` and the robot runs the fabric as it is.
+kept, where the state allows, inside the interval where ``|σ² q''_j + σ̇ q'_j| ≤ c a_j`` for every joint. An
+interval that ends with ``σ|q'_j| > c v_j`` is integrated once more with ``σ̇`` lowered to end on the limit.
+Where no limit binds, ``σ ≡ 1``, ``σ̇ = 0`` and the robot runs the fabric as it is.
 """
 
 from __future__ import annotations
@@ -46,6 +47,14 @@ class TimeScaling:
         if aq.max() > 0.0:
             s = min(s, math.sqrt(float(np.min(c * self.acceleration / np.maximum(aq, 1e-300)))))
         return max(s, self.sigma_min)
+
+    def speed_clock(self, qd: np.ndarray) -> float:
+        """The largest clock with ``σ|q'_j| ≤ c v_j`` for every joint: the check at an interval's end, where the
+        runner repeats an interval with a slower clock if it ended above it."""
+        vq = np.abs(qd)
+        if vq.max() <= 0.0:
+            return 1.0
+        return min(1.0, float(np.min(self.share * self.velocity / np.maximum(vq, 1e-300))))
 
     def rate(self, sigma: float, qd: np.ndarray, qdd: np.ndarray, h: float, tool_speed: float | None = None) -> float:
         """``σ̇`` for the next interval of length ``h`` from clock ``σ``, with ``σ + σ̇ h ∈ [σ_min, 1]``."""

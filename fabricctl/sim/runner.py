@@ -278,17 +278,21 @@ def run(
                     if k == 0:
                         sigma = clock.target(qd, a0, tool)
                     rate = clock.rate(sigma, qd, a0, h, tool)
-                span = h if sigma == 1.0 and rate == 0.0 else sigma * h + 0.5 * rate * h * h
-                if control is None:
-                    q1, qd1 = integrate(accel, q, qd, span)
-                    knots = [(0.0, q, qd), (span, q1, qd1)]
-                    a0 = None
-                else:
-                    if a0 is None:
-                        a0 = accel(q, qd)
-                    knots, a0, h_try, r = control.advance(accel, q, qd, a0, span, h_try)
-                    q1, qd1 = knots[-1][1], knots[-1][2]
+                for corrected in (False, True):  # once more, slower, if the interval ends above a rated speed
+                    span = h if sigma == 1.0 and rate == 0.0 else sigma * h + 0.5 * rate * h * h
+                    if control is None:
+                        q1, qd1 = integrate(accel, q, qd, span)
+                        knots, a1, h1, r = [(0.0, q, qd), (span, q1, qd1)], None, h_try, 0
+                    else:
+                        a0 = accel(q, qd) if a0 is None else a0
+                        knots, a1, h1, r = control.advance(accel, q, qd, a0, span, h_try)
+                        q1, qd1 = knots[-1][1], knots[-1][2]
                     rejected += r
+                    end = 1.0 if clock is None or corrected else clock.speed_clock(qd1)
+                    if sigma + rate * h <= end:
+                        break
+                    rate = (max(end, clock.sigma_min) - sigma) / h
+                a0, h_try = a1, h1
         except StepTooSmall as exc:
             failure = f"stiff at t={t:.3f}s: {exc}"
             break
