@@ -309,3 +309,22 @@ def test_pose_goal_reached_with_orientation_error(demo):
     pose = cfg.problems[0].target
     rt._judge_orientation(r, pose)
     assert not r.success and r.reason.startswith("orientation")
+
+
+def test_pose_goal_sites_sit_on_their_frames(tmp_path):
+    """MuJoCo measures a pose goal at the frame's own placement, for a link (panda_hand) and for a frame on a
+    link (tcp): the goal sites equal Pinocchio's placements."""
+    problems = textwrap.dedent("""\
+        - {id: a, start: [0, -0.785, 0, -2.356, 0, 1.571, 0.785], target: {frame: tcp, position: [0.4, 0, 0.5]}}
+        - {id: b, start: [0, -0.785, 0, -2.356, 0, 1.571, 0.785], target: {frame: panda_hand, position: [0.4, 0, 0.5]}}
+        """)
+    _, _, rt = load_scene_runtime(write_world_scene(tmp_path, problems))
+    q = np.array([0.3, -0.5, 0.2, -2.0, 0.4, 1.8, 0.5])
+    rt.sim.reset(q)
+    kin = rt.system.kinematics
+    kin.update(q, np.zeros(7))
+    for frame, site in rt.goal_sites.items():
+        placement = kin.placement(frame)
+        np.testing.assert_allclose(rt.sim.data.site_xpos[site], placement.translation, atol=1e-9)
+        np.testing.assert_allclose(rt.sim.data.site_xmat[site].reshape(3, 3), placement.rotation, atol=1e-9)
+    assert set(rt.goal_sites) == {"tcp", "panda_hand"}

@@ -83,11 +83,10 @@ class SceneRuntime:
         geoms = add_obstacles(spec, obstacles)
         names = [g[0] for g in geoms]
         frames = sorted({p.target.frame for p in config.problems if isinstance(p.target, PoseTargetConfig)})
+        if frames and isinstance(system, PointSystem):
+            raise ValueError("pose goals need a robot: a point system's targets are positions")
         for frame in frames:
-            body = spec.body(frame)
-            if body is None:
-                raise ValueError(f"pose goal frame {frame!r} is not a link of the robot")
-            body.add_site(name=f"goal:{frame}", size=[0.01, 0.0, 0.0], group=4)
+            add_frame_site(spec, system.robot, frame, f"goal:{frame}")
         model = spec.compile()
         sim = Simulation(model, [g for gs in geoms for g in gs], sysc.dim if isinstance(sysc, PointSystemConfig) else 3)
         sites = {f: mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, f"goal:{f}") for f in frames}
@@ -295,6 +294,25 @@ class SceneRuntime:
         if tol is not None and result.success and result.orientation_error_deg > tol:
             result.success = False
             result.reason = f"orientation {result.orientation_error_deg:.1f}° off the goal (tolerance {tol:g}°)"
+
+
+def add_frame_site(spec: mujoco.MjSpec, robot, frame: str, name: str) -> None:
+    """A MuJoCo site at the Pinocchio frame ``frame`` of ``robot``: on the body of the link the frame hangs
+    from, at the frame's placement relative to that link (a link itself: at its origin)."""
+    import pinocchio as pin
+
+    model = robot.model
+    fid = robot.frame_id(frame)
+    link = fid
+    while model.frames[link].type != pin.FrameType.BODY or spec.body(model.frames[link].name) is None:
+        if model.frames[link].parentFrame == link:
+            raise ValueError(f"pose goal frame {frame!r} is on no link of the robot")
+        link = model.frames[link].parentFrame
+    rel = model.frames[link].placement.inverse() * model.frames[fid].placement
+    q = pin.Quaternion(rel.rotation)
+    spec.body(model.frames[link].name).add_site(
+        name=name, pos=list(rel.translation), quat=[q.w, q.x, q.y, q.z], size=[0.01, 0.0, 0.0], group=4
+    )
 
 
 def obstacle_geometry(o, index: int, base_dir: Path) -> Circle | Box | Solid:
