@@ -47,17 +47,6 @@ def pose_indices(q: np.ndarray, poses: int) -> np.ndarray:
     return np.unique(np.searchsorted(s, np.linspace(0.0, s[-1], max(2, poses))).clip(0, n - 1))
 
 
-def problem_circles(runtime: Any, problem: Any) -> list[tuple[np.ndarray, float]]:
-    """The circular obstacles present in ``problem``: those it selects by scene index, all if it selects none."""
-    circles = list(runtime.circles)
-    selected = getattr(problem, "obstacles", None)
-    if selected is None:
-        return circles
-    # runtime.circles are the circle-typed scene obstacles, in scene order
-    index = [i for i, o in enumerate(runtime.config.obstacles) if getattr(o, "type", "") == "circle"]
-    return [circles[index.index(i)] for i in selected if i in index]
-
-
 def draw_arm(
     ax,
     robot: Any,
@@ -119,8 +108,8 @@ def arm_figure(runs: Mapping[str, list[RunResult]], runtime: Any, out_path: Path
     fig, axes = plt.subplots(rows, cols, figsize=(4.2 * cols, 4.0 * rows), squeeze=False)
     for i, pid in enumerate(ids):
         p = problems[pid]
-        circles = problem_circles(runtime, p)
-        target = np.asarray(p.target, dtype=float)
+        circles = runtime.problem_circles(p)
+        target = np.asarray(p.position(), dtype=float)
         row = {name: next((r for r in runs[name] if r.id == pid), None) for name in names}
         lo, hi = _bounds(robot, [r for r in row.values() if r is not None], circles, target, poses)
         centre, half = 0.5 * (lo + hi), 0.5 * float(np.max(hi - lo)) + 0.1
