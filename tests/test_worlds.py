@@ -328,3 +328,11 @@ def test_pose_goal_sites_sit_on_their_frames(tmp_path):
         np.testing.assert_allclose(rt.sim.data.site_xpos[site], placement.translation, atol=1e-9)
         np.testing.assert_allclose(rt.sim.data.site_xmat[site].reshape(3, 3), placement.rotation, atol=1e-9)
     assert set(rt.goal_sites) == {"tcp", "panda_hand"}
+
+
+def test_validate_reports_an_unreadable_mesh_at_its_key(tmp_path):
+    scene = write_world_scene(tmp_path, PROBLEMS)
+    (tmp_path / "shelf.obj").write_text("not a mesh\n")
+    result = RUNNER.invoke(app, ["validate", str(scene)])
+    assert result.exit_code == 2 and "Traceback" not in result.output
+    assert "world.yaml:6:" in result.output and "obstacles[2].file: cannot read the mesh shelf.obj" in result.output

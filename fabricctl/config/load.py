@@ -545,6 +545,21 @@ def flag_duplicates(
         first.setdefault(name, i)
 
 
+def _check_mesh(src: Source, kp: KeyPath, path: Path, scale: float) -> None:
+    """A mesh obstacle's file must be an STL or OBJ file with triangles (read by coal's loader)."""
+    from fabricctl.geometry import load_mesh
+
+    try:
+        load_mesh(path, scale)
+    except ValueError as exc:
+        text = str(exc)
+        why = text.split("message:", 1)[-1].strip().splitlines()
+        raise ConfigError.at(
+            src, kp, f"cannot read the mesh {path.name}: {' '.join(why[:2]) if why else text}",
+            "an STL (binary or ASCII) or OBJ file of triangles",
+        ) from None
+
+
 def load_scene_runtime(path: str | Path, sets: Sequence[str] = ()) -> tuple[SceneConfig, Source, Any]:
     """Load and check a scene file (and its robot file) and build its runtime (``SceneRuntime``).
 
@@ -592,6 +607,7 @@ def load_scene_runtime(path: str | Path, sets: Sequence[str] = ()) -> tuple[Scen
                 _check_named(
                     src, ("obstacles", k, "file"), _real(base / o.file), "mesh file", "relative to the scene file"
                 )
+                _check_mesh(src, ("obstacles", k, "file"), _real(base / o.file), o.scale)
     flag_duplicates(issues, src, ("problems",), [p.id for p in cfg.problems], "id", "problem id")
     for i, p in enumerate(cfg.problems):
         if nq is not None and len(p.start) != nq:
