@@ -468,7 +468,8 @@ def import_robometrics_cmd(
     file: Annotated[Path, typer.Argument(help="robometrics problem file (YAML: sets of problems)")],
     set_name: Annotated[str, typer.Option("--set", help="the problem set to import")],
     out: Annotated[Path, typer.Option("--out", help="scene file to write")],
-    limit: Annotated[int | None, typer.Option("--limit", min=1, help="only the first N problems")] = None,
+    limit: Annotated[int | None, typer.Option("--limit", min=1, help="only N problems")] = None,
+    skip: Annotated[int, typer.Option("--skip", min=0, help="start after the first N problems of the set")] = 0,
     behavior: Annotated[
         Path | None, typer.Option("--behavior", "-b", help="default behaviour [behaviors/franka/generic.yaml]")
     ] = None,
@@ -483,7 +484,7 @@ def import_robometrics_cmd(
     shipped = Path(__file__).resolve().parents[1] / "behaviors"
     behavior = behavior or shipped / "franka/generic.yaml"
     robot = robot or shipped / "robots/panda.yaml"
-    scene = convert(file, set_name, limit, out, robot, behavior)
+    scene = convert(file, set_name, limit, out, robot, behavior, skip)
     write_scene(scene, out, file, set_name)
     _log(f"{out}: {len(scene['problems'])} problems, {len(scene['obstacles'])} obstacles, split {set_name!r}")
 

@@ -336,3 +336,42 @@ def test_validate_reports_an_unreadable_mesh_at_its_key(tmp_path):
     result = RUNNER.invoke(app, ["validate", str(scene)])
     assert result.exit_code == 2 and "Traceback" not in result.output
     assert "world.yaml:6:" in result.output and "obstacles[2].file: cannot read the mesh shelf.obj" in result.output
+
+
+def test_import_robometrics_reads_sets_beyond_the_configuration_limits(tmp_path):
+    """A benchmark file is data: 200 problems (more values than a configuration file may hold) are read, a chunk
+    is imported with --skip/--limit, and a broken problem deep in the file is reported at its line."""
+    import yaml
+
+    (problem,) = yaml.safe_load(DEMO.read_text())["bookshelf_small_panda"][:1]
+    big = tmp_path / "big.yaml"
+    problems = [json.loads(json.dumps(problem)) for _ in range(200)]  # copies: no YAML aliases
+    big.write_text(yaml.safe_dump({"s": problems}))
+    out = tmp_path / "chunk.yaml"
+    args = ["import", "robometrics", str(big), "--set", "s", "--skip", "190", "--limit", "5", "--out", str(out)]
+    result = RUNNER.invoke(app, args)
+    assert result.exit_code == 0, result.output
+    cfg, _, _ = load_scene_runtime(out)
+    assert [p.id for p in cfg.problems] == [f"s_{i:04d}" for i in range(190, 195)]
+    broken = [*problems[:150], {**problem, "start": problem["start"][:6]}]
+    big.write_text(yaml.safe_dump({"s": broken}))
+    before = len(yaml.safe_dump({"s": problems[:150]}).splitlines())  # the lines of the 150 good problems
+    result = RUNNER.invoke(app, [*args[:5], "--skip", "150", "--out", str(out)])
+    assert result.exit_code == 2 and "s[150].start: List should have at least 7 items" in result.output
+    assert int(result.output.split("big.yaml:")[1].split(":")[0]) > before
+
+
+def test_import_robometrics_refuses_a_scene_the_loader_could_not_read(tmp_path):
+    import yaml
+
+    problems = yaml.safe_load(DEMO.read_text())["bookshelf_small_panda"]
+    big = tmp_path / "big.yaml"
+    big.write_text(yaml.safe_dump({"s": [json.loads(json.dumps(problems[i % 5])) for i in range(100)]}))
+    out = tmp_path / "x.yaml"
+    result = RUNNER.invoke(app, ["import", "robometrics", str(big), "--set", "s", "--out", str(out)])
+    assert result.exit_code == 2 and "--limit:1:1: 100 problems make a scene of" in result.output
+    fit = int(result.output.split("import at most ")[1].split()[0])
+    result = RUNNER.invoke(
+        app, ["import", "robometrics", str(big), "--set", "s", "--limit", str(fit), "--out", str(out)]
+    )
+    assert result.exit_code == 0 and len(load_scene(out)[0].problems) == fit

@@ -11,10 +11,10 @@ from pathlib import Path
 from typing import Annotated, Literal
 
 import yaml
-from pydantic import Field
+from pydantic import Field, ValidationError
 
-from fabricctl.config.errors import ConfigError, unknown_name_hint
-from fabricctl.config.source import FiniteFloat, StrictModel, load_source, validate
+from fabricctl.config.errors import ConfigError, Issue, format_keypath, unknown_name_hint
+from fabricctl.config.source import MAX_NODES, FiniteFloat, StrictModel
 
 _Pose = Annotated[list[FiniteFloat], Field(min_length=7, max_length=7, description="x y z qw qx qy qz")]
 _Positive = Annotated[FiniteFloat, Field(gt=0)]
@@ -57,19 +57,67 @@ class Problem(StrictModel):
     collision_buffer_ik: FiniteFloat = 0.0
 
 
-def convert(path: Path, set_name: str, limit: int | None, out: Path, robot: Path, behavior: Path) -> dict:
-    """The scene (a mapping) of set ``set_name`` of the robometrics file ``path`` (its first ``limit``
-    problems); ``robot``/``behavior`` are the files it names, written relative to ``out``'s directory."""
-    src = load_source(path)
-    if set_name not in src.data:
-        hint = unknown_name_hint(set_name, list(src.data), what="sets") + f" (in {path})"
+def read_set(path: Path, set_name: str, skip: int, limit: int | None) -> list[Problem]:
+    """Problems ``skip … skip + limit`` of set ``set_name``. A benchmark file is data, not configuration: it is
+    read with yaml's safe C loader without the configuration files' size limits (the full sets are tens of MB);
+    a problem that does not fit the format is reported at its ``FILE:LINE:COL`` (positions from a second,
+    composing pass that only runs then)."""
+    if not path.is_file():
+        raise ConfigError.simple(str(path), "no such file", "the robometrics problem file (YAML)")
+    text = path.read_text(encoding="utf-8")
+    try:
+        data = yaml.load(text, Loader=getattr(yaml, "CSafeLoader", yaml.SafeLoader))
+    except yaml.MarkedYAMLError as exc:
+        mark = exc.problem_mark or exc.context_mark
+        at = dict(line=mark.line + 1, col=mark.column + 1) if mark else {}
+        raise ConfigError.simple(str(path), f"invalid YAML: {exc.problem}", **at) from None
+    if not isinstance(data, dict) or set_name not in data:
+        sets = list(data) if isinstance(data, dict) else []
+        hint = unknown_name_hint(set_name, sets, what="sets") + f" (in {path})"
         raise ConfigError.simple("--set", f"no problem set {set_name!r}", hint, line=1, col=1)
-    problems = validate(src, list[Problem], keypath_prefix=(set_name,))
-    if limit is not None:
-        problems = problems[:limit]
+    items = data[set_name]
+    if not isinstance(items, list):
+        raise ConfigError.simple(str(path), f"{set_name}: expected a list of problems", keypath=set_name)
+    end = len(items) if limit is None else skip + limit
+    problems = []
+    for i, item in enumerate(items[skip:end], start=skip):
+        try:
+            problems.append(Problem.model_validate(item))
+        except ValidationError as exc:
+            raise ConfigError(_located(path, text, (set_name, i), exc)) from None
+    return problems
+
+
+def _located(path: Path, text: str, prefix: tuple, exc: ValidationError) -> list[Issue]:
+    """Each pydantic error of the problem at ``prefix`` at the line and column of the deepest node it names."""
+    root = yaml.compose(text, Loader=getattr(yaml, "CSafeLoader", yaml.SafeLoader))
+    issues = []
+    for e in exc.errors(include_url=False):
+        kp = (*prefix, *e["loc"])
+        node, mark = root, root.start_mark
+        for part in kp:
+            if isinstance(node, yaml.MappingNode):
+                node = next((v for k, v in node.value if k.value == str(part)), None)
+            elif isinstance(node, yaml.SequenceNode) and isinstance(part, int) and part < len(node.value):
+                node = node.value[part]
+            else:
+                node = None
+            if node is None:
+                break
+            mark = node.start_mark
+        issues.append(Issue(str(path), mark.line + 1, mark.column + 1, format_keypath(kp), e["msg"]))
+    return issues
+
+
+def convert(
+    path: Path, set_name: str, limit: int | None, out: Path, robot: Path, behavior: Path, skip: int = 0
+) -> dict:
+    """The scene (a mapping) of problems ``skip … skip + limit`` of set ``set_name`` of the robometrics file
+    ``path``; ``robot``/``behavior`` are the files it names, written relative to ``out``'s directory."""
+    problems = read_set(path, set_name, skip, limit)
     obstacles: list[dict] = []
     scene_problems: list[dict] = []
-    for i, p in enumerate(problems):
+    for i, p in enumerate(problems, start=skip):
         pid = f"{set_name}_{i:04d}"
         names = []
         for kind, shapes in (("cuboid", p.obstacles.cuboid), ("cylinder", p.obstacles.cylinder)):
@@ -108,8 +156,28 @@ def convert(path: Path, set_name: str, limit: int | None, out: Path, robot: Path
     }
 
 
+def _nodes(value) -> int:
+    """YAML nodes of ``value`` as the loader counts them (every mapping key, value and collection)."""
+    if isinstance(value, dict):
+        return 1 + sum(1 + _nodes(v) for v in value.values())
+    if isinstance(value, list):
+        return 1 + sum(_nodes(v) for v in value)
+    return 1
+
+
 def write_scene(scene: dict, out: Path, source: Path, set_name: str) -> None:
-    """``scene`` as YAML with the schema modeline and the licence note of the problems."""
+    """``scene`` as YAML with the schema modeline and the licence note of the problems; refused if the
+    configuration loader could not read it back (more than ``MAX_NODES`` values), with how many would fit."""
+    n = _nodes(scene)
+    if n > MAX_NODES:
+        fit = int(len(scene["problems"]) * MAX_NODES / n * 0.95)
+        raise ConfigError.simple(
+            "--limit",
+            f"{len(scene['problems'])} problems make a scene of {n} values, more than a scene may hold ({MAX_NODES})",
+            f"import at most {fit} problems per scene: --limit {fit}, then --skip {fit} --limit {fit}, …",
+            line=1,
+            col=1,
+        )
     header = "# yaml-language-server: $schema=" + _schema_path(out) + "\n"
     header += NOTE.format(source=source.name, set_name=set_name)
     out.write_text(header + yaml.dump(scene, Dumper=_Dumper, sort_keys=False, width=120), encoding="utf-8")
