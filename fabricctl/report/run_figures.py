@@ -35,7 +35,7 @@ def target_of(runtime: SceneRuntime, problem_id: str) -> tuple[str, np.ndarray]:
     goal = problem_id.split("@")[0].split("->")[-1]
     if goal in runtime.cubbies:
         return goal, runtime.cubbies[goal].target
-    return problem_id, np.array(runtime.problem(problem_id).target, dtype=float)
+    return problem_id, np.array(runtime.problem(problem_id).position(), dtype=float)
 
 
 def targets(runtime: SceneRuntime, results: Sequence[RunResult]) -> list[tuple[str, np.ndarray]]:
