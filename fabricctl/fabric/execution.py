@@ -97,7 +97,7 @@ class SpeedControl(ExecutionLaw):
         """``ρ = maxⱼ |q̇ⱼ|/q̇ⱼ,max`` (0 without rated limits)."""
         if self.joint_speed_limits is None:
             return 0.0
-        return float(np.max(np.abs(qd) / np.asarray(self.joint_speed_limits)))
+        return max(abs(v) / lim for v, lim in zip(qd.tolist(), self.joint_speed_limits, strict=True))
 
     def regulation(
         self, a_ex0: float, a_exf: float, alpha_le: float, l_ex: float, goal_distance: float, speed_ratio: float

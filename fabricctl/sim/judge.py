@@ -35,35 +35,37 @@ class Judge:
             self.peak_speed, self.peak_torque = np.zeros(n), np.zeros(n)
             self._clipped = np.zeros(n, dtype=int)
 
-    def step(self, t: float, q: np.ndarray, qd: np.ndarray, tau: np.ndarray) -> str | None:
-        """Judge one MuJoCo state ``(q, q̇)`` and the torque ``tau`` commanded from it."""
+    def block(self, t: np.ndarray, q: np.ndarray, qd: np.ndarray, tau: np.ndarray) -> tuple[int, str] | None:
+        """Judge consecutive MuJoCo states ``(q, q̇)`` at times ``t`` and the torques ``tau`` commanded from them
+        (rows): the first violating row and its reason, or ``None``."""
+        found: list[tuple[int, str]] = []
         if self.lower is not None:
-            bad = np.flatnonzero((q < self.lower) | (q > self.upper))
-            if bad.size:
-                j = int(bad[0])
-                side, lim = ("<", self.lower[j]) if q[j] < self.lower[j] else (">", self.upper[j])
-                return f"joint limit crossed: joint {j + 1} at {q[j]:.4g} {side} {lim:.4g} rad at t={t:.3f}s"
+            rows, joints = np.nonzero((q < self.lower) | (q > self.upper))
+            if rows.size:
+                i, j = int(rows[0]), int(joints[0])
+                side, lim = ("<", self.lower[j]) if q[i, j] < self.lower[j] else (">", self.upper[j])
+                found.append((i, f"joint limit crossed: joint {j + 1} at {q[i, j]:.4g} {side} {lim:.4g} rad "
+                                 f"at t={t[i]:.3f}s"))
         r = self.rated
-        if r is None:
-            return None
-        speed = np.abs(qd) / r.velocity
-        torque = np.abs(tau) / r.effort
-        np.maximum(self.peak_speed, speed, out=self.peak_speed)
-        np.maximum(self.peak_torque, torque, out=self.peak_torque)
-        over = np.flatnonzero(speed > 1.0 + self.tolerance)
-        if over.size:
-            j = int(over[0])
-            return f"joint {j + 1} speed {abs(qd[j]):.4g} > {r.velocity[j]:.4g} rad/s at t={t:.3f}s"
-        clipped = torque > 1.0
-        self._clipped = np.where(clipped, self._clipped + 1, 0)
-        long = np.flatnonzero(self._clipped > self.clip_steps)
-        if long.size:
-            j = int(long[0])
-            return (
-                f"joint {j + 1} torque {abs(tau[j]):.4g} clipped to {r.effort[j]:.4g} N·m for longer than one "
-                f"control period at t={t:.3f}s"
-            )
-        return None
+        if r is not None:
+            speed = np.abs(qd) / r.velocity
+            torque = np.abs(tau) / r.effort
+            np.maximum(self.peak_speed, speed.max(axis=0), out=self.peak_speed)
+            np.maximum(self.peak_torque, torque.max(axis=0), out=self.peak_torque)
+            rows, joints = np.nonzero(speed > 1.0 + self.tolerance)
+            if rows.size:
+                i, j = int(rows[0]), int(joints[0])
+                found.append((i, f"joint {j + 1} speed {abs(qd[i, j]):.4g} > {r.velocity[j]:.4g} rad/s "
+                                 f"at t={t[i]:.3f}s"))
+            for i, clipped in enumerate(torque > 1.0):
+                self._clipped = np.where(clipped, self._clipped + 1, 0)
+                long = np.flatnonzero(self._clipped > self.clip_steps)
+                if long.size:
+                    j = int(long[0])
+                    found.append((i, f"joint {j + 1} torque {abs(tau[i, j]):.4g} clipped to {r.effort[j]:.4g} N·m "
+                                     f"for longer than one control period at t={t[i]:.3f}s"))
+                    break
+        return min(found, key=lambda f: f[0]) if found else None
 
     def reference(self, t: np.ndarray, qdd: np.ndarray) -> tuple[dict, str | None]:
         """Peaks of the reference's acceleration and jerk (1 ms differences) over the run, and a failure if one

@@ -315,18 +315,19 @@ def run(
             Vr, Ar = sig * V1, sig * sig * A1 + rate * V1
         Q, V, P = np.empty((n_sub, nq)), np.empty((n_sub, nq)), np.empty((n_sub, dim))
         U, F = np.empty((n_sub, nq)), np.empty((n_sub, nq))
+        times = t + fractions * h
         for i in range(n_sub):
             sim.step(Qr[i], Vr[i], Ar[i], settings.kp, settings.kd, Q[i], V[i], P[i], U[i], F[i])
             if failure is not None:
                 continue
-            ti = t + i * h / n_sub
             if sim.data.warning.number.any():  # MuJoCo reset the state: the run ends here
-                failure = f"{mujoco_warning(sim.data)} at t={ti:.3f}s"
+                failure, at = f"{mujoco_warning(sim.data)} at t={times[i]:.3f}s", i
             elif sim.data.ncon and (hit := sim.contact()) is not None:
-                failure = f"contact {hit} at t={ti:.3f}s"
-            else:
-                failure = judge.step(ti, Q[i], V[i], U[i])
-        blocks.append((t + fractions * h, Q, V, Qr, Ar, U, F, P))
+                failure, at = f"contact {hit} at t={times[i]:.3f}s", i
+        verdict = judge.block(times, Q, V, U)
+        if verdict is not None and (failure is None or verdict[0] < at):
+            failure = verdict[1]
+        blocks.append((times, Q, V, Qr, Ar, U, F, P))
         q, qd, t = q1, qd1, (k + 1) * h
         slowest = min(slowest, sigma)
         sigma = min(1.0, sigma + rate * h)
