@@ -83,3 +83,16 @@ def test_clock_target_is_the_largest_that_keeps_speed_tool_speed_and_acceleratio
     assert clock.target(np.array([1.0, 2.0]), np.zeros(2)) == pytest.approx(0.5)  # joint 2 at twice its speed
     assert clock.target(np.array([1.0, 0.5]), np.zeros(2), tool_speed=4.0) == pytest.approx(0.25)
     assert clock.target(np.zeros(2), np.array([40.0, 0.0])) == pytest.approx(0.5)  # σ² q'' = 10
+
+
+def test_a_self_collision_fails_the_run(panda):
+    """The judge counts the robot's own links touching (MuJoCo skips only parent–child pairs)."""
+    rt, _ = panda
+    folded = np.array([0.0, 0.5, 0.0, -3.0, 0.0, 0.5, 0.0])  # link 6 folded onto the base
+    rt.sim.reset(folded)
+    assert (rt.sim.contact_now() or "").startswith("self panda_link0")
+    rt.sim.reset(rt.system.robot.default_configuration)
+    assert rt.sim.contact_now() is None
+    settings = replace(rt.settings, duration=0.05, time_scaling=False)
+    result = run("folded", oscillator(0, 0.0, 1.0), rt.sim, folded, np.zeros(3), settings)
+    assert result.reason.startswith("contact self "), result.reason

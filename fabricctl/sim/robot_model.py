@@ -10,8 +10,8 @@ Pinocchio one:
 * the root link is welded to the world at ``T_base = (Rz(θ), [x, y, 0])``;
 * inertias from ``<inertial>``: ``I_body = R I Rᵀ`` about ``ipos``; links without one get zero mass;
 * collision geometry only (``<visual>`` is dropped): boxes, cylinders, spheres, capsules and STL/OBJ
-  meshes, with ``contype=2, conaffinity=0`` (no self-collision; scene geoms use ``contype=0,
-  conaffinity=2`` so that only robot–scene contacts are generated);
+  meshes, with ``contype=2, conaffinity=2``: robot–robot contacts (self-collision; MuJoCo leaves out parent–child
+  pairs) and, with the scene geoms' ``contype=0, conaffinity=2``, robot–scene contacts, never scene–scene;
 * joints without damping, armature or friction loss, limited to the robot's position range (MuJoCo enforces
   it); one ``motor`` actuator per joint, gear 1, named after the joint, its control range ``±effort`` of the
   robot's rated limits (none without them);
@@ -32,7 +32,7 @@ from fabricctl.robots.description import Robot, resolve_uri
 __all__ = ["RobotInMujoco", "RobotIndices", "add_robot", "ROBOT_CONTYPE", "ROBOT_CONAFFINITY"]
 
 ROBOT_CONTYPE = 2
-ROBOT_CONAFFINITY = 0
+ROBOT_CONAFFINITY = 2
 _MESH_SUFFIXES = {".stl", ".obj", ".msh"}
 _SITE_GROUP = 4  # hidden by default in the viewer
 

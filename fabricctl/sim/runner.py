@@ -168,10 +168,14 @@ class Simulation:
         return self.contact()
 
     def contact(self) -> str | None:
-        """Name of a scene geom in contact with the system, if any (contacts of the last step)."""
+        """``scene_geom/system_geom`` of a system–scene contact, or ``self geom/geom`` of a robot's
+        self-collision, if any (contacts of the last step)."""
         d = self.data
         for i in range(d.ncon):
             c = d.contact[i]
+            if c.geom1 not in self.scene_geoms and c.geom2 not in self.scene_geoms:
+                name = lambda g: mujoco.mj_id2name(self.model, mujoco.mjtObj.mjOBJ_GEOM, g)  # noqa: E731
+                return f"self {name(c.geom1)}/{name(c.geom2)}"
             for g in (c.geom1, c.geom2):
                 if g in self.scene_geoms:
                     other = c.geom2 if g == c.geom1 else c.geom1

@@ -1,6 +1,7 @@
 """The MuJoCo model of a scene, built with ``mujoco.MjSpec``: the system (a point on slide joints, or a
-robot from its description) plus obstacle geoms. Robot/point geoms use ``contype=2, conaffinity=0`` and scene
-geoms ``contype=0, conaffinity=2``: every contact MuJoCo reports is a system–scene collision."""
+robot from its description) plus obstacle geoms. Robot geoms use ``contype=2, conaffinity=2`` (a point's
+``conaffinity=0``) and scene geoms ``contype=0, conaffinity=2``: every contact MuJoCo reports is a system–scene
+collision or a robot's self-collision, never scene–scene."""
 
 from __future__ import annotations
 
