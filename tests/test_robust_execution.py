@@ -172,3 +172,17 @@ def test_stress_sample_sweeps_with_no_divergence(tmp_path):
     assert not set(doc["failures"]) & set(NUMERICAL)
     assert sum(r["success"] for r in doc["problems"]) >= 5, [r["reason"] for r in doc["problems"]]
     assert reason_kind("stiff at t=1.000s: step below min_dt=1e-08 s") == "stiff"
+
+
+def test_rk43_is_fixed_step_rk4_where_no_step_is_rejected():
+    accel, _ = _stiff_barrier_fabric()
+    q, qd = np.array([2.0, 1.5]), np.array([-0.2, 0.1])  # far from the circle: smooth
+    control = ErrorControl(max_dt=0.01)
+    a0, h = accel(q, qd), 0.01
+    qr, qdr = q.copy(), qd.copy()
+    for _ in range(20):
+        knots, a0, h, rejected = control.advance(accel, q, qd, a0, 0.01, h)
+        assert rejected == 0 and len(knots) == 2
+        q, qd = knots[-1][1], knots[-1][2]
+        qr, qdr = rk4(accel, qr, qdr, 0.01)
+    assert np.array_equal(q, qr) and np.array_equal(qd, qdr)
