@@ -17,7 +17,7 @@ from fabricctl.maps.boxes import SpheresToBoxes
 from fabricctl.maps.shapes import SpheresToShapes
 from fabricctl.terms.base import Params, Placement, TermType, register
 from fabricctl.terms.separable import SeparableTerm
-from fabricctl.terms.shapes import InversePower
+from fabricctl.terms.shapes import barrier
 
 
 class BoxCollisionParams(Params):
@@ -72,8 +72,7 @@ class BoxCollision(TermType):
             t = SeparableTerm(
                 term,
                 layer,
-                InversePower(p.k_b, 2.0, p.y0),
-                InversePower(p.alpha_b, p.power, p.y0),
+                *barrier(p.k_b, p.alpha_b, p.power, p.y0),
                 role,
                 form,
                 p.metric_gate,

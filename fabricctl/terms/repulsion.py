@@ -11,7 +11,7 @@ from pydantic import Field
 from fabricctl.maps.basic import SphereDistance
 from fabricctl.terms.base import Params, Placement, TermType, register
 from fabricctl.terms.fabric_term import FabricTerm
-from fabricctl.terms.shapes import InversePower
+from fabricctl.terms.shapes import barrier
 
 
 class CircleRepulsionParams(Params):
@@ -41,8 +41,7 @@ class CircleRepulsion(TermType):
                 t = FabricTerm(
                     term,
                     layer,
-                    InversePower(p.k_b, 2.0, p.y0),
-                    InversePower(p.alpha_b, p.power, p.y0),
+                    *barrier(p.k_b, p.alpha_b, p.power, p.y0),
                     role,
                     form,
                     metric_gate=p.metric_gate,

@@ -177,6 +177,11 @@ class InversePower(Elementwise):
         return continued_power1(self.c, self.p, self.y0, x)
 
 
+def barrier(k_b: float, alpha_b: float, power: float, y0: float) -> tuple[InversePower, InversePower]:
+    """The collision barrier's metric ``k_b/y²`` and potential ``ψ₁ = α_b/y^power``, both continued below ``y0``."""
+    return InversePower(k_b, 2.0, y0), InversePower(alpha_b, power, y0)
+
+
 @dataclass(frozen=True)
 class SmoothNorm(Shape):
     """Eq. 15: ``ψ₁ = k (‖x‖ + log(1 + exp(−2 α_ψ ‖x‖)) / α_ψ)``, ``∇ψ₁ = k tanh(α_ψ ‖x‖) x/‖x‖``."""
