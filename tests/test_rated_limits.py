@@ -7,10 +7,13 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from scipy.optimize import linprog
 
-from fabricctl.config.load import load_scene
+from fabricctl.config.load import load_behavior, load_scene
 from fabricctl.experiments.scene_runtime import SceneRuntime
+from fabricctl.fabric.integrators import ErrorControl
 from fabricctl.fabric.time_scaling import TimeScaling
+from fabricctl.sim.reference import Reference, quintic
 from fabricctl.sim.runner import run
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -77,12 +80,79 @@ def test_too_strong_a_gain_saturates_the_torques_and_fails(panda):
     assert "clipped to" in result.reason and "N·m for longer than one control period" in result.reason
 
 
-def test_clock_target_is_the_largest_that_keeps_speed_tool_speed_and_acceleration():
+def test_speed_bound_is_the_largest_clock_squared_that_keeps_speed_and_tool_speed():
     clock = TimeScaling(np.array([2.0, 1.0]), np.array([10.0, 10.0]), tool_speed=1.0, share=1.0)
-    assert clock.target(np.array([1.0, 0.5]), np.zeros(2)) == 1.0
-    assert clock.target(np.array([1.0, 2.0]), np.zeros(2)) == pytest.approx(0.5)  # joint 2 at twice its speed
-    assert clock.target(np.array([1.0, 0.5]), np.zeros(2), tool_speed=4.0) == pytest.approx(0.25)
-    assert clock.target(np.zeros(2), np.array([40.0, 0.0])) == pytest.approx(0.5)  # σ² q'' = 10
+    assert clock.speed_bound(np.array([1.0, 0.5])) == 1.0
+    assert clock.speed_bound(np.array([1.0, 2.0])) == pytest.approx(0.25)  # joint 2 at twice its speed: σ = ½
+    assert clock.speed_bound(np.array([1.0, 0.5]), tool_speed=4.0) == pytest.approx(1 / 16)
+
+
+def _random_step(rng, clock, n=3):
+    h = rng.uniform(1e-3, 5e-3)
+    points = tuple((f, rng.normal(scale=2.0, size=n), rng.normal(scale=40.0, size=n)) for f in (0.0, 0.5, 1.0))
+    return h, points
+
+
+def _lp(clock, h, points, x_next, x_speed, fixed_x=None):
+    """The step's linear programme solved by scipy: max x (or, at a fixed x, max u) under the same limits."""
+    alpha, beta, gamma = clock._rows(h, points, x_next)
+    if fixed_x is None:
+        res = linprog([-1.0, 0.0], A_ub=np.stack([alpha, beta], 1), b_ub=gamma, bounds=[(0, x_speed), (None, None)])
+        return res.x[0] if res.status == 0 else None
+    res = linprog([-1.0], A_ub=beta[:, None], b_ub=gamma - alpha * fixed_x, bounds=[(None, None)])
+    return res.x[0] if res.status == 0 else None
+
+
+def test_backward_and_forward_steps_solve_the_steps_linear_programme_exactly():
+    """TOPP-RA's two steps: the largest controllable ``x`` and, from it, the largest ``u`` (scipy's LP agrees)."""
+    rng = np.random.default_rng(3)
+    clock = TimeScaling(np.array([2.0, 1.5, 2.5]), np.array([15.0, 7.5, 20.0]), share=0.9)
+    for _ in range(200):
+        h, points = _random_step(rng, clock)
+        x_next, x_speed = rng.uniform(0.05, 1.0), rng.uniform(0.05, 1.0)
+        X = clock.controllable(h, points, x_next, x_speed)
+        ref = _lp(clock, h, points, x_next, x_speed)
+        assert ref is not None and X == pytest.approx(ref, rel=1e-7, abs=1e-9)
+        x = X * rng.uniform(0.3, 1.0)
+        u, ok = clock.rate(x, h, points, x_next)
+        assert ok and u == pytest.approx(_lp(clock, h, points, x_next, x_speed, fixed_x=x), rel=1e-7, abs=1e-7)
+        for f, v, a in points:  # the chosen (x, u) keeps every limit at every checked point
+            assert np.all(np.abs((x + f * h * u) * a + 0.5 * u * v) <= clock.share * clock.acceleration + 1e-6)
+
+
+def test_quintic_reproduces_a_quintic_polynomial():
+    c = np.array([0.3, -1.0, 2.0, 0.5, -4.0, 1.5])
+    poly = np.polynomial.Polynomial(c)
+    d1, d2 = poly.deriv(), poly.deriv(2)
+    h, r = 0.7, np.linspace(0, 1, 9)[:, None]
+    p, v, a = quintic(poly(0), d1(0), d2(0), poly(h), d1(h), d2(h), r, h)
+    np.testing.assert_allclose(p[:, 0], poly(r[:, 0] * h), atol=1e-12)
+    np.testing.assert_allclose(v[:, 0], d1(r[:, 0] * h), atol=1e-11)
+    np.testing.assert_allclose(a[:, 0], d2(r[:, 0] * h), atol=1e-10)
+
+
+def test_scaled_reference_keeps_the_rated_limits_on_the_fabrics_own_path(panda):
+    """The reference of a cubby move whose fabric asks for 6× joint 2's rated acceleration: every 1 ms sample
+    within the rated speed and acceleration, on the path of the unscaled fabric (same ``q(τ)``)."""
+    rt, _ = panda
+    problem = rt.cubby_problem("front_bottom_left", "left_low")
+    fabric = rt.compile(load_behavior(ROOT / "behaviors/franka/cubbies.yaml").config, problem)
+    rated = rt.system.robot.rated
+    q0, times = np.array(problem.start), np.arange(0.0, 2.0, 0.001)
+    free = Reference(fabric.accel, q0, dt=0.005, control=ErrorControl(max_dt=0.005))
+    _, _, a_free, _ = free.at(times)
+    assert np.max(np.abs(a_free) / rated.acceleration) > 4.0  # the fabric alone
+    clock = TimeScaling(rated.velocity, rated.acceleration, rated.tool_speed)
+    scaled = Reference(fabric.accel, q0, dt=0.005, control=ErrorControl(max_dt=0.005), scaling=clock,
+                       tool_speed=rt.sim.tool_speed)  # fmt: skip
+    q, qd, qdd, sigma = scaled.at(times)
+    assert np.max(np.abs(qd) / rated.velocity) <= 0.9 + 1e-6
+    assert np.max(np.abs(qdd) / rated.acceleration) <= 1.0
+    assert sigma.min() < 0.6
+    # the same path: the scaled knots are the free fabric's (the clock does not change the fabric's state)
+    n = min(free.n, scaled.n)
+    np.testing.assert_array_equal(scaled.Q[:n], free.Q[:n])
+    np.testing.assert_array_equal(scaled.tau[:n], free.tau[:n])
 
 
 def test_a_self_collision_fails_the_run(panda):

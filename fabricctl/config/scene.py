@@ -216,10 +216,10 @@ class SuccessConfig(StrictModel):
     rest_speed: FiniteFloat = Field(0.05, gt=0, le=100, description="joint speed below which the system is at rest")
     stop_at_rest: bool = Field(False, description="end the run once at the target and at rest")
     max_speed: FiniteFloat = Field(100.0, gt=0, le=1e4, description="joint speed above which a run has diverged")
-    reference_limits: bool = Field(
+    jerk_limit: bool = Field(
         False,
-        description="robots with rated limits: also fail a run whose reference acceleration or jerk exceeds them "
-        "(they are reported in `peaks` either way)",
+        description="robots with rated limits: also fail a run whose reference jerk exceeds the rated jerk (it is "
+        "reported in `peaks` either way; a reference acceleration over its rating always fails)",
     )
     orientation_tolerance_deg: FiniteFloat | None = Field(
         None,

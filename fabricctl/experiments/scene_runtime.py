@@ -108,7 +108,7 @@ class SceneRuntime:
             upper=upper,
             rated=rated,
             time_scaling=config.tracking.time_scaling,
-            reference_limits=s.reference_limits,
+            jerk_limit=s.jerk_limit,
         )
         circles = [(np.array(o.center, dtype=float), o.radius) for o in obstacles if isinstance(o, Circle)]
         boxes = [o for o in obstacles if isinstance(o, Box)]

@@ -68,11 +68,11 @@ class ErrorControl:
     def advance(self, a: Accel, q, qd, a0, t_end: float, h: float):
         """Integrate from ``(q, q̇)`` at time 0 (``a0 = a(q, q̇)``) to ``t_end`` with steps ≤ ``max_dt``.
 
-        Returns ``(knots, a_end, h_next, rejected)``: the accepted states ``[(t, q, q̇), …]`` from 0 to
+        Returns ``(knots, a_end, h_next, rejected)``: the accepted states ``[(t, q, q̇, q̈), …]`` from 0 to
         ``t_end`` inclusive, ``a`` at the end (for the next call), the step to try next and the number of
         rejected steps. An accepted step never shortens the next one. Raises :class:`StepTooSmall` below
         ``min_dt``."""
-        knots = [(0.0, q, qd)]
+        knots = [(0.0, q, qd, a0)]
         t, rejected = 0.0, 0
         h = min(h, self.max_dt)
         while t < t_end:
@@ -83,7 +83,7 @@ class ErrorControl:
             if e <= 1.0:
                 q, qd, a0 = out
                 t = t_end if last else t + step
-                knots.append((t, q, qd))
+                knots.append((t, q, qd, a0))
                 h = min(self.max_dt, max(h, step * factor))
             else:
                 rejected += 1

@@ -4,8 +4,9 @@ A run fails, with the joint, the quantity, its value, the limit and the time, if
 its rated speed by more than ``tolerance`` (2 %), a joint leaves its position range, or a commanded torque has
 to be clipped to the rated effort (MuJoCo applies the clipped one, as a real robot does) for longer than one
 control period. After the run, :meth:`Judge.reference` finds the reference's peak acceleration and jerk
-(1 ms differences) and the first one over its limit by more than ``tolerance`` (a failure where the scene sets
-``success.reference_limits``). Peaks of every quantity are reported as shares of the limits.
+(1 ms differences) and the largest over its limit by more than ``tolerance``: an acceleration over its rating
+fails the run, a jerk over it where the scene sets ``success.jerk_limit``. Peaks of every quantity are reported
+as shares of the limits.
 """
 
 from __future__ import annotations
@@ -67,12 +68,12 @@ class Judge:
                     break
         return min(found, key=lambda f: f[0]) if found else None
 
-    def reference(self, t: np.ndarray, qdd: np.ndarray) -> tuple[dict, str | None]:
-        """Peaks of the reference's acceleration and jerk (1 ms differences) over the run, and a failure if one
-        exceeds its limit by more than ``tolerance``."""
+    def reference(self, t: np.ndarray, qdd: np.ndarray) -> tuple[dict, str | None, str | None]:
+        """Peaks of the reference's acceleration and jerk (1 ms differences) over the run, and the largest
+        acceleration and jerk over their limits by more than ``tolerance`` (``None`` where within them)."""
         r = self.rated
         if r is None or qdd.shape[0] < 2:
-            return {}, None
+            return {}, None, None
         acc = np.abs(qdd) / r.acceleration
         jerk = np.abs(np.diff(qdd, axis=0)) / np.diff(t)[:, None] / r.jerk
         peaks = {
@@ -81,12 +82,15 @@ class Judge:
             "jerk": jerk.max(axis=0).round(4).tolist(),
             "torque": self.peak_torque.round(4).tolist(),
         }
-        for name, ratio, unit, limit, values in (
-            ("acceleration", acc, "rad/s²", r.acceleration, np.abs(qdd)),
-            ("jerk", jerk, "rad/s³", r.jerk, None),
+        overs = []
+        for name, ratio, unit, limit in (
+            ("acceleration", acc, "rad/s²", r.acceleration),
+            ("jerk", jerk, "rad/s³", r.jerk),
         ):
             k, j = np.unravel_index(int(np.argmax(ratio)), ratio.shape)
-            if ratio[k, j] > 1.0 + self.tolerance:
-                value = ratio[k, j] * limit[j] if values is None else values[k, j]
-                return peaks, f"joint {j + 1} reference {name} {value:.4g} > {limit[j]:.4g} {unit} at t={t[k]:.3f}s"
-        return peaks, None
+            over = ratio[k, j] > 1.0 + self.tolerance
+            overs.append(
+                f"joint {j + 1} reference {name} {ratio[k, j] * limit[j]:.4g} > {limit[j]:.4g} {unit} at t={t[k]:.3f}s"
+                if over else None
+            )  # fmt: skip
+        return peaks, overs[0], overs[1]

@@ -1,8 +1,8 @@
 """The runner: integrate the fabric as a reference generator and track it in MuJoCo by computed torque.
 
-The fabric advances in intervals of ``dt``: one Euler or RK4 step, or (``rk43``, the default) as many
-error-controlled steps as the state needs (``fabric/integrators.py``). The accepted states are interpolated by
-cubic Hermite curves; at every MuJoCo step the joint torques are
+The reference (``sim/reference.py``) is the fabric integrated in its own time, interpolated by quintic Hermite
+curves and run on the time-scaling clock that keeps the robot's rated limits; at every MuJoCo step the joint
+torques are
 ``τ = M(q)(q̈_r + k_p (q_r − q) + k_d (q̇_r − q̇)) + c(q, q̇)`` (``mj_step1`` → torques → ``mj_step2``). Success is
 judged on MuJoCo's state and contacts only. A non-finite state or a speed above ``max_speed`` is reported as a
 divergence — the last line of defence: with barriers defined on every state and error control, it is a bug.
@@ -18,10 +18,11 @@ from dataclasses import dataclass, field
 import mujoco
 import numpy as np
 
-from fabricctl.fabric.integrators import INTEGRATORS, ErrorControl, StepTooSmall
+from fabricctl.fabric.integrators import ErrorControl, StepTooSmall
 from fabricctl.fabric.time_scaling import TimeScaling
 from fabricctl.robots.description import RatedLimits
 from fabricctl.sim.judge import Judge
+from fabricctl.sim.reference import Diverged, Reference
 
 
 @dataclass(frozen=True)
@@ -43,8 +44,8 @@ class RunSettings:
     rated: RatedLimits | None = None
     """The robot's rated limits: judged, and kept by time scaling (``fabric/time_scaling.py``)."""
     time_scaling: bool = True
-    reference_limits: bool = False
-    """Fail a run whose reference acceleration or jerk exceeds the rated limits (else only reported)."""
+    jerk_limit: bool = False
+    """Also fail a run whose reference jerk exceeds the rated jerk (else only reported in ``peaks``)."""
 
 
 @dataclass
@@ -185,32 +186,6 @@ class Simulation:
         return None
 
 
-def _hermite(q0, v0, q1, v1, s, h):
-    """Cubic Hermite positions, velocities and accelerations at the fractions ``s`` of a step ``h`` (``s`` and
-    ``h`` scalars or columns broadcasting against the states)."""
-    s = s[:, None]
-    h = h[:, None] if isinstance(h, np.ndarray) else h
-    s2, s3 = s * s, s * s * s
-    p = (2 * s3 - 3 * s2 + 1) * q0 + (s3 - 2 * s2 + s) * h * v0 + (-2 * s3 + 3 * s2) * q1 + (s3 - s2) * h * v1
-    v = ((6 * s2 - 6 * s) * q0 + (3 * s2 - 4 * s + 1) * h * v0 + (-6 * s2 + 6 * s) * q1 + (3 * s2 - 2 * s) * h * v1) / h
-    a = ((12 * s - 6) * q0 + (6 * s - 4) * h * v0 + (-12 * s + 6) * q1 + (6 * s - 2) * h * v1) / (h * h)
-    return p, v, a
-
-
-def _reference(knots, tau):
-    """Fabric state ``(q, q', q'')`` at the virtual times ``tau`` of an interval from its accepted states: one
-    Hermite curve per accepted step."""
-    if len(knots) == 2:
-        (_, q0, v0), (h, q1, v1) = knots
-        return _hermite(q0, v0, q1, v1, tau / h, h)
-    t = np.array([k[0] for k in knots])
-    Q = np.array([k[1] for k in knots])
-    V = np.array([k[2] for k in knots])
-    j = np.minimum(np.searchsorted(t, tau, side="right") - 1, len(knots) - 2)
-    hs = t[j + 1] - t[j]
-    return _hermite(Q[j], V[j], Q[j + 1], V[j + 1], (tau - t[j]) / hs, hs)
-
-
 Accel = Callable[[np.ndarray, np.ndarray], np.ndarray]
 
 _MJ_WARNINGS = {
@@ -252,74 +227,40 @@ def run(
     control = None
     if settings.method == "rk43":
         control = ErrorControl(settings.atol, settings.rtol, max_dt=h, min_dt=settings.min_dt)
-    else:
-        integrate = INTEGRATORS[settings.method]
     rated = settings.rated
-    clock = None
+    scaling = None
     if rated is not None and settings.time_scaling:
-        clock = TimeScaling(rated.velocity, rated.acceleration, rated.tool_speed)
+        scaling = TimeScaling(rated.velocity, rated.acceleration, rated.tool_speed)
     n_sub = max(1, round(h / sim.model.opt.timestep))
     fractions = np.arange(n_sub) / n_sub
     n_steps = math.ceil(settings.duration / h)
     judge = Judge(rated, settings.lower, settings.upper, clip_steps=n_sub)
-    q, qd = np.array(q0, dtype=float), np.zeros_like(q0, dtype=float)
-    sim.reset(q)
-    nq, dim = q.shape[0], sim.point_dim
+    q0 = np.array(q0, dtype=float)
+    nq, dim = q0.shape[0], sim.point_dim
+    sim.reset(q0)
     blocks: list[tuple[np.ndarray, ...]] = []
-    settled_at, failure = None, None
-    t = 0.0
-    steps = rejected = 0
-    a0, h_try = None, h
-    sigma, slowest = 1.0, 1.0
-    for k in range(n_steps):
+    settled_at, failure, reference = None, None, None
+    t, slowest = 0.0, 1.0
+    tool = sim.tool_speed if rated is not None and rated.tool_speed is not None else None
+    try:
+        reference = Reference(accel, q0, dt=h, method=settings.method, control=control, scaling=scaling,
+                              tool_speed=tool, max_speed=settings.max_speed)  # fmt: skip
+    except StepTooSmall as exc:
+        failure = f"stiff at t=0.000s: {exc}"
+    except (Diverged, FloatingPointError, OverflowError, ZeroDivisionError, np.linalg.LinAlgError) as exc:
+        failure = f"diverged at t=0.000s: {exc}"
+    for k in range(n_steps if failure is None else 0):
+        times = k * h + fractions * h
         try:
-            with np.errstate(over="raise", invalid="raise", divide="raise"):
-                rate = 0.0
-                if clock is not None:
-                    if a0 is None:
-                        a0 = accel(q, qd)
-                    tool = sim.tool_speed(q, qd) if rated.tool_speed is not None else None
-                    if k == 0:
-                        sigma = clock.target(qd, a0, tool)
-                    rate = clock.rate(sigma, qd, a0, h, tool)
-                for corrected in (False, True):  # once more, slower, if the interval ends above a rated speed
-                    span = h if sigma == 1.0 and rate == 0.0 else sigma * h + 0.5 * rate * h * h
-                    if control is None:
-                        q1, qd1 = integrate(accel, q, qd, span)
-                        knots, a1, h1, r = [(0.0, q, qd), (span, q1, qd1)], None, h_try, 0
-                    else:
-                        a0 = accel(q, qd) if a0 is None else a0
-                        knots, a1, h1, r = control.advance(accel, q, qd, a0, span, h_try)
-                        q1, qd1 = knots[-1][1], knots[-1][2]
-                    rejected += r
-                    end = 1.0 if clock is None or corrected else clock.speed_clock(qd1)
-                    if sigma + rate * h <= end:
-                        break
-                    rate = (max(end, clock.sigma_min) - sigma) / h
-                a0, h_try = a1, h1
+            Qr, Vr, Ar, sigma = reference.at(times)
         except StepTooSmall as exc:
             failure = f"stiff at t={t:.3f}s: {exc}"
             break
-        except (FloatingPointError, OverflowError, ZeroDivisionError, np.linalg.LinAlgError) as exc:
+        except (Diverged, FloatingPointError, OverflowError, ZeroDivisionError, np.linalg.LinAlgError) as exc:
             failure = f"diverged at t={t:.3f}s: {exc}"
             break
-        steps += len(knots) - 1
-        if not (np.all(np.isfinite(q1)) and np.all(np.isfinite(qd1))):
-            failure = f"diverged at t={t:.3f}s: non-finite state"
-            break
-        if float(np.linalg.norm(qd1)) > settings.max_speed:
-            failure = f"diverged at t={t:.3f}s: speed {np.linalg.norm(qd1):.4g} > {settings.max_speed:.4g}"
-            break
-        if span == h:  # the fabric's own clock
-            Qr, Vr, Ar = _reference(knots, fractions * h)
-        else:  # q̇ = σ q', q̈ = σ² q'' + σ̇ q'
-            s = fractions * h
-            sig = (sigma + rate * s)[:, None]
-            Qr, V1, A1 = _reference(knots, sigma * s + 0.5 * rate * s * s)
-            Vr, Ar = sig * V1, sig * sig * A1 + rate * V1
         Q, V, P = np.empty((n_sub, nq)), np.empty((n_sub, nq)), np.empty((n_sub, dim))
         U, F = np.empty((n_sub, nq)), np.empty((n_sub, nq))
-        times = t + fractions * h
         for i in range(n_sub):
             sim.step(Qr[i], Vr[i], Ar[i], settings.kp, settings.kd, Q[i], V[i], P[i], U[i], F[i])
             if failure is not None:
@@ -332,9 +273,8 @@ def run(
         if verdict is not None and (failure is None or verdict[0] < at):
             failure = verdict[1]
         blocks.append((times, Q, V, Qr, Ar, U, F, P))
-        q, qd, t = q1, qd1, (k + 1) * h
-        slowest = min(slowest, sigma)
-        sigma = min(1.0, sigma + rate * h)
+        t = (k + 1) * h
+        slowest = min(slowest, float(sigma.min()))
         if failure:
             break
         err = float(np.linalg.norm(P[-1] - target))
@@ -346,17 +286,17 @@ def run(
         else:
             settled_at = None
     mujoco.mj_forward(sim.model, sim.data)  # the final state, consistent
-    last = (np.array([t]), sim.data.qpos[None, :nq].copy(), sim.data.qvel[None, :nq].copy(), q[None, :].copy(),
+    q_last = reference.at(np.array([t]))[0] if reference is not None and failure is None else q0[None, :]
+    last = (np.array([t]), sim.data.qpos[None, :nq].copy(), sim.data.qvel[None, :nq].copy(), q_last,
             np.zeros((1, nq)), sim.data.ctrl[None, :nq].copy(), sim.data.actuator_force[None, :nq].copy(),
             sim.data.site_xpos[None, sim.site, :dim].copy())
     ts, qs, qds, qrs, qdd_r, taus, applied, pts = (np.concatenate(p) for p in zip(*blocks, last, strict=True))
     traj = {"t": ts, "q": qs, "qd": qds, "q_ref": qrs, "qdd_ref": qdd_r, "tau": taus, "tau_applied": applied,
             "point": pts}
-    peaks, over = judge.reference(ts[:-1], qdd_r[:-1])
-    if over is not None:
-        peaks["over"] = over
-        if settings.reference_limits:
-            failure = failure or over
+    peaks, over_acc, over_jerk = judge.reference(ts[:-1], qdd_r[:-1])
+    if over_acc or over_jerk:
+        peaks["over"] = [o for o in (over_acc, over_jerk) if o]
+    failure = failure or over_acc or (over_jerk if settings.jerk_limit else None)
     final_err = float(np.linalg.norm(pts[-1] - target))
     path = float(np.sum(np.linalg.norm(np.diff(traj["point"], axis=0), axis=1)))
     speed = float(np.linalg.norm(qds[-1]))
@@ -376,8 +316,8 @@ def run(
         settled_at if settled_at is not None else t,
         path,
         time.perf_counter() - wall0,
-        steps=steps,
-        rejected_steps=rejected,
+        steps=reference.steps if reference is not None else 0,
+        rejected_steps=reference.rejected if reference is not None else 0,
         peaks=peaks,
         slowest_clock=slowest,
         trajectory=traj,

@@ -1,0 +1,187 @@
+"""The reference the robot tracks: the fabric's path, integrated ahead in its own time ``τ``, run on a clock.
+
+The fabric is integrated in spans of ``dt`` (one Euler or RK4 step, or as many error-controlled ``rk43`` steps as
+the state needs); every accepted state ``(τ_i, q_i, q'_i, q''_i)`` is a knot, and between knots the path is the
+quintic Hermite curve through positions, velocities and accelerations (so the reference acceleration is
+continuous). With rated limits the knots are planned ahead by ``horizon`` and the clock ``σ = dτ/dt`` is the
+time scaling of ``fabric/time_scaling.py``: on step ``i``, ``σ(t) = σ_i + ½ u_i (t − T_i)`` and
+``τ(t) = τ_i + σ_i (t − T_i) + ¼ u_i (t − T_i)²``, for a real duration ``D_i = 2Δ_i / (σ_i + σ_{i+1})``.
+Without limits ``σ ≡ 1`` and ``τ = t``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+
+import numpy as np
+
+from fabricctl.fabric.integrators import INTEGRATORS, ErrorControl
+from fabricctl.fabric.time_scaling import TimeScaling
+
+Accel = Callable[[np.ndarray, np.ndarray], np.ndarray]
+
+
+_CHECKS = np.linspace(0.0, 1.0, 5)
+"""Where on each step the rated accelerations are kept: the interpolant's acceleration is a cubic in ``f``."""
+
+
+class Diverged(RuntimeError):
+    """The fabric's state is not finite or faster than ``max_speed``."""
+
+
+def quintic(q0, v0, a0, q1, v1, a1, r, h):
+    """Positions, velocities and accelerations of the quintic Hermite curve with ends ``(q, q', q'')`` at the
+    fractions ``r`` (a column) of a step of length ``h`` (scalar or column)."""
+    r2, r3 = r * r, r * r * r
+    r4, r5 = r3 * r, r3 * r2
+    dq, hv0, hv1, ha0, ha1 = q1 - q0, h * v0, h * v1, h * h * a0, h * h * a1
+    # q(r) = q0 + r hv0 + ½ r² ha0 + c3 r³ + c4 r⁴ + c5 r⁵
+    c3 = 10 * dq - 6 * hv0 - 4 * hv1 - 1.5 * ha0 + 0.5 * ha1
+    c4 = -15 * dq + 8 * hv0 + 7 * hv1 + 1.5 * ha0 - ha1
+    c5 = 6 * dq - 3 * hv0 - 3 * hv1 - 0.5 * ha0 + 0.5 * ha1
+    p = q0 + r * hv0 + 0.5 * r2 * ha0 + c3 * r3 + c4 * r4 + c5 * r5
+    v = (hv0 + r * ha0 + 3 * c3 * r2 + 4 * c4 * r3 + 5 * c5 * r4) / h
+    a = (ha0 + 6 * c3 * r + 12 * c4 * r2 + 20 * c5 * r3) / (h * h)
+    return p, v, a
+
+
+class Reference:
+    """The fabric's knots ahead of the robot and the clock that runs them; :meth:`at` gives the reference."""
+
+    def __init__(
+        self,
+        accel: Accel,
+        q0: np.ndarray,
+        *,
+        dt: float,
+        method: str = "rk43",
+        control: ErrorControl | None = None,
+        scaling: TimeScaling | None = None,
+        tool_speed: Callable[[np.ndarray, np.ndarray], float] | None = None,
+        max_speed: float = math.inf,
+    ):
+        self.accel, self.dt, self.scaling, self.max_speed = accel, dt, scaling, max_speed
+        self.control = control if method == "rk43" else None
+        self.integrate = None if method == "rk43" else INTEGRATORS[method]
+        self.tool_speed = tool_speed
+        self.h_try, self.steps, self.rejected, self.infeasible = dt, 0, 0, 0
+        n = q0.shape[0]
+        cap = 256
+        self.tau = np.zeros(cap)
+        self.Q, self.V, self.A = np.zeros((cap, n)), np.zeros((cap, n)), np.zeros((cap, n))
+        self.xv, self.X = np.ones(cap), np.ones(cap)
+        self.x, self.u, self.T = np.ones(cap), np.zeros(cap), np.zeros(cap)
+        q0 = np.array(q0, dtype=float)
+        self.n = 0  # knots so far
+        self._append(0.0, q0, np.zeros(n), accel(q0, np.zeros(n)))
+        self.seg, self.fixed = -1, -1  # the step the clock is on; the last knot whose clock ``x`` is fixed
+        self.x[0] = self._settle_start()
+        self.fixed = 0
+        self._commit()
+
+    # ------------------------------------------------------------------ knots
+
+    def _append(self, tau, q, qd, qdd) -> None:
+        if self.n == self.tau.shape[0]:
+            for name in ("tau", "Q", "V", "A", "xv", "X", "x", "u", "T"):
+                arr = getattr(self, name)
+                setattr(self, name, np.concatenate([arr, np.zeros_like(arr)]))
+        i = self.n
+        self.tau[i], self.Q[i], self.V[i], self.A[i] = tau, q, qd, qdd
+        if self.scaling is not None:
+            tool = self.tool_speed(q, qd) if self.tool_speed is not None else None
+            self.xv[i] = self.X[i] = self.scaling.speed_bound(qd, tool)
+        self.n += 1
+
+    def _extend(self) -> None:
+        """Integrate one span ``dt`` of ``τ`` from the last knot; the new knots get their controllable bounds."""
+        i = self.n - 1
+        q, qd, a0, t0 = self.Q[i], self.V[i], self.A[i], self.tau[i]
+        with np.errstate(over="raise", invalid="raise", divide="raise"):
+            if self.control is not None:
+                knots, _, self.h_try, r = self.control.advance(self.accel, q, qd, a0, self.dt, self.h_try)
+                self.rejected += r
+            else:
+                q1, qd1 = self.integrate(self.accel, q, qd, self.dt)
+                knots = [(0.0, q, qd, a0), (self.dt, q1, qd1, self.accel(q1, qd1))]
+        old = self.n
+        for t, q1, qd1, a1 in knots[1:]:
+            if not (np.all(np.isfinite(q1)) and np.all(np.isfinite(qd1)) and np.all(np.isfinite(a1))):
+                raise Diverged("non-finite state")
+            speed = float(np.linalg.norm(qd1))
+            if speed > self.max_speed:
+                raise Diverged(f"speed {speed:.4g} > {self.max_speed:.4g}")
+            self._append(t0 + t, q1, qd1, a1)
+        self.steps += self.n - old
+        if self.scaling is not None:
+            self._backward(old)
+
+    def _step_args(self, i):
+        """Step ``i``'s length and the interpolated ``(f, q', q'')`` at the fractions ``f`` of it where the
+        limits are kept."""
+        h = self.tau[i + 1] - self.tau[i]
+        j = i + 1
+        f = _CHECKS[:, None]
+        _, v, a = quintic(self.Q[i], self.V[i], self.A[i], self.Q[j], self.V[j], self.A[j], f, h)
+        return h, tuple(zip(_CHECKS, v, a, strict=True))
+
+    def _backward(self, old: int) -> None:
+        """``X_i`` from the new horizon's end back to where it no longer changes (it only falls)."""
+        for i in range(self.n - 2, self.fixed, -1):
+            new = self.scaling.controllable(*self._step_args(i), self.X[i + 1], self.xv[i])
+            if i < old - 1 and new >= self.X[i]:
+                break
+            self.X[i] = new
+
+    # ------------------------------------------------------------------ clock
+
+    def _settle_start(self) -> float:
+        """The clock at the start: the largest controllable one (the robot starts at rest, ``q̇ = σ q' = 0``)."""
+        if self.scaling is None:
+            return 1.0
+        while self.tau[self.n - 1] < self.scaling.horizon:
+            self._extend()
+        return self.X[0]
+
+    def _commit(self) -> None:
+        """Fix the next step's ``u`` (the largest the limits allow) once its end's bound is final."""
+        i = self.seg + 1
+        horizon = self.scaling.horizon if self.scaling is not None else 0.0
+        while self.n < i + 2 or self.tau[self.n - 1] < self.tau[i + 1] + horizon:
+            self._extend()
+        if i > 0:
+            self.T[i] = self.T[i - 1] + self._duration(i - 1)
+        if self.scaling is None:
+            self.u[i], self.x[i + 1] = 0.0, 1.0
+        else:
+            u, ok = self.scaling.rate(self.x[i], *self._step_args(i), self.X[i + 1])
+            self.infeasible += not ok
+            self.u[i] = u
+            self.x[i + 1] = max(self.x[i] + u * (self.tau[i + 1] - self.tau[i]), 0.0)
+        self.seg, self.fixed = i, i + 1
+
+    def _duration(self, i: int) -> float:
+        return 2.0 * (self.tau[i + 1] - self.tau[i]) / (math.sqrt(self.x[i]) + math.sqrt(self.x[i + 1]))
+
+    def at(self, times: np.ndarray):
+        """The reference ``(q_r, q̇_r, q̈_r)`` and clock ``σ`` at increasing real times (rows)."""
+        seg = np.empty(len(times), dtype=int)
+        for k, t in enumerate(times):
+            while t >= self.T[self.seg] + self._duration(self.seg):
+                self._commit()
+            seg[k] = self.seg
+        s = times - self.T[seg]
+        sig0, u = np.sqrt(self.x[seg]), self.u[seg]
+        sigma = sig0 + 0.5 * u * s
+        h = self.tau[seg + 1] - self.tau[seg]
+        r = np.clip((sig0 * s + 0.25 * u * s * s) / h, 0.0, 1.0)[:, None]
+        j = seg + 1
+        q, v, a = quintic(self.Q[seg], self.V[seg], self.A[seg], self.Q[j], self.V[j], self.A[j], r, h[:, None])
+        col = sigma[:, None]
+        return q, col * v, col * col * a + 0.5 * u[:, None] * v, sigma
+
+    @property
+    def clock_tau(self) -> float:
+        """The fabric time of the step the clock is on."""
+        return float(self.tau[self.seg])
