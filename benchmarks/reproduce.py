@@ -21,7 +21,7 @@ import sys
 import time
 from collections import Counter
 from collections.abc import Callable
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field
 from datetime import datetime, timezone
 from pathlib import Path
 
@@ -44,6 +44,8 @@ class Context:
     workers: int
     runs: Path
     measured: dict
+    docs: dict = field(default_factory=dict)
+    """The sweeps' documents by name, for rows that read several."""
 
 
 def fabricctl(*args: str) -> dict:
@@ -119,6 +121,7 @@ def planar_arm(ctx: Context) -> list[Row]:
 def _sweep(ctx: Context, name: str, split: str, *extra: str) -> dict:
     doc = fabricctl("sweep", FRANKA, "--split", split, "--workers", str(ctx.workers), "--overwrite",
                     "--out", str(ctx.runs / name), *extra)
+    ctx.docs[name] = doc
     ctx.measured[f"sweep_{name}"] = {k: doc[k] for k in ("split", "success_rate", "n", "wall_s")} | {
         "failures": {p["id"]: p["reason"] for p in doc["problems"] if not p["success"]}
     }
@@ -147,7 +150,20 @@ def franka_layers(ctx: Context) -> list[Row]:
 def franka_splits(ctx: Context) -> list[Row]:
     docs = [_sweep(ctx, split, split) for split in ("test", "perturbed")]
     return [Row("Franka test (90 pairs, base +30°) / perturbed (6 pairs × 6 base offsets)",
-                " / ".join(_count(d) for d in docs) + f" (failures: {_kinds(docs)})", FRANKA_TUNED)]
+                " / ".join(_count(d) for d in docs) + f" (failures: {_kinds(docs)})", FRANKA_TUNED),
+            _rated_peaks(ctx, ["validation", "test", "perturbed"])]
+
+
+def _rated_peaks(ctx: Context, names: list[str]) -> Row:
+    """The largest share of each rated limit over the sweeps' problems, and how many exceed the rated jerk."""
+    problems = [p for name in names for p in ctx.docs[name]["problems"] if p.get("peaks")]
+    peak = {q: max(max(p["peaks"][q]) for p in problems) for q in ("speed", "acceleration", "jerk", "torque")}
+    jerky = sum(max(p["peaks"]["jerk"]) > 1.02 for p in problems)
+    ctx.measured["rated_peaks"] = peak | {"problems": len(problems), "over_jerk": jerky}
+    return Row(f"Franka {' + '.join(names)}: peak share of the rated joint speed (MuJoCo) / "
+               "reference acceleration / commanded torque, every 1 ms",
+               f"{peak['speed']:.2f} / {peak['acceleration']:.2f} / {peak['torque']:.2f}; reference jerk over its "
+               f"rating in {jerky} of {len(problems)} problems (peak {peak['jerk']:.1f}×, not judged)", FRANKA_TUNED)
 
 
 def franka_train(ctx: Context) -> list[Row]:
