@@ -154,6 +154,13 @@ def franka_splits(ctx: Context) -> list[Row]:
             _rated_peaks(ctx, ["validation", "test", "perturbed"])]
 
 
+def franka_stress(ctx: Context) -> list[Row]:
+    doc = _sweep(ctx, "stress", "stress")
+    return [Row("Franka stress family (100 drawn shelves × 5 pairs, tight starts)",
+                f"{_count(doc)} succeed, {doc['divergences']} divergences (failures: {_kinds([doc])})",
+                "none (never tuned on)"), _rated_peaks(ctx, ["stress"])]
+
+
 def _rated_peaks(ctx: Context, names: list[str]) -> Row:
     """The largest share of each rated limit over the sweeps' problems, and how many exceed the rated jerk."""
     problems = [p for name in names for p in ctx.docs[name]["problems"] if p.get("peaks")]
@@ -215,6 +222,7 @@ EXPERIMENTS: list[tuple[Callable[[Context], list[Row]], bool]] = [  # (experimen
     (planar_arm, True),
     (franka_layers, False),
     (franka_splits, False),
+    (franka_stress, False),
     (franka_train, True),
     (table_one, False),
     (evaluation_cost, True),
