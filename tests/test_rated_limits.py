@@ -94,12 +94,19 @@ def _random_step(rng, clock, n=3):
 
 
 def _lp(clock, h, points, x_next, x_speed, fixed_x=None):
-    """The step's linear programme solved by scipy: max x (or, at a fixed x, max u) under the same limits."""
-    alpha, beta, gamma = clock._rows(h, points, x_next)
+    """The step's linear programme, written out from its definition and solved by scipy: max x (or, at a fixed
+    x, max u) with |(x + f h u) q'' + ½ u q'| ≤ c a at every point and x + h u ∈ [σ_min², x_next]."""
+    lim = clock.share * clock.acceleration
+    rows = []  # (α, β, γ): α x + β u ≤ γ
+    for f, v, a in points:
+        for sign in (1.0, -1.0):
+            rows += [(sign * a[j], sign * (f * h * a[j] + 0.5 * v[j]), lim[j]) for j in range(len(v))]
+    rows += [(1.0, h, x_next), (-1.0, -h, -min(clock.sigma_min**2, x_next))]
+    alpha, beta, gamma = (np.array(c) for c in zip(*rows, strict=True))
     if fixed_x is None:
         res = linprog([-1.0, 0.0], A_ub=np.stack([alpha, beta], 1), b_ub=gamma, bounds=[(0, x_speed), (None, None)])
-        return res.x[0] if res.status == 0 else None
-    res = linprog([-1.0], A_ub=beta[:, None], b_ub=gamma - alpha * fixed_x, bounds=[(None, None)])
+    else:
+        res = linprog([-1.0], A_ub=beta[:, None], b_ub=gamma - alpha * fixed_x, bounds=[(None, None)])
     return res.x[0] if res.status == 0 else None
 
 
@@ -109,12 +116,13 @@ def test_backward_and_forward_steps_solve_the_steps_linear_programme_exactly():
     clock = TimeScaling(np.array([2.0, 1.5, 2.5]), np.array([15.0, 7.5, 20.0]), share=0.9)
     for _ in range(200):
         h, points = _random_step(rng, clock)
+        step = clock.step(h, points)
         x_next, x_speed = rng.uniform(0.05, 1.0), rng.uniform(0.05, 1.0)
-        X = clock.controllable(h, points, x_next, x_speed)
+        X = clock.controllable(step, x_next, x_speed)
         ref = _lp(clock, h, points, x_next, x_speed)
         assert ref is not None and X == pytest.approx(ref, rel=1e-7, abs=1e-9)
         x = X * rng.uniform(0.3, 1.0)
-        u, ok = clock.rate(x, h, points, x_next)
+        u, ok = clock.rate(x, step, x_next)
         assert ok and u == pytest.approx(_lp(clock, h, points, x_next, x_speed, fixed_x=x), rel=1e-7, abs=1e-7)
         for f, v, a in points:  # the chosen (x, u) keeps every limit at every checked point
             assert np.all(np.abs((x + f * h * u) * a + 0.5 * u * v) <= clock.share * clock.acceleration + 1e-6)

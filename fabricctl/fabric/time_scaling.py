@@ -53,55 +53,61 @@ class TimeScaling:
             bound = min(bound, (c * self.tool_speed / tool_speed) ** 2)
         return bound
 
-    def _rows(self, dtau, points, x_next):
-        """The step's limits as rows ``α x + β u ≤ γ``: the acceleration at each of its ``points`` ``(f, q', q'')``
-        (at ``τ_i + f Δ``, where ``x = x_i + f Δ u``), and ``x_{i+1} ∈ [x_min, X_{i+1}]``."""
+    def step(self, dtau: float, points) -> Step:
+        """A step's acceleration limits at its ``points`` ``(f, q', q'')`` (at ``τ_i + f Δ``, where
+        ``x = x_i + f Δ u``): ``|x q'' + (f Δ q'' + ½ q') u| ≤ c a``, as bounds on ``u`` linear in ``x``."""
         lim = self.share * self.acceleration
-        alpha, beta, gamma = [], [], []
-        for f, v, a in points:
-            b = f * dtau * a + 0.5 * v
-            alpha += [a, -a]
-            beta += [b, -b]
-            gamma += [lim, lim]
-        x_min = min(self.sigma_min**2, x_next)
-        alpha.append([1.0, -1.0])
-        beta.append([dtau, -dtau])
-        gamma.append([x_next, -x_min])
-        return np.concatenate(alpha), np.concatenate(beta), np.concatenate(gamma)
-
-    def controllable(self, dtau, points, x_next: float, x_speed: float) -> float:
-        """Backward step: the largest ``x ∈ [0, x_speed]`` from which some ``u`` keeps the step's limits and ends
-        at ``x + u Δ ≤ x_next``. Each row with ``β > 0`` bounds ``u ≤ c_q − d_q x``, with ``β < 0`` ``u ≥ c_p −
-        d_p x``; the set of ``x`` is ``[0, X]`` (``x = 0, u = 0`` keeps every limit) with ``X`` the lowest
-        crossing ``(c_q − c_p)/(d_q − d_p)`` where ``d_q > d_p``."""
-        alpha, beta, gamma = self._rows(dtau, points, x_next)
-        best = x_speed
-        flat = np.abs(beta) <= _TINY
-        if flat.any():  # α x ≤ γ
-            fa, fg = alpha[flat], gamma[flat]
-            pos = fa > _TINY
-            if pos.any():
-                best = min(best, float(np.min(fg[pos] / fa[pos])))
+        alpha = np.concatenate([a for _, _, a in points])
+        beta = np.concatenate([f * dtau * a + 0.5 * v for f, v, a in points])
+        alpha, beta = np.concatenate([alpha, -alpha]), np.concatenate([beta, -beta])
+        gamma = np.tile(lim, 2 * len(points))
         up, lo = beta > _TINY, beta < -_TINY
-        cq, dq = gamma[up] / beta[up], alpha[up] / beta[up]
-        cp, dp = gamma[lo] / beta[lo], alpha[lo] / beta[lo]
+        flat = ~(up | lo) & (alpha > _TINY)
+        return Step(
+            dtau,
+            gamma[up] / beta[up], alpha[up] / beta[up], gamma[lo] / beta[lo], alpha[lo] / beta[lo],
+            float(np.min(gamma[flat] / alpha[flat])) if flat.any() else math.inf,
+        )  # fmt: skip
+
+    def _lines(self, step: Step, x_next: float):
+        """The step's ``u``-bounds with the reach ``x + uΔ ∈ [x_min, x_next]`` appended."""
+        inv, x_min = 1.0 / step.dtau, min(self.sigma_min**2, x_next)
+        return (np.append(step.cq, x_next * inv), np.append(step.dq, inv),
+                np.append(step.cp, x_min * inv), np.append(step.dp, inv))  # fmt: skip
+
+    def controllable(self, step: Step, x_next: float, x_speed: float) -> float:
+        """Backward step: the largest ``x ≤ x_speed`` from which some ``u`` keeps the step's limits and ends at
+        ``x + u Δ ∈ [x_min, x_next]``. With the upper bounds ``u ≤ c_q − d_q x`` and the lower ``u ≥ c_p − d_p x``
+        the feasible ``x`` form an interval whose top is the lowest crossing ``(c_q − c_p)/(d_q − d_p)`` over the
+        pairs with ``d_q > d_p``."""
+        cq, dq, cp, dp = self._lines(step, x_next)
         slope = dq[:, None] - dp[None, :]
         gap = cq[:, None] - cp[None, :]
         binding = slope > _TINY
+        best = min(x_speed, step.x_flat)
         if binding.any():
             best = min(best, float(np.min(gap[binding] / slope[binding])))
         return max(best, 0.0)
 
-    def rate(self, x: float, dtau, points, x_next: float) -> tuple[float, bool]:
+    def rate(self, x: float, step: Step, x_next: float) -> tuple[float, bool]:
         """Forward step: the largest ``u`` that keeps the step's limits from ``x`` and ends at ``x + uΔ ≤ x_next``,
-        and whether it keeps them all (if none does, the one that keeps the speed limit and is nearest to
-        keeping the accelerations)."""
-        alpha, beta, gamma = self._rows(dtau, points, x_next)
-        rhs = gamma - alpha * x
-        up, lo = beta > _TINY, beta < -_TINY
-        hi = float(np.min(rhs[up] / beta[up])) if up.any() else math.inf
-        low = float(np.max(rhs[lo] / beta[lo])) if lo.any() else -math.inf
+        and whether it keeps them all (if none does, the one that keeps the reach and is nearest to keeping the
+        accelerations)."""
+        cq, dq, cp, dp = self._lines(step, x_next)
+        hi, low = float(np.min(cq - dq * x)), float(np.max(cp - dp * x))
         if low <= hi + 1e-9 * (1.0 + abs(hi)):  # x on its bound X: low = hi up to rounding
             return max(hi, low), True
-        reach_hi, reach_lo = (x_next - x) / dtau, (min(self.sigma_min**2, x_next) - x) / dtau
-        return min(max(0.5 * (low + hi), reach_lo), reach_hi), False
+        return min(max(0.5 * (float(np.min(cq[:-1] - dq[:-1] * x)) + float(np.max(cp[:-1] - dp[:-1] * x))),
+                       cp[-1] - dp[-1] * x), cq[-1] - dq[-1] * x), False  # fmt: skip
+
+
+@dataclass(frozen=True)
+class Step:
+    """One step's acceleration limits as bounds on ``u``: ``u ≤ c_q − d_q x``, ``u ≥ c_p − d_p x``, ``x ≤ x_flat``."""
+
+    dtau: float
+    cq: np.ndarray
+    dq: np.ndarray
+    cp: np.ndarray
+    dp: np.ndarray
+    x_flat: float

@@ -66,6 +66,7 @@ class Reference:
         self.integrate = None if method == "rk43" else INTEGRATORS[method]
         self.tool_speed = tool_speed
         self.h_try, self.steps, self.rejected, self.infeasible = dt, 0, 0, 0
+        self._steps: list = []
         n = q0.shape[0]
         cap = 256
         self.tau = np.zeros(cap)
@@ -117,19 +118,20 @@ class Reference:
         if self.scaling is not None:
             self._backward(old)
 
-    def _step_args(self, i):
-        """Step ``i``'s length and the interpolated ``(f, q', q'')`` at the fractions ``f`` of it where the
-        limits are kept."""
-        h = self.tau[i + 1] - self.tau[i]
-        j = i + 1
-        f = _CHECKS[:, None]
-        _, v, a = quintic(self.Q[i], self.V[i], self.A[i], self.Q[j], self.V[j], self.A[j], f, h)
-        return h, tuple(zip(_CHECKS, v, a, strict=True))
+    def _step(self, i):
+        """Step ``i``'s acceleration limits at the fractions ``_CHECKS`` of it (cached: the knots are final)."""
+        while len(self._steps) <= i:
+            k = len(self._steps)
+            h = self.tau[k + 1] - self.tau[k]
+            j = k + 1
+            _, v, a = quintic(self.Q[k], self.V[k], self.A[k], self.Q[j], self.V[j], self.A[j], _CHECKS[:, None], h)
+            self._steps.append(self.scaling.step(h, tuple(zip(_CHECKS, v, a, strict=True))))
+        return self._steps[i]
 
     def _backward(self, old: int) -> None:
         """``X_i`` from the new horizon's end back to where it no longer changes (it only falls)."""
         for i in range(self.n - 2, self.fixed, -1):
-            new = self.scaling.controllable(*self._step_args(i), self.X[i + 1], self.xv[i])
+            new = self.scaling.controllable(self._step(i), self.X[i + 1], self.xv[i])
             if i < old - 1 and new >= self.X[i]:
                 break
             self.X[i] = new
@@ -155,7 +157,7 @@ class Reference:
         if self.scaling is None:
             self.u[i], self.x[i + 1] = 0.0, 1.0
         else:
-            u, ok = self.scaling.rate(self.x[i], *self._step_args(i), self.X[i + 1])
+            u, ok = self.scaling.rate(self.x[i], self._step(i), self.X[i + 1])
             self.infeasible += not ok
             self.u[i] = u
             self.x[i + 1] = max(self.x[i] + u * (self.tau[i + 1] - self.tau[i]), 0.0)
