@@ -8,7 +8,7 @@ obstacles:
 duration: 15.0
 integrator: {method: rk43, dt: 0.01}
 tracking: {dt: 0.001, kp: 400.0, kd: 40.0}
-success: {tolerance: 0.05, rest_speed: 0.05}
+success: {tolerance: 0.05, rest_speed: 0.05, clearance_range: 1.0}   # clearance measured up to 1 m
 behavior: ../behaviors/particles/geometric_gated_vd2.yaml
 problems:
   - {id: p00, start: [3.0, -1.5000], target: [-3.0, 0.0]}

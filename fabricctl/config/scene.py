@@ -216,6 +216,13 @@ class SuccessConfig(StrictModel):
     rest_speed: FiniteFloat = Field(0.05, gt=0, le=100, description="joint speed below which the system is at rest")
     stop_at_rest: bool = Field(False, description="end the run once at the target and at rest")
     max_speed: FiniteFloat = Field(100.0, gt=0, le=1e4, description="joint speed above which a run has diverged")
+    clearance_range: FiniteFloat = Field(
+        0.1,
+        gt=0,
+        le=10,
+        description="distance (m) up to which MuJoCo measures the clearance between the system and the obstacles "
+        "at every step; a larger clearance is reported as this value",
+    )
     reference_limits: bool = Field(
         False,
         description="robots with rated limits: also fail a run whose reference acceleration or jerk exceeds them "

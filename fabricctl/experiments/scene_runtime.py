@@ -88,7 +88,12 @@ class SceneRuntime:
         for frame in frames:
             add_frame_site(spec, system.robot, frame, f"goal:{frame}")
         model = spec.compile()
-        sim = Simulation(model, [g for gs in geoms for g in gs], sysc.dim if isinstance(sysc, PointSystemConfig) else 3)
+        sim = Simulation(
+            model,
+            [g for gs in geoms for g in gs],
+            sysc.dim if isinstance(sysc, PointSystemConfig) else 3,
+            config.success.clearance_range,
+        )
         sites = {f: mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, f"goal:{f}") for f in frames}
         s = config.success
         settings = RunSettings(
@@ -260,7 +265,6 @@ class SceneRuntime:
     def run_problem(self, behavior: BehaviorConfig, problem: ProblemConfig) -> RunResult:
         target = np.array(problem.position(), dtype=float)
         world = self.world_indices(problem)
-        circles = self.problem_circles(problem)
         limits = self.problem_limits(problem)
         settings = self.settings if limits is None else replace(self.settings, lower=limits[0], upper=limits[1])
         fabric = self.compile(behavior, problem)
@@ -274,10 +278,6 @@ class SceneRuntime:
         result.notes = notes
         if pose is not None and pose.orientation is not None:
             self._judge_orientation(result, pose)
-        if circles and isinstance(self.system, PointSystem):
-            result.min_clearance = min_circle_clearance(result.trajectory["point"], circles)
-        elif isinstance(self.system, RobotSystem) and world:
-            result.min_clearance = self.sim.min_distance(result.trajectory["q"][::50])  # every 50 ms
         return result
 
     @property
@@ -328,12 +328,6 @@ def obstacle_geometry(o, index: int, base_dir: Path) -> Circle | Box | Solid:
         V, F = load_mesh(base_dir / o.file, o.scale)
         return Solid("mesh", center, o.quat(), vertices=V, faces=F, convex=o.convex, name=name)
     return Solid(o.type, center, o.quat(), o.radius, getattr(o, "height", getattr(o, "length", 0.0)), name=name)
-
-
-def min_circle_clearance(points: np.ndarray, circles: list[tuple[np.ndarray, float]]) -> float:
-    """Smallest distance of the point's path (MuJoCo states) to a circular obstacle's boundary."""
-    dims = circles[0][0].shape[0]
-    return float(min(np.min(np.linalg.norm(points[:, :dims] - c, axis=1)) - r for c, r in circles))
 
 
 def with_base_offset(config: SceneConfig, offset: tuple[float, float, float]) -> SceneConfig:

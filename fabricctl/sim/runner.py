@@ -4,7 +4,8 @@ The fabric advances in intervals of ``dt``: one Euler or RK4 step, or (``rk43``,
 error-controlled steps as the state needs (``fabric/integrators.py``). The accepted states are interpolated by
 cubic Hermite curves; at every MuJoCo step the joint torques are
 ``τ = M(q)(q̈_r + k_p (q_r − q) + k_d (q̇_r − q̇)) + c(q, q̇)`` (``mj_step1`` → torques → ``mj_step2``). Success is
-judged on MuJoCo's state and contacts only. A non-finite state or a speed above ``max_speed`` is reported as a
+judged on MuJoCo's state and contacts only; the minimum clearance is MuJoCo's distance, exact on every step
+(``sim/clearance.py``). A non-finite state or a speed above ``max_speed`` is reported as a
 divergence — the last line of defence: with barriers defined on every state and error control, it is a bug.
 """
 
@@ -21,6 +22,7 @@ import numpy as np
 from fabricctl.fabric.integrators import INTEGRATORS, ErrorControl, StepTooSmall
 from fabricctl.fabric.time_scaling import TimeScaling
 from fabricctl.robots.description import RatedLimits
+from fabricctl.sim.clearance import ClearanceMonitor
 from fabricctl.sim.judge import Judge
 
 
@@ -57,6 +59,11 @@ class RunResult:
     path_length: float
     wall_s: float
     min_clearance: float | None = None
+    """The minimum clearance over the run's MuJoCo states up to the failing one (:meth:`Simulation.clearance_now`),
+    at most the scene's clearance range; ``≤ 0`` if the run failed by a contact, else ``≥ 0``; ``None`` in a world
+    without obstacles."""
+    min_clearance_t: float | None = None
+    """Time (s) of the first state with ``min_clearance`` (a row of ``trajectory["t"]``)."""
     orientation_error_deg: float | None = None
     """Pose goals: the goal frame's final orientation error (deg)."""
     steps: int = 0
@@ -86,6 +93,7 @@ class RunResult:
             out["orientation_error_deg"] = round(self.orientation_error_deg, 3)
         if self.min_clearance is not None:
             out["min_clearance"] = round(self.min_clearance, 6)
+            out["min_clearance_t"] = round(self.min_clearance_t, 3)
         if self.notes:
             out["notes"] = list(self.notes)
         if self.peaks:
@@ -95,10 +103,12 @@ class RunResult:
 
 
 class Simulation:
-    """A compiled MuJoCo model with the system's joints, actuators, a ``tcp`` site and scene geoms."""
+    """A compiled MuJoCo model with the system's joints, actuators, a ``tcp`` site and scene geoms; the clearance
+    between the system and the scene is measured up to ``clearance_range`` (``sim/clearance.py``)."""
 
-    def __init__(self, model: mujoco.MjModel, scene_geoms: list[str], point_dim: int = 3):
+    def __init__(self, model: mujoco.MjModel, scene_geoms: list[str], point_dim: int = 3, clearance_range: float = 0.0):
         self.model = model
+        self.clearance_range = clearance_range
         self.point_dim = point_dim
         self.data = mujoco.MjData(model)
         self.nq = model.nu
@@ -108,6 +118,7 @@ class Simulation:
         self._scratch = mujoco.MjData(model)
         self._jac = np.zeros((3, model.nv))
         self._conaffinity = model.geom_conaffinity.copy()
+        self.clearance = ClearanceMonitor(model, self.data, sorted(self.scene_geoms), clearance_range)
 
     def enable_obstacles(self, names: list[str] | None) -> None:
         """Only the named scene geoms collide (all if ``None``); the others are disabled for the run."""
@@ -118,13 +129,19 @@ class Simulation:
 
     def reset(self, q: np.ndarray) -> None:
         mujoco.mj_resetData(self.model, self.data)
+        self.clearance.start()
         self.data.qpos[: self.nq] = q
         mujoco.mj_forward(self.model, self.data)
 
-    def step(self, q_r, qd_r, a_r, kp: float, kd: float, q_out, qd_out, point_out, tau_out, applied_out) -> None:
+    def has_obstacles(self) -> bool:
+        """Whether any scene geom collides in this run (:meth:`enable_obstacles`)."""
+        return any(self.model.geom_conaffinity[g] for g in self.scene_geoms)
+
+    def step(self, q_r, qd_r, a_r, kp: float, kd: float, q_out, qd_out, point_out, tau_out, applied_out) -> float:
         """One MuJoCo step tracking the reference; writes the state it started from (positions, velocities
         and the tool point, all consistent: ``mj_step1`` has just computed them), the torque commanded from it
-        and the torque MuJoCo applied (clipped to the actuators' control range) into the ``*_out`` rows."""
+        and the torque MuJoCo applied (clipped to the actuators' control range) into the ``*_out`` rows. Returns
+        the minimum clearance up to that state (:meth:`clearance_now`)."""
         m, d = self.model, self.data
         mujoco.mj_step1(m, d)
         q, qd = d.qpos[: self.nq], d.qvel[: self.nq]
@@ -134,6 +151,15 @@ class Simulation:
         d.ctrl[:] = tau_out
         mujoco.mj_step2(m, d)
         applied_out[:] = d.actuator_force[: self.nq]
+        return self.clearance_now()
+
+    def clearance_now(self) -> float:
+        """The minimum clearance up to the current state (``mj_step1`` or ``mj_forward`` has run on it): at most
+        ``0`` when MuJoCo has a contact (the most negative ``dist`` of its contacts, robot self-contacts included),
+        else at least ``0``."""
+        c = self.clearance.update()
+        d = self.data
+        return min(c, 0.0, float(d.contact.dist.min())) if d.ncon else max(c, 0.0)
 
     def tool_speed(self, q: np.ndarray, qd: np.ndarray) -> float:
         """``‖J_tcp(q) q̇‖`` (on scratch data: the simulation's state is untouched)."""
@@ -146,21 +172,6 @@ class Simulation:
 
     def point(self) -> np.ndarray:
         return self.data.site_xpos[self.site, : self.point_dim].copy()
-
-    def min_distance(self, qs: np.ndarray, distmax: float = 0.2) -> float:
-        """Smallest MuJoCo distance between the system's geoms and the scene's over the configurations ``qs``
-        (true collision geometry, not the controller's spheres; capped at ``distmax``)."""
-        m, d = self.model, mujoco.MjData(self.model)
-        own = [g for g in range(m.ngeom) if m.geom_contype[g] and g not in self.scene_geoms]
-        scene = [g for g in self.scene_geoms if m.geom_conaffinity[g]]
-        best = distmax
-        for q in qs:
-            d.qpos[: self.nq] = q
-            mujoco.mj_kinematics(m, d)
-            for a in own:
-                for b in scene:
-                    best = min(best, mujoco.mj_geomDistance(m, d, a, b, distmax, None))
-        return float(best)
 
     def contact_now(self) -> str | None:
         """Contact at the current configuration (runs collision detection)."""
@@ -246,7 +257,9 @@ def run(
     Each control interval ``h`` of real time advances the fabric by ``Δτ = σ h + ½ σ̇ h²`` of its own time
     (``σ ≡ 1`` without rated limits or time scaling). Recorded at every MuJoCo step (1 ms): time, MuJoCo joint
     positions and velocities, the reference position and acceleration, the commanded torque and the tool point,
-    each row one consistent state."""
+    each row one consistent state; a contact in any of them (the final one included) fails the run.
+
+    ``min_clearance`` is the minimum clearance (``sim/clearance.py``) over these states up to the failing one."""
     wall0 = time.perf_counter()
     h = settings.dt
     control = None
@@ -267,6 +280,7 @@ def run(
     nq, dim = q.shape[0], sim.point_dim
     blocks: list[tuple[np.ndarray, ...]] = []
     settled_at, failure = None, None
+    clearance, clearance_t = sim.clearance_range, 0.0
     t = 0.0
     steps = rejected = 0
     a0, h_try = None, h
@@ -318,10 +332,10 @@ def run(
             Qr, V1, A1 = _reference(knots, sigma * s + 0.5 * rate * s * s)
             Vr, Ar = sig * V1, sig * sig * A1 + rate * V1
         Q, V, P = np.empty((n_sub, nq)), np.empty((n_sub, nq)), np.empty((n_sub, dim))
-        U, F = np.empty((n_sub, nq)), np.empty((n_sub, nq))
+        U, F, C = np.empty((n_sub, nq)), np.empty((n_sub, nq)), np.empty(n_sub)
         times = t + fractions * h
         for i in range(n_sub):
-            sim.step(Qr[i], Vr[i], Ar[i], settings.kp, settings.kd, Q[i], V[i], P[i], U[i], F[i])
+            C[i] = sim.step(Qr[i], Vr[i], Ar[i], settings.kp, settings.kd, Q[i], V[i], P[i], U[i], F[i])
             if failure is not None:
                 continue
             if sim.data.warning.number.any():  # MuJoCo reset the state: the run ends here
@@ -330,7 +344,10 @@ def run(
                 failure, at = f"contact {hit} at t={times[i]:.3f}s", i
         verdict = judge.block(times, Q, V, U)
         if verdict is not None and (failure is None or verdict[0] < at):
-            failure = verdict[1]
+            failure, at = verdict[1], verdict[0]
+        c = C[at] if failure else C[-1]
+        if c < clearance:
+            clearance, clearance_t = float(c), float(times[int(np.argmax(C <= c))])
         blocks.append((times, Q, V, Qr, Ar, U, F, P))
         q, qd, t = q1, qd1, (k + 1) * h
         slowest = min(slowest, sigma)
@@ -346,6 +363,12 @@ def run(
         else:
             settled_at = None
     mujoco.mj_forward(sim.model, sim.data)  # the final state, consistent
+    c = sim.clearance_now()
+    if failure is None:
+        if c < clearance:
+            clearance, clearance_t = c, t
+        if sim.data.ncon and (hit := sim.contact()) is not None:
+            failure = f"contact {hit} at t={t:.3f}s"
     last = (np.array([t]), sim.data.qpos[None, :nq].copy(), sim.data.qvel[None, :nq].copy(), q[None, :].copy(),
             np.zeros((1, nq)), sim.data.ctrl[None, :nq].copy(), sim.data.actuator_force[None, :nq].copy(),
             sim.data.site_xpos[None, sim.site, :dim].copy())
@@ -378,6 +401,8 @@ def run(
         time.perf_counter() - wall0,
         steps=steps,
         rejected_steps=rejected,
+        min_clearance=clearance if sim.has_obstacles() else None,
+        min_clearance_t=clearance_t if sim.has_obstacles() else None,
         peaks=peaks,
         slowest_clock=slowest,
         trajectory=traj,

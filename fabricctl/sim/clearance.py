@@ -1,0 +1,89 @@
+"""The minimum clearance of a run, exact on every MuJoCo step at the cost of a few distance queries.
+
+The clearance of a state is ``c = min_{a,b} δ_ab``, ``δ_ab`` MuJoCo's ``mj_geomDistance`` (signed, exact for
+primitives, GJK on convex hulls for meshes) between a system geom ``a`` and a scene geom ``b`` of the run's world,
+over the pairs MuJoCo collides (``a`` not welded to the world); the run's minimum is ``m_T = min(D, minₜ cₜ)``, ``D``
+the scene's ``success.clearance_range``.
+
+Every pair keeps a lower bound ``L_ab ≤ δ_ab``: its exact distance when last computed, lowered at every step by how
+far the geom ``a`` can have moved, ``‖Δx‖ + ‖R' − R‖₂ r_a = ‖Δx‖ + √(3 − tr(R'ᵀR)) r_a`` (``x``, ``R`` the geom's
+frame, ``r_a`` its bounding radius; scene geoms are fixed). A pair is computed again only when ``L_ab`` falls below
+the minimum so far ``m``: a state closer than ``m`` has its closest pair computed, so the minimum is exact (by
+induction over the steps), while pairs that are far, or still, cost nothing.
+
+MuJoCo's collision pipeline with ``gap`` (inactive contacts) is not used for this: its box–box collider misses pairs
+2–3 cm apart and its multi-contact box–mesh distances are off by up to 2 cm beyond 2 cm (MuJoCo 4.1, measured on
+the cubby runs); it remains the judge of contacts.
+"""
+
+from __future__ import annotations
+
+import mujoco
+import numba
+import numpy as np
+
+
+@numba.njit(cache=True)
+def _advance(xpos, xmat, own, radius, prev_pos, prev_mat, lower, bound, out):  # pragma: no cover - numba
+    """Lower ``lower[i, j]`` by geom ``own[i]``'s largest displacement since the last call; write the flat indices
+    of the pairs with ``lower < bound`` into ``out`` and return how many."""
+    n = 0
+    cols = lower.shape[1]
+    for i in range(own.shape[0]):
+        g = own[i]
+        dx = 0.0
+        tr = 0.0
+        for k in range(3):
+            e = xpos[g, k] - prev_pos[i, k]
+            dx += e * e
+            prev_pos[i, k] = xpos[g, k]
+        for k in range(9):
+            tr += xmat[g, k] * prev_mat[i, k]
+            prev_mat[i, k] = xmat[g, k]
+        move = np.sqrt(dx) + np.sqrt(max(0.0, 3.0 - tr)) * radius[i]
+        for j in range(cols):
+            lower[i, j] -= move
+            if lower[i, j] < bound:
+                out[n] = i * cols + j
+                n += 1
+    return n
+
+
+class ClearanceMonitor:
+    """Tracks ``m``, the minimum clearance so far, between a system's geoms and the scene geoms of one run."""
+
+    def __init__(self, model: mujoco.MjModel, data: mujoco.MjData, scene_geoms: list[int], clearance_range: float):
+        self.model, self.data, self.range = model, data, clearance_range
+        scene = set(scene_geoms)
+        self.own = np.array([g for g in range(model.ngeom) if g not in scene and model.geom_contype[g]
+                             and model.body_weldid[model.geom_bodyid[g]] != 0], dtype=np.int64)
+        self.scene_all = np.array(sorted(scene), dtype=np.int64)
+        self.radius = model.geom_rbound[self.own].copy()
+        self._prev_pos = np.zeros((len(self.own), 3))
+        self._prev_mat = np.zeros((len(self.own), 9))
+        self._out = np.zeros(len(self.own) * max(1, len(scene)), dtype=np.int64)
+        self.start()
+
+    def start(self) -> None:
+        """A new run in the current world (the scene geoms that collide): every pair is computed at the first
+        :meth:`update`."""
+        m = self.model
+        self.scene = self.scene_all[[bool(m.geom_conaffinity[g]) for g in self.scene_all]]
+        self.lower = np.full((len(self.own), len(self.scene)), -np.inf)
+        self.minimum = self.range
+
+    def update(self) -> float:
+        """The clearance of the current state (``mj_kinematics`` done) if it is below the minimum so far, else
+        that minimum; lowers the minimum."""
+        d = self.data
+        n = _advance(d.geom_xpos, d.geom_xmat, self.own, self.radius, self._prev_pos, self._prev_mat, self.lower,
+                     self.minimum, self._out)
+        best = self.range
+        cols = self.lower.shape[1]
+        for k in self._out[:n]:
+            i, j = divmod(int(k), cols)
+            dist = mujoco.mj_geomDistance(self.model, d, int(self.own[i]), int(self.scene[j]), self.range, None)
+            self.lower[i, j] = dist
+            best = min(best, dist)
+        self.minimum = min(self.minimum, best)
+        return self.minimum
