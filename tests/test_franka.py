@@ -127,4 +127,4 @@ def test_default_problem_succeeds_with_all_layers(runtime):
     r = runtime.run_problem(b.config, problem)
     assert r.success, r.reason
     assert r.final_error < 0.02
-    assert 0.0 < r.min_clearance < 0.2  # MuJoCo distance of the real geometry to the walls, capped at 0.2 m
+    assert 0.0 < r.min_clearance < 0.1  # MuJoCo distance of the real geometry to the walls, measured up to 0.1 m

@@ -41,6 +41,17 @@ def test_geometric_fabric_reaches_target_at_rest_without_entering_the_circle(run
         assert np.linalg.norm(r.trajectory["qd"][-1]) < 0.05
 
 
+def test_particle_clearance_is_mujocos_sphere_to_cylinder_distance_on_every_step(runtime):
+    """The point scene uses the robot scenes' clearance: MuJoCo's distance between the particle's sphere geom
+    (radius ρ) and the circle's cylinder geom, ``‖p − c‖ − r − ρ`` at the particle's height, minimal over every
+    1 ms state."""
+    r = run(runtime, "geometric_gated_vd2", "p06")
+    (center, radius), rho = runtime.circles[0], runtime.config.system.radius
+    gap = np.linalg.norm(r.trajectory["point"] - center, axis=1) - radius - rho
+    assert r.min_clearance == pytest.approx(gap.min(), abs=1e-9)
+    assert r.min_clearance_t == pytest.approx(r.trajectory["t"][np.argmin(gap)], abs=1e-9)
+
+
 @pytest.mark.parametrize("metric", ["gated", "plain"])
 def test_geometric_paths_are_more_consistent_across_speeds_than_lagrangian(runtime, metric):
     """Across v_d = 2 and 4, for both barrier metrics (the scene is mirror-symmetric: p_k ≡ p_(13−k), so the

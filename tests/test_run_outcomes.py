@@ -8,6 +8,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import mujoco
 import numpy as np
 import pytest
 
@@ -50,6 +51,33 @@ def test_a_real_contact_fails_the_run(franka, ablation):
     franka.sim.reset(r.trajectory["q"][-1])  # MuJoCo's last recorded state touches that wall
     assert franka.sim.contact_now() is not None
     assert r.duration_s < 5.0  # stopped at the contact, not at the time limit
+
+
+def test_a_contact_run_reports_a_clearance_of_at_most_zero_at_the_contact(franka, ablation):
+    r = ablation["1"]
+    assert r.reason.startswith("contact "), r.reason
+    assert r.min_clearance <= 0.0
+    assert f"at t={r.min_clearance_t:.3f}s" in r.reason  # the minimum is the contact's state
+
+
+def test_a_contact_free_run_reports_mujocos_distance_minimised_over_every_step(franka, ablation):
+    """The minimum clearance equals ``mj_geomDistance`` minimised over every pair the judge collides and every
+    1 ms state of the run, and is found at that state."""
+    r = ablation["1,2,3"]
+    assert r.success, r.reason
+    m, monitor = franka.sim.model, franka.sim.clearance
+    d = mujoco.MjData(m)
+    reach = monitor.range
+    per_state = np.empty(len(r.trajectory["q"]))
+    for k, q in enumerate(r.trajectory["q"]):
+        d.qpos[: len(q)] = q
+        mujoco.mj_kinematics(m, d)
+        per_state[k] = min(mujoco.mj_geomDistance(m, d, int(a), int(b), reach, None)
+                           for a in monitor.own for b in monitor.scene)
+    k = int(np.argmin(per_state))
+    assert 0.0 < r.min_clearance < reach
+    assert r.min_clearance == pytest.approx(per_state[k], abs=1e-6)
+    assert r.min_clearance_t == pytest.approx(r.trajectory["t"][k], abs=1e-9)
 
 
 def test_fig5_ablation_fails_fails_succeeds(ablation):
