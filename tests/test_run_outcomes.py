@@ -15,6 +15,7 @@ import pytest
 from fabricctl.config.load import load_behavior, load_scene
 from fabricctl.config.scene import JointLimitsConfig
 from fabricctl.experiments.scene_runtime import SceneRuntime
+from fabricctl.sim.clearance import ClearanceMonitor
 
 ROOT = Path(__file__).resolve().parents[1]
 PAIR = ("front_top_left", "right_low")  # a training pair
@@ -78,6 +79,48 @@ def test_a_contact_free_run_reports_mujocos_distance_minimised_over_every_step(f
     assert 0.0 < r.min_clearance < reach
     assert r.min_clearance == pytest.approx(per_state[k], abs=1e-6)
     assert r.min_clearance_t == pytest.approx(r.trajectory["t"][k], abs=1e-9)
+
+
+def test_clearance_lower_bounds_hold_on_every_state(franka, ablation):
+    """The invariant the exact minimum rests on (sim/clearance.py): after each update every pair's lower bound
+    is at most its MuJoCo distance, replayed over the run's states."""
+    r = ablation["1,2,3"]
+    m = franka.sim.model
+    d = mujoco.MjData(m)
+    monitor = ClearanceMonitor(m, d, sorted(franka.sim.scene_geoms), franka.sim.clearance_range)
+    worst = -np.inf
+    for k, q in enumerate(r.trajectory["q"]):
+        d.qpos[: len(q)] = q
+        mujoco.mj_kinematics(m, d)
+        monitor.update()
+        if k % 5 == 0:
+            exact = np.array([[mujoco.mj_geomDistance(m, d, int(a), int(b), monitor.range, None)
+                               for b in monitor.scene] for a in monitor.own])
+            worst = max(worst, float(np.max(monitor.lower - exact)))
+    assert worst <= 1e-12
+    assert monitor.minimum == pytest.approx(r.min_clearance, abs=1e-12)
+
+
+def test_clearance_follows_a_geom_turning_in_place():
+    """A rod turning about its own centre towards a wall (its centre still): the minimum found step by step is
+    MuJoCo's distance at the closest state — the bound's rotation term ``√(3 − tr(R'ᵀR)) r`` at work."""
+    spec = mujoco.MjSpec()
+    spec.worldbody.add_geom(type=mujoco.mjtGeom.mjGEOM_BOX, size=[0.01, 0.5, 0.5], pos=[0.3, 0, 0], contype=0,
+                            conaffinity=2)  # geom 0, the wall
+    body = spec.worldbody.add_body()
+    body.add_joint(type=mujoco.mjtJoint.mjJNT_HINGE, axis=[0, 0, 1])
+    body.add_geom(type=mujoco.mjtGeom.mjGEOM_BOX, size=[0.01, 0.2, 0.01], contype=2, conaffinity=0)  # 1, the rod
+    m = spec.compile()
+    d = mujoco.MjData(m)
+    monitor = ClearanceMonitor(m, d, [0], 0.5)
+    exact = []
+    for angle in np.linspace(0.0, np.pi / 2, 50):
+        d.qpos[0] = angle
+        mujoco.mj_kinematics(m, d)
+        monitor.update()
+        exact.append(mujoco.mj_geomDistance(m, d, 1, 0, 0.5, None))
+    assert exact[0] == pytest.approx(0.28) and min(exact) < 0.0901  # the wall's face at 0.29 m, the rod's end ~0.2 m
+    assert monitor.minimum == pytest.approx(min(exact), abs=1e-12)
 
 
 def test_fig5_ablation_fails_fails_succeeds(ablation):
