@@ -12,8 +12,8 @@ the minimum so far ``m``: a state closer than ``m`` has its closest pair compute
 induction over the steps), while pairs that are far, or still, cost nothing.
 
 MuJoCo's collision pipeline with ``gap`` (inactive contacts) is not used for this: its box–box collider misses pairs
-2–3 cm apart and its multi-contact box–mesh distances are off by up to 2 cm beyond 2 cm (MuJoCo 4.1, measured on
-the cubby runs); it remains the judge of contacts.
+2–3 cm apart, and its box–box and box–mesh distances are off by up to 1.9 mm within 2 cm and 2.4 cm within 10 cm
+(MuJoCo 4.1, 1,061 states of cubby runs); it remains the judge of contacts.
 """
 
 from __future__ import annotations
