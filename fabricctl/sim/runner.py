@@ -106,7 +106,7 @@ class Simulation:
     """A compiled MuJoCo model with the system's joints, actuators, a ``tcp`` site and scene geoms; the clearance
     between the system and the scene is measured up to ``clearance_range`` (``sim/clearance.py``)."""
 
-    def __init__(self, model: mujoco.MjModel, scene_geoms: list[str], point_dim: int = 3, clearance_range: float = 0.0):
+    def __init__(self, model: mujoco.MjModel, scene_geoms: list[str], point_dim: int = 3, clearance_range: float = 0.1):
         self.model = model
         self.clearance_range = clearance_range
         self.point_dim = point_dim
