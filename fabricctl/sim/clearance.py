@@ -2,8 +2,9 @@
 
 The clearance of a state is ``c = min_{a,b} δ_ab``, ``δ_ab`` MuJoCo's ``mj_geomDistance`` (signed, exact for
 primitives, GJK on convex hulls for meshes) between a system geom ``a`` and a scene geom ``b`` of the run's world,
-over the pairs MuJoCo collides (``a`` not welded to the world); the run's minimum is ``m_T = min(D, minₜ cₜ)``, ``D``
-the scene's ``success.clearance_range``.
+over the pairs MuJoCo collides (``a`` not welded to the world; ``contype``/``conaffinity`` as MuJoCo's filter); the
+run's minimum is ``m_T = min(D, minₜ cₜ)``, ``D`` the scene's ``success.clearance_range``. Robot self-pairs count
+through MuJoCo's contacts only (``Simulation.clearance_now``).
 
 Every pair keeps a lower bound ``L_ab ≤ δ_ab``: its exact distance when last computed, lowered at every step by how
 far the geom ``a`` can have moved, ``‖Δx‖ + ‖R' − R‖₂ r_a = ‖Δx‖ + √(3 − tr(R'ᵀR)) r_a`` (``x``, ``R`` the geom's
@@ -55,9 +56,9 @@ class ClearanceMonitor:
     def __init__(self, model: mujoco.MjModel, data: mujoco.MjData, scene_geoms: list[int], clearance_range: float):
         self.model, self.data, self.range = model, data, clearance_range
         scene = set(scene_geoms)
-        self.own = np.array([g for g in range(model.ngeom) if g not in scene and model.geom_contype[g]
-                             and model.body_weldid[model.geom_bodyid[g]] != 0], dtype=np.int64)
         self.scene_all = np.array(sorted(scene), dtype=np.int64)
+        own = [g for g in range(model.ngeom) if g not in scene and model.body_weldid[model.geom_bodyid[g]] != 0]
+        self.own = np.array([g for g in own if self._pairs(np.array([g]), self.scene_all).any()], dtype=np.int64)
         self.radius = model.geom_rbound[self.own].copy()
         self._prev_pos = np.zeros((len(self.own), 3))
         self._prev_mat = np.zeros((len(self.own), 9))
@@ -67,10 +68,16 @@ class ClearanceMonitor:
     def start(self) -> None:
         """A new run in the current world (the scene geoms that collide): every pair is computed at the first
         :meth:`update`."""
-        m = self.model
-        self.scene = self.scene_all[[bool(m.geom_conaffinity[g]) for g in self.scene_all]]
-        self.lower = np.full((len(self.own), len(self.scene)), -np.inf)
+        pairs = self._pairs(self.own, self.scene_all)
+        self.scene = self.scene_all[pairs.any(axis=0)]
+        self.lower = np.where(pairs[:, pairs.any(axis=0)], -np.inf, np.inf)  # +inf: a pair MuJoCo never collides
         self.minimum = self.range
+
+    def _pairs(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        """``[i, j]``: geoms ``a[i]`` and ``b[j]`` collide, ``(contype_a & conaffinity_b) | (contype_b &
+        conaffinity_a) ≠ 0`` (MuJoCo's bitmask filter, with the run's conaffinities)."""
+        ct, ca = self.model.geom_contype, self.model.geom_conaffinity
+        return ((ct[a][:, None] & ca[b][None, :]) | (ct[b][None, :] & ca[a][:, None])) != 0
 
     def update(self) -> float:
         """The clearance of the current state (``mj_kinematics`` done) if it is below the minimum so far, else
