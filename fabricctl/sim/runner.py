@@ -364,6 +364,8 @@ def run(
             settled_at = None
     mujoco.mj_forward(sim.model, sim.data)  # the final state, consistent
     c = sim.clearance_now()
+    if not blocks:  # no step ran: the start is the run's only state
+        clearance, clearance_t = c, t
     if failure is None:
         if c < clearance:
             clearance, clearance_t = c, t
