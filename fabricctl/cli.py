@@ -352,6 +352,66 @@ def sweep(
         _exit(doc["success_rate"], fail_under)
 
 
+@app.command()
+@user_errors
+def tune(
+    scene: SceneArg,
+    split: Annotated[str, typer.Option("--split", help="split(s) to tune on, e.g. train or train,perturbed")],
+    behavior: BehaviorOpt = None,
+    param: Annotated[
+        list[str] | None,
+        typer.Option("--param", help="KEYPATH=LOW:HIGH[:log] (key paths as for --set); the behaviour's `tune:` block "
+                     "if omitted"),
+    ] = None,
+    trials: Annotated[int, typer.Option("--trials", min=1, help="complete trials the study should hold")] = 30,
+    workers: Annotated[int | None, typer.Option("--workers", "-j", help="parallel workers per trial")] = None,
+    backend: Annotated[str, typer.Option("--backend", help="process (this machine) or ray")] = "process",
+    address: Annotated[str | None, typer.Option("--address", help="Ray cluster address (default: local)")] = None,
+    storage: Annotated[
+        str | None, typer.Option("--storage", help="Optuna storage URL (default sqlite:///DIR/study.db)")
+    ] = None,
+    study: Annotated[str | None, typer.Option("--study", help="study name [<scene>-<behaviour>-<split>]")] = None,
+    out: Annotated[Path | None, typer.Option("--out", help="directory for the study, tune.json, tune.png")] = None,
+    holdout: Annotated[
+        str | None, typer.Option("--holdout", help="splits swept with the tuned overlay afterwards: validation,test")
+    ] = None,
+    sampler: Annotated[str, typer.Option("--sampler", help="tpe or cmaes")] = "tpe",
+    seed: Annotated[int, typer.Option("--seed", help="the sampler's seed")] = 0,
+    overlay: Annotated[
+        Path | None, typer.Option("--overlay", help="the tuned overlay's path [DIR/<behaviour>_tuned.yaml]")
+    ] = None,
+    resume: Annotated[
+        bool, typer.Option("--resume", help="continue the study (after Ctrl-C or a crash, or to join it)")
+    ] = False,
+    json_out: JsonOpt = False,
+) -> None:
+    """Tune a behaviour's constants on a split with Optuna: J = success rate, ties broken by time to target and
+    clearance. Writes the best constants as an `extends:` overlay; --holdout splits are swept with it afterwards,
+    never during the search."""
+    from fabricctl.experiments.tune import run_tune
+    from fabricctl.report.progress import TrialProgress
+    from fabricctl.report.tables import console
+    from fabricctl.report.tune_report import best_trials_table, holdout_table
+
+    doc = run_tune(
+        scene, behavior, split, param or [], trials, out=out, backend=backend, workers=workers, address=address,
+        storage=storage, study_name=study, holdout=holdout, sampler=sampler, seed=seed, resume=resume,
+        overlay=overlay, progress=TrialProgress,
+    )  # fmt: skip
+    if json_out:
+        print(json.dumps(doc))
+    elif doc["best"] is not None:
+        console.print(best_trials_table(doc))
+        if doc["holdout"]:
+            console.print(holdout_table(doc))
+    if doc["overlay"]:
+        _log(f"overlay: {doc['overlay']} (chosen on {doc['split']} only)")
+    if doc["interrupted"]:
+        _log(f"interrupted: {doc['complete_trials']} of {trials} trials complete; the same command with --resume "
+             "continues")
+        raise typer.Exit(130)
+
+
 # ------------------------------------------------------------------- validate, schema, tree, check (issue 7)
 
 

@@ -10,6 +10,9 @@ integrator: {method: rk43, dt: 0.01}
 tracking: {dt: 0.001, kp: 400.0, kd: 40.0}
 success: {tolerance: 0.05, rest_speed: 0.05}
 behavior: ../behaviors/particles/geometric_gated_vd2.yaml
+splits:                 # for `fabricctl tune`: tune on the even-indexed particles, hold out the odd ones
+  train: {description: the 7 even-indexed particles, problems: [p00, p02, p04, p06, p08, p10, p12]}
+  holdout: {description: the 7 odd-indexed particles, problems: [p01, p03, p05, p07, p09, p11, p13]}
 problems:
   - {id: p00, start: [3.0, -1.5000], target: [-3.0, 0.0]}
   - {id: p01, start: [3.0, -1.2692], target: [-3.0, 0.0]}

@@ -10,13 +10,15 @@ objective: {name: goal, type: attraction, params: {k: 10}}
 execution: {law: speed_control, v_d: 2.0}
 disable: [obstacle]          # terms or layers switched off by name
 overrides: {goal: {k: 12}}   # parameters overridden by term name
+tune:                        # what `fabricctl tune` searches (key paths as for --set), unless --param is given
+  params: {overrides.goal.k: {low: 5, high: 60, log: true}}
 """
 
 from __future__ import annotations
 
 from typing import Annotated, Any, Literal
 
-from pydantic import Field
+from pydantic import Field, model_validator
 
 from fabricctl.config.source import FiniteFloat, StrictModel
 
@@ -75,6 +77,30 @@ class EnergizedConfig(StrictModel):
 Execution = Annotated[SpeedControlConfig | DampingConfig | EnergizedConfig, Field(discriminator="law")]
 
 
+class TuneRange(StrictModel):
+    """The range `fabricctl tune` searches for one key path: uniform on [low, high], or log-uniform."""
+
+    low: FiniteFloat
+    high: FiniteFloat
+    log: bool = Field(False, description="sample log-uniformly (low > 0)")
+
+    @model_validator(mode="after")
+    def _ordered(self):
+        if not self.low < self.high:
+            raise ValueError(f"low {self.low:g} must be below high {self.high:g}")
+        if self.log and self.low <= 0:
+            raise ValueError(f"a log range needs low > 0, got {self.low:g}")
+        return self
+
+
+class TuneConfig(StrictModel):
+    """Tunable constants of the behaviour, for `fabricctl tune` (its --param options replace them)."""
+
+    params: dict[str, TuneRange] = Field(
+        min_length=1, description="key path (as for --set, e.g. overrides.goal.k) -> range"
+    )
+
+
 class BehaviorConfig(StrictModel):
     name: str | None = None
     description: str | None = None
@@ -84,6 +110,7 @@ class BehaviorConfig(StrictModel):
     execution: Execution | None = None
     disable: list[str] = Field(default_factory=list, description="term or layer names switched off")
     overrides: dict[str, dict[str, Any]] = Field(default_factory=dict, description="params by term name")
+    tune: TuneConfig | None = Field(None, description="constants `fabricctl tune` searches, with their ranges")
 
 
 class LayerFile(StrictModel):

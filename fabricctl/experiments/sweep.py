@@ -4,6 +4,8 @@ Backends
     ``ProcessBackend`` (default): ``N`` worker processes (``spawn``), one problem in flight per worker. A worker
     that dies (segfault, OOM kill) costs only the problem it held — recorded as a failure — and is replaced.
     ``RayBackend``: the same workers as Ray actors, on a local Ray or a cluster (``address``).
+    With ``keep=True`` a backend keeps its workers between runs (``close()`` ends them): a later run with another
+    behaviour on the same scene sends the workers the new job and they keep their built runtimes (``tune``).
 
 Workers
     A :class:`Worker` builds one :class:`SceneRuntime` per base pose it meets and reuses it. Anything a problem
@@ -105,6 +107,13 @@ class Worker:
         self.job = job
         self._runtimes: dict[tuple[Offset, str | None], Any] = {}
 
+    def use(self, job: SweepJob) -> None:
+        """Run ``job`` from now on; the built runtimes are kept if its scene is the same (they do not depend on
+        the behaviour)."""
+        if (job.scene, job.base_dir) != (self.job.scene, self.job.base_dir):
+            self._runtimes.clear()
+        self.job = job
+
     def runtime(self, offset: Offset, world: str | None = None):
         from fabricctl.config.scene import CubbiesConfig
         from fabricctl.experiments.scene_runtime import build_with_base_offset
@@ -201,6 +210,9 @@ def _worker_main(conn, job: SweepJob) -> None:  # pragma: no cover - runs in a c
             return  # the parent is gone
         if msg is None:
             return
+        if isinstance(msg, SweepJob):  # a kept worker's next run
+            worker.use(msg)
+            continue
         index, sp = msg
         rec = worker.run(sp)
         try:
@@ -218,11 +230,18 @@ class _Slot:
 
 @dataclass
 class ProcessBackend:
-    """Worker processes on this machine."""
+    """Worker processes on this machine (kept between runs with ``keep``, until :meth:`close`)."""
 
     workers: int | None = None
     name: str = "process"
     used_workers: int | None = None
+    keep: bool = False
+    _kept: list[_Slot] = field(default_factory=list, repr=False)
+
+    def close(self) -> None:
+        for s in self._kept:
+            _stop(s)
+        self._kept = []
 
     def run(self, job: SweepJob, problems: Sequence[SplitProblem], on_result: OnResult) -> None:
         queue = deque(enumerate(problems))
@@ -232,6 +251,7 @@ class ProcessBackend:
         self.used_workers = n
         ctx = mp.get_context("spawn")
         slots: list[_Slot] = []
+        idle, self._kept = self._kept, []  # kept workers beyond n stay idle in the pool
         refused = 0  # workers in a row that died before taking a problem
 
         def start() -> _Slot:
@@ -288,9 +308,23 @@ class ProcessBackend:
             slots[i] = start()
             dispatch(i)
 
+        def reuse() -> _Slot:
+            """A kept worker told the new job, else a new worker."""
+            while idle:
+                slot = idle.pop(0)
+                try:
+                    if slot.proc.is_alive():
+                        slot.conn.send(job)
+                        return slot
+                except (BrokenPipeError, OSError):
+                    pass
+                _stop(slot)
+            return start()
+
+        finished = False
         try:
             for i in range(n):
-                slots.append(start())
+                slots.append(reuse())
                 dispatch(i)
             while any(s.task is not None for s in slots):
                 busy = [i for i, s in enumerate(slots) if s.task is not None]
@@ -298,9 +332,13 @@ class ProcessBackend:
                 for i in busy:
                     if slots[i].conn in ready or slots[i].proc.sentinel in ready:
                         collect(i)
+            finished = True
         finally:
-            for s in slots:
-                _stop(s)
+            if self.keep and finished:
+                self._kept = slots + idle
+            else:
+                for s in slots + idle:
+                    _stop(s)
 
 
 def _stop(slot: _Slot) -> None:
@@ -329,6 +367,22 @@ class RayBackend:
     address: str | None = None
     name: str = "ray"
     used_workers: int | None = None
+    keep: bool = False
+    _kept: list[Any] = field(default_factory=list, repr=False)
+    _started: bool = field(default=False, repr=False)
+
+    def close(self) -> None:
+        import ray
+
+        for a in self._kept:
+            try:
+                ray.kill(a)
+            except Exception:  # pragma: no cover - best effort on shutdown
+                pass
+        self._kept = []
+        if self._started:
+            ray.shutdown()
+            self._started = False
 
     def run(self, job: SweepJob, problems: Sequence[SplitProblem], on_result: OnResult) -> None:
         try:
@@ -347,8 +401,11 @@ class RayBackend:
             if self.address is None:
                 kwargs["num_cpus"] = self.workers or available_workers()
             ray.init(address=self.address, **kwargs)
+            self._started = self._started or self.keep
         actor_cls = ray.remote(num_cpus=1, max_restarts=0)(_RayWorker)
         actors: list[Any] = []
+        idle, self._kept = self._kept, []
+        finished = False
         try:
             n = self.workers or max(1, int(ray.cluster_resources().get("CPU", 1)))
             n = max(1, min(n, len(problems)))
@@ -363,7 +420,11 @@ class RayBackend:
                     inflight[actor.run.remote(sp)] = (actor, sp)
 
             for _ in range(n):
-                actors.append(actor_cls.remote(job_ref))
+                if idle:
+                    actors.append(idle.pop(0))
+                    ray.get(actors[-1].use.remote(job_ref))
+                else:
+                    actors.append(actor_cls.remote(job_ref))
                 feed(actors[-1])
             while inflight:
                 done, _ = ray.wait(list(inflight), num_returns=1)
@@ -379,14 +440,19 @@ class RayBackend:
                     rec = failure_record(sp, f"error: {type(exc).__name__}: {_describe(exc)[:300]}")
                 on_result(rec)
                 feed(actor)
+            finished = True
         finally:
-            for a in actors:
-                try:
-                    ray.kill(a)
-                except Exception:  # pragma: no cover - best effort on shutdown
-                    pass
-            if started_here:
-                ray.shutdown()
+            if self.keep and finished:
+                self._kept = actors + idle
+            else:
+                for a in actors + idle:
+                    try:
+                        ray.kill(a)
+                    except Exception:  # pragma: no cover - best effort on shutdown
+                        pass
+                if started_here or self._started:
+                    ray.shutdown()
+                    self._started = False
 
 
 class _RayWorker:
@@ -395,19 +461,23 @@ class _RayWorker:
     def __init__(self, job: SweepJob):
         self.worker = Worker(job)
 
+    def use(self, job: SweepJob) -> None:
+        self.worker.use(job)
+
     def run(self, sp: SplitProblem) -> Record:
         return self.worker.run(sp)
 
 
-def make_backend(name: str, workers: int | None = None, address: str | None = None):
+def make_backend(name: str, workers: int | None = None, address: str | None = None, keep: bool = False):
+    """``process`` or ``ray``; ``keep``: the workers live until the backend's ``close()`` (several runs)."""
     if workers is not None and workers < 1:
         raise ValueError(f"--workers must be at least 1, got {workers}")
     if name == "process":
         if address is not None:
             raise ValueError("--address goes with --backend ray")
-        return ProcessBackend(workers)
+        return ProcessBackend(workers, keep=keep)
     if name == "ray":
-        return RayBackend(workers, address)
+        return RayBackend(workers, address, keep=keep)
     raise ValueError(f"unknown backend {name!r}; choose process or ray")
 
 

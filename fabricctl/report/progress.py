@@ -72,3 +72,68 @@ class ProblemProgress:
         if self._progress is not None:
             self._progress.stop()
             self._progress = None
+
+
+class TrialProgress:
+    """Progress of a tuning study on stderr: a bar of complete trials with the best objective so far (terminal), or
+    one line per trial. :meth:`problem` ticks the current trial's problems on the bar."""
+
+    def __init__(self, title: str, total: int, problems: int):
+        self.title, self.total, self.problems = title, total, problems
+        self.best: float | None = None
+        self.best_label = "-"
+        self._progress: Progress | None = None
+        self._task = self._sub = None
+
+    def start(self, done: Sequence, to_run: int) -> None:
+        """``done``: the study's complete trials so far (a resumed or shared study)."""
+        for t in done:
+            self._note(t)
+        if done:
+            log_console.print(f"resuming: {len(done)} of {self.total} trials complete, best {self.best_label}")
+        if not log_console.is_terminal:
+            log_console.print(f"{self.title}: {to_run} trials to run, {self.problems} problems each", highlight=False)
+            return
+        self._progress = Progress(
+            TextColumn("[bold]{task.description}"),
+            BarColumn(),
+            MofNCompleteColumn(),
+            TextColumn("{task.fields[best]}"),
+            TimeElapsedColumn(),
+            TextColumn("ETA"),
+            TimeRemainingColumn(),
+            console=log_console,
+        )
+        self._progress.start()
+        self._task = self._progress.add_task(self.title, total=self.total, completed=len(done), best=self._best())
+        self._sub = self._progress.add_task("  problems of this trial", total=self.problems, best="")
+
+    def _best(self) -> str:
+        return f"best J {self.best_label}"
+
+    def _note(self, t) -> None:
+        if t.value is not None and (self.best is None or t.value > self.best):
+            a = t.user_attrs
+            self.best = t.value
+            self.best_label = f"{t.value:.4f} ({a.get('successes')}/{a.get('n')}, trial {t.number})"
+
+    def problem(self, rec: dict) -> None:
+        if self._progress is not None:
+            self._progress.update(self._sub, advance=1)
+
+    def trial(self, t) -> None:
+        self._note(t)
+        a = t.user_attrs
+        if self._progress is not None:
+            self._progress.update(self._task, advance=1, best=self._best())
+            self._progress.reset(self._sub, total=self.problems)
+            return
+        log_console.print(
+            f"  trial {t.number}: J {t.value:.4f} ({a.get('successes')}/{a.get('n')} ok) · best {self.best_label}",
+            highlight=False,
+        )
+
+    def stop(self) -> None:
+        if self._progress is not None:
+            self._progress.stop()
+            self._progress = None
