@@ -31,9 +31,11 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+import signal
 import socket
 import time
 from collections.abc import Callable, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from datetime import datetime, timezone
 from pathlib import Path
@@ -273,20 +275,34 @@ def open_study(url: str, name: str, sampler, definition: dict, resume: bool):
     return study, True
 
 
-def requeue_stale(study) -> int:
-    """Trials left RUNNING by a killed process of this host (its pid gone): failed, their parameters queued again."""
+def requeue_stale(study, local: bool) -> int:
+    """Trials left RUNNING by a killed process: failed, and their parameters queued again. A trial's owner is
+    ``host:pid``; it is stale if that process of this host is gone, or — in a ``local`` study (its storage under the
+    locked ``DIR``) — if it has no owner yet (killed inside ``ask``: nothing was evaluated, nothing to queue)."""
     from optuna.trial import TrialState
 
     host = socket.gethostname()
     n = 0
     for t in study.get_trials(deepcopy=False, states=(TrialState.RUNNING,)):
-        owner = t.user_attrs.get("owner", "")
-        h, _, pid = owner.rpartition(":")
-        if h == host and pid.isdigit() and not _alive(int(pid)):
+        h, _, pid = t.user_attrs.get("owner", "").rpartition(":")
+        ours = h == host and pid.isdigit() and not _alive(int(pid))
+        if ours or (local and "owner" not in t.user_attrs):
             study.tell(t.number, state=TrialState.FAIL)
-            study.enqueue_trial(t.params, user_attrs={"requeued_from": t.number})
+            if ours:
+                study.enqueue_trial(t.params, user_attrs={"requeued_from": t.number})
             n += 1
     return n
+
+
+@contextmanager
+def _signals_held():
+    """SIGINT and SIGTERM wait (blocked) until the block ends; then they are delivered."""
+    held = {signal.SIGINT, signal.SIGTERM}
+    old = signal.pthread_sigmask(signal.SIG_BLOCK, held)
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, old)
 
 
 def _alive(pid: int) -> bool:
@@ -340,15 +356,17 @@ def search(
     trial = None
     try:
         while len(complete_trials(study)) < trials:
-            trial = study.ask(dists)
-            trial.set_user_attr("owner", owner)
+            with _signals_held():  # a Ctrl-C lands after the bookkeeping, with `trial` known
+                trial = study.ask(dists)
+                trial.set_user_attr("owner", owner)
             values = {p.name: trial.params[p.name] for p in params}
             res = evaluate(evaluate.behavior_for(params, values).config)
-            for k, v in res.items():
-                if k != "objective":
-                    trial.set_user_attr(k, v)
-            frozen = study.tell(trial, res["objective"])
-            trial = None
+            with _signals_held():
+                for k, v in res.items():
+                    if k != "objective":
+                        trial.set_user_attr(k, v)
+                frozen = study.tell(trial, res["objective"])
+                trial = None
             ran += 1
             if on_trial is not None:
                 on_trial(frozen)
@@ -532,7 +550,7 @@ def run_tune(
     runner = backend_obj or make_backend(backend, workers, address, keep=True)
     with sweep_lock(out), interrupt_once(ending=True):
         study, resumed = open_study(url, study_name, make_sampler(sampler, seed), definition, resume)
-        requeued = requeue_stale(study) if resumed else 0
+        requeued = requeue_stale(study, local=storage is None) if resumed else 0
         done = complete_trials(study)
         bar = progress(f"tune · {cfg.name} · {split_label}", trials, len(problems)) if progress else None
         evaluate = Evaluator(cfg, str(base_dir), bpath, problems, runner, bar.problem if bar else None)
