@@ -7,9 +7,9 @@
    names the 8 constants and their ranges) tuned on ``train,perturbed`` (the 6 training pairs, and the same pairs
    under 6 base offsets); the overlay is written to ``behaviors/franka/cubbies_tuned.yaml`` and swept on
    ``validation`` and ``test`` afterwards (held out). The untuned behaviour is swept on both for contrast.
-2. Particles: ``behaviors/particles/geometric_gated_vd2.yaml`` tuned on ``train`` (the even-indexed particles) over
+2. Particles: ``behaviors/particles/geometric_gated_vd2.yaml`` tuned on ``train`` (8 particles, 4 mirror pairs) over
    the goal's ``k`` and ``alpha_psi`` and the speed-control constants; the overlay is written to
-   ``behaviors/particles/geometric_gated_vd2_tuned.yaml`` and swept on ``holdout`` (the odd-indexed particles), as
+   ``behaviors/particles/geometric_gated_vd2_tuned.yaml`` and swept on ``holdout`` (the other 6 particles), as
    is the input behaviour.
 
 Every run goes through the command line (``python -m fabricctl ... --json``) from this checkout; each study starts
@@ -64,14 +64,19 @@ def brief(doc: dict) -> dict:
     return {k: v for k, v in doc.items() if k != "problems"}
 
 
+def kinds_text(failures: dict) -> str:
+    """``7 contact, 1 joint 2 torque``: failure kinds, a long reason cut to its first three words."""
+    return ", ".join(f"{v} {k if len(k) < 25 else ' '.join(k.split()[:3])}" for k, v in failures.items())
+
+
 def rate(doc: dict) -> str:
     ok = sum(bool(r["success"]) for r in doc["problems"])
-    kinds = ", ".join(f"{v} {k}" for k, v in doc["failures"].items())
+    kinds = kinds_text(doc["failures"])
     return f"{ok}/{doc['n']} ({100 * ok / doc['n']:.1f} %)" + (f"; failures: {kinds}" if kinds else "")
 
 
 def held(h: dict) -> str:
-    kinds = ", ".join(f"{v} {k}" for k, v in h["failures"].items())
+    kinds = kinds_text(h["failures"])
     return f"{h['successes']}/{h['n']} ({100 * h['success_rate']:.1f} %)" + (f"; failures: {kinds}" if kinds else "")
 
 
@@ -126,7 +131,8 @@ def particles(ctx: dict, workers: str, runs: Path, resume: bool, trials: int) ->
     tuned_hold = json.loads((ROOT / h["results"]).read_text())  # ROOT / an absolute path is that path
     params = ", ".join(f"{k.split('.', 1)[1]} {v:.3g}" for k, v in b["params"].items())
     return [
-        "| behaviour | chosen on | train (7 even particles, tuning): success, mean time | holdout (7 odd, held out) |",
+        f"| behaviour | chosen on | train ({doc['n_problems']} particles, tuning): success, mean time to target | "
+        f"holdout ({h['n']}, held out) |",
         "|---|---|---|---|",
         f"| `geometric_gated_vd2.yaml` (input) | the 14 particles, by hand | {start['successes']}/{start['n']}, "
         f"{start['mean_time_s']:.2f} s | {rate(base)}, {t_mean(base['problems']):.2f} s |",
@@ -146,7 +152,7 @@ def git(*args: str) -> str:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--workers", default="2")
-    ap.add_argument("--franka-trials", type=int, default=30)
+    ap.add_argument("--franka-trials", type=int, default=20)
     ap.add_argument("--particle-trials", type=int, default=24)
     ap.add_argument("--only", choices=("franka", "particles"))
     ap.add_argument("--resume", action="store_true", help="continue the studies under runs/tune_study/")

@@ -10,9 +10,12 @@ integrator: {method: rk43, dt: 0.01}
 tracking: {dt: 0.001, kp: 400.0, kd: 40.0}
 success: {tolerance: 0.05, rest_speed: 0.05}
 behavior: ../behaviors/particles/geometric_gated_vd2.yaml
-splits:                 # for `fabricctl tune`: tune on the even-indexed particles, hold out the odd ones
-  train: {description: the 7 even-indexed particles, problems: [p00, p02, p04, p06, p08, p10, p12]}
-  holdout: {description: the 7 odd-indexed particles, problems: [p01, p03, p05, p07, p09, p11, p13]}
+# For `fabricctl tune`. The scene is mirror-symmetric (p_k is p_(13-k) mirrored in the x axis), so even/odd indices
+# would hold out the training particles' mirror images; instead every other mirror pair is held out: the hold-out
+# starts lie between the training starts.
+splits:
+  train: {description: 'mirror pairs (0,13) (2,11) (4,9) (6,7)', problems: [p00, p02, p04, p06, p07, p09, p11, p13]}
+  holdout: {description: 'mirror pairs (1,12) (3,10) (5,8)', problems: [p01, p03, p05, p08, p10, p12]}
 problems:
   - {id: p00, start: [3.0, -1.5000], target: [-3.0, 0.0]}
   - {id: p01, start: [3.0, -1.2692], target: [-3.0, 0.0]}

@@ -203,7 +203,7 @@ EVALUATING = ("SELECT count(*) FROM trials t JOIN trial_user_attributes a ON a.t
 def test_an_interrupted_or_killed_study_resumes_with_the_cut_trial_queued_again(tmp_path, sig):
     scene, out = tiny_scene(tmp_path), tmp_path / "study"
     args = [sys.executable, "-m", "fabricctl", "tune", str(scene), "-b", str(BEHAVIOR), "--split", "train",
-            "--trials", "4", "--workers", "1", "--out", str(out)] + [a for p in PARAMS for a in ("--param", p)]
+            "--trials", "3", "--workers", "1", "--out", str(out)] + [a for p in PARAMS for a in ("--param", p)]
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
     proc = subprocess.Popen(args, cwd=ROOT, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             start_new_session=True)  # fmt: skip
@@ -226,7 +226,7 @@ def test_an_interrupted_or_killed_study_resumes_with_the_cut_trial_queued_again(
     doc = json.loads(res.stdout)
     trials = trials_in(out)
     complete = [t for t in trials if t.state.name == "COMPLETE"]
-    assert doc["complete_trials"] == len(complete) == 4
+    assert doc["complete_trials"] == len(complete) == 3
     assert not [t for t in trials if t.state.name == "RUNNING"]  # a killed trial is not left running
     for t in cut:  # each cut trial ran again, with its own parameters, once
         again = [c for c in complete if c.user_attrs.get("requeued_from") == t.number]
