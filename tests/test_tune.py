@@ -173,7 +173,8 @@ def test_a_study_resumes_never_runs_holdouts_during_search_and_its_overlay_repro
     data = yaml.safe_load(text)
     assert set(data) == {"name", "extends", "overrides", "execution"}
     assert data["overrides"] == {"goal": {"k": best["params"]["overrides.goal.k"]}}
-    assert data["execution"] == {"alpha_beta": best["params"]["execution.alpha_beta"]}
+    assert data["execution"] == {"law": "speed_control", "alpha_beta": best["params"]["execution.alpha_beta"]}
+    assert text.startswith(f"# yaml-language-server: $schema={ROOT}/behaviors/schemas/behavior.schema.json\n")
     cfg, src = load_scene(scene)
     problems = resolve_split(cfg, "train", [], src)
     fresh = make_backend("process", 1)

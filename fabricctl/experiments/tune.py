@@ -31,6 +31,7 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+import re
 import signal
 import socket
 import time
@@ -375,6 +376,10 @@ def search(
             study.tell(trial, state=TrialState.FAIL)
             study.enqueue_trial(dict(trial.params), user_attrs={"requeued_from": trial.number})
         return SearchOutcome(True, ran, time.perf_counter() - t0)
+    except BaseException:  # not left running: failed, and the error goes on
+        if trial is not None:
+            study.tell(trial, state=TrialState.FAIL)
+        raise
     return SearchOutcome(False, ran, time.perf_counter() - t0)
 
 
@@ -420,16 +425,14 @@ def overlay_text(
     behavior: Path, overlay: Path, params: Sequence[Param], values: dict[str, float], meta: dict[str, Any]
 ) -> str:
     """A behaviour file that ``extends:`` the input (relative to the overlay's directory when they share a directory
-    below the root) and sets only the tuned
-    key paths, with how they were chosen in its header comment."""
-    target, here = Path(behavior).resolve(), Path(overlay).resolve().parent
-    near = os.path.commonpath([target, here]) != os.path.sep  # relative within a tree (a repo), else absolute
-    base = Path(os.path.relpath(target, here)).as_posix() if near else target.as_posix()
-    doc: dict[str, Any] = {"name": meta["name"], "extends": base}
+    below the root) and sets only the tuned key paths (an ``execution`` block also names the input's ``law``, which
+    the schema needs), with the input's schema modeline and how the values were chosen in its header comment."""
+    here = Path(overlay).resolve().parent
+    doc: dict[str, Any] = {"name": meta["name"], "extends": _path_from(here, Path(behavior))}
     for p in params:
         cur = doc
         for k in p.keypath[:-1]:
-            cur = cur.setdefault(k, {})
+            cur = cur.setdefault(k, {"law": meta["law"]} if (cur is doc and k == "execution") else {})
         cur[p.keypath[-1]] = float(values[p.name])
     head = [
         f"Tuned by `fabricctl tune` on {meta['date']}: study {meta['study']!r} ({meta['storage']}), sampler "
@@ -440,7 +443,18 @@ def overlay_text(
         "duration D, their mean minimum clearance c.",
         f"Hold-out splits ({meta['holdout'] or 'none'}) were never evaluated during the search.",
     ]
-    return "".join(f"# {line}\n" for line in head) + yaml.safe_dump(doc, sort_keys=False, allow_unicode=True)
+    first = Path(behavior).read_text(encoding="utf-8").partition("\n")[0]
+    m = re.fullmatch(r"# yaml-language-server: \$schema=(\S+)", first)
+    modeline = f"# yaml-language-server: $schema={_path_from(here, Path(behavior).parent / m.group(1))}\n" if m else ""
+    return modeline + "".join(f"# {line}\n" for line in head) + yaml.safe_dump(doc, sort_keys=False, allow_unicode=True)
+
+
+def _path_from(here: Path, target: Path) -> str:
+    """``target`` relative to directory ``here`` when they share a directory below the root (a repository), else
+    absolute."""
+    target = target.resolve()
+    near = os.path.commonpath([target, here]) != os.path.sep
+    return Path(os.path.relpath(target, here)).as_posix() if near else target.as_posix()
 
 
 def trial_row(t) -> dict[str, Any]:
@@ -576,7 +590,8 @@ def run_tune(
                     "trials": doc["complete_trials"],
                     "trial": best.number, "split": split_label, "scene": scene.as_posix(), "n": len(problems),
                     "objective": best.value, "successes": best.user_attrs.get("successes"),
-                    "holdout": ", ".join(held)}  # fmt: skip
+                    "holdout": ", ".join(held),
+                    "law": getattr(loaded.config.execution, "law", None)}  # fmt: skip
             overlay.parent.mkdir(parents=True, exist_ok=True)
             overlay.write_text(overlay_text(bpath, overlay, params, values, meta))
             tuned = load_behavior(overlay)
