@@ -1,4 +1,5 @@
-# Tuned by `fabricctl tune` on 2026-12-16 17:36 UTC: study 'franka_cubbies-cubbies_untuned-train,perturbed' (runs/tune_study/franka/study.db), sampler tpe (seed 0), best of 20 complete trials (trial 13).
+# yaml-language-server: $schema=../schemas/behavior.schema.json
+# Tuned by `fabricctl tune` on 2026-12-16 17:49 UTC: study 'franka_cubbies-cubbies_untuned-train,perturbed' (runs/tune_study/franka/study.db), sampler tpe (seed 0), best of 20 complete trials (trial 13).
 # Chosen on split 'train,perturbed' of scenes/franka_cubbies.yaml (42 problems) only; objective J = 1.005999: 42/42 succeeded.
 # J = S + (1 - T/D + min(c/0.1 m, 1)) / (4n): success rate S, mean time to target T of the successes, scene duration D, their mean minimum clearance c.
 # Hold-out splits (validation, test) were never evaluated during the search.
@@ -16,5 +17,6 @@ overrides:
   waypoint:
     k: 33.225097178714826
 execution:
+  law: speed_control
   boost_max: 5.808025209806207
   brake_horizon: 0.19361224777748717
