@@ -132,11 +132,12 @@ def test_quintic_reproduces_a_quintic_polynomial():
     c = np.array([0.3, -1.0, 2.0, 0.5, -4.0, 1.5])
     poly = np.polynomial.Polynomial(c)
     d1, d2 = poly.deriv(), poly.deriv(2)
-    h, r = 0.7, np.linspace(0, 1, 9)[:, None]
-    p, v, a = quintic(poly(0), d1(0), d2(0), poly(h), d1(h), d2(h), r, h)
-    np.testing.assert_allclose(p[:, 0], poly(r[:, 0] * h), atol=1e-12)
-    np.testing.assert_allclose(v[:, 0], d1(r[:, 0] * h), atol=1e-11)
-    np.testing.assert_allclose(a[:, 0], d2(r[:, 0] * h), atol=1e-10)
+    h, r = 0.7, np.linspace(0, 1, 9)
+    ends = [np.full((r.size, 1), value) for value in (poly(0), d1(0), d2(0), poly(h), d1(h), d2(h))]
+    p, v, a = quintic(*ends, r, np.full(r.size, h))
+    np.testing.assert_allclose(p[:, 0], poly(r * h), atol=1e-12)
+    np.testing.assert_allclose(v[:, 0], d1(r * h), atol=1e-11)
+    np.testing.assert_allclose(a[:, 0], d2(r * h), atol=1e-10)
 
 
 def test_scaled_reference_keeps_the_rated_limits_on_the_fabrics_own_path(panda):

@@ -28,6 +28,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 _TINY = 1e-9
 
@@ -69,36 +70,55 @@ class TimeScaling:
             float(np.min(gamma[flat] / alpha[flat])) if flat.any() else math.inf,
         )  # fmt: skip
 
-    def _lines(self, step: Step, x_next: float):
-        """The step's ``u``-bounds with the reach ``x + uΔ ∈ [x_min, x_next]`` appended."""
-        inv, x_min = 1.0 / step.dtau, min(self.sigma_min**2, x_next)
-        return (np.append(step.cq, x_next * inv), np.append(step.dq, inv),
-                np.append(step.cp, x_min * inv), np.append(step.dp, inv))  # fmt: skip
+    def _reach(self, step: Step, x_next: float) -> tuple[float, float, float]:
+        """The reach ``x + uΔ ∈ [x_min, x_next]`` as ``u ≤ c_u − d x`` and ``u ≥ c_l − d x``: ``(c_u, c_l, d)``."""
+        inv = 1.0 / step.dtau
+        return x_next * inv, min(self.sigma_min**2, x_next) * inv, inv
 
     def controllable(self, step: Step, x_next: float, x_speed: float) -> float:
         """Backward step: the largest ``x ≤ x_speed`` from which some ``u`` keeps the step's limits and ends at
         ``x + u Δ ∈ [x_min, x_next]``. With the upper bounds ``u ≤ c_q − d_q x`` and the lower ``u ≥ c_p − d_p x``
         the feasible ``x`` form an interval whose top is the lowest crossing ``(c_q − c_p)/(d_q − d_p)`` over the
         pairs with ``d_q > d_p``."""
-        cq, dq, cp, dp = self._lines(step, x_next)
-        slope = dq[:, None] - dp[None, :]
-        gap = cq[:, None] - cp[None, :]
-        binding = slope > _TINY
-        best = min(x_speed, step.x_flat)
-        if binding.any():
-            best = min(best, float(np.min(gap[binding] / slope[binding])))
+        cu, cl, d = self._reach(step, x_next)
+        best = _lowest_crossing(step.cq, step.dq, step.cp, step.dp, cu, cl, d, min(x_speed, step.x_flat))
         return max(best, 0.0)
 
     def rate(self, x: float, step: Step, x_next: float) -> tuple[float, bool]:
         """Forward step: the largest ``u`` that keeps the step's limits from ``x`` and ends at ``x + uΔ ≤ x_next``,
         and whether it keeps them all (if none does, the one that keeps the reach and is nearest to keeping the
         accelerations)."""
-        cq, dq, cp, dp = self._lines(step, x_next)
-        hi, low = float(np.min(cq - dq * x)), float(np.max(cp - dp * x))
+        cu, cl, d = self._reach(step, x_next)
+        hi_a, low_a = _u_bounds(step.cq, step.dq, step.cp, step.dp, x)
+        hi, low = min(hi_a, cu - d * x), max(low_a, cl - d * x)
         if low <= hi + 1e-9 * (1.0 + abs(hi)):  # x on its bound X: low = hi up to rounding
             return max(hi, low), True
-        return min(max(0.5 * (float(np.min(cq[:-1] - dq[:-1] * x)) + float(np.max(cp[:-1] - dp[:-1] * x))),
-                       cp[-1] - dp[-1] * x), cq[-1] - dq[-1] * x), False  # fmt: skip
+        return min(max(0.5 * (hi_a + low_a), cl - d * x), cu - d * x), False
+
+
+@njit(cache=True, nogil=True)
+def _lowest_crossing(cq, dq, cp, dp, cu, cl, d, best):
+    """``min(best, (c_q − c_p)/(d_q − d_p))`` over the pairs of upper and lower lines with ``d_q − d_p > 0``
+    (the reach's lines ``(c_u, d)`` and ``(c_l, d)`` appended)."""
+    for a in range(cq.size + 1):
+        ca, da = (cq[a], dq[a]) if a < cq.size else (cu, d)
+        for b in range(cp.size + 1):
+            cb, db = (cp[b], dp[b]) if b < cp.size else (cl, d)
+            slope = da - db
+            if slope > _TINY:
+                best = min(best, (ca - cb) / slope)
+    return best
+
+
+@njit(cache=True, nogil=True)
+def _u_bounds(cq, dq, cp, dp, x):
+    """``(min c_q − d_q x, max c_p − d_p x)`` of the acceleration lines at ``x``."""
+    hi, low = math.inf, -math.inf
+    for a in range(cq.size):
+        hi = min(hi, cq[a] - dq[a] * x)
+    for b in range(cp.size):
+        low = max(low, cp[b] - dp[b] * x)
+    return hi, low
 
 
 @dataclass(frozen=True)

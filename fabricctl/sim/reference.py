@@ -15,6 +15,7 @@ import math
 from collections.abc import Callable
 
 import numpy as np
+from numba import njit
 
 from fabricctl.fabric.integrators import INTEGRATORS, ErrorControl
 from fabricctl.fabric.time_scaling import TimeScaling
@@ -30,19 +31,26 @@ class Diverged(RuntimeError):
     """The fabric's state is not finite or faster than ``max_speed``."""
 
 
+@njit(cache=True, nogil=True)
 def quintic(q0, v0, a0, q1, v1, a1, r, h):
-    """Positions, velocities and accelerations of the quintic Hermite curve with ends ``(q, q', q'')`` at the
-    fractions ``r`` (a column) of a step of length ``h`` (scalar or column)."""
-    r2, r3 = r * r, r * r * r
-    r4, r5 = r3 * r, r3 * r2
-    dq, hv0, hv1, ha0, ha1 = q1 - q0, h * v0, h * v1, h * h * a0, h * h * a1
-    # q(r) = q0 + r hv0 + ½ r² ha0 + c3 r³ + c4 r⁴ + c5 r⁵
-    c3 = 10 * dq - 6 * hv0 - 4 * hv1 - 1.5 * ha0 + 0.5 * ha1
-    c4 = -15 * dq + 8 * hv0 + 7 * hv1 + 1.5 * ha0 - ha1
-    c5 = 6 * dq - 3 * hv0 - 3 * hv1 - 0.5 * ha0 + 0.5 * ha1
-    p = q0 + r * hv0 + 0.5 * r2 * ha0 + c3 * r3 + c4 * r4 + c5 * r5
-    v = (hv0 + r * ha0 + 3 * c3 * r2 + 4 * c4 * r3 + 5 * c5 * r4) / h
-    a = (ha0 + 6 * c3 * r + 12 * c4 * r2 + 20 * c5 * r3) / (h * h)
+    """Positions, velocities and accelerations of the quintic Hermite curves with ends ``(q, q', q'')`` (rows of
+    ``(k, n)`` arrays) at the fractions ``r[i]`` of steps of length ``h[i]``:
+    ``q(r) = q₀ + r h q'₀ + ½ r² h² q''₀ + c₃ r³ + c₄ r⁴ + c₅ r⁵``."""
+    k, n = q0.shape
+    p, v, a = np.empty((k, n)), np.empty((k, n)), np.empty((k, n))
+    for i in range(k):
+        s, hs = r[i], h[i]
+        s2, s3 = s * s, s * s * s
+        s4, s5 = s3 * s, s3 * s2
+        for j in range(n):
+            dq, hv0, hv1 = q1[i, j] - q0[i, j], hs * v0[i, j], hs * v1[i, j]
+            ha0, ha1 = hs * hs * a0[i, j], hs * hs * a1[i, j]
+            c3 = 10 * dq - 6 * hv0 - 4 * hv1 - 1.5 * ha0 + 0.5 * ha1
+            c4 = -15 * dq + 8 * hv0 + 7 * hv1 + 1.5 * ha0 - ha1
+            c5 = 6 * dq - 3 * hv0 - 3 * hv1 - 0.5 * ha0 + 0.5 * ha1
+            p[i, j] = q0[i, j] + s * hv0 + 0.5 * s2 * ha0 + c3 * s3 + c4 * s4 + c5 * s5
+            v[i, j] = (hv0 + s * ha0 + 3 * c3 * s2 + 4 * c4 * s3 + 5 * c5 * s4) / hs
+            a[i, j] = (ha0 + 6 * c3 * s + 12 * c4 * s2 + 20 * c5 * s3) / (hs * hs)
     return p, v, a
 
 
@@ -123,8 +131,8 @@ class Reference:
         while len(self._steps) <= i:
             k = len(self._steps)
             h = self.tau[k + 1] - self.tau[k]
-            j = k + 1
-            _, v, a = quintic(self.Q[k], self.V[k], self.A[k], self.Q[j], self.V[j], self.A[j], _CHECKS[:, None], h)
+            s, e, hs = np.full(_CHECKS.size, k), np.full(_CHECKS.size, k + 1), np.full(_CHECKS.size, h)
+            _, v, a = quintic(self.Q[s], self.V[s], self.A[s], self.Q[e], self.V[e], self.A[e], _CHECKS, hs)
             self._steps.append(self.scaling.step(h, tuple(zip(_CHECKS, v, a, strict=True))))
         return self._steps[i]
 
@@ -177,9 +185,9 @@ class Reference:
         sig0, u = np.sqrt(self.x[seg]), self.u[seg]
         sigma = sig0 + 0.5 * u * s
         h = self.tau[seg + 1] - self.tau[seg]
-        r = np.clip((sig0 * s + 0.25 * u * s * s) / h, 0.0, 1.0)[:, None]
+        r = np.clip((sig0 * s + 0.25 * u * s * s) / h, 0.0, 1.0)
         j = seg + 1
-        q, v, a = quintic(self.Q[seg], self.V[seg], self.A[seg], self.Q[j], self.V[j], self.A[j], r, h[:, None])
+        q, v, a = quintic(self.Q[seg], self.V[seg], self.A[seg], self.Q[j], self.V[j], self.A[j], r, h)
         col = sigma[:, None]
         return q, col * v, col * col * a + 0.5 * u[:, None] * v, sigma
 
