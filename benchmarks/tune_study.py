@@ -4,9 +4,9 @@
     python benchmarks/tune_study.py --workers 2 --only particles --readme none   # one study, printed only
 
 1. Franka: ``behaviors/franka/cubbies_untuned.yaml`` (the deliberately detuned cubby behaviour; its ``tune:`` block
-   names the 8 constants and their ranges) tuned on ``train,perturbed`` (the 6 training pairs, and the same pairs
-   under 6 base offsets); the overlay is written to ``behaviors/franka/cubbies_tuned.yaml`` and swept on
-   ``validation`` and ``test`` afterwards (held out). The untuned behaviour is swept on both for contrast.
+   names the 8 constants and their ranges) tuned on ``train,perturbed,train_shelves`` (the 6 training pairs,
+   the same pairs under 6 base offsets and on 8 drawn shelves); the overlay is written to
+   ``behaviors/franka/cubbies_tuned.yaml`` and swept on ``validation`` and ``test`` afterwards (held out). The untuned behaviour is swept on both for contrast.
 2. Particles: ``behaviors/particles/geometric_gated_vd2.yaml`` tuned on ``train`` (8 particles, 4 mirror pairs) over
    the goal's ``k`` and ``alpha_psi`` and the speed-control constants; the overlay is written to
    ``behaviors/particles/geometric_gated_vd2_tuned.yaml`` and swept on ``holdout`` (the other 6 particles), as
@@ -34,6 +34,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 BEGIN, END = "<!-- tune:begin -->", "<!-- tune:end -->"
 FRANKA, PARTICLES = "scenes/franka_cubbies.yaml", "scenes/particles.yaml"
+FRANKA_SPLIT, FRANKA_LABEL = "train,perturbed,train_shelves", "train + perturbed + train_shelves"
 UNTUNED, FRANKA_OVERLAY = "behaviors/franka/cubbies_untuned.yaml", "behaviors/franka/cubbies_tuned.yaml"
 PBEHAVIOR = "behaviors/particles/geometric_gated_vd2.yaml"
 P_OVERLAY = "behaviors/particles/geometric_gated_vd2_tuned.yaml"
@@ -88,7 +89,7 @@ def study(name: str, runs: Path, resume: bool, *args: str) -> tuple[dict, float]
 
 
 def franka(ctx: dict, workers: str, runs: Path, resume: bool, trials: int) -> list[str]:
-    doc, wall = study("franka", runs, resume, FRANKA, "-b", UNTUNED, "--split", "train,perturbed", "--trials",
+    doc, wall = study("franka", runs, resume, FRANKA, "-b", UNTUNED, "--split", FRANKA_SPLIT, "--trials",
                       str(trials), "--workers", workers, "--holdout", "validation,test", "--overlay", FRANKA_OVERLAY)
     base = {s: fabricctl("sweep", FRANKA, "--split", s, "-b", UNTUNED, "--workers", workers, "--overwrite", "--out",
                          str((runs / f"franka-untuned-{s}").relative_to(ROOT)))[0] for s in ("validation", "test")}
@@ -98,11 +99,12 @@ def franka(ctx: dict, workers: str, runs: Path, resume: bool, trials: int) -> li
     runs_held = sum(x["n"] for x in doc["holdout"])
     params = ", ".join(f"{k.split('.', 1)[1]} {v:.3g}" for k, v in b["params"].items())
     return [
-        "| behaviour | chosen on | train + perturbed (42, tuning) | validation (90, held out) | test (90, held out) |",
+        f"| behaviour | chosen on | {FRANKA_LABEL} ({doc['n_problems']}, tuning) | validation (90, held out) | "
+        "test (90, held out) |",
         "|---|---|---|---|---|",
         f"| `cubbies_untuned.yaml` (detuned by hand) | - | {start['successes']}/{start['n']} | "
         f"{rate(base['validation'])} | {rate(base['test'])} |",
-        f"| `cubbies_tuned.yaml` (trial {b['trial']} of {doc['complete_trials']}) | train + perturbed only, "
+        f"| `cubbies_tuned.yaml` (trial {b['trial']} of {doc['complete_trials']}) | {FRANKA_LABEL} only, "
         f"no human | {b['successes']}/{b['n']} | {held(h['validation'])} | {held(h['test'])} |",
         "| the paper's hand tuning, round one | 6 training problems | - | 96.7 % | 92.2 % |",
         "",

@@ -47,6 +47,11 @@ splits:
     description: the training pairs under 6 base offsets
     pairs: train
     base_offsets: {dx: [-0.1], dy: [-0.1, 0.1], dtheta: [-0.5235987755982988, 0.0, 0.5235987755982988]}
+  # The training pairs on drawn shelves (for tuning: a seed of its own, milder ranges than `stress`).
+  train_shelves:
+    description: the 6 training pairs on 8 shelves drawn around this one
+    family: {seed: 3, variants: 8, pairs: train, size: [0.27, 0.33], distance: [-0.03, 0.03], height: [-0.05, 0.05],
+             dx: [-0.05, 0.05], dy: [-0.05, 0.05], dtheta: [-0.2, 0.2]}
   # A stress family (never tuned on): 100 shelves drawn around this one — cubby size, shelf distance and height,
   # side columns dropped, base pose — with tight starts (the first contact-free IK start, whatever its clearance),
   # 5 cubby pairs on each.

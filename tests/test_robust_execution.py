@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 from fabricctl.compile import CompileContext, PointSystem
+from fabricctl.config.errors import ConfigError
 from fabricctl.config.load import load_behavior, load_scene
 from fabricctl.experiments.scene_runtime import SceneRuntime
 from fabricctl.experiments.splits import resolve_split
@@ -125,6 +126,23 @@ def test_family_split_is_seeded_and_draws_different_worlds():
     assert any(len(json.loads(w)["sets"]) < len(cfg.cubbies.sets) for w in worlds)  # side columns dropped
     sample = resolve_split(cfg, "stress_sample", list(rt.cubbies), src)
     assert {p.world for p in sample} <= worlds  # the sample's shelves are the family's first ones
+
+
+def test_a_family_can_run_another_splits_pairs_on_every_drawn_shelf():
+    """``pairs: train``: the training pairs on each variant, nothing else; an unknown split is a located error."""
+    cfg, src = load_scene(SCENE)
+    rt = SceneRuntime.build(cfg, SCENE.parent)
+    train = {(p.start_cubby, p.goal_cubby) for p in resolve_split(cfg, "train", list(rt.cubbies), src)}
+    family = resolve_split(cfg, "train_shelves", list(rt.cubbies), src)
+    variants = cfg.splits["train_shelves"].family.variants
+    assert len(family) == variants * len(train)  # every set kept: every training pair on every shelf
+    assert {(p.start_cubby, p.goal_cubby) for p in family} == train
+    assert len({p.world for p in family}) == variants
+    bad = cfg.model_copy(deep=True)
+    bad.splits["train_shelves"].family.pairs = "trian"
+    with pytest.raises(ConfigError, match="pairs.*trian") as err:
+        resolve_split(bad, "train_shelves", list(rt.cubbies), src)
+    assert "train" in str(err.value)  # the hint names the split meant
 
 
 def _walls_margin_start(extra: float):

@@ -252,11 +252,15 @@ Range = tuple[FiniteFloat, FiniteFloat]
 
 class FamilyConfig(StrictModel):
     """A stress family: ``variants`` cubby scenes drawn around the scene's own, each value uniform in its range
-    (a seeded generator: the same seed, the same problems), with ``pairs`` cubby pairs drawn per variant."""
+    (a seeded generator: the same seed, the same problems), with ``pairs`` cubby pairs drawn per variant (or a
+    split's pairs on every variant)."""
 
     seed: int = Field(0, ge=0)
     variants: int = Field(100, ge=1, le=100000)
-    pairs: int = Field(5, ge=1, le=1000, description="cubby pairs drawn per variant")
+    pairs: int | str = Field(
+        5, description="cubby pairs per variant: a number drawn at random, or a split's name (its pairs, on every "
+        "variant)"
+    )
     size: Range = Field((0.3, 0.3), description="inner cubby size (m)")
     distance: Range = Field((0.0, 0.0), description="every shelf moved along its opening's normal (m, + away)")
     height: Range = Field((0.0, 0.0), description="every shelf moved up (m)")

@@ -165,7 +165,8 @@ class _Resolver:
     def family(self, name: str, f: FamilyConfig) -> list[SplitProblem]:
         """``f.variants`` scenes, each with every shelf moved by ``distance`` along its opening's normal and by
         ``height`` up, cubbies of ``size``, the optional sets each kept with ``keep_probability``, a base offset
-        ``(dx, dy, dtheta)``, and ``f.pairs`` distinct cubby pairs; variant ``v`` drawn from a generator seeded
+        ``(dx, dy, dtheta)``, and ``f.pairs`` distinct cubby pairs (or the pairs of split ``f.pairs`` whose cubbies
+        the variant has); variant ``v`` drawn from a generator seeded
         ``(f.seed, v)``, so the first variants of a family are those of a larger one with the same seed."""
         from fabricctl.maps.cubbies import CubbySet
 
@@ -175,6 +176,19 @@ class _Resolver:
         unknown = [n for n in f.optional_sets if n not in {sc.name for sc in base.sets}]
         if unknown:
             raise self.error(("splits", name, "family", "optional_sets"), f"unknown cubby sets {unknown}")
+        fixed = None
+        if isinstance(f.pairs, str):
+            if f.pairs not in split_names(self.scene) or f.pairs == name:
+                raise self.error(
+                    ("splits", name, "family", "pairs"),
+                    f"`pairs` is a number of pairs or another split's name, not {f.pairs!r}",
+                    unknown_name_hint(f.pairs, [n for n in split_names(self.scene) if n != name], what="splits"),
+                )
+            fixed = [(p.start_cubby, p.goal_cubby) for p in self.bases(f.pairs, (name,)) if p.start_cubby]
+            if not fixed:
+                raise self.error(("splits", name, "family", "pairs"), f"split {f.pairs!r} has no cubby pairs")
+        elif not 1 <= f.pairs <= 1000:
+            raise self.error(("splits", name, "family", "pairs"), f"`pairs` must be 1 to 1000, not {f.pairs}")
         out = []
         for v in range(f.variants):
             rng = np.random.default_rng([f.seed, v])  # variant v is the same whatever the split's size
@@ -198,8 +212,11 @@ class _Resolver:
             if f.start_clearance is not None:
                 update["start_clearance"] = f.start_clearance
             world = base.model_copy(update=update).model_dump_json()
-            for i in rng.choice(len(pairs), size=min(f.pairs, len(pairs)), replace=False):
-                a, b = pairs[int(i)]
+            if fixed is not None:
+                chosen = [(a, b) for a, b in fixed if a in names and b in names]
+            else:
+                chosen = [pairs[int(i)] for i in rng.choice(len(pairs), size=min(f.pairs, len(pairs)), replace=False)]
+            for a, b in chosen:
                 out.append(SplitProblem(problem_id(f"v{v:03d}:{a}->{b}", offset), offset, a, b, world=world))
         return out
 
