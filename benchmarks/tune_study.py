@@ -6,7 +6,8 @@
 1. Franka: ``behaviors/franka/cubbies_untuned.yaml`` (the deliberately detuned cubby behaviour; its ``tune:`` block
    names the 8 constants and their ranges) tuned on ``train,perturbed,train_shelves`` (the 6 training pairs,
    the same pairs under 6 base offsets and on 8 drawn shelves); the overlay is written to
-   ``behaviors/franka/cubbies_tuned.yaml`` and swept on ``validation`` and ``test`` afterwards (held out). The untuned behaviour is swept on both for contrast.
+   ``behaviors/franka/cubbies_tuned.yaml`` and swept on ``validation`` and ``test`` afterwards (held out). The
+   untuned behaviour is swept on both for contrast.
 2. Particles: ``behaviors/particles/geometric_gated_vd2.yaml`` tuned on ``train`` (8 particles, 4 mirror pairs) over
    the goal's ``k`` and ``alpha_psi`` and the speed-control constants; the overlay is written to
    ``behaviors/particles/geometric_gated_vd2_tuned.yaml`` and swept on ``holdout`` (the other 6 particles), as
