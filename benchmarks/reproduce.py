@@ -158,7 +158,7 @@ def franka_stress(ctx: Context) -> list[Row]:
     doc = _sweep(ctx, "stress", "stress")
     return [Row("Franka stress family (100 drawn shelves × 5 pairs, tight starts)",
                 f"{_count(doc)} succeed, {doc['divergences']} divergences (failures: {_kinds([doc])})",
-                "none (never tuned on)"), _rated_peaks(ctx, ["stress"])]
+                FRANKA_TUNED + "; the stress family never looked at while tuning"), _rated_peaks(ctx, ["stress"])]
 
 
 def _rated_peaks(ctx: Context, names: list[str]) -> Row:
