@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import signal
 import sqlite3
 import subprocess
@@ -174,7 +175,10 @@ def test_a_study_resumes_never_runs_holdouts_during_search_and_its_overlay_repro
     assert set(data) == {"name", "extends", "overrides", "execution"}
     assert data["overrides"] == {"goal": {"k": best["params"]["overrides.goal.k"]}}
     assert data["execution"] == {"law": "speed_control", "alpha_beta": best["params"]["execution.alpha_beta"]}
-    assert text.startswith(f"# yaml-language-server: $schema={ROOT}/behaviors/schemas/behavior.schema.json\n")
+    modeline = re.match(r"# yaml-language-server: \$schema=(\S+)\n", text)
+    assert modeline, "the overlay keeps the input's schema modeline"
+    schema = ROOT / "behaviors/schemas/behavior.schema.json"  # relative to the overlay or absolute, wherever it is
+    assert (overlay.parent / modeline.group(1)).resolve() == schema.resolve()
     cfg, src = load_scene(scene)
     problems = resolve_split(cfg, "train", [], src)
     fresh = make_backend("process", 1)
