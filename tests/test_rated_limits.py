@@ -122,8 +122,8 @@ def test_backward_and_forward_steps_solve_the_steps_linear_programme_exactly():
         ref = _lp(clock, h, points, x_next, x_speed)
         assert ref is not None and X == pytest.approx(ref, rel=1e-7, abs=1e-9)
         x = X * rng.uniform(0.3, 1.0)
-        u, ok = clock.rate(x, step, x_next)
-        assert ok and u == pytest.approx(_lp(clock, h, points, x_next, x_speed, fixed_x=x), rel=1e-7, abs=1e-7)
+        u = clock.rate(x, step, x_next)
+        assert u == pytest.approx(_lp(clock, h, points, x_next, x_speed, fixed_x=x), rel=1e-7, abs=1e-7)
         for f, v, a in points:  # the chosen (x, u) keeps every limit at every checked point
             assert np.all(np.abs((x + f * h * u) * a + 0.5 * u * v) <= clock.share * clock.acceleration + 1e-6)
 

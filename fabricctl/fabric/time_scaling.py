@@ -84,16 +84,15 @@ class TimeScaling:
         best = _lowest_crossing(step.cq, step.dq, step.cp, step.dp, cu, cl, d, min(x_speed, step.x_flat))
         return max(best, 0.0)
 
-    def rate(self, x: float, step: Step, x_next: float) -> tuple[float, bool]:
-        """Forward step: the largest ``u`` that keeps the step's limits from ``x`` and ends at ``x + uΔ ≤ x_next``,
-        and whether it keeps them all (if none does, the one that keeps the reach and is nearest to keeping the
-        accelerations)."""
+    def rate(self, x: float, step: Step, x_next: float) -> float:
+        """Forward step: the largest ``u`` that keeps the step's limits from ``x`` and ends at ``x + uΔ ≤ x_next``
+        (if none does, the one that keeps the reach and is nearest to keeping the accelerations)."""
         cu, cl, d = self._reach(step, x_next)
         hi_a, low_a = _u_bounds(step.cq, step.dq, step.cp, step.dp, x)
         hi, low = min(hi_a, cu - d * x), max(low_a, cl - d * x)
         if low <= hi + 1e-9 * (1.0 + abs(hi)):  # x on its bound X: low = hi up to rounding
-            return max(hi, low), True
-        return min(max(0.5 * (hi_a + low_a), cl - d * x), cu - d * x), False
+            return max(hi, low)
+        return min(max(0.5 * (hi_a + low_a), cl - d * x), cu - d * x)
 
 
 @njit(cache=True, nogil=True)

@@ -73,7 +73,7 @@ class Reference:
         self.control = control if method == "rk43" else None
         self.integrate = None if method == "rk43" else INTEGRATORS[method]
         self.tool_speed = tool_speed
-        self.h_try, self.steps, self.rejected, self.infeasible = dt, 0, 0, 0
+        self.h_try, self.steps, self.rejected = dt, 0, 0
         self._steps: list = []
         n = q0.shape[0]
         cap = 256
@@ -165,8 +165,7 @@ class Reference:
         if self.scaling is None:
             self.u[i], self.x[i + 1] = 0.0, 1.0
         else:
-            u, ok = self.scaling.rate(self.x[i], self._step(i), self.X[i + 1])
-            self.infeasible += not ok
+            u = self.scaling.rate(self.x[i], self._step(i), self.X[i + 1])
             self.u[i] = u
             self.x[i + 1] = max(self.x[i] + u * (self.tau[i + 1] - self.tau[i]), 0.0)
         self.seg, self.fixed = i, i + 1
@@ -190,8 +189,3 @@ class Reference:
         q, v, a = quintic(self.Q[seg], self.V[seg], self.A[seg], self.Q[j], self.V[j], self.A[j], r, h)
         col = sigma[:, None]
         return q, col * v, col * col * a + 0.5 * u[:, None] * v, sigma
-
-    @property
-    def clock_tau(self) -> float:
-        """The fabric time of the step the clock is on."""
-        return float(self.tau[self.seg])
