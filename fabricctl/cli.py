@@ -32,6 +32,11 @@ OutOpt = Annotated[
 JsonOpt = Annotated[bool, typer.Option("--json", help="print exactly one JSON document on stdout")]
 SetOpt = Annotated[list[str] | None, typer.Option("--set", help="override a behaviour parameter: key.path=value")]
 ProblemOpt = Annotated[list[str] | None, typer.Option("--problem", "-p", help="run only these problem ids")]
+WorkersOpt = Annotated[
+    int | None, typer.Option("--workers", "-j", help="parallel workers (default: every core / Ray CPU)")
+]
+BackendOpt = Annotated[str, typer.Option("--backend", help="process (this machine) or ray")]
+AddressOpt = Annotated[str | None, typer.Option("--address", help="Ray cluster address (default: local)")]
 FailUnderOpt = Annotated[
     float | None,
     typer.Option("--fail-under", min=0.0, max=1.0, metavar="RATE", help="exit 1 if the success rate is below RATE"),
@@ -271,17 +276,15 @@ def sweep(
     behavior: BehaviorOpt = None,
     layers: Annotated[str | None, typer.Option("--layers", help="behaviour layers to keep, e.g. 1,2")] = None,
     set_: SetOpt = None,
-    workers: Annotated[
-        int | None, typer.Option("--workers", "-j", help="parallel workers (default: every core / Ray CPU)")
-    ] = None,
+    workers: WorkersOpt = None,
     out: Annotated[
         Path | None, typer.Option("--out", help="results directory (default runs/<scene>-<split>-<behaviour>)")
     ] = None,
     resume: Annotated[bool, typer.Option("--resume", help="skip problems already in DIR/results.jsonl")] = False,
     overwrite: Annotated[bool, typer.Option("--overwrite", help="discard the results already in DIR")] = False,
     json_out: JsonOpt = False,
-    backend: Annotated[str, typer.Option("--backend", help="process (this machine) or ray")] = "process",
-    address: Annotated[str | None, typer.Option("--address", help="Ray cluster address (default: local)")] = None,
+    backend: BackendOpt = "process",
+    address: AddressOpt = None,
     fail_under: FailUnderOpt = None,
 ) -> None:
     """Run every problem of a split in parallel: a progress bar, each result appended to DIR/results.jsonl as it
@@ -364,9 +367,9 @@ def tune(
                      "if omitted"),
     ] = None,
     trials: Annotated[int, typer.Option("--trials", min=1, help="complete trials the study should hold")] = 30,
-    workers: Annotated[int | None, typer.Option("--workers", "-j", help="parallel workers per trial")] = None,
-    backend: Annotated[str, typer.Option("--backend", help="process (this machine) or ray")] = "process",
-    address: Annotated[str | None, typer.Option("--address", help="Ray cluster address (default: local)")] = None,
+    workers: WorkersOpt = None,
+    backend: BackendOpt = "process",
+    address: AddressOpt = None,
     storage: Annotated[
         str | None, typer.Option("--storage", help="Optuna storage URL (default sqlite:///DIR/study.db)")
     ] = None,

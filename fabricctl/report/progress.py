@@ -10,6 +10,22 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, T
 from fabricctl.report.tables import log_console
 
 
+def live_bar(fields: str) -> Progress:
+    """A started bar on stderr: title, bar, done/total, the task's ``fields`` text, elapsed time and ETA."""
+    bar = Progress(
+        TextColumn("[bold]{task.description}"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TextColumn(fields),
+        TimeElapsedColumn(),
+        TextColumn("ETA"),
+        TimeRemainingColumn(),
+        console=log_console,
+    )
+    bar.start()
+    return bar
+
+
 class ProblemProgress:
     """Counts finished problems (records with ``id``, ``success``, ``reason``, ``wall_s``) against a total.
 
@@ -39,17 +55,7 @@ class ProblemProgress:
         if not log_console.is_terminal:
             log_console.print(f"{self.title}: {to_run} problems to run", highlight=False)
             return
-        self._progress = Progress(
-            TextColumn("[bold]{task.description}"),
-            BarColumn(),
-            MofNCompleteColumn(),
-            TextColumn("[green]{task.fields[ok]} ok[/] [red]{task.fields[failed]} failed[/]"),
-            TimeElapsedColumn(),
-            TextColumn("ETA"),
-            TimeRemainingColumn(),
-            console=log_console,
-        )
-        self._progress.start()
+        self._progress = live_bar("[green]{task.fields[ok]} ok[/] [red]{task.fields[failed]} failed[/]")
         self._task = self._progress.add_task(
             self.title, total=self.total, completed=self.done, ok=self.ok, failed=self.done - self.ok
         )
@@ -94,17 +100,7 @@ class TrialProgress:
         if not log_console.is_terminal:
             log_console.print(f"{self.title}: {to_run} trials to run, {self.problems} problems each", highlight=False)
             return
-        self._progress = Progress(
-            TextColumn("[bold]{task.description}"),
-            BarColumn(),
-            MofNCompleteColumn(),
-            TextColumn("{task.fields[best]}"),
-            TimeElapsedColumn(),
-            TextColumn("ETA"),
-            TimeRemainingColumn(),
-            console=log_console,
-        )
-        self._progress.start()
+        self._progress = live_bar("{task.fields[best]}")
         self._task = self._progress.add_task(self.title, total=self.total, completed=len(done), best=self._best())
         self._sub = self._progress.add_task("  problems of this trial", total=self.problems, best="")
 

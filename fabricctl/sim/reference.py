@@ -55,7 +55,8 @@ def quintic(q0, v0, a0, q1, v1, a1, r, h):
 
 
 class Reference:
-    """The fabric's knots ahead of the robot and the clock that runs them; :meth:`at` gives the reference."""
+    """The fabric's knots ahead of the robot and the clock that runs them; :meth:`at` gives the reference. The
+    fabric is integrated by ``control`` (``rk43``'s error control) if given, else by the fixed-step ``method``."""
 
     def __init__(
         self,
@@ -63,15 +64,15 @@ class Reference:
         q0: np.ndarray,
         *,
         dt: float,
-        method: str = "rk43",
+        method: str = "rk4",
         control: ErrorControl | None = None,
         scaling: TimeScaling | None = None,
         tool_speed: Callable[[np.ndarray, np.ndarray], float] | None = None,
         max_speed: float = math.inf,
     ):
         self.accel, self.dt, self.scaling, self.max_speed = accel, dt, scaling, max_speed
-        self.control = control if method == "rk43" else None
-        self.integrate = None if method == "rk43" else INTEGRATORS[method]
+        self.control = control
+        self.integrate = None if control is not None else INTEGRATORS[method]
         self.tool_speed = tool_speed
         self.h_try, self.steps, self.rejected = dt, 0, 0
         self._steps: list = []

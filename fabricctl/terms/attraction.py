@@ -13,17 +13,22 @@ from fabricctl.terms.fabric_term import FabricTerm
 from fabricctl.terms.shapes import RadialBasis, SmoothNorm, TanhSwitch
 
 
-class AttractionParams(Params):
+class GoalShapeParams(Params):
+    """The attractor's metric masses and width (Eq. 14) and potential (Eq. 15), shared by every goal term."""
+
+    m_high: float = Field(2.0, gt=0, le=1000, description="upper isotropic mass m̄")
+    m_low: float = Field(0.2, gt=0, le=1000, description="lower isotropic mass m̲")
+    alpha_m: float = Field(0.75, gt=0, le=1000, description="RBF width (metric tanh: the switch rate)")
+    k: float = Field(10.0, gt=0, le=10000, description="gradient strength of ψ₁ (Eq. 15)")
+    alpha_psi: float = Field(10.0, gt=0, le=1000, description="transition rate of ∇ψ₁ (Eq. 15)")
+
+
+class AttractionParams(GoalShapeParams):
     frame: str | None = Field(
         None, description="point to attract (robot frame); the pose target's frame, else the system point, if omitted"
     )
     metric: Literal["rbf", "tanh"] = "rbf"
-    m_high: float = Field(2.0, gt=0, le=1000, description="upper isotropic mass m̄")
-    m_low: float = Field(0.2, gt=0, le=1000, description="lower isotropic mass m̲")
-    alpha_m: float = Field(0.75, gt=0, le=1000, description="RBF width / tanh switch rate")
     r0: float = Field(0.2, gt=0, le=100, description="tanh switch radius (metric: tanh)")
-    k: float = Field(10.0, gt=0, le=10000, description="gradient strength of ψ₁ (Eq. 15)")
-    alpha_psi: float = Field(10.0, gt=0, le=1000, description="transition rate of ∇ψ₁ (Eq. 15)")
 
 
 @register

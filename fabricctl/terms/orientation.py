@@ -13,24 +13,20 @@ from pydantic import Field
 
 from fabricctl.maps.basic import Offset
 from fabricctl.maps.frame import FrameOffsetPoint
-from fabricctl.terms.base import Params, Placement, TermType, register
+from fabricctl.terms.attraction import GoalShapeParams
+from fabricctl.terms.base import Placement, TermType, register
 from fabricctl.terms.fabric_term import FabricTerm
 from fabricctl.terms.shapes import RadialBasis, SmoothNorm
 
 _AXES = {"x": 0, "y": 1, "z": 2}
 
 
-class OrientationAttractionParams(Params):
+class OrientationAttractionParams(GoalShapeParams):
     frame: str | None = Field(None, description="robot frame to orient; the pose target's frame if omitted")
     distance: float = Field(0.1, gt=0, le=10, description="distance a of the attracted points from the origin (m)")
     axes: list[Literal["x", "y", "z"]] = Field(
         ["x", "y", "z"], min_length=1, max_length=3, description="the frame axes carrying a point"
     )
-    m_high: float = Field(2.0, gt=0, le=1000, description="upper isotropic mass m̄")
-    m_low: float = Field(0.2, gt=0, le=1000, description="lower isotropic mass m̲")
-    alpha_m: float = Field(0.75, gt=0, le=1000, description="RBF width")
-    k: float = Field(10.0, gt=0, le=10000, description="gradient strength of ψ₁ (Eq. 15)")
-    alpha_psi: float = Field(10.0, gt=0, le=1000, description="transition rate of ∇ψ₁ (Eq. 15)")
 
 
 @register
