@@ -256,16 +256,12 @@ def run(
     clearance, clearance_t = sim.clearance_range, 0.0
     t, slowest = 0.0, 1.0
     tool = sim.tool_speed if rated is not None and rated.tool_speed is not None else None
-    try:
-        reference = Reference(accel, q0, dt=h, method=settings.method, control=control, scaling=scaling,
-                              tool_speed=tool, max_speed=settings.max_speed)  # fmt: skip
-    except StepTooSmall as exc:
-        failure = f"stiff at t=0.000s: {exc}"
-    except (Diverged, FloatingPointError, OverflowError, ZeroDivisionError, np.linalg.LinAlgError) as exc:
-        failure = f"diverged at t=0.000s: {exc}"
-    for k in range(n_steps if failure is None else 0):
+    for k in range(n_steps):
         times = k * h + fractions * h
         try:
+            if reference is None:  # integrates the fabric's first horizon: may diverge too
+                reference = Reference(accel, q0, dt=h, method=settings.method, control=control, scaling=scaling,
+                                      tool_speed=tool, max_speed=settings.max_speed)  # fmt: skip
             Qr, Vr, Ar, sigma = reference.at(times)
         except StepTooSmall as exc:
             failure = f"stiff at t={t:.3f}s: {exc}"
