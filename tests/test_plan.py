@@ -17,6 +17,7 @@ from fabricctl.compile import compile_fabric
 from fabricctl.config.load import load_behavior, load_scene
 from fabricctl.experiments.scene_runtime import SceneRuntime
 from fabricctl.fabric.plan import Plan
+from fabricctl.geometry import Box, Solid, quat_matrix
 from fabricctl.sim.runner import run
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -116,7 +117,7 @@ def _collision_free(f, q) -> bool:
     """All sphere–wall distances positive: the fabric's domain (inside a wall the barrier metric saturates
     and M is singular to 1e16, where no two summation orders agree)."""
     f.tree.forward(q, np.zeros_like(q))
-    nodes = [n for n in f.tree.nodes() if n.name.endswith("/distances")]
+    nodes = [n for n in f.tree.nodes() if n.name.endswith(("/distances", "/shapes"))]
     return all(float(n.x.min()) > 0.0 for n in nodes)
 
 
@@ -209,4 +210,86 @@ def test_frame_batch_matches_pinocchio_frames(franka):
             np.testing.assert_allclose(batch.P[k], p, rtol=0, atol=1e-12)
             np.testing.assert_allclose(batch.J[k], J, rtol=0, atol=1e-12)
             np.testing.assert_allclose(batch.V[k], J @ qd, rtol=0, atol=1e-12)
+            np.testing.assert_allclose(batch.C[k], c, rtol=0, atol=1e-11)
+
+
+# ------------------------------------------------------------------------------------------------ generic worlds
+GOAL = np.array([0.55, 0.1, 0.45])
+GOAL_QUAT = (0.7071068, 0.0, 0.7071068, 0.0)
+
+
+def _unit(v) -> tuple[float, float, float, float]:
+    v = np.asarray(v, dtype=float)
+    return tuple(float(x) for x in v / np.linalg.norm(v))
+
+
+def generic_world(rng, boxes: int, others: int) -> tuple[list[Box], list[Solid]]:
+    """Boxes and spheres/cylinders/capsules 0.45–1 m from the base, at random orientations."""
+
+    def centre():
+        d = rng.normal(size=3)
+        d[2] = abs(d[2])
+        return d / np.linalg.norm(d) * rng.uniform(0.45, 1.0) + np.array([0.0, 0.0, 0.3])
+
+    bs = [Box(centre(), rng.uniform(0.05, 0.3, 3), name=f"b{i}", quat=_unit(rng.normal(size=4))) for i in range(boxes)]
+    kinds = ("sphere", "cylinder", "capsule")
+    ss = [
+        Solid(kinds[i % 3], centre(), _unit(rng.normal(size=4)), rng.uniform(0.02, 0.1), rng.uniform(0.1, 0.4))
+        for i in range(others)
+    ]
+    return bs, ss
+
+
+def generic_fabric(rt, boxes, solids, goal=GOAL, quat=GOAL_QUAT, behavior="generic.yaml"):
+    b = load_behavior(ROOT / "behaviors/franka" / behavior).config
+    return compile_fabric(
+        b, rt.system, goal, [], None, boxes, [], None, fast=True, solids=solids,
+        goal_frame="panda_hand", goal_rotation=quat_matrix(quat),
+    )
+
+
+def _states(f, rng, start, count=10):
+    out = []
+    for _ in range(400):
+        q = start + rng.normal(scale=0.3, size=7)
+        if _collision_free(f, q):
+            out.append((q, rng.normal(size=7)))
+            if len(out) == count:
+                break
+    assert len(out) >= count // 2
+    return out
+
+
+READY = np.array([0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785])
+
+
+@pytest.mark.parametrize("others", [0, 6], ids=["boxes", "boxes+solids"])
+def test_generic_pose_fabric(franka, others):
+    """The generic behaviour with a pose goal (orientation points, hand attraction) among boxes and solids:
+    plan equals tree, and every block is compiled (no tree fall-back)."""
+    rng = np.random.default_rng(21 + others)
+    boxes, solids = generic_world(rng, 8, others)
+    f = generic_fabric(franka, boxes, solids)
+    kinds = {type(blk).__name__ for blk in f.plan._blocks}
+    assert "_Fallback" not in kinds and "_RootTerms" not in kinds, kinds
+    for q, qd in _states(f, rng, READY):
+        compare(f, q, qd)
+
+
+def test_frame_batch_offset_points(franka):
+    """Points fixed in a frame (the orientation points) by the frame kernel equal ``FrameOffsetPoint``."""
+    from fabricctl.maps.frame import FrameOffsetPoint
+
+    kin = franka.system.kinematics
+    offsets = np.array([[0.1, 0.0, 0.0], [0.0, 0.1, 0.0], [0.03, -0.02, 0.1]])
+    batch = kin.batch(["panda_hand"] * 3, offsets)
+    rng = np.random.default_rng(4)
+    for _ in range(10):
+        q, qd = rng.uniform(-2.0, 2.0, 7), rng.normal(size=7)
+        batch.update(q, qd)
+        kin.update(q, qd)
+        for k, o in enumerate(offsets):
+            p, J, c = FrameOffsetPoint(kin, "panda_hand", o)(q, qd)
+            np.testing.assert_allclose(batch.P[k], p, rtol=0, atol=1e-12)
+            np.testing.assert_allclose(batch.J[k], J, rtol=0, atol=1e-12)
             np.testing.assert_allclose(batch.C[k], c, rtol=0, atol=1e-11)

@@ -442,13 +442,19 @@ def iso_block(x, xd, J, C, frame, flags, origin, mprm, pprm, execution, M, f):
 
 # ------------------------------------------------------------------------------------------- kinematics
 @njit(**_JIT)
-def frame_points(T, ids, Jw, dJw, mask, qd, P, V, Jp, C):
-    """Positions, Jacobians ``J_p = (J_v + J_ω × p)|_S``, velocities and ``J̇q̇ = (J̇_v + J̇_ω × p)|_S q̇ + ω × ṗ``
-    of frame origins ``T[ids]`` from the world joint Jacobians ``Jw`` and their derivatives ``dJw``."""
+def frame_points(T, R, off, has_off, ids, Jw, dJw, mask, qd, P, V, Jp, C):
+    """Positions ``p = T[ids] + R[ids] o``, Jacobians ``J_p = (J_v + J_ω × p)|_S``, velocities and
+    ``J̇q̇ = (J̇_v + J̇_ω × p)|_S q̇ + ω × ṗ`` of points ``o = off[k]`` fixed in frames ``ids`` (their origins
+    unless ``has_off``) from the world joint Jacobians ``Jw`` and their derivatives ``dJw``."""
     nv = Jw.shape[1]
     for k in range(ids.shape[0]):
         fid = ids[k]
         p0, p1, p2 = T[fid, 0], T[fid, 1], T[fid, 2]
+        if has_off:
+            o0, o1, o2 = off[k, 0], off[k, 1], off[k, 2]
+            p0 += R[fid, 0, 0] * o0 + R[fid, 0, 1] * o1 + R[fid, 0, 2] * o2
+            p1 += R[fid, 1, 0] * o0 + R[fid, 1, 1] * o1 + R[fid, 1, 2] * o2
+            p2 += R[fid, 2, 0] * o0 + R[fid, 2, 1] * o1 + R[fid, 2, 2] * o2
         P[k, 0], P[k, 1], P[k, 2] = p0, p1, p2
         v0 = v1 = v2 = 0.0
         c0 = c1 = c2 = 0.0

@@ -710,7 +710,7 @@ def build_plan(tree: TransformTree, law: ExecutionLaw, goal_space: str, min_grou
     """Compile ``tree`` into a :class:`Plan` (raises :class:`NotPlannable` for a goal space it cannot read)."""
     from fabricctl.maps.basic import CoordinateLimit, Offset
     from fabricctl.maps.boxes import SpheresToBoxes
-    from fabricctl.maps.frame import FramePoint
+    from fabricctl.maps.frame import FrameOffsetPoint, FramePoint
     from fabricctl.maps.shapes import SpheresToShapes
     from fabricctl.terms.fabric_term import FabricTerm
     from fabricctl.terms.separable import SeparableTerm
@@ -718,26 +718,37 @@ def build_plan(tree: TransformTree, law: ExecutionLaw, goal_space: str, min_grou
 
     n = tree.dim
     root = tree.root
-    # frames every kinematic map reads, per kinematics object
-    frames: dict[int, tuple[object, list[str]]] = {}
+    # points (frame, offset in the frame) every kinematic map reads, per kinematics object
+    frames: dict[int, tuple[object, list[tuple[str, tuple[float, float, float]]]]] = {}
+    origin = (0.0, 0.0, 0.0)
 
-    def want(kin, names):
+    def want(kin, names, offset=origin):
         entry = frames.setdefault(id(kin), (kin, []))
         for nm in names:
-            if nm not in entry[1]:
-                entry[1].append(nm)
+            if (nm, offset) not in entry[1]:
+                entry[1].append((nm, offset))
+
+    def point_of(m) -> tuple[str, tuple[float, float, float]]:
+        if isinstance(m, FrameOffsetPoint):
+            return m.frame, tuple(float(v) for v in m.offset)
+        return m.frame, origin
 
     pairs = SpheresToBoxes | SpheresToShapes
+    points = FramePoint | FrameOffsetPoint
     for node in root.children:
         if isinstance(node.map, pairs) and all(isinstance(t, SeparableTerm) for t in node.terms):
             want(node.map.kinematics, node.map.frames)
     for node in root.children:
-        if isinstance(node.map, FramePoint):
-            want(node.map.kinematics, [node.map.frame])
-    batches = {key: kin.batch(names) for key, (kin, names) in frames.items()}
+        if isinstance(node.map, points):
+            frame, offset = point_of(node.map)
+            want(node.map.kinematics, [frame], offset)
+    batches = {
+        key: kin.batch([nm for nm, _ in pts], np.array([o for _, o in pts], dtype=float))
+        for key, (kin, pts) in frames.items()
+    }
 
-    def frame_base(kin, name) -> _Base:
-        return _Base(3, batches[id(kin)], frames[id(kin)][1].index(name))
+    def frame_base(kin, point) -> _Base:
+        return _Base(3, batches[id(kin)], frames[id(kin)][1].index(point))
 
     blocks: list[Block] = []
     exact = True
@@ -765,7 +776,7 @@ def build_plan(tree: TransformTree, law: ExecutionLaw, goal_space: str, min_grou
                 placed.extend((t, c.map.origin) for t in c.terms)
                 bases[c.name] = base
                 _goal_origins[c.name] = c.map.origin
-            elif node is root and isinstance(c.map, CoordinateLimit | SpheresToBoxes | SpheresToShapes | FramePoint):
+            elif node is root and isinstance(c.map, CoordinateLimit | SpheresToBoxes | SpheresToShapes | points):
                 continue  # handled below
             else:
                 blocks.append(_Fallback(c, base, n))
@@ -808,8 +819,8 @@ def build_plan(tree: TransformTree, law: ExecutionLaw, goal_space: str, min_grou
         blocks.append(_LimitBlock(n, maps, terms))
     # frame points
     for c in root.children:
-        if isinstance(c.map, FramePoint):
-            base = frame_base(c.map.kinematics, c.map.frame)
+        if isinstance(c.map, points):
+            base = frame_base(c.map.kinematics, point_of(c.map))
             bases[c.name] = base
             point_block(base, c)
     # sphere-box and sphere-shape banks
@@ -824,7 +835,7 @@ def build_plan(tree: TransformTree, law: ExecutionLaw, goal_space: str, min_grou
         kin = c.map.kinematics
         names = frames[id(kin)][1]
         block = _BoxBlock if isinstance(c.map, SpheresToBoxes) else _ShapeBlock
-        blocks.append(block(c.map, batches[id(kin)], [names.index(nm) for nm in c.map.frames], c.terms))
+        blocks.append(block(c.map, batches[id(kin)], [names.index((nm, origin)) for nm in c.map.frames], c.terms))
     # goal space
     if goal_space in _goal_origins:
         goal = (bases[goal_space], _goal_origins[goal_space])

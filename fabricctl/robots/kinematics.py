@@ -94,31 +94,37 @@ class Kinematics:
         """World placement (rotation and translation) of a frame at the last :meth:`update`."""
         return pin.SE3(self.data.oMf[self._fid(frame)])
 
-    def batch(self, frames: list[str | int], arrays: bool = False) -> FrameBatch:
-        """A :class:`FrameBatch` of ``frames`` with its own ``pin.Data`` (one pass per step for all of them);
-        ``arrays`` is accepted for compatibility (the batch always gives stacked ``(K, …)`` arrays)."""
-        return FrameBatch(self.model, [self._fid(f) for f in frames], arrays)
+    def batch(self, frames: list[str | int], offsets: np.ndarray | None = None) -> FrameBatch:
+        """A :class:`FrameBatch` of the points ``o_k`` (``offsets`` (K, 3), frame coordinates; the frame origins
+        if omitted) fixed in ``frames``, with its own ``pin.Data`` (one pass per step for all of them)."""
+        return FrameBatch(self.model, [self._fid(f) for f in frames], offsets)
 
 
-def _strided_translations(data: pin.Data, nframes: int) -> np.ndarray | None:
-    """A zero-copy ``(nframes, 3)`` view of every ``data.oMf[i].translation``, if the SE3 vector is laid out
-    with a constant stride (checked); ``None`` otherwise."""
+def _strided_placements(data: pin.Data, nframes: int) -> tuple[np.ndarray, np.ndarray] | None:
+    """Zero-copy views ``(nframes, 3)`` of every ``data.oMf[i].translation`` and ``(nframes, 3, 3)`` of every
+    ``data.oMf[i].rotation``, if the SE3 vector is laid out with a constant stride (checked); ``None`` otherwise."""
     if nframes < 2:
         return None
-    t0 = data.oMf[0].translation
+    t0, r0 = data.oMf[0].translation, data.oMf[0].rotation
     a0 = t0.__array_interface__["data"][0]
+    b0 = r0.__array_interface__["data"][0]
     stride = data.oMf[1].translation.__array_interface__["data"][0] - a0
-    if stride <= 0 or t0.strides != (8,):
+    if stride <= 0 or t0.strides != (8,) or len(r0.strides) != 2:
         return None
     for i in range(nframes):
         if data.oMf[i].translation.__array_interface__["data"][0] != a0 + i * stride:
             return None
-    return np.lib.stride_tricks.as_strided(t0, shape=(nframes, 3), strides=(stride, 8), writeable=False)
+        if data.oMf[i].rotation.__array_interface__["data"][0] != b0 + i * stride:
+            return None
+    T = np.lib.stride_tricks.as_strided(t0, shape=(nframes, 3), strides=(stride, 8), writeable=False)
+    R = np.lib.stride_tricks.as_strided(r0, shape=(nframes, 3, 3), strides=(stride, *r0.strides), writeable=False)
+    return T, R
 
 
 class FrameBatch:
     """Position ``P`` (K, 3), velocity ``V`` (K, 3), linear Jacobian ``J`` (K, 3, nv) and curvature term
-    ``C = J̇q̇`` (K, 3) of K frame origins from one Pinocchio pass (world axes, as :meth:`Kinematics.point`).
+    ``C = J̇q̇`` (K, 3) of K points ``p = t_f + R_f o`` fixed in robot frames (the frame origins for ``o = 0``)
+    from one Pinocchio pass (world axes, as :meth:`Kinematics.point`).
 
     With the world joint Jacobians ``[J_v; J_ω]`` (``data.J``, spatial velocity at the world origin) and their
     time derivatives (``data.dJ``), a point ``p`` fixed to a body with supporting joints ``S`` has
@@ -128,7 +134,7 @@ class FrameBatch:
     the batch and overwritten by each :meth:`update`.
     """
 
-    def __init__(self, model: pin.Model, frame_ids: list[int], arrays: bool = False) -> None:
+    def __init__(self, model: pin.Model, frame_ids: list[int], offsets: np.ndarray | None = None) -> None:
         self.model = model
         self.data = model.createData()
         self.ids = np.array(frame_ids, dtype=np.int64)
@@ -146,7 +152,10 @@ class FrameBatch:
         self._zero = np.zeros(nv)
         pin.computeJointJacobiansTimeVariation(model, self.data, pin.neutral(model), self._zero)
         pin.updateFramePlacements(model, self.data)
-        self._T = _strided_translations(self.data, model.nframes)
+        self.offsets = np.zeros((K, 3)) if offsets is None else np.array(offsets, dtype=float).reshape(K, 3)
+        self._has_offsets = bool(np.any(self.offsets))
+        views = _strided_placements(self.data, model.nframes)
+        self._T, self._R = (None, None) if views is None else views
         self._Jview = self.data.J
         self._dJview = self.data.dJ
         self._fids = [int(i) for i in frame_ids]
@@ -155,7 +164,8 @@ class FrameBatch:
         self.J = np.zeros((K, 3, nv))
         self.C = np.zeros((K, 3))
         self._rows = np.arange(K, dtype=np.int64)
-        self._Pw = np.zeros((K, 3))  # positions gathered here where the SE3 vector is not strided
+        self._Pw = np.zeros((K, 3))  # placements gathered here where the SE3 vector is not strided
+        self._Rw = np.zeros((K, 3, 3))
 
     def update(self, q: np.ndarray, qd: np.ndarray) -> None:
         from fabricctl.fabric.kernels import frame_points
@@ -164,9 +174,13 @@ class FrameBatch:
         pin.computeJointJacobiansTimeVariation(model, data, q, qd)
         pin.updateFramePlacements(model, data)
         if self._T is not None:
-            T, ids = self._T, self.ids
+            T, R, ids = self._T, self._R, self.ids
         else:
             for k, fid in enumerate(self._fids):
                 self._Pw[k] = data.oMf[fid].translation
-            T, ids = self._Pw, self._rows
-        frame_points(T, ids, self._Jview, self._dJview, self._mask, qd, self.P, self.V, self.J, self.C)
+                self._Rw[k] = data.oMf[fid].rotation
+            T, R, ids = self._Pw, self._Rw, self._rows
+        frame_points(
+            T, R, self.offsets, self._has_offsets, ids, self._Jview, self._dJview, self._mask, qd,
+            self.P, self.V, self.J, self.C,
+        )
