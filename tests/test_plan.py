@@ -293,3 +293,48 @@ def test_frame_batch_offset_points(franka):
             np.testing.assert_allclose(batch.P[k], p, rtol=0, atol=1e-12)
             np.testing.assert_allclose(batch.J[k], J, rtol=0, atol=1e-12)
             np.testing.assert_allclose(batch.C[k], c, rtol=0, atol=1e-11)
+
+
+def _shelf(center) -> Solid:
+    from fabricctl.geometry import load_mesh
+
+    V, F = load_mesh(ROOT / "scenes/meshes/shelf.obj", 1.0)
+    return Solid("mesh", np.asarray(center, dtype=float), vertices=V, faces=F, name="shelf")
+
+
+def test_generic_fabric_with_a_mesh(franka):
+    rng = np.random.default_rng(5)
+    boxes, solids = generic_world(rng, 3, 3)
+    f = generic_fabric(franka, boxes, [*solids, _shelf([0.5, 0.0, 0.25])])
+    for q, qd in _states(f, rng, READY, 6):
+        compare(f, q, qd)
+
+
+def test_broad_phase_changes_nothing(franka):
+    """Skipping the pairs that recede from a shape's bounding ball (primitives in the kernel, meshes before
+    coal) leaves every channel bit for bit as evaluating all pairs, and it does skip pairs."""
+    from fabricctl.fabric.plan import _ShapeBlock
+
+    rng = np.random.default_rng(9)
+    boxes, solids = generic_world(rng, 2, 9)
+    f = generic_fabric(franka, boxes, [*solids, _shelf([0.5, 0.0, 0.25])])
+    (blk,) = [b for b in f.plan._blocks if isinstance(b, _ShapeBlock)]
+    assert blk.cull and blk.kernel is not None
+    seen = []
+    real = blk.map.coal_pairs
+
+    def spy(P, V, C, shapes, active=None):
+        seen.append(0 if active is None else int((~active).sum()) + len(blk.map.other) - len(shapes))
+        return real(P, V, C, shapes, active)
+
+    blk.map.coal_pairs = spy
+    for q, qd in _states(f, rng, READY, 8):
+        culled = f.plan.channels(q, qd)
+        blk.cull = False
+        blk.kernel = (*blk.kernel[:7], False, blk.kernel[8])
+        full = f.plan.channels(q, qd)
+        blk.cull = True
+        blk.kernel = (*blk.kernel[:7], True, blk.kernel[8])
+        for a, b in zip(culled._parts(), full._parts(), strict=True):
+            assert np.array_equal(a.dense(), b.dense()) and np.array_equal(a.f, b.f)
+    assert sum(seen) > 0

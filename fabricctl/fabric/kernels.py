@@ -15,7 +15,7 @@ import math
 import numpy as np
 from numba import njit
 
-_JIT = {"cache": True, "fastmath": False, "nogil": True, "error_model": "numpy"}
+JIT = {"cache": True, "fastmath": False, "nogil": True, "error_model": "numpy"}
 
 # ------------------------------------------------------------------------------------------- 1-D shapes
 INV_POWER, LIMIT_BARRIER = 0, 1
@@ -44,7 +44,7 @@ def encode_bank(metric, potential, role, form, metric_gate, policy_gate) -> np.n
     return np.array(row, dtype=float)
 
 
-@njit(**_JIT)
+@njit(**JIT)
 def _pow(s, p):
     """``s**p``, by repeated squaring for the small integer powers of the barriers (to an ulp of ``pow``)."""
     if p == 2.0:
@@ -61,7 +61,7 @@ def _pow(s, p):
     return s**p
 
 
-@njit(**_JIT)
+@njit(**JIT)
 def continued_power(c, p, y0, x):
     """``(f, f')`` of ``c/x^p`` above ``y₀``, its quadratic Taylor polynomial at ``y₀`` below
     (``shapes.continued_power1``)."""
@@ -75,7 +75,7 @@ def continued_power(c, p, y0, x):
     return f + d * (df + 0.5 * d2f * d), df + d2f * d
 
 
-@njit(**_JIT)
+@njit(**JIT)
 def _shape1(kind, a0, a1, a2, a3, a4, x):
     if kind == INV_POWER:
         return continued_power(a0, a1, a2, x)
@@ -86,7 +86,7 @@ def _shape1(kind, a0, a1, a2, a3, a4, x):
     return b + a1 * softplus, db - a1 * a2 * sigmoid
 
 
-@njit(**_JIT)
+@njit(**JIT)
 def _bank1(t, x, xd):
     """``(Me, f_geometry, f_forcing, f_energy)`` of one 1-D term (``separable.bank_1d``)."""
     g, dg = _shape1(int(t[0]), t[1], t[2], t[3], t[4], t[5], x)
@@ -110,7 +110,7 @@ def _bank1(t, x, xd):
 
 
 # ------------------------------------------------------------------------------------------- limits
-@njit(**_JIT)
+@njit(**JIT)
 def limit_block(q, qd, idx, sign, limit, terms, channel, M, f):
     """All coordinate limits ``x_l = s_l (q[i_l] − limit_l)`` with the term bank ``terms``."""
     for r in range(idx.shape[0]):
@@ -130,14 +130,62 @@ def limit_block(q, qd, idx, sign, limit, terms, channel, M, f):
 
 
 # ------------------------------------------------------------------------------------------- boxes
-@njit(**_JIT)
+@njit(**JIT)
+def accumulate_pair(terms, y, xd, Jd, nw, A, H):
+    """One sphere–obstacle pair ``(y, ẏ, J̇q̇)`` with world normal ``nw`` and the 1-D bank ``terms``: adds
+    ``m n nᵀ`` to ``A[channel]`` and the leaf forces (each with its ``m J̇q̇``) times ``n`` to ``H``."""
+    for t in range(terms.shape[0]):
+        tr = terms[t]
+        Me, fg, ff, fe = _bank1(tr, y, xd)
+        mJd = Me * Jd
+        if tr[LAG] == 0.0 and tr[FORCING] != 0.0:
+            ch = 1
+            g0 = fg
+            g1 = ff + mJd
+        else:
+            ch = 0
+            g0 = fg + mJd
+            g1 = ff
+        g2 = fe + mJd
+        for i in range(3):
+            mi = Me * nw[i]
+            for j in range(3):
+                A[ch, i, j] += mi * nw[j]
+            H[0, i] += g0 * nw[i]
+            H[1, i] += g1 * nw[i]
+            H[2, i] += g2 * nw[i]
+
+
+@njit(**JIT)
+def pull_sphere(J, k, terms, A, H, AJ, M, f):
+    """``M[ch] += J_kᵀ A[ch] J_k`` for the channels the bank uses and ``f[:3] += H J_k``."""
+    n = J.shape[2]
+    for ch in range(2):
+        used = False
+        for t in range(terms.shape[0]):
+            if (1 if (terms[t, LAG] == 0.0 and terms[t, FORCING] != 0.0) else 0) == ch:
+                used = True
+        if not used:
+            continue
+        for i in range(3):
+            for c in range(n):
+                AJ[i, c] = A[ch, i, 0] * J[k, 0, c] + A[ch, i, 1] * J[k, 1, c] + A[ch, i, 2] * J[k, 2, c]
+        for a in range(n):
+            ja0, ja1, ja2 = J[k, 0, a], J[k, 1, a], J[k, 2, a]
+            for c in range(n):
+                M[ch, a, c] += ja0 * AJ[0, c] + ja1 * AJ[1, c] + ja2 * AJ[2, c]
+    for c in range(3):
+        for a in range(n):
+            f[c, a] += H[c, 0] * J[k, 0, a] + H[c, 1] * J[k, 1, a] + H[c, 2] * J[k, 2, a]
+
+
+@njit(**JIT)
 def box_block(P, V, J, C, rows, R, cen, half, off, terms, M, f):
     """Every sphere ``rows[k]`` of the frame batch against every box, with the 1-D bank ``terms``, pulled
     back as ``Σ_k J_kᵀ (Σ_b m n nᵀ) J_k`` and ``Σ_k J_kᵀ Σ_b f n`` (``_BoxBlock``)."""
     K = rows.shape[0]
     B = R.shape[0]
     n = J.shape[2]
-    T = terms.shape[0]
     A = np.zeros((2, 3, 3))
     H = np.zeros((3, 3))
     AJ = np.zeros((3, n))
@@ -146,9 +194,6 @@ def box_block(P, V, J, C, rows, R, cen, half, off, terms, M, f):
     cl = np.zeros(3)
     nl = np.zeros(3)
     nw = np.zeros(3)
-    used = np.zeros(2, dtype=np.bool_)
-    for t in range(T):
-        used[1 if (terms[t, LAG] == 0.0 and terms[t, FORCING] != 0.0) else 0] = True
     for kk in range(K):
         k = rows[kk]
         A[:] = 0.0
@@ -181,39 +226,8 @@ def box_block(P, V, J, C, rows, R, cen, half, off, terms, M, f):
             y = dist - off[kk]
             for i in range(3):
                 nw[i] = R[b, i, 0] * nl[0] + R[b, i, 1] * nl[1] + R[b, i, 2] * nl[2]
-            for t in range(T):
-                tr = terms[t]
-                Me, fg, ff, fe = _bank1(tr, y, xd)
-                mJd = Me * Jd
-                if tr[LAG] == 0.0 and tr[FORCING] != 0.0:
-                    ch = 1
-                    g0 = fg
-                    g1 = ff + mJd
-                else:
-                    ch = 0
-                    g0 = fg + mJd
-                    g1 = ff
-                g2 = fe + mJd
-                for i in range(3):
-                    mi = Me * nw[i]
-                    for j in range(3):
-                        A[ch, i, j] += mi * nw[j]
-                    H[0, i] += g0 * nw[i]
-                    H[1, i] += g1 * nw[i]
-                    H[2, i] += g2 * nw[i]
-        for ch in range(2):
-            if not used[ch]:
-                continue
-            for i in range(3):
-                for c in range(n):
-                    AJ[i, c] = A[ch, i, 0] * J[k, 0, c] + A[ch, i, 1] * J[k, 1, c] + A[ch, i, 2] * J[k, 2, c]
-            for a in range(n):
-                ja0, ja1, ja2 = J[k, 0, a], J[k, 1, a], J[k, 2, a]
-                for c in range(n):
-                    M[ch, a, c] += ja0 * AJ[0, c] + ja1 * AJ[1, c] + ja2 * AJ[2, c]
-        for c in range(3):
-            for a in range(n):
-                f[c, a] += H[c, 0] * J[k, 0, a] + H[c, 1] * J[k, 1, a] + H[c, 2] * J[k, 2, a]
+            accumulate_pair(terms, y, xd, Jd, nw, A, H)
+        pull_sphere(J, k, terms, A, H, AJ, M, f)
 
 
 # ------------------------------------------------------------------------------------------- isotropic terms
@@ -271,7 +285,7 @@ def needs_3d(flags) -> bool:
     return int(flags[0]) in (M_EXTRACTION, M_COLUMN, M_COLUMN_RBF) or int(flags[1]) == P_FRONTPLANE
 
 
-@njit(**_JIT)
+@njit(**JIT)
 def _axis(x0, x1, x2, pr, j):
     """Centre-line distance ``y₂`` of ``x`` to the line through ``pr[j:j+3]`` along ``pr[j+3:j+6]``, its
     unit gradient and the signed front-plane distance."""
@@ -285,7 +299,7 @@ def _axis(x0, x1, x2, pr, j):
     return y2, 0.0, 0.0, 0.0, dn
 
 
-@njit(**_JIT)
+@njit(**JIT)
 def _metric(kind, pr, z, dg):
     """``(g, on)`` of a metric shape at ``z`` (its gradient into ``dg``); ``on`` false for a metric that is
     switched off (exactly zero with a zero gradient)."""
@@ -342,7 +356,7 @@ def _metric(kind, pr, z, dg):
     return (pr[11] - pr[12]) * s + pr[12], True
 
 
-@njit(**_JIT)
+@njit(**JIT)
 def _potential(kind, pr, z, dp):
     d = z.shape[0]
     if kind == P_SMOOTHNORM:
@@ -361,7 +375,7 @@ def _potential(kind, pr, z, dp):
     dp[0], dp[1], dp[2] = g * pr[3], g * pr[4], g * pr[5]
 
 
-@njit(**_JIT)
+@njit(**JIT)
 def iso_block(x, xd, J, C, frame, flags, origin, mprm, pprm, execution, M, f):
     """Isotropic terms on one base (``_PointBlock``): ``Me = 2 s g`` summed to scalars in base coordinates,
     pulled back once, ``M += m JᵀJ`` and ``f += Jᵀ(f_base + m J̇q̇)`` (``frame``), or ``J = I`` (root)."""
@@ -441,7 +455,7 @@ def iso_block(x, xd, J, C, frame, flags, origin, mprm, pprm, execution, M, f):
 
 
 # ------------------------------------------------------------------------------------------- kinematics
-@njit(**_JIT)
+@njit(**JIT)
 def frame_points(T, R, off, has_off, ids, Jw, dJw, mask, qd, P, V, Jp, C):
     """Positions ``p = T[ids] + R[ids] o``, Jacobians ``J_p = (J_v + J_ω × p)|_S``, velocities and
     ``J̇q̇ = (J̇_v + J̇_ω × p)|_S q̇ + ω × ṗ`` of points ``o = off[k]`` fixed in frames ``ids`` (their origins
@@ -488,7 +502,7 @@ def frame_points(T, R, off, has_off, ids, Jw, dJw, mask, qd, P, V, Jp, C):
 
 
 # ------------------------------------------------------------------------------------------- law
-@njit(**_JIT)
+@njit(**JIT)
 def law_solve(M, W, qd, exact, X, S):
     """``M[2] = M_g + M_f``, its Cholesky factor, ``X[:, 0] = M⁻¹f_g``, ``X[:, 1] = M⁻¹(f_g + f_f)``; then the
     energy metric into ``M[2]``, ``W[4:6] = (Me q̇, Mx q̇)`` and the law's scalars into ``S``. Returns ``False``

@@ -514,17 +514,49 @@ class _BoxBlock:
 
 
 class _ShapeBlock:
-    """Every collision sphere × every coal shape (``SpheresToShapes``): the pairs' distances, normals and
-    curvature terms from coal at the batch's sphere centres, pulled back as :class:`_BoxBlock`'s."""
+    """Every collision sphere × every other shape (``SpheresToShapes``): spheres, capsules and cylinders by
+    their compiled exact distances in one kernel (``maps/primitives.py``), meshes through coal at the batch's
+    sphere centres, pulled back as :class:`_BoxBlock`'s. With a metric-gated geometric bank (a receding pair
+    contributes exactly zero) the broad phase skips every pair receding from the shape's bounding ball."""
 
     def __init__(self, m, batch, rows, terms):
+        from fabricctl.maps import primitives
+
         self.map, self.batch, self.rows = m, batch, np.asarray(rows)
         self.terms = [(t.metric, t.potential, t.role, t.form, t.metric_gate, t.policy_gate, _forcing(t)) for t in terms]
+        self.cull = all(t.metric_gate and t.form != "lagrangian" for t in terms)
+        banks = [kernels.encode_bank(*tt[:6]) for tt in self.terms]
+        self.kernel = None
+        self._block = primitives.block
+        if m.prim and all(bk is not None for bk in banks):
+            self.kernel = (self.rows.astype(np.int64), m.kinds, m.prim_centers, m.prim_rotations, m.dims, m.rho,
+                           m.off, self.cull,
+                           np.array(banks))
 
     def __call__(self, q, qd, M, f):
-        b, r = self.batch, self.rows
+        b, r, m = self.batch, self.rows, self.map
+        if self.kernel is not None:
+            self._block(b.P, b.V, b.J, b.C, *self.kernel, M, f)
+            if m.other:
+                self._coal(b.P[r], b.V[r], b.C[r], b.J[r], M, f)
+            return
         Jp = b.J[r]
-        y, xd, Jd, n = self.map.pairs(b.P[r], b.V[r], b.C[r])
+        y, xd, Jd, n = m.pairs(b.P[r], b.V[r], b.C[r])
+        _pull_pairs(self.terms, y, xd, Jd, n, Jp, M, f)
+
+    def _coal(self, P, V, C, Jp, M, f):
+        """The coal shapes' pairs that are not culled (each culled pair contributes exactly zero)."""
+        m = self.map
+        keep, active = list(range(len(m.other))), None
+        if self.cull:
+            # (p − c)·ṗ ≥ ρ‖ṗ‖: every normal the shape can have gives ẏ ≥ 0, the gated bank's contribution is 0
+            s = np.einsum("ki,ski->sk", V, P[None] - m.ball_centers[:, None])
+            active = s < m.ball_radius[:, None] * np.sqrt((V * V).sum(axis=1))[None]
+            keep = np.flatnonzero(active.any(axis=1)).tolist()
+            if not keep:
+                return
+            active = active[keep]
+        y, xd, Jd, n = m.coal_pairs(P, V, C, keep, active)
         _pull_pairs(self.terms, y, xd, Jd, n, Jp, M, f)
 
 

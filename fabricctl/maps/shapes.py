@@ -1,4 +1,6 @@
-"""Distances of robot collision spheres to obstacles of any shape through coal, as one map ``q → y ∈ R^{K·S}``.
+"""Distances of robot collision spheres to obstacles of any shape, as one map ``q → y ∈ R^{K·S}``: spheres,
+capsules and cylinders by their exact compiled distances (``maps/primitives.py``), meshes (and boxes given as
+shapes) through coal.
 
 For sphere ``k`` (centre ``p_k(q)``, radius ``r_k``) and shape ``s``, coal's ``distance`` gives the signed
 distance ``d`` (negative inside a primitive or a convex shape; the unsigned distance to the surface of a BVH mesh)
@@ -17,12 +19,13 @@ import numpy as np
 
 from fabricctl.fabric.tree import TaskMap
 from fabricctl.geometry import Box, Solid
+from fabricctl.maps import primitives
 
 _H = 1e-6  # step of the normal's central difference (m)
 
 
 def coal_geometry(shape: Box | Solid) -> tuple[Any, coal.Transform3s]:
-    """The coal collision geometry of a box or solid and its placement."""
+    """The coal collision geometry of a box or solid (in its own frame) and its placement."""
     if isinstance(shape, Box):
         geom = coal.Box(*np.asarray(shape.size, dtype=float))
     elif shape.kind == "sphere":
@@ -50,16 +53,29 @@ def coal_geometry(shape: Box | Solid) -> tuple[Any, coal.Transform3s]:
     return geom, T
 
 
-def _triangles(shape: Box | Solid) -> np.ndarray | None:
-    """The world-frame triangles ``(T, 3, 3)`` of a non-convex mesh (coal's BVH), else ``None``."""
+def _triangles(shape: Box | Solid, center: np.ndarray, R: np.ndarray) -> np.ndarray | None:
+    """The world-frame triangles ``(T, 3, 3)`` of a non-convex mesh (coal's BVH) placed at ``(center, R)``,
+    else ``None``."""
     if not isinstance(shape, Solid) or shape.kind != "mesh" or shape.convex:
         return None
-    V = np.asarray(shape.vertices, dtype=float) @ shape.rotation().T + np.asarray(shape.center, dtype=float)
+    V = np.asarray(shape.vertices, dtype=float) @ R.T + center
     return V[np.asarray(shape.faces)]
+
+
+def _bounding_ball(shape: Box | Solid) -> tuple[np.ndarray, float]:
+    """A ball ``(centre in the shape's frame, radius)`` holding a box or a mesh (slack added)."""
+    if isinstance(shape, Box):
+        return np.zeros(3), 0.5 * float(np.linalg.norm(shape.size)) + primitives.SLACK
+    V = np.asarray(shape.vertices, dtype=float)
+    c = 0.5 * (V.min(axis=0) + V.max(axis=0))
+    return c, float(np.sqrt(((V - c) ** 2).sum(axis=1)).max()) + primitives.SLACK
 
 
 @dataclass
 class SpheresToShapes(TaskMap):
+    """Collision spheres ``frames`` (radii ``radii``) × obstacles ``shapes``, ``y = δ − r_k − margin``; the
+    obstacles' poses are parameters (:meth:`set_pose`)."""
+
     kinematics: Any
     frames: list[str]
     radii: np.ndarray
@@ -70,17 +86,58 @@ class SpheresToShapes(TaskMap):
     def __post_init__(self):
         self.dim = len(self.frames) * len(self.shapes)
         self._ids = [self.kinematics.frame_id(f) for f in self.frames]
-        self._coal = [coal_geometry(s) for s in self.shapes]
+        self.off = np.asarray(self.radii, dtype=float) + self.margin
+        S = len(self.shapes)
+        self.centers = np.array([np.asarray(s.center, dtype=float) for s in self.shapes]).reshape(S, 3)
+        self.rotations = np.array([s.rotation() for s in self.shapes]).reshape(S, 3, 3)
+        # primitives: compiled exact distances (maps/primitives.py); the rest through coal
+        self.prim = [i for i, s in enumerate(self.shapes) if primitives.is_primitive(s)]
+        self.other = [i for i, s in enumerate(self.shapes) if not primitives.is_primitive(s)]
+        enc = [primitives.encode(self.shapes[i]) for i in self.prim]
+        self.kinds = np.array([e[0] for e in enc], dtype=np.int64)
+        self.dims = np.array([e[1:3] for e in enc], dtype=float).reshape(-1, 2)
+        self.rho = np.array([e[3] for e in enc], dtype=float)
+        self.prim_centers = np.ascontiguousarray(self.centers[self.prim])
+        self.prim_rotations = np.ascontiguousarray(self.rotations[self.prim])
+        self._coal = [coal_geometry(self.shapes[i]) for i in self.other]
+        balls = [_bounding_ball(self.shapes[i]) for i in self.other]
+        self._ball_local = [c for c, _ in balls]
+        self.ball_radius = np.array([r for _, r in balls], dtype=float)
+        self.ball_centers = np.zeros((len(self.other), 3))
+        self._triangles: list = [None] * len(self.other)
+        for j in range(len(self.other)):
+            self._place_other(j)
         self._spheres = [coal.Sphere(float(r)) for r in self.radii]
         self._T = coal.Transform3s()
         self._req = coal.DistanceRequest()
         self._res = coal.DistanceResult()
         self._I = coal.Transform3s()
-        self._triangles = [_triangles(s) for s in self.shapes]
         self._one: dict[tuple[int, int], Any] = {}
 
+    def _place_other(self, j: int) -> None:
+        i = self.other[j]
+        c, R = self.centers[i], self.rotations[i]
+        T = self._coal[j][1]
+        T.setTranslation(c)
+        T.setRotation(R)
+        self.ball_centers[j] = c + R @ self._ball_local[j]
+        self._triangles[j] = _triangles(self.shapes[i], c, R)
+
+    def set_pose(self, index: int, center: np.ndarray, rotation: np.ndarray) -> None:
+        """Place obstacle ``shapes[index]`` at ``center`` with ``rotation`` (world axes of its frame, columns)."""
+        self.centers[index] = center
+        self.rotations[index] = rotation
+        if index in self.prim:
+            r = self.prim.index(index)
+            self.prim_centers[r] = center
+            self.prim_rotations[r] = rotation
+        else:
+            j = self.other.index(index)
+            self._place_other(j)
+            self._one = {key: v for key, v in self._one.items() if key[0] != j}
+
     def _triangle(self, s: int, t: int):
-        """Triangle ``t`` of mesh ``s`` as a one-triangle BVH in world coordinates (cached)."""
+        """Triangle ``t`` of mesh ``other[s]`` as a one-triangle BVH in world coordinates (cached)."""
         key = (s, t)
         if key not in self._one:
             bvh = coal.BVHModelOBBRSS()
@@ -93,9 +150,29 @@ class SpheresToShapes(TaskMap):
 
     def pairs(self, P: np.ndarray, V: np.ndarray, C: np.ndarray):
         """``(y, ẏ, J̇q̇, n)`` of every pair for sphere centres ``P``, velocities ``V`` and curvature terms ``C``
-        (each ``(K, 3)``): ``y, ẏ, J̇q̇`` as ``(S, K)``, the normals ``(3, S, K)`` (the layout of ``_BoxBlock``).
-        On a BVH mesh the normal's difference quotient uses the closest triangle alone (the same for ``±h``)."""
-        S, K = len(self._coal), len(self._spheres)
+        (each ``(K, 3)``): ``y, ẏ, J̇q̇`` as ``(S, K)``, the normals ``(3, S, K)`` (the layout of ``_BoxBlock``)."""
+        S, K = len(self.shapes), len(self._spheres)
+        y, xd, Jd, n = np.empty((S, K)), np.empty((S, K)), np.empty((S, K)), np.empty((3, S, K))
+        P, V, C = (np.ascontiguousarray(a, dtype=float) for a in (P, V, C))
+        if self.prim:
+            Sp = len(self.prim)
+            yp, xp, jp, np_ = np.empty((Sp, K)), np.empty((Sp, K)), np.empty((Sp, K)), np.empty((3, Sp, K))
+            primitives.pairs(
+                P, V, C, self.kinds, self.prim_centers, self.prim_rotations, self.dims, self.off, yp, xp, jp, np_
+            )
+            y[self.prim], xd[self.prim], Jd[self.prim], n[:, self.prim] = yp, xp, jp, np_
+        if self.other:
+            yo, xo, jo, no = self.coal_pairs(P, V, C, list(range(len(self.other))))
+            y[self.other], xd[self.other], Jd[self.other], n[:, self.other] = yo, xo, jo, no
+        return y, xd, Jd, n
+
+    def coal_pairs(self, P: np.ndarray, V: np.ndarray, C: np.ndarray, shapes: list[int], active=None):
+        """:meth:`pairs` through coal for ``other[s]``, ``s`` in ``shapes`` (only the pairs ``active[s, k]`` if
+        given; the others get ``y = 1``, ``ẏ = 1``, ``n = 0``, ``J̇q̇ = 0``: receding, for a gated bank exactly
+        zero). ``(∂n/∂p)ṗ`` is a central
+        difference of coal's normal along ``ṗ`` (steps of ``h = 1e-6 m``; zero on a face, ``(I − n nᵀ)ṗ/‖p − w‖``
+        at a vertex); on a BVH mesh it uses the closest triangle alone (the same for ``±h``)."""
+        S, K = len(shapes), len(self._spheres)
         y = np.empty((S, K))
         N, Np, Nm = np.empty((S, K, 3)), np.zeros((S, K, 3)), np.zeros((S, K, 3))
         speed = np.sqrt((V * V).sum(axis=1))
@@ -103,13 +180,21 @@ class SpheresToShapes(TaskMap):
         step = (_H / np.where(speed > 0.0, speed, 1.0))[:, None] * V
         P, Pp, Pm = list(P), list(P + step), list(P - step)
         T2, req, res, distance = self._T, self._req, self._res, coal.distance
-        for s, (geom, T) in enumerate(self._coal):
+        skipped = []
+        for r, s in enumerate(shapes):
+            geom, T = self._coal[s]
             mesh = self._triangles[s]
+            on = None if active is None else active[r].tolist()
             for k, sphere in enumerate(self._spheres):
+                if on is not None and not on[k]:
+                    skipped.append((r, k))
+                    y[r, k] = 1.0 + self.margin
+                    N[r, k] = 0.0
+                    continue
                 T2.setTranslation(P[k])
                 res.clear()
-                y[s, k] = distance(geom, T, sphere, T2, req, res)
-                N[s, k] = res.normal
+                y[r, k] = distance(geom, T, sphere, T2, req, res)
+                N[r, k] = res.normal
                 if not moving[k]:
                     continue
                 g, Tg = (geom, T) if mesh is None else (self._triangle(s, res.b1), self._I)
@@ -117,12 +202,14 @@ class SpheresToShapes(TaskMap):
                     T2.setTranslation(Pk)
                     res.clear()
                     distance(g, Tg, sphere, T2, req, res)
-                    out[s, k] = res.normal
+                    out[r, k] = res.normal
         y -= self.margin
         n = N.transpose(2, 0, 1)
         xd = np.einsum("isk,ki->sk", n, V)
         curv = np.einsum("ski,ki->sk", Np - Nm, V) * (speed / (2.0 * _H))
         Jd = np.einsum("isk,ki->sk", n, C) + curv
+        for r, k in skipped:
+            xd[r, k] = 1.0
         return y, xd, Jd, n
 
     def __call__(self, q, qd):
