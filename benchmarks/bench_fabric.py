@@ -1,6 +1,6 @@
-"""Benchmarks of the Franka cubby fabric (issue 8).
+"""Benchmarks of the Franka cubby fabric (issue 8) and of the generic fabric in arbitrary worlds (issue 22).
 
-    python benchmarks/bench_fabric.py [--json] [--quick] [--reps N]
+    python benchmarks/bench_fabric.py [--json] [--quick] [--reps N] [--only eval|generic|updates]
 
 - ``eval_us``: one policy evaluation (state in, joint acceleration out) by the flat evaluation plan, for
   layer 1, layers 1–2 and layers 1–3 of ``behaviors/franka/cubbies.yaml``; ``eval_us_reference`` the same by
@@ -15,6 +15,13 @@
   worker processes, with the per-problem cost and the speed-up; ``--quick`` skips the sweeps.
 - ``worker_peak_rss_mb``: peak resident memory (``getrusage``) of a worker process that builds the scene and
   runs one problem.
+- ``generic_eval_us``: one evaluation of ``behaviors/franka/generic.yaml`` with a pose goal of ``panda_hand``
+  (plan, and the tree for the ratio): ``boxes8`` the MotionBenchMaker ``cubby_neutral_start`` problem of
+  ``../shared/data/robometrics/mb_train.yaml`` (8 boxes, imported with ``fabricctl import robometrics``; the
+  demo set's first problem where that file is missing), ``boxes20_cylinders20`` the same robot and goal among 20
+  boxes and 20 cylinders drawn 0.45–1 m from the base (seeded); states: every state the integrator asked for
+  along the simulated run of the 8-box problem.
+- ``update_us``: ``Fabric.set_goal`` and ``Fabric.set_obstacle_pose`` on the generic fabric among 20 + 20.
 
 The machine is shared: every number is a median over many repetitions; the load average is reported.
 """
@@ -146,14 +153,15 @@ def _first_call_s(cache_dir: str | None) -> float:
     return round(float(proc.stdout.strip().splitlines()[-1]), 3)
 
 
-def bench_eval(reps: int) -> dict:
+def bench_eval(reps: int, first_call: bool = True) -> dict:
     rt = _runtime()
     problem = rt.cubby_problem(*PAIR)
     states = _states(rt, problem)
     _log(f"{len(states)} states from the simulated run {problem.id}")
     out: dict = {"eval_us": {}, "eval_us_reference": {}, "ratio": {}, "states": len(states)}
-    out["jit_first_call_s"] = {"cached": _first_call_s(None), "cold": _first_call_s(tempfile.mkdtemp())}
-    _log(f"first plan evaluation (numba kernels): {out['jit_first_call_s']}")
+    if first_call:
+        out["jit_first_call_s"] = {"cached": _first_call_s(None), "cold": _first_call_s(tempfile.mkdtemp())}
+        _log(f"first plan evaluation (numba kernels): {out['jit_first_call_s']}")
     for key, layers in LAYERS.items():
         f = _fabric(rt, layers, problem)
         plan = _time_calls(f.accel, states, reps)
@@ -226,14 +234,135 @@ def bench_sweep(workers: int, split: str = "validation") -> tuple[float, int]:
     return round(wall, 2), n
 
 
+MB_TRAIN = ROOT.parent / "shared/data/robometrics/mb_train.yaml"
+DEMO = ROOT / "tests/data/robometrics/demo_set.yaml"
+GENERIC = ROOT / "behaviors/franka/generic.yaml"
+
+
+def _generic_scene(out: Path) -> Path:
+    """The 8-box robometrics problem as a scene (``fabricctl import robometrics``)."""
+    src, name = (MB_TRAIN, "cubby_neutral_start") if MB_TRAIN.exists() else (DEMO, None)
+    if name is None:
+        import yaml
+
+        name = next(iter(yaml.safe_load(DEMO.read_text())))
+    scene = out / "generic.yaml"
+    cmd = [sys.executable, "-m", "fabricctl", "import", "robometrics", str(src), "--set", name, "--limit", "1"]
+    subprocess.run([*cmd, "--out", str(scene)], capture_output=True, text=True, cwd=ROOT, check=True)
+    return scene
+
+
+def _random_world(boxes: int, cylinders: int, seed: int = 0):
+    from fabricctl.geometry import Box, Solid
+
+    rng = np.random.default_rng(seed)
+
+    def centre():
+        d = rng.normal(size=3)
+        d[2] = abs(d[2])
+        return d / np.linalg.norm(d) * rng.uniform(0.45, 1.0) + np.array([0.0, 0.0, 0.3])
+
+    def quat():
+        q = rng.normal(size=4)
+        return tuple(float(v) for v in q / np.linalg.norm(q))
+
+    bs = [Box(centre(), rng.uniform(0.05, 0.3, 3), name=f"b{i}", quat=quat()) for i in range(boxes)]
+    cs = [Solid("cylinder", centre(), quat(), rng.uniform(0.02, 0.08), rng.uniform(0.1, 0.5)) for _ in range(cylinders)]
+    return bs, cs
+
+
+def bench_generic(reps: int) -> dict:
+    """Evaluation of the generic pose fabric among 8 boxes and among 20 boxes + 20 cylinders."""
+    from fabricctl.compile import compile_fabric
+    from fabricctl.config.load import load_behavior, load_scene
+    from fabricctl.experiments.scene_runtime import SceneRuntime
+    from fabricctl.geometry import quat_matrix
+
+    with tempfile.TemporaryDirectory() as tmp:
+        scene = _generic_scene(Path(tmp))
+        cfg, _ = load_scene(scene)
+        rt = SceneRuntime.build(cfg, scene.parent)
+    problem = rt.problems()[0]
+    behavior = load_behavior(GENERIC).config
+    seen: list[tuple[np.ndarray, np.ndarray]] = []
+    compile_problem = rt.compile
+
+    def recording(b, p, fast=True):
+        f = compile_problem(b, p, fast=fast)
+        accel = f.accel
+
+        def rec(q, qd):
+            seen.append((np.array(q, dtype=float), np.array(qd, dtype=float)))
+            return accel(q, qd)
+
+        f.accel = rec
+        return f
+
+    rt.compile = recording
+    result = rt.run_problem(behavior, problem)
+    rt.compile = compile_problem
+    _log(f"generic {problem.id}: {result.reason}, {len(seen)} states")
+    pose = problem.target
+    boxes, cylinders = _random_world(20, 20)
+    fabrics = {
+        "boxes8": rt.compile(behavior, problem),
+        "boxes20_cylinders20": compile_fabric(
+            behavior, rt.system, np.array(pose.position), [], None, boxes, [], None, fast=True, solids=cylinders,
+            goal_frame=pose.frame, goal_rotation=quat_matrix(pose.orientation),
+        ),
+    }
+    out: dict = {"generic_eval_us": {}, "generic_eval_us_reference": {}, "generic_ratio": {}}
+    out["generic_states"] = len(seen)
+    for key, f in fabrics.items():
+        plan = _time_calls(f.accel, seen, reps)
+        ref = _time_calls(f.reference_accel, seen, max(100, reps // 50))
+        out["generic_eval_us"][key] = _stats(plan)
+        out["generic_eval_us_reference"][key] = _stats(ref)
+        out["generic_ratio"][key] = round(float(np.median(ref) / np.median(plan)), 1)
+        _log(f"generic {key}: plan {out['generic_eval_us'][key]}  tree {out['generic_eval_us_reference'][key]}")
+    f = fabrics["boxes20_cylinders20"]
+    if hasattr(f, "set_obstacle_pose"):
+        out["update_us"] = _bench_updates(f, np.array(pose.position), quat_matrix(pose.orientation), reps // 10)
+        _log(f"updates: {out['update_us']}")
+    return out
+
+
+def _bench_updates(f, goal: np.ndarray, R: np.ndarray, reps: int) -> dict:
+    """Median µs of ``set_goal`` (a goal 1 cm away and back) and ``set_obstacle_pose`` (a box, a cylinder)."""
+    clock = time.perf_counter_ns
+    shift = np.array([0.01, 0.0, 0.0])
+    box, cylinder = f.obstacle_pose(0)[0], f.obstacle_pose(20)[0]  # the 20 boxes come first
+    cases = {
+        "set_goal": lambda i: f.set_goal(goal + (i % 2) * shift, R),
+        "set_obstacle_pose_box": lambda i: f.set_obstacle_pose(0, box + (i % 2) * shift),
+        "set_obstacle_pose_cylinder": lambda i: f.set_obstacle_pose(20, cylinder + (i % 2) * shift),
+    }
+    out = {}
+    for name, fn in cases.items():
+        us = np.empty(max(reps, 100))
+        for i in range(us.shape[0]):
+            t0 = clock()
+            fn(i)
+            us[i] = (clock() - t0) / 1e3
+        out[name] = _stats(us)
+    return out
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--json", action="store_true", help="print one JSON document")
     ap.add_argument("--quick", action="store_true", help="skip the sweeps")
     ap.add_argument("--reps", type=int, default=20000, help="timed plan evaluations per layer set")
+    ap.add_argument("--only", choices=["eval", "generic"], help="only the cubby evaluations, or only the generic ones")
     args = ap.parse_args()
     doc: dict = {"machine": {"cpus": os.cpu_count(), "loadavg_start": list(os.getloadavg())}}
+    if args.only is not None:
+        doc.update(bench_eval(args.reps, first_call=False) if args.only == "eval" else bench_generic(args.reps))
+        doc["machine"]["loadavg_end"] = list(os.getloadavg())
+        print(json.dumps(doc) if args.json else "\n".join(f"{k}: {v}" for k, v in doc.items()))
+        return
     doc.update(bench_eval(args.reps))
+    doc.update(bench_generic(args.reps))
     doc["problem_s"] = round(bench_problem(), 3)
     doc["worker_peak_rss_mb"] = bench_worker_rss()
     if not args.quick:

@@ -11,6 +11,7 @@ import numpy as np
 from fabricctl.config.behavior import BehaviorConfig, DampingConfig, SpeedControlConfig, TermConfig
 from fabricctl.fabric import BasicDamping, EnergizedGeometry, Fabric, SpeedControl, TransformTree
 from fabricctl.fabric.execution import ExecutionEnergy, ExecutionLaw
+from fabricctl.fabric.inputs import GoalWriter, Inputs, PoseWriter
 from fabricctl.fabric.tree import TaskMap
 from fabricctl.maps.frame import FramePoint
 from fabricctl.terms import REGISTRY
@@ -77,6 +78,31 @@ class CompileContext:
     obstacle_solids: list[Any] = field(default_factory=list)
     target_frame: str | None = None
     target_rotation: np.ndarray | None = None
+    inputs: Inputs | None = None
+
+    def __post_init__(self):
+        if self.inputs is None:
+            self.inputs = Inputs(np.array(self.target, dtype=float), self.target_rotation)
+            for o in [*self.walls, *self.obstacle_solids]:
+                self.inputs.add_obstacle(o.center, o.rotation())
+            for center, _ in self.obstacles:
+                self.inputs.add_obstacle(center, np.eye(3))
+
+    def on_goal(self, writer: GoalWriter) -> None:
+        """``writer(p*, R*)`` runs at every goal update (``Fabric.set_goal``)."""
+        self.inputs.on_goal(writer)
+
+    def on_box_pose(self, i: int, writer: PoseWriter) -> None:
+        """``writer(centre, rotation)`` runs when box ``i`` of :meth:`boxes` moves."""
+        self.inputs.on_pose(i, writer)
+
+    def on_solid_pose(self, i: int, writer: PoseWriter) -> None:
+        """``writer(centre, rotation)`` runs when solid ``i`` of :meth:`solids` moves."""
+        self.inputs.on_pose(len(self.walls) + i, writer)
+
+    def on_circle_pose(self, i: int, writer: PoseWriter) -> None:
+        """``writer(centre, rotation)`` runs when circle ``i`` of :meth:`circles` moves."""
+        self.inputs.on_pose(len(self.walls) + len(self.obstacle_solids) + i, writer)
 
     @property
     def nq(self) -> int:
@@ -204,4 +230,4 @@ def compile_fabric(
             plan = build_plan(tree, law, goal_space)
         except NotPlannable:
             plan = None
-    return Fabric(tree, law, goal_space, plan)
+    return Fabric(tree, law, goal_space, plan, ctx.inputs)

@@ -2,12 +2,13 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
 import numpy as np
 
 from fabricctl.fabric.execution import ExecutionLaw
+from fabricctl.fabric.inputs import Inputs
 from fabricctl.fabric.tree import TransformTree
 
 if TYPE_CHECKING:
@@ -19,12 +20,33 @@ class Fabric:
     """``q̈ = law(channels(q, q̇), q̇, ‖x_goal‖)`` where ``x_goal`` is the state of the objective's space.
 
     With a ``plan`` (``compile_fabric(..., fast=True)``) :meth:`accel` runs the flat evaluation plan; the
-    tree stays the model and the reference (:meth:`reference_accel`)."""
+    tree stays the model and the reference (:meth:`reference_accel`). The goal and the obstacles' poses are
+    runtime inputs (:meth:`set_goal`, :meth:`set_obstacle_pose`): both paths read them at the next evaluation."""
 
     tree: TransformTree
     law: ExecutionLaw
     goal_space: str
     plan: Plan | None = None
+    inputs: Inputs = field(default_factory=lambda: Inputs(np.zeros(0)))
+
+    def set_goal(self, position: np.ndarray, rotation: np.ndarray | None = None) -> None:
+        """Move the goal to ``position`` (of the goal frame), with ``rotation`` (its axes as columns; ``None``
+        keeps the current one) for a fabric compiled with a pose goal. Afterwards the fabric equals one
+        compiled with that goal (the terms of a cubby behaviour keep their target cubby)."""
+        self.inputs.set_goal(position, rotation)
+        if self.plan is not None:
+            self.plan.refresh_goal()
+
+    def set_obstacle_pose(self, index: int, center: np.ndarray, rotation: np.ndarray | None = None) -> None:
+        """Move obstacle ``index`` — of the boxes, then the other solids, then the circles, in the order
+        ``compile_fabric`` received them — to ``center`` with ``rotation`` (``None``: unchanged)."""
+        self.inputs.set_pose(index, center, rotation)
+        if self.plan is not None:
+            self.plan.refresh_world()
+
+    def obstacle_pose(self, index: int) -> tuple[np.ndarray, np.ndarray]:
+        """The current ``(centre, rotation)`` of obstacle ``index``."""
+        return self.inputs.centers[index].copy(), self.inputs.rotations[index].copy()
 
     def accel(self, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
         if self.plan is not None:

@@ -193,6 +193,7 @@ class _PointBlock:
     once: ``M += m JᵀJ``, ``f += Jᵀ(f_base + m J̇q̇)`` (``J = I``, ``J̇q̇ = 0`` on the root)."""
 
     def __init__(self, base: _Base, n: int, placed: list[tuple[object, np.ndarray]], execution: int, min_group: int):
+        self._args = (base, n, placed, execution, min_group)
         self.base, self.n, self.execution = base, n, float(execution)
         groups: dict[tuple, list] = {}
         for term, origin in placed:
@@ -206,6 +207,7 @@ class _PointBlock:
             else:
                 self.singles.extend(_IsoSingle(t, o) for t, o in items)
         self._eye_diag = np.arange(n) * (n + 1)
+        self._shapes = [t.metric for t, _ in placed]
         self.kernel = None
         coded = [kernels.encode_iso(t) for t, _ in placed]
         if all(c is not None for c in coded) and (placed or execution):
@@ -222,6 +224,22 @@ class _PointBlock:
                 self.kernel = (flags, O, mprm, pprm, float(execution))
         self._eye = np.eye(n)
         self._zero = np.zeros(n)
+
+    def refresh(self) -> None:
+        """Re-read the terms' origins and shape parameters (runtime inputs) into the kernel's arrays, in place."""
+        if self.kernel is None:
+            self.__init__(*self._args)
+            return
+        flags, O, mprm, pprm, _ = self.kernel
+        for i, (t, origin) in enumerate(self._args[2]):
+            O[i] = origin
+            # a shape replaced by a goal update, or one that reads a goal origin of its own: re-encoded
+            if t.metric is not self._shapes[i] or getattr(t.metric, "origin", None) is not None:
+                fl, mp, pp = kernels.encode_iso(t)
+                flags[i] = fl
+                mprm[i, : len(mp)] = mp
+                pprm[i, : len(pp)] = pp
+                self._shapes[i] = t.metric
 
     def base_sums(self, x, xd):
         """``(m_geometry, m_forcing, f_geometry, f_forcing, f_energy)`` in base coordinates (lists of floats).
@@ -460,6 +478,7 @@ class _BoxBlock:
     the sphere Jacobians: ``Σ_kb m Jᵀ J = Σ_k J_kᵀ (Σ_b m n nᵀ) J_k``, ``Σ_kb Jᵀ f = Σ_k J_kᵀ Σ_b f n``."""
 
     def __init__(self, m, batch, rows, terms):
+        self._args = (m, batch, rows, terms)
         self.batch, self.rows = batch, np.asarray(rows)
         self.contiguous = bool(np.all(np.diff(self.rows) == 1))
         self.k0, self.k1 = int(self.rows[0]), int(self.rows[-1]) + 1
@@ -484,6 +503,15 @@ class _BoxBlock:
                 np.ascontiguousarray(self.off[0]),
                 np.array(banks),
             )
+
+    def refresh(self) -> None:
+        """Re-read the boxes' centres and rotations (runtime inputs)."""
+        if self.kernel is None:
+            self.__init__(*self._args)
+            return
+        m = self._args[0]
+        self.kernel[1][:] = m.rotations
+        self.kernel[2][:] = m.centers
 
     def __call__(self, q, qd, M, f):
         b = self.batch
@@ -663,6 +691,19 @@ class Plan:
         self._X = np.zeros((n, 2))
         self._S = np.zeros(8)
         self.compile_s = 0.0  # the first evaluation's time (JIT compilation or loading the kernel cache)
+
+    def refresh_goal(self) -> None:
+        """After a goal update (``Fabric.set_goal``): the point blocks re-read their terms' parameters."""
+        for blk in self._blocks:
+            if isinstance(blk, _PointBlock):
+                blk.refresh()
+
+    def refresh_world(self) -> None:
+        """After an obstacle moved (``Fabric.set_obstacle_pose``): the box blocks re-read the boxes' poses
+        (the shape blocks and the tree's maps read the maps' own arrays)."""
+        for blk in self._blocks:
+            if isinstance(blk, _BoxBlock):
+                blk.refresh()
 
     def _evaluate(self, q, qd) -> tuple[np.ndarray, np.ndarray]:
         M, f = self._M, self._f

@@ -11,13 +11,17 @@ from fabricctl.fabric.tree import TaskMap
 
 @dataclass
 class Offset(TaskMap):
-    """``x = y − y₀``: ``J = I``, ``J̇ẏ = 0``. ``y₀`` may be changed between runs (goal changes)."""
+    """``x = y − y₀``: ``J = I``, ``J̇ẏ = 0``. ``y₀`` (the map's own array) is a parameter: :meth:`place`."""
 
     origin: np.ndarray
 
     def __post_init__(self):
-        self.origin = np.asarray(self.origin, dtype=float)
+        self.origin = np.array(self.origin, dtype=float)
         self.dim = self.origin.shape[0]
+
+    def place(self, origin: np.ndarray) -> None:
+        """``y₀ ← origin``, in place (the plan and the goal distance read this array)."""
+        self.origin[:] = origin
 
     def __call__(self, y, yd):
         return y - self.origin, np.eye(self.dim), np.zeros(self.dim)
@@ -52,7 +56,11 @@ class SphereDistance(TaskMap):
     dim: int = 1
 
     def __post_init__(self):
-        self.center = np.asarray(self.center, dtype=float)
+        self.center = np.array(self.center, dtype=float)
+
+    def place(self, center: np.ndarray, rotation: np.ndarray | None = None) -> None:
+        """Move the sphere's centre, in place."""
+        self.center[:] = center
 
     def __call__(self, y, yd):
         d = y - self.center

@@ -30,6 +30,17 @@ class SpheresToBoxes(TaskMap):
     def __post_init__(self):
         self.dim = len(self.frames) * len(self.centers)
         self._ids = [self.kinematics.frame_id(f) for f in self.frames]
+        self.centers = np.array(self.centers, dtype=float)
+        self.rotations = np.array(self.rotations, dtype=float)
+
+    def place_box(self, b: int):
+        """A writer ``(centre, rotation)`` of box ``b``'s pose (in place: the plan's kernel reads these arrays)."""
+
+        def place(center: np.ndarray, rotation: np.ndarray) -> None:
+            self.centers[b] = center
+            self.rotations[b] = rotation
+
+        return place
 
     def __call__(self, q, qd):
         pts = [self.kinematics.point(i) for i in self._ids]

@@ -39,7 +39,9 @@ class Attraction(TermType):
 
     def place(self, p, ctx, term, layer, role, form):
         point = ctx.point_space(p.frame or ctx.goal_frame())
-        space = ctx.add_space(f"{point}/{term}", point, Offset(ctx.goal()))
+        offset = Offset(ctx.goal())
+        space = ctx.add_space(f"{point}/{term}", point, offset)
+        ctx.on_goal(lambda p, R: offset.place(p))
         metric = (
             RadialBasis(p.m_high, p.m_low, p.alpha_m)
             if p.metric == "rbf"

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import ClassVar, Protocol
 
@@ -44,6 +45,9 @@ class BuildContext(Protocol):
 
     def joint_limits(self) -> tuple[np.ndarray, np.ndarray]:
         """Lower and upper joint limits."""
+
+    def on_goal(self, writer: Callable[[np.ndarray, np.ndarray | None], None]) -> None:
+        """Register ``writer(p*, R*)``: it rewrites, in place, the parameters a term derived from the goal."""
 
 
 @dataclass(frozen=True)

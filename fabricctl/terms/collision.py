@@ -64,8 +64,13 @@ class BoxCollision(TermType):
                     ),
                 )
             )
+            for i in range(len(boxes)):
+                ctx.on_box_pose(i, maps[-1][1].place_box(i))
         if ctx.solids():
-            maps.append(("shapes", SpheresToShapes(ctx.kinematics(), names, radii, ctx.solids(), p.margin)))
+            shapes = SpheresToShapes(ctx.kinematics(), names, radii, ctx.solids(), p.margin)
+            maps.append(("shapes", shapes))
+            for i in range(len(ctx.solids())):
+                ctx.on_solid_pose(i, lambda c, R, i=i, m=shapes: m.set_pose(i, c, R))
         placements = []
         for suffix, m in maps:
             space = ctx.add_space(f"{term}/{suffix}", "root", m)

@@ -281,8 +281,15 @@ class CubbyAttraction(TermType):
     def place(self, p, ctx, term, layer, role, form):
         target = ctx.goal_cubby()
         point = ctx.point_space(p.frame)
-        space = ctx.add_space(f"{point}/{term}", point, Offset(ctx.goal()))
-        metric = ColumnMetric(target, p.alpha_m, p.r, p.m_high, p.m_low, p.front_range, origin=ctx.goal())
+        offset = Offset(ctx.goal())
+        space = ctx.add_space(f"{point}/{term}", point, offset)
+        metric = ColumnMetric(target, p.alpha_m, p.r, p.m_high, p.m_low, p.front_range, origin=np.array(ctx.goal()))
+
+        def follow(goal, R):  # the target cubby stays the compiled one
+            offset.place(goal)
+            metric.origin[:] = goal
+
+        ctx.on_goal(follow)
         return [Placement(space, FabricTerm(term, layer, metric, SmoothNorm(p.k, p.alpha_psi), role, form))]
 
 

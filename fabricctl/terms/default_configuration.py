@@ -28,10 +28,21 @@ class DefaultConfiguration(TermType):
     def place(self, p, ctx, term, layer, role, form):
         if len(p.configuration) != ctx.nq:
             raise ValueError(f"configuration has {len(p.configuration)} values, the system has {ctx.nq} joints")
-        weight = 1.0
-        if p.region_center is not None:
-            d = np.linalg.norm(ctx.goal() - np.asarray(p.region_center))
-            weight = float(np.exp(-((d / p.region_radius) ** 2)))
         space = ctx.add_space(f"default/{term}", "root", Offset(p.configuration))
-        metric = Constant(p.lambda_dc * weight)
-        return [Placement(space, FabricTerm(term, layer, metric, SmoothNorm(p.k, p.alpha_psi), role, form))]
+        t = FabricTerm(term, layer, _metric(p, ctx.goal()), SmoothNorm(p.k, p.alpha_psi), role, form)
+        if p.region_center is not None:
+
+            def follow(goal, R, t=t):
+                t.metric = _metric(p, goal)
+
+            ctx.on_goal(follow)
+        return [Placement(space, t)]
+
+
+def _metric(p: DefaultConfigurationParams, goal: np.ndarray) -> Constant:
+    """``λ_dc``, scaled by ``exp(−(‖goal − centre‖/radius)²)`` for a posture serving a goal region."""
+    weight = 1.0
+    if p.region_center is not None:
+        d = np.linalg.norm(goal - np.asarray(p.region_center))
+        weight = float(np.exp(-((d / p.region_radius) ** 2)))
+    return Constant(p.lambda_dc * weight)

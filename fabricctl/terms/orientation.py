@@ -45,7 +45,9 @@ class OrientationAttraction(TermType):
         for axis in dict.fromkeys(p.axes):
             offset = p.distance * np.eye(3)[_AXES[axis]]
             point = ctx.add_space(f"{term}/{axis}", "root", FrameOffsetPoint(kin, frame, offset))
-            space = ctx.add_space(f"{point}/goal", point, Offset(ctx.goal() + R_goal @ offset))
+            goal = Offset(ctx.goal() + R_goal @ offset)
+            space = ctx.add_space(f"{point}/goal", point, goal)
+            ctx.on_goal(lambda p, R, goal=goal, o=offset: goal.place(p + R @ o))
             metric = RadialBasis(p.m_high, p.m_low, p.alpha_m)
             t = FabricTerm(term, layer, metric, SmoothNorm(p.k, p.alpha_psi), role, form)
             placements.append(Placement(space, t))

@@ -37,7 +37,9 @@ class CircleRepulsion(TermType):
         for point in points:
             ps = ctx.point_space(point)
             for j, (center, radius) in enumerate(ctx.circles()):
-                space = ctx.add_space(f"{ps}/circle{j}", ps, SphereDistance(center, radius))
+                m = SphereDistance(center, radius)
+                space = ctx.add_space(f"{ps}/circle{j}", ps, m)
+                ctx.on_circle_pose(j, lambda c, R, m=m: m.place(c))
                 t = FabricTerm(
                     term,
                     layer,

@@ -1,0 +1,123 @@
+"""Goal and obstacles as runtime inputs of a compiled fabric (``Fabric.set_goal``, ``Fabric.set_obstacle_pose``):
+after an update the plan's and the tree's channels and accelerations equal, bit for bit, those of a fabric
+compiled with that goal or world, and no kernel is compiled again."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+from test_plan import READY, _shelf, _states, generic_fabric, generic_world, runtime
+
+from fabricctl.compile import compile_fabric
+from fabricctl.config.load import load_behavior
+from fabricctl.fabric import kernels
+from fabricctl.geometry import quat_matrix
+from fabricctl.maps import primitives
+
+ROOT = __import__("pathlib").Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture(scope="module")
+def franka():
+    return runtime("franka_cubbies.yaml")
+
+
+def same(a, b, states) -> None:
+    """Plan and tree of ``a`` equal those of ``b`` bit for bit at ``states``."""
+    for q, qd in states:
+        for x, y in zip(a.plan.channels(q, qd)._parts(), b.plan.channels(q, qd)._parts(), strict=True):
+            assert np.array_equal(x.dense(), y.dense()) and np.array_equal(x.f, y.f)
+        assert np.array_equal(a.accel(q, qd), b.accel(q, qd))
+        assert a.goal_distance() == b.goal_distance()
+        assert np.array_equal(a.reference_accel(q, qd), b.reference_accel(q, qd))
+        assert a.goal_distance() == b.goal_distance()
+
+
+def _signatures() -> int:
+    return sum(len(k.signatures) for k in (kernels.iso_block, kernels.box_block, kernels.limit_block, primitives.block))
+
+
+@pytest.fixture(scope="module")
+def world():
+    rng = np.random.default_rng(3)
+    boxes, solids = generic_world(rng, 6, 6)
+    return boxes, [*solids, _shelf([0.5, 0.0, 0.25])]
+
+
+def test_set_goal_equals_compiling_with_that_goal(franka, world):
+    boxes, solids = world
+    f = generic_fabric(franka, boxes, solids)
+    goal, quat = np.array([0.45, -0.2, 0.6]), (0.5, 0.5, 0.5, 0.5)
+    g = generic_fabric(franka, boxes, solids, goal, quat)
+    states = _states(g, np.random.default_rng(1), READY, 6)
+    assert not np.array_equal(f.accel(*states[0]), g.accel(*states[0]))
+    before = _signatures()
+    f.set_goal(goal, quat_matrix(quat))
+    same(f, g, states)
+    assert _signatures() == before  # no new numba compilation
+    f.set_goal(goal)  # the rotation is kept
+    same(f, g, states)
+
+
+def test_set_goal_on_the_cubby_fabric(franka):
+    """Postures weighted by the goal's region and the cubby attraction follow the goal (its cubby stays)."""
+    b = load_behavior(ROOT / "behaviors/franka/cubbies.yaml").config
+    problem = franka.cubby_problem("front_top_left", "right_low")
+    cubby = franka.cubbies[problem.goal_cubby]
+    target = np.array(problem.target, dtype=float)
+
+    def build(goal):
+        return compile_fabric(b, franka.system, goal, [], None, franka.boxes, list(franka.cubbies.values()), cubby,
+                              fast=True)
+
+    moved = target + np.array([0.0, 0.03, -0.02])
+    f, g = build(target), build(moved)
+    rng = np.random.default_rng(2)
+    states = [(np.array(problem.start) + rng.normal(scale=0.05, size=7), rng.normal(size=7)) for _ in range(5)]
+    assert not np.array_equal(f.accel(*states[0]), g.accel(*states[0]))
+    f.set_goal(moved)
+    same(f, g, states)
+
+
+@pytest.mark.parametrize("which", ["box", "cylinder", "mesh"])
+def test_set_obstacle_pose_equals_compiling_that_world(franka, world, which):
+    boxes, solids = world
+    index = {"box": 2, "cylinder": len(boxes) + 1, "mesh": len(boxes) + len(solids) - 1}[which]
+    shift, quat = np.array([0.05, -0.04, 0.03]), (0.9238795, 0.0, 0.3826834, 0.0)
+    moved_boxes, moved_solids = list(boxes), list(solids)
+    if which == "box":
+        moved_boxes[2] = replace(boxes[2], center=boxes[2].center + shift, quat=quat)
+        obstacle = moved_boxes[2]
+    else:
+        i = index - len(boxes)
+        moved_solids[i] = replace(solids[i], center=solids[i].center + shift, quat=quat)
+        obstacle = moved_solids[i]
+    f = generic_fabric(franka, boxes, solids)
+    g = generic_fabric(franka, moved_boxes, moved_solids)
+    states = _states(g, np.random.default_rng(4), READY, 6)
+    assert not all(np.array_equal(f.accel(q, qd), g.accel(q, qd)) for q, qd in states)
+    before = _signatures()
+    f.set_obstacle_pose(index, obstacle.center, obstacle.rotation())
+    same(f, g, states)
+    assert _signatures() == before
+    c, R = f.obstacle_pose(index)
+    assert np.array_equal(c, obstacle.center) and np.array_equal(R, obstacle.rotation())
+
+
+def test_bad_updates_are_clear_errors(franka, world):
+    boxes, solids = world
+    f = generic_fabric(franka, boxes, solids)
+    with pytest.raises(ValueError, match="3 finite values"):
+        f.set_goal([0.1, 0.2])
+    with pytest.raises(ValueError, match="finite"):
+        f.set_goal([0.1, np.nan, 0.2])
+    with pytest.raises(ValueError, match="orthonormal"):
+        f.set_goal([0.1, 0.2, 0.3], np.ones((3, 3)))
+    with pytest.raises(IndexError, match="out of range"):
+        f.set_obstacle_pose(len(boxes) + len(solids), [0.0, 0.0, 0.0])
+    b = load_behavior(ROOT / "behaviors/franka/generic.yaml").config
+    position_only = compile_fabric(b, franka.system, np.array([0.5, 0.0, 0.5]), [], None, boxes, [], None, fast=True)
+    with pytest.raises(ValueError, match="position goal"):
+        position_only.set_goal([0.5, 0.0, 0.5], np.eye(3))
