@@ -121,3 +121,25 @@ def test_bad_updates_are_clear_errors(franka, world):
     position_only = compile_fabric(b, franka.system, np.array([0.5, 0.0, 0.5]), [], None, boxes, [], None, fast=True)
     with pytest.raises(ValueError, match="position goal"):
         position_only.set_goal([0.5, 0.0, 0.5], np.eye(3))
+
+
+def test_set_obstacle_pose_moves_a_circle():
+    """A particle fabric's circle (indices after the boxes and solids) moved at runtime equals the fabric
+    compiled with it there (the scene has one circle, index 0)."""
+    from test_plan import fabric_for
+
+    rt = runtime("particles.yaml")
+    b = load_behavior(ROOT / "behaviors/particles/geometric_gated_vd2.yaml").config
+    problem = rt.problems()[0]
+    moved = list(rt.circles)
+    moved[0] = (moved[0][0] + np.array([0.3, -0.2]), moved[0][1])
+    f = fabric_for(rt, b, problem)
+    rt.circles, circles = moved, rt.circles
+    try:
+        g = fabric_for(rt, b, problem)
+    finally:
+        rt.circles = circles
+    states = [(np.array([2.5, -1.0 + 0.3 * i]), np.array([-1.0, 0.2 * i])) for i in range(4)]
+    assert not all(np.array_equal(f.accel(q, qd), g.accel(q, qd)) for q, qd in states)
+    f.set_obstacle_pose(0, moved[0][0])
+    same(f, g, states)

@@ -338,3 +338,48 @@ def test_broad_phase_changes_nothing(franka):
         for a, b in zip(culled._parts(), full._parts(), strict=True):
             assert np.array_equal(a.dense(), b.dense()) and np.array_equal(a.f, b.f)
     assert sum(seen) > 0
+
+
+# ------------------------------------------------------------------------------------------------ every type
+def _types(b) -> set[str]:
+    off = set(b.disable)
+    types = {t.type for layer in b.layers if layer.enabled and layer.name not in off for t in layer.terms
+             if t.enabled and t.name not in off}
+    return types | ({b.objective.type} if b.objective is not None else set())
+
+
+def test_every_registered_term_type_runs_compiled(particles, franka):
+    """Every registered term type (and every map it places) has a compiled form: the shipped fabrics that use
+    them run without a tree fall-back, and their plans equal their trees."""
+    from fabricctl.terms import REGISTRY
+
+    rng = np.random.default_rng(12)
+    fabrics = []
+    for name in PARTICLE_BEHAVIORS:
+        b = load_behavior(ROOT / "behaviors/particles" / name).config
+        fabrics.append((b, fabric_for(particles, b, particles.problems()[0]), None))
+    if (ROOT / "scenes/planar_arm.yaml").exists():
+        arm = runtime("planar_arm.yaml")
+        b = load_behavior(ROOT / "behaviors/planar_arm/geometric.yaml").config
+        p = arm.problems()[0]
+        fabrics.append((b, fabric_for(arm, b, p), np.array(p.start)))
+    b = load_behavior(ROOT / "behaviors/franka/cubbies.yaml").config
+    p = franka.cubby_problem("front_top_left", "right_low")
+    fabrics.append((b, fabric_for(franka, b, p), np.array(p.start)))
+    boxes, solids = generic_world(rng, 4, 3)
+    fabrics.append((load_behavior(ROOT / "behaviors/franka/generic.yaml").config, generic_fabric(franka, boxes, solids),
+                    READY))
+    covered: set[str] = set()
+    for b, f, start in fabrics:
+        kinds = {type(blk).__name__ for blk in f.plan._blocks}
+        assert not kinds & {"_Fallback", "_RootTerms"}, (b.name, kinds)
+        covered |= _types(b)
+        for _ in range(3):
+            if start is None:
+                q = rng.uniform(-3.5, 3.5, 2)
+                if not all(np.linalg.norm(q - c) > 1.05 * r for c, r in particles.circles):
+                    continue
+            else:
+                q = start + rng.normal(scale=0.05, size=start.shape[0])
+            compare(f, q, rng.normal(size=q.shape[0]))
+    assert covered == set(REGISTRY), set(REGISTRY) - covered

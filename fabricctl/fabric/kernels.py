@@ -132,8 +132,9 @@ def limit_block(q, qd, idx, sign, limit, terms, channel, M, f):
 # ------------------------------------------------------------------------------------------- boxes
 @njit(**JIT)
 def accumulate_pair(terms, y, xd, Jd, nw, A, H):
-    """One sphere–obstacle pair ``(y, ẏ, J̇q̇)`` with world normal ``nw`` and the 1-D bank ``terms``: adds
-    ``m n nᵀ`` to ``A[channel]`` and the leaf forces (each with its ``m J̇q̇``) times ``n`` to ``H``."""
+    """One 1-D leaf ``(y, ẏ, J̇q̇)`` with gradient ``nw`` in its base (a sphere–obstacle pair: the world normal)
+    and the 1-D bank ``terms``: adds ``m n nᵀ`` to ``A[channel]`` and the leaf forces (each with its
+    ``m J̇q̇``) times ``n`` to ``H``."""
     for t in range(terms.shape[0]):
         tr = terms[t]
         Me, fg, ff, fe = _bank1(tr, y, xd)
@@ -147,9 +148,9 @@ def accumulate_pair(terms, y, xd, Jd, nw, A, H):
             g0 = fg + mJd
             g1 = ff
         g2 = fe + mJd
-        for i in range(3):
+        for i in range(nw.shape[0]):
             mi = Me * nw[i]
-            for j in range(3):
+            for j in range(nw.shape[0]):
                 A[ch, i, j] += mi * nw[j]
             H[0, i] += g0 * nw[i]
             H[1, i] += g1 * nw[i]
@@ -157,15 +158,20 @@ def accumulate_pair(terms, y, xd, Jd, nw, A, H):
 
 
 @njit(**JIT)
+def channel_used(terms, ch):
+    """Whether a term of the bank puts its metric into channel ``ch`` (0 geometry, 1 forcing)."""
+    for t in range(terms.shape[0]):
+        if (1 if (terms[t, LAG] == 0.0 and terms[t, FORCING] != 0.0) else 0) == ch:
+            return True
+    return False
+
+
+@njit(**JIT)
 def pull_sphere(J, k, terms, A, H, AJ, M, f):
     """``M[ch] += J_kᵀ A[ch] J_k`` for the channels the bank uses and ``f[:3] += H J_k``."""
     n = J.shape[2]
     for ch in range(2):
-        used = False
-        for t in range(terms.shape[0]):
-            if (1 if (terms[t, LAG] == 0.0 and terms[t, FORCING] != 0.0) else 0) == ch:
-                used = True
-        if not used:
+        if not channel_used(terms, ch):
             continue
         for i in range(3):
             for c in range(n):

@@ -619,6 +619,36 @@ def _pull_pairs(terms, y, xd, Jd, n, Jp, M, f):
     f[:3] += H.transpose(1, 2, 0).reshape(3, 3 * K) @ JpR
 
 
+# --------------------------------------------------------------------------------------------- spheres
+class _SphereDistanceBlock:
+    """Every normalised sphere distance ``y = ‖x − c‖/r − 1`` (``SphereDistance``) with the same 1-D terms
+    on one base, in one kernel (``maps.basic.sphere_distance_block``)."""
+
+    def __init__(self, base: _Base, n: int, maps: list, bank: np.ndarray):
+        from fabricctl.maps.basic import sphere_distance_block
+
+        self.base, self.maps, self._kernel = base, maps, sphere_distance_block
+        self.centers = np.array([m.center for m in maps], dtype=float)
+        self.radii = np.array([m.radius for m in maps], dtype=float)
+        self.bank = bank[None, :]
+        self._J = np.zeros((1, base.dim, n))
+        self._C = np.zeros(base.dim)
+        self.kernel = True
+
+    def refresh(self) -> None:
+        """Re-read the spheres' centres (runtime inputs)."""
+        for j, m in enumerate(self.maps):
+            self.centers[j] = m.center
+
+    def __call__(self, q, qd, M, f):
+        b = self.base
+        if b.batch is None:
+            self._kernel(q, qd, self._J, self._C, 0, False, self.centers, self.radii, self.bank, M, f)
+        else:
+            B, k = b.batch, b.row
+            self._kernel(B.P[k], B.V[k], B.J, B.C[k], k, True, self.centers, self.radii, self.bank, M, f)
+
+
 # --------------------------------------------------------------------------------------------- fallback
 class _Fallback:
     """A subtree the plan does not know, evaluated by the tree's own code below a base."""
@@ -702,7 +732,7 @@ class Plan:
         """After an obstacle moved (``Fabric.set_obstacle_pose``): the box blocks re-read the boxes' poses
         (the shape blocks and the tree's maps read the maps' own arrays)."""
         for blk in self._blocks:
-            if isinstance(blk, _BoxBlock):
+            if isinstance(blk, _BoxBlock | _SphereDistanceBlock):
                 blk.refresh()
 
     def _evaluate(self, q, qd) -> tuple[np.ndarray, np.ndarray]:
@@ -781,7 +811,7 @@ class Plan:
 
 def build_plan(tree: TransformTree, law: ExecutionLaw, goal_space: str, min_group: int = 2) -> Plan:
     """Compile ``tree`` into a :class:`Plan` (raises :class:`NotPlannable` for a goal space it cannot read)."""
-    from fabricctl.maps.basic import CoordinateLimit, Offset
+    from fabricctl.maps.basic import CoordinateLimit, Offset, SphereDistance
     from fabricctl.maps.boxes import SpheresToBoxes
     from fabricctl.maps.frame import FrameOffsetPoint, FramePoint
     from fabricctl.maps.shapes import SpheresToShapes
@@ -832,11 +862,21 @@ def build_plan(tree: TransformTree, law: ExecutionLaw, goal_space: str, min_grou
     def iso_ok(t) -> bool:
         return type(t) is FabricTerm
 
+    def sphere_bank(c: Node) -> np.ndarray | None:
+        """The 1-D bank row of a childless ``SphereDistance`` with one fabric term, if it has a compiled form."""
+        if not isinstance(c.map, SphereDistance) or c.children or len(c.terms) != 1:
+            return None
+        t = c.terms[0]
+        if type(t) not in (FabricTerm, SeparableTerm):
+            return None
+        return kernels.encode_bank(t.metric, t.potential, t.role, t.form, t.metric_gate, t.policy_gate)
+
     def point_block(base: _Base, node: Node) -> None:
         nonlocal exact, tree_prepare
         placed: list[tuple[object, np.ndarray]] = []
         execution = 0
         others: list = []
+        spheres: dict[bytes, tuple[list, np.ndarray]] = {}
         for t in node.terms:
             if iso_ok(t):
                 placed.append((t, np.zeros(base.dim)))
@@ -845,10 +885,13 @@ def build_plan(tree: TransformTree, law: ExecutionLaw, goal_space: str, min_grou
             else:
                 others.append(t)
         for c in node.children:
+            bank = sphere_bank(c)
             if isinstance(c.map, Offset) and not c.children and all(iso_ok(t) for t in c.terms) and c.terms:
                 placed.extend((t, c.map.origin) for t in c.terms)
                 bases[c.name] = base
                 _goal_origins[c.name] = c.map.origin
+            elif bank is not None:
+                spheres.setdefault(bank.tobytes(), ([], bank))[0].append(c.map)
             elif node is root and isinstance(c.map, CoordinateLimit | SpheresToBoxes | SpheresToShapes | points):
                 continue  # handled below
             else:
@@ -863,6 +906,8 @@ def build_plan(tree: TransformTree, law: ExecutionLaw, goal_space: str, min_grou
                 raise NotPlannable(f"unknown terms on {node.name}")
         if placed or execution:
             blocks.append(_PointBlock(base, n, placed, execution, min_group))
+        for maps, bank in spheres.values():
+            blocks.append(_SphereDistanceBlock(base, n, maps, bank))
 
     _goal_origins: dict[str, np.ndarray] = {}
     # root and its offsets
