@@ -271,7 +271,7 @@ def test_generic_pose_fabric(franka, others):
     boxes, solids = generic_world(rng, 8, others)
     f = generic_fabric(franka, boxes, solids)
     kinds = {type(blk).__name__ for blk in f.plan._blocks}
-    assert "_Fallback" not in kinds and "_RootTerms" not in kinds, kinds
+    assert "_Fallback" not in kinds and "_BaseTerms" not in kinds, kinds
     for q, qd in _states(f, rng, READY):
         compare(f, q, qd)
 
@@ -370,9 +370,11 @@ def test_every_registered_term_type_runs_compiled(particles, franka):
     fabrics.append((load_behavior(ROOT / "behaviors/franka/generic.yaml").config, generic_fabric(franka, boxes, solids),
                     READY))
     covered: set[str] = set()
+    maps: set[type] = set()
     for b, f, start in fabrics:
+        maps |= {type(node.map) for node in f.tree.nodes() if node is not f.tree.root}
         kinds = {type(blk).__name__ for blk in f.plan._blocks}
-        assert not kinds & {"_Fallback", "_RootTerms"}, (b.name, kinds)
+        assert not kinds & {"_Fallback", "_BaseTerms"}, (b.name, kinds)
         covered |= _types(b)
         for _ in range(3):
             if start is None:
@@ -383,3 +385,20 @@ def test_every_registered_term_type_runs_compiled(particles, franka):
                 q = start + rng.normal(scale=0.05, size=start.shape[0])
             compare(f, q, rng.normal(size=q.shape[0]))
     assert covered == set(REGISTRY), set(REGISTRY) - covered
+    assert maps == _library_maps(), _library_maps() - maps
+
+
+def _library_maps() -> set[type]:
+    """Every task map class defined in ``fabricctl.maps``."""
+    import importlib
+    import pkgutil
+
+    import fabricctl.maps
+    from fabricctl.fabric.tree import TaskMap
+
+    out = set()
+    for info in pkgutil.iter_modules(fabricctl.maps.__path__):
+        mod = importlib.import_module(f"fabricctl.maps.{info.name}")
+        out |= {v for v in vars(mod).values() if isinstance(v, type) and issubclass(v, TaskMap) and v is not TaskMap
+                and v.__module__ == mod.__name__}
+    return out

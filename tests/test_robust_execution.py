@@ -20,7 +20,7 @@ from fabricctl.experiments.sweep import NUMERICAL, reason_kind
 from fabricctl.fabric import EnergizedGeometry, TransformTree, kernels, rk4
 from fabricctl.fabric.integrators import ErrorControl
 from fabricctl.terms import REGISTRY
-from fabricctl.terms.shapes import InversePower, LimitBarrier, continued_power1
+from fabricctl.terms.shapes import InversePower, LimitBarrier, continued_power
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENE = ROOT / "scenes" / "franka_cubbies.yaml"
@@ -65,7 +65,8 @@ def test_barrier_continuation_is_c1_monotone_and_finite(name):
 def test_kernel_continuation_equals_the_shapes():
     for c, p, y0 in ((0.005, 2.0, 0.005), (1e-15, 8.0, 0.005), (0.1, 1.0, 0.005)):
         for x in np.linspace(-0.1, 0.02, 97):
-            assert kernels.continued_power(c, p, y0, x) == pytest.approx(continued_power1(c, p, y0, x), rel=1e-12)
+            ref = continued_power(c, p, y0, np.array([x]))
+            assert kernels.continued_power(c, p, y0, x) == pytest.approx((ref[0][0], ref[1][0]), rel=1e-12)
 
 
 def _stiff_barrier_fabric():

@@ -1,9 +1,11 @@
 """Compiled kernels of the flat evaluation plan (``plan.py``), one call per block and step.
 
-Every kernel is the plan's array maths written as loops (``numba.njit``, ``fastmath`` off, ``cache=True``):
-the same formulas as the shapes' ``scalar``/``elementwise`` methods and ``separable.bank_1d``, in a
-different summation order only. Shapes are passed as a kind code and a row of parameters
-(:func:`encode_1d`, :func:`encode_iso`); a shape kind without a code leaves its block on the numpy path.
+Every kernel is the plan's maths written as loops (``numba.njit``, ``fastmath`` off, ``cache=True``): the same
+formulas as the shapes' ``__call__``/``elementwise`` methods and the terms' ``evaluate`` (the tree), in a
+different summation order only. A shape declares its compiled form (``Shape.compiled``: a :class:`Compiled`
+kind code of this module and a row of parameters); a term whose shapes have none is evaluated by the tree's
+code for its subtree. Maps with kernels of their own keep them with the map (``maps/primitives.py``,
+``maps.basic.sphere_distance_block``), built from the pair accumulation here.
 
 The kernels accumulate into the plan's ``M (5, n, n)`` and ``f (≥4, n)`` (see ``plan.py``).
 """
@@ -11,6 +13,7 @@ The kernels accumulate into the plan's ``M (5, n, n)`` and ``f (≥4, n)`` (see 
 from __future__ import annotations
 
 import math
+from typing import Literal, NamedTuple
 
 import numpy as np
 from numba import njit
@@ -24,15 +27,24 @@ LAG, FORCING, MGATE, PGATE = 12, 13, 14, 15
 BANK_WIDTH = 16
 
 
-def encode_1d(shape) -> tuple[int, list[float]] | None:
-    """``(kind, params)`` of an ``Elementwise`` shape the kernels know, else ``None``."""
-    from fabricctl.terms.shapes import InversePower, LimitBarrier
+class Compiled(NamedTuple):
+    """A shape's compiled form (``Shape.compiled``): its family, its kind code here and its parameter row."""
 
-    if type(shape) is InversePower:
-        return INV_POWER, [float(shape.c), float(shape.p), float(shape.y0), 0.0, 0.0]
-    if type(shape) is LimitBarrier:
-        return LIMIT_BARRIER, [float(shape.a1), float(shape.a2), float(shape.a3), float(shape.a4), float(shape.y0)]
-    return None
+    family: Literal["1d", "metric", "potential"]
+    kind: int
+    params: list[float]
+
+
+def _form(shape, family: str) -> tuple[int, list[float]] | None:
+    form = shape.compiled() if callable(getattr(shape, "compiled", None)) else None
+    if form is None or form.family != family:
+        return None
+    return int(form.kind), [float(v) for v in form.params]
+
+
+def encode_1d(shape) -> tuple[int, list[float]] | None:
+    """``(kind, params)`` of a 1-D shape with a compiled form, else ``None``."""
+    return _form(shape, "1d")
 
 
 def encode_bank(metric, potential, role, form, metric_gate, policy_gate) -> np.ndarray | None:
@@ -64,7 +76,7 @@ def _pow(s, p):
 @njit(**JIT)
 def continued_power(c, p, y0, x):
     """``(f, f')`` of ``c/x^p`` above ``y₀``, its quadratic Taylor polynomial at ``y₀`` below
-    (``shapes.continued_power1``)."""
+    (``shapes.continued_power``)."""
     s = x if x > y0 else y0
     f = c / _pow(s, p)
     df = -p * f / s
@@ -88,7 +100,7 @@ def _shape1(kind, a0, a1, a2, a3, a4, x):
 
 @njit(**JIT)
 def _bank1(t, x, xd):
-    """``(Me, f_geometry, f_forcing, f_energy)`` of one 1-D term (``separable.bank_1d``)."""
+    """``(Me, f_geometry, f_forcing, f_energy)`` of one 1-D term (``SeparableTerm.evaluate``)."""
     g, dg = _shape1(int(t[0]), t[1], t[2], t[3], t[4], t[5], x)
     _, dpsi = _shape1(int(t[6]), t[7], t[8], t[9], t[10], t[11], x)
     xx = xd * xd
@@ -186,6 +198,25 @@ def pull_sphere(J, k, terms, A, H, AJ, M, f):
 
 
 @njit(**JIT)
+def pairs_block(J, rows, y, xd, Jd, n, terms, M, f):
+    """Sphere–obstacle pairs given as ``y, ẏ, J̇q̇`` ``(S, K)`` with world normals ``n`` ``(3, S, K)`` (coal's),
+    for spheres ``rows[k]`` of the frame batch, with the 1-D bank ``terms``, pulled back as ``box_block``."""
+    nv = J.shape[2]
+    A = np.zeros((2, 3, 3))
+    H = np.zeros((3, 3))
+    AJ = np.zeros((3, nv))
+    nw = np.zeros(3)
+    for kk in range(rows.shape[0]):
+        A[:] = 0.0
+        H[:] = 0.0
+        for s in range(y.shape[0]):
+            for i in range(3):
+                nw[i] = n[i, s, kk]
+            accumulate_pair(terms, y[s, kk], xd[s, kk], Jd[s, kk], nw, A, H)
+        pull_sphere(J, rows[kk], terms, A, H, AJ, M, f)
+
+
+@njit(**JIT)
 def box_block(P, V, J, C, rows, R, cen, half, off, terms, M, f):
     """Every sphere ``rows[k]`` of the frame batch against every box, with the 1-D bank ``terms``, pulled
     back as ``Σ_k J_kᵀ (Σ_b m n nᵀ) J_k`` and ``Σ_k J_kᵀ Σ_b f n`` (``_BoxBlock``)."""
@@ -246,49 +277,19 @@ ISO_WIDTH = 24
 
 
 def encode_iso(term) -> tuple[list[float], list[float], list[float]] | None:
-    """``(flags, metric params, potential params)`` of an isotropic ``FabricTerm`` the kernels know."""
-    from fabricctl.terms.cubby import ColumnMetric, ExtractionMetric, FrontPlanePotential
-    from fabricctl.terms.shapes import Constant, RadialBasis, SmoothNorm, TanhSwitch
-
-    m, p = term.metric, term.potential
-    mp: list[float]
-    if type(m) is Constant:
-        mk, mp = M_CONSTANT, [m.value]
-    elif type(m) is RadialBasis:
-        mk, mp = M_RBF, [m.m_high, m.m_low, m.alpha_m]
-    elif type(m) is TanhSwitch:
-        mk, mp = M_TANH, [m.m_high, m.m_low, m.alpha_m, m.r0]
-    elif type(m) is ExtractionMetric:
-        h, t = m.here, m.target
-        mk = M_EXTRACTION
-        mp = [*h.front, *h.normal, m.column, m.front_range, *t.front, *t.normal]
-        mp += [m.m_high - m.m_low, m.m_low, +1.0 * m.alpha_m, m.r]
-    elif type(m) is ColumnMetric and m.origin is not None and (m.base is None or type(m.base) is RadialBasis):
-        t = m.target
-        mp = [*m.origin, *t.front, *t.normal, m.alpha_m, m.r]
-        if m.base is None:
-            mk = M_COLUMN
-            mp += [m.m_high, m.m_low, m.front_range]
-        else:
-            mk = M_COLUMN_RBF
-            mp += [m.base.m_high, m.base.m_low, m.base.alpha_m]
-    else:
-        return None
-    if type(p) is SmoothNorm:
-        pk, pp = P_SMOOTHNORM, [p.k, p.alpha_psi]
-    elif type(p) is FrontPlanePotential:
-        b = p.barrier
-        pk, pp = P_FRONTPLANE, [*p.cubby.front, *p.cubby.normal, p.offset, b.a1, b.a2, b.a3, b.a4, b.y0]
-    else:
+    """``(flags, metric params, potential params)`` of an isotropic ``FabricTerm`` whose shapes have compiled
+    forms, else ``None``."""
+    m, p = _form(term.metric, "metric"), _form(term.potential, "potential")
+    if m is None or p is None:
         return None
     kind = 2 if term.form == "lagrangian" else (1 if term.role == "forcing" else 0)
-    flags = [float(mk), float(pk), float(kind), float(bool(term.metric_gate)), float(bool(term.policy_gate))]
-    return flags, [float(v) for v in mp], [float(v) for v in pp]
+    flags = [float(m[0]), float(p[0]), float(kind), float(bool(term.metric_gate)), float(bool(term.policy_gate))]
+    return flags, m[1], p[1]
 
 
-def needs_3d(flags) -> bool:
-    """Whether an encoded term's shapes read three coordinates (the cubby shapes)."""
-    return int(flags[0]) in (M_EXTRACTION, M_COLUMN, M_COLUMN_RBF) or int(flags[1]) == P_FRONTPLANE
+def needs_3d(term) -> bool:
+    """Whether a term's compiled shapes read three coordinates (the cubby shapes)."""
+    return type(term.metric).only_3d or type(term.potential).only_3d
 
 
 @njit(**JIT)

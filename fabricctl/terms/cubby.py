@@ -20,11 +20,13 @@ from dataclasses import dataclass
 import numpy as np
 from pydantic import Field
 
+from fabricctl.fabric import kernels
+from fabricctl.fabric.kernels import Compiled
 from fabricctl.maps.basic import Offset
 from fabricctl.maps.cubbies import Cubby
 from fabricctl.terms.base import Params, Placement, TermType, register
 from fabricctl.terms.fabric_term import FabricTerm
-from fabricctl.terms.shapes import LimitBarrier, RadialBasis, Shape, SmoothNorm, continued_power
+from fabricctl.terms.shapes import LimitBarrier, RadialBasis, Shape, SmoothNorm
 
 
 def _switch(y: float, alpha: float, r: float, sign: float) -> tuple[float, float]:
@@ -60,74 +62,13 @@ class ExtractionMetric(Shape):
         s, ds = _switch(y2, self.alpha_m, self.r, +1.0)
         return (self.m_high - self.m_low) * s + self.m_low, (self.m_high - self.m_low) * ds * g2
 
-    def scalar(self, x):
-        f, n = self.here.front, self.here.normal
-        d0, d1, d2 = x[0] - float(f[0]), x[1] - float(f[1]), x[2] - float(f[2])
-        n0, n1, n2 = float(n[0]), float(n[1]), float(n[2])
-        y1 = d0 * n0 + d1 * n1 + d2 * n2
-        r0, r1, r2 = d0 - y1 * n0, d1 - y1 * n1, d2 - y1 * n2
-        if y1 >= self.front_range or math.sqrt(r0 * r0 + r1 * r1 + r2 * r2) >= self.column:
-            return 0.0, [0.0, 0.0, 0.0]
-        f, n = self.target.front, self.target.normal
-        d0, d1, d2 = x[0] - float(f[0]), x[1] - float(f[1]), x[2] - float(f[2])
-        n0, n1, n2 = float(n[0]), float(n[1]), float(n[2])
-        dn = d0 * n0 + d1 * n1 + d2 * n2
-        r0, r1, r2 = d0 - dn * n0, d1 - dn * n1, d2 - dn * n2
-        y2 = math.sqrt(r0 * r0 + r1 * r1 + r2 * r2)
-        g0, g1, g2 = (r0 / y2, r1 / y2, r2 / y2) if y2 > 1e-12 else (0.0, 0.0, 0.0)
-        s, ds = _switch(y2, self.alpha_m, self.r, +1.0)
-        c = (self.m_high - self.m_low) * ds
-        return (self.m_high - self.m_low) * s + self.m_low, [c * g0, c * g1, c * g2]
+    only_3d = True
 
-    @classmethod
-    def batch_active(cls, shapes):
-        """``X (T, 3) → mask`` of the terms whose metric is on (the others are exactly zero)."""
-        F = np.array([sh.here.front for sh in shapes])
-        N = np.array([sh.here.normal for sh in shapes])
-        inside = np.array([sh.column for sh in shapes])
-        fr = np.array([sh.front_range for sh in shapes])
-
-        def run(X):
-            D = X - F
-            y1 = np.einsum("ti,ti->t", D, N)
-            on = y1 < fr
-            if not on.any():
-                return on
-            R = D - y1[:, None] * N
-            return on & (np.sqrt(np.einsum("ti,ti->t", R, R)) < inside)
-
-        return run
-
-    @classmethod
-    def batch(cls, shapes):
-        """All cubbies' extraction metrics at once (the evaluation plan): the same maths as ``__call__``."""
-        F = np.array([sh.here.front for sh in shapes])
-        N = np.array([sh.here.normal for sh in shapes])
-        TF = np.array([sh.target.front for sh in shapes])
-        TN = np.array([sh.target.normal for sh in shapes])
-        inside = np.array([sh.column for sh in shapes])
-        fr = np.array([sh.front_range for sh in shapes])
-        dm = np.array([sh.m_high - sh.m_low for sh in shapes])
-        ml = np.array([sh.m_low for sh in shapes])
-        al = np.array([+1.0 * sh.alpha_m for sh in shapes])
-        r = np.array([sh.r for sh in shapes])
-
-        def run(X):
-            D = X - F
-            y1 = np.einsum("ti,ti->t", D, N)
-            R = D - y1[:, None] * N
-            on = (y1 < fr) & (np.sqrt(np.einsum("ti,ti->t", R, R)) < inside)
-            D2 = X - TF
-            R2 = D2 - np.einsum("ti,ti->t", D2, TN)[:, None] * TN
-            y2 = np.sqrt(np.einsum("ti,ti->t", R2, R2))
-            ok = y2 > 1e-12
-            g2 = R2 / np.where(ok, y2, 1.0)[:, None] * ok[:, None]
-            t = np.tanh(al * (y2 - r))
-            g = np.where(on, dm * (0.5 * (t + 1.0)) + ml, 0.0)
-            dg = np.where(on, dm * (0.5 * al * (1.0 - t * t)), 0.0)[:, None] * g2
-            return g, dg
-
-        return run
+    def compiled(self):
+        h, t = self.here, self.target
+        mp = [*h.front, *h.normal, self.column, self.front_range, *t.front, *t.normal]
+        mp += [self.m_high - self.m_low, self.m_low, +1.0 * self.alpha_m, self.r]
+        return Compiled("metric", kernels.M_EXTRACTION, mp)
 
 
 @dataclass(frozen=True)
@@ -144,30 +85,12 @@ class FrontPlanePotential(Shape):
         psi, dpsi = self.barrier.elementwise(np.array([y1 + self.offset]))
         return float(psi[0]), float(dpsi[0]) * g
 
-    def scalar(self, x):
-        """Gradient only (value returned as NaN)."""
-        f, n = self.cubby.front, self.cubby.normal
-        n0, n1, n2 = float(n[0]), float(n[1]), float(n[2])
-        y1 = (x[0] - float(f[0])) * n0 + (x[1] - float(f[1])) * n1 + (x[2] - float(f[2])) * n2
-        _, dpsi = self.barrier.scalar1(y1 + self.offset)
-        return math.nan, [dpsi * n0, dpsi * n1, dpsi * n2]
+    only_3d = True
 
-    @classmethod
-    def batch(cls, shapes):
-        """Gradients of all cubbies' front-plane potentials at once (values returned as NaN)."""
-        F = np.array([sh.cubby.front for sh in shapes])
-        N = np.array([sh.cubby.normal for sh in shapes])
-        off = np.array([sh.offset for sh in shapes])
-        names = ("a1", "a2", "a3", "a4", "y0")
-        a1, a2, a3, a4, y0 = (np.array([getattr(sh.barrier, a) for sh in shapes]) for a in names)
-
-        def run(X):
-            s = np.einsum("ti,ti->t", X - F, N) + off
-            sigmoid = 0.5 * (1.0 + np.tanh(0.5 * (-a3 * (s - a4))))
-            dpsi = continued_power(a1, 2.0, y0, s)[1] - a2 * a3 * sigmoid
-            return np.full(s.shape, np.nan), dpsi[:, None] * N
-
-        return run
+    def compiled(self):
+        b = self.barrier
+        pp = [*self.cubby.front, *self.cubby.normal, self.offset, b.a1, b.a2, b.a3, b.a4, b.y0]
+        return Compiled("potential", kernels.P_FRONTPLANE, pp)
 
 
 @dataclass(frozen=True)
@@ -184,27 +107,18 @@ class ColumnMetric(Shape):
     base: Shape | None = None
     origin: np.ndarray | None = None
 
-    def scalar(self, xo):
-        o = self.origin
-        f = self.target.front
-        n = self.target.normal
-        n0, n1, n2 = float(n[0]), float(n[1]), float(n[2])
-        d0 = xo[0] + float(o[0]) - float(f[0])
-        d1 = xo[1] + float(o[1]) - float(f[1])
-        d2 = xo[2] + float(o[2]) - float(f[2])
-        dn = d0 * n0 + d1 * n1 + d2 * n2
-        r0, r1, r2 = d0 - dn * n0, d1 - dn * n1, d2 - dn * n2
-        y2 = math.sqrt(r0 * r0 + r1 * r1 + r2 * r2)
-        g0, g1, g2 = (r0 / y2, r1 / y2, r2 / y2) if y2 > 1e-12 else (0.0, 0.0, 0.0)
-        s, ds = _switch(y2, self.alpha_m, self.r, -1.0)
-        if self.base is not None:
-            b, db = self.base.scalar(xo)
-            u = 1.0 - s
-            return b * u, [db[0] * u - b * ds * g0, db[1] * u - b * ds * g1, db[2] * u - b * ds * g2]
-        if dn >= self.front_range:
-            return 0.0, [0.0, 0.0, 0.0]
-        c = (self.m_high - self.m_low) * ds
-        return (self.m_high - self.m_low) * s + self.m_low, [c * g0, c * g1, c * g2]
+    only_3d = True
+
+    def compiled(self):
+        """Compiled with its goal origin, alone or on a radial-basis ``base``."""
+        if self.origin is None or not (self.base is None or type(self.base) is RadialBasis):
+            return None
+        t = self.target
+        mp = [*self.origin, *t.front, *t.normal, self.alpha_m, self.r]
+        if self.base is None:
+            return Compiled("metric", kernels.M_COLUMN, [*mp, self.m_high, self.m_low, self.front_range])
+        b = self.base
+        return Compiled("metric", kernels.M_COLUMN_RBF, [*mp, b.m_high, b.m_low, b.alpha_m])
 
     def __call__(self, xo):
         x = xo + self.origin

@@ -18,39 +18,6 @@ from fabricctl.terms.fabric_term import Form, Role
 from fabricctl.terms.shapes import Elementwise
 
 
-def bank_1d(
-    metric: Elementwise,
-    potential: Elementwise,
-    role: Role,
-    form: Form,
-    metric_gate: bool,
-    policy_gate: bool,
-    x: np.ndarray,
-    xd: np.ndarray,
-) -> tuple[np.ndarray, np.ndarray, np.ndarray | None, np.ndarray]:
-    """Leaf-space arrays ``(Me, f_geometry, f_forcing, f_energy)`` of a bank of 1-D terms at ``(x, ẋ)``
-    (``Me`` the diagonal of both the geometry/forcing and the energy metric; ``f_forcing`` ``None`` if the
-    bank feeds no forcing). The same maths as :meth:`SeparableTerm.evaluate` and a 1-D ``FabricTerm``."""
-    g, dg = metric.elementwise(x)
-    xx = xd * xd
-    if metric_gate:
-        s = (xd < 0.0).astype(float)
-        Me = 2.0 * s * g
-        fe = s * xx * dg
-    else:
-        Me = 2.0 * g
-        fe = xx * dg
-    _, dpsi = potential.elementwise(x)
-    if form == "lagrangian":
-        return Me, fe, 2.0 * g * dpsi, fe
-    if role == "forcing":
-        return Me, np.zeros_like(Me), Me * dpsi, fe
-    pi = xx * dpsi
-    if policy_gate:
-        pi = (xd < 0.0) * pi
-    return Me, Me * pi, None, fe
-
-
 @dataclass
 class SeparableTerm(Term):
     name: str

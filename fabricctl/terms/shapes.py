@@ -9,45 +9,28 @@ from __future__ import annotations
 
 import math
 from abc import ABC, abstractmethod
-from collections.abc import Callable
 from dataclasses import dataclass
+from typing import ClassVar
 
 import numpy as np
 
+from fabricctl.fabric import kernels
+from fabricctl.fabric.kernels import Compiled
+
 
 class Shape(ABC):
-    """A scalar function of position with its gradient."""
+    """A scalar function of position with its gradient, and its compiled form for the flat plan."""
+
+    only_3d: ClassVar[bool] = False
+    """The compiled form reads three coordinates."""
 
     @abstractmethod
     def __call__(self, x: np.ndarray) -> tuple[float, np.ndarray]: ...
 
-    scalar: Callable[[list[float]], tuple[float, list[float]]] | None = None
-    """Optional ``(g, ∇g)`` of a point given as a list of floats (no arrays: for the plan's single terms)."""
-
-    @classmethod
-    def batch(cls, shapes: list[Shape]) -> Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]]:
-        """An evaluator of ``shapes[t]`` at ``X[t]`` for all ``t`` at once: ``X (T, d) → (g (T,), ∇g (T, d))``.
-        The default calls each shape; subclasses vectorise over their parameters."""
-
-        def run(X):
-            out = [sh(x) for sh, x in zip(shapes, X, strict=True)]
-            return np.array([o[0] for o in out], dtype=float), np.array([o[1] for o in out], dtype=float)
-
-        return run
-
-
-def _sq(x: list[float]) -> float:
-    """``‖x‖²`` of a list of floats (explicit for 3-D: no generator in the plan's hot loop)."""
-    if len(x) == 3:
-        return x[0] * x[0] + x[1] * x[1] + x[2] * x[2]
-    return sum([v * v for v in x])
-
-
-def _scaled(c: float, x: list[float]) -> list[float]:
-    """``c x`` of a list of floats."""
-    if len(x) == 3:
-        return [c * x[0], c * x[1], c * x[2]]
-    return [c * v for v in x]
+    def compiled(self) -> Compiled | None:
+        """The kernel kind and parameter row of this shape (``fabric/kernels.py``); ``None``: none, the plan
+        evaluates the term's subtree with the tree's code."""
+        return None
 
 
 def _radial(x: np.ndarray) -> tuple[float, np.ndarray]:
@@ -64,17 +47,8 @@ class Constant(Shape):
     def __call__(self, x):
         return self.value, np.zeros_like(x)
 
-    def scalar(self, x):
-        return self.value, [0.0] * len(x)
-
-    @classmethod
-    def batch(cls, shapes):
-        g = np.array([sh.value for sh in shapes], dtype=float)
-
-        def run(X):
-            return g, np.zeros_like(X)
-
-        return run
+    def compiled(self):
+        return Compiled("metric", kernels.M_CONSTANT, [self.value])
 
 
 @dataclass(frozen=True)
@@ -89,10 +63,8 @@ class RadialBasis(Shape):
         e = math.exp(-(self.alpha_m**2) * float(x @ x))
         return (self.m_high - self.m_low) * e + self.m_low, -2.0 * self.alpha_m**2 * (self.m_high - self.m_low) * e * x
 
-    def scalar(self, x):
-        e = math.exp(-(self.alpha_m**2) * _sq(x))
-        c = -2.0 * self.alpha_m**2 * (self.m_high - self.m_low) * e
-        return (self.m_high - self.m_low) * e + self.m_low, _scaled(c, x)
+    def compiled(self):
+        return Compiled("metric", kernels.M_RBF, [self.m_high, self.m_low, self.alpha_m])
 
 
 @dataclass(frozen=True)
@@ -115,12 +87,8 @@ class TanhSwitch(Shape):
         ds = -0.5 * self.alpha_m * (1.0 - t * t)
         return (self.m_high - self.m_low) * s + self.m_low, (self.m_high - self.m_low) * ds * u
 
-    def scalar(self, x):
-        r = math.sqrt(_sq(x))
-        t = math.tanh(-self.alpha_m * (r - self.r0))
-        s = 0.5 * (t + 1.0)
-        c = (self.m_high - self.m_low) * (-0.5 * self.alpha_m * (1.0 - t * t))
-        return (self.m_high - self.m_low) * s + self.m_low, ([c * (v / r) for v in x] if r > 1e-12 else [0.0] * len(x))
+    def compiled(self):
+        return Compiled("metric", kernels.M_TANH, [self.m_high, self.m_low, self.alpha_m, self.r0])
 
 
 class Elementwise(Shape):
@@ -147,18 +115,6 @@ def continued_power(c: float, p: float, y0: float, x: np.ndarray) -> tuple[np.nd
     return f + d * (df + 0.5 * d2f * d), df + d2f * d
 
 
-def continued_power1(c: float, p: float, y0: float, x: float) -> tuple[float, float]:
-    """:func:`continued_power` of one float."""
-    s = x if x > y0 else y0
-    f = c / s**p
-    df = -p * f / s
-    if x >= y0:
-        return f, df
-    d = x - y0
-    d2f = (p + 1.0) * (-df) / s
-    return f + d * (df + 0.5 * d2f * d), df + d2f * d
-
-
 @dataclass(frozen=True)
 class InversePower(Elementwise):
     """1-D ``f(x) = c / x^p`` (barrier metric ``k_b/x²``, limit metric ``λ/x``, barrier potential ``α_b/x⁸``),
@@ -172,9 +128,8 @@ class InversePower(Elementwise):
     def elementwise(self, x):
         return continued_power(self.c, self.p, self.y0, x)
 
-    def scalar1(self, x: float) -> tuple[float, float]:
-        """``elementwise`` of one float."""
-        return continued_power1(self.c, self.p, self.y0, x)
+    def compiled(self):
+        return Compiled("1d", kernels.INV_POWER, [self.c, self.p, self.y0, 0.0, 0.0])
 
 
 def barrier(k_b: float, alpha_b: float, power: float, y0: float) -> tuple[InversePower, InversePower]:
@@ -197,29 +152,8 @@ class SmoothNorm(Shape):
         scale = self.k * (math.tanh(a * r) / r if r > 1e-9 else a)
         return psi, scale * x
 
-    def scalar(self, x):
-        """Gradient only (``ψ₁`` returned as NaN)."""
-        r = math.sqrt(_sq(x))
-        scale = self.k * (math.tanh(self.alpha_psi * r) / r if r > 1e-9 else self.alpha_psi)
-        return math.nan, _scaled(scale, x)
-
-    @classmethod
-    def batch(cls, shapes):
-        """Gradients only (``ψ₁`` values are not needed by the plan; returned as NaN)."""
-        k = np.array([sh.k for sh in shapes], dtype=float)
-        a = np.array([sh.alpha_psi for sh in shapes], dtype=float)
-
-        def run(X):
-            r = np.sqrt(np.einsum("ti,ti->t", X, X))
-            small = r <= 1e-9
-            if small.any():
-                rr = np.where(small, 1.0, r)
-                scale = k * np.where(small, a, np.tanh(a * rr) / rr)
-            else:
-                scale = k * (np.tanh(a * r) / r)
-            return np.full(r.shape, np.nan), scale[:, None] * X
-
-        return run
+    def compiled(self):
+        return Compiled("potential", kernels.P_SMOOTHNORM, [self.k, self.alpha_psi])
 
 
 @dataclass(frozen=True)
@@ -240,7 +174,5 @@ class LimitBarrier(Elementwise):
         b, db = continued_power(self.a1, 2.0, self.y0, x)
         return b + self.a2 * softplus, db - self.a2 * self.a3 * sigmoid
 
-    def scalar1(self, x: float) -> tuple[float, float]:
-        """Gradient of ``elementwise`` at one float (value returned as NaN)."""
-        sigmoid = 0.5 * (1.0 + math.tanh(0.5 * (-self.a3 * (x - self.a4))))
-        return math.nan, continued_power1(self.a1, 2.0, self.y0, x)[1] - self.a2 * self.a3 * sigmoid
+    def compiled(self):
+        return Compiled("1d", kernels.LIMIT_BARRIER, [self.a1, self.a2, self.a3, self.a4, self.y0])
