@@ -65,3 +65,20 @@ splits:
     family: {seed: 12, variants: 3, pairs: 2, size: [0.24, 0.34], distance: [-0.05, 0.03], height: [-0.1, 0.05],
              optional_sets: [left, right], keep_probability: 0.7, dx: [-0.15, 0.15], dy: [-0.15, 0.15],
              dtheta: [-0.6, 0.6], start_clearance: 0.0}
+  # The robustness family (issue 21; never tuned on): every ordered pair on 16 drawn shelves — the front shelf
+  # 2 × 3, 3 × 3 or 2 × 4 with posts half the time, cubbies 0.24–0.30 m, shelves moved, side columns dropped, the
+  # base moved — and every start drawn across the barriers' margins: the smallest sphere–wall clearance uniform in
+  # −0.5 … 2.5 cm (the walls' 1.5 cm margin −2 cm … +1 cm; the real geometry clear), and in 30 % of the starts one
+  # joint 5–40 mrad from its limit (the limits' margin is 20 mrad).
+  robust:
+    description: every pair on 16 drawn shelves (2x3, 3x3, 2x4, posts), starts across the barriers' margins
+    family: {seed: 21, variants: 16, pairs: all, size: [0.24, 0.3], distance: [-0.05, 0.03], height: [-0.1, 0.05],
+             layouts: [[2, 3], [3, 3], [2, 4]], posts_probability: 0.5, optional_sets: [left, right],
+             keep_probability: 0.8, dx: [-0.15, 0.15], dy: [-0.15, 0.15], dtheta: [-0.6, 0.6], start_clearance: 0.0,
+             start_band: [-0.005, 0.025], joint_gap: [0.005, 0.04], joint_probability: 0.3}
+  robust_sample:                      # the first 2 shelves of `robust`, 4 random pairs each, for CI
+    description: a small sample of the robustness family, for CI
+    family: {seed: 21, variants: 2, pairs: 4, size: [0.24, 0.3], distance: [-0.05, 0.03], height: [-0.1, 0.05],
+             layouts: [[2, 3], [3, 3], [2, 4]], posts_probability: 0.5, optional_sets: [left, right],
+             keep_probability: 0.8, dx: [-0.15, 0.15], dy: [-0.15, 0.15], dtheta: [-0.6, 0.6], start_clearance: 0.0,
+             start_band: [-0.005, 0.025], joint_gap: [0.005, 0.04], joint_probability: 0.3}

@@ -161,10 +161,14 @@ class CubbySetConfig(StrictModel):
 
     name: str = Field(min_length=1)
     rows: int = Field(ge=1, le=3)
-    cols: int = Field(ge=1, le=3)
+    cols: int = Field(ge=1, le=4)
     opening: Vec = Field(min_length=3, max_length=3, description="centre of the shelf's opening (m)")
     yaw: FiniteFloat = Field(ge=-10, le=10, description="direction of the opening's outward normal (rad)")
     row_names: list[str] = Field(description="one name per row, top first")
+    posts: bool = Field(
+        False, description="two vertical posts (4 cm square) from the floor to the set's top, 3 cm in front of its "
+        "opening and 2 cm outside its sides"
+    )
 
 
 class CubbiesConfig(StrictModel):
@@ -258,8 +262,8 @@ class FamilyConfig(StrictModel):
     seed: int = Field(0, ge=0)
     variants: int = Field(100, ge=1, le=100000)
     pairs: int | str = Field(
-        5, description="cubby pairs per variant: a number drawn at random, or a split's name (its pairs, on every "
-        "variant)"
+        5, description="cubby pairs per variant: a number drawn at random, `all` (every ordered pair of the "
+        "variant), or a split's name (its pairs, on every variant)"
     )
     size: Range = Field((0.3, 0.3), description="inner cubby size (m)")
     distance: Range = Field((0.0, 0.0), description="every shelf moved along its opening's normal (m, + away)")
@@ -272,6 +276,19 @@ class FamilyConfig(StrictModel):
     start_clearance: FiniteFloat | None = Field(
         None, ge=0, le=1, description="the variants' cubbies.start_clearance (0: tight starts)"
     )
+    layouts: list[tuple[int, int]] | None = Field(
+        None, description="(rows, cols) of the first cubby set, one drawn per variant (rows 1-3, cols 1-4)"
+    )
+    posts_probability: FiniteFloat = Field(0.0, ge=0, le=1, description="chance the first set has posts")
+    start_band: Range | None = Field(
+        None,
+        description="each problem's start moved in joint space until the smallest sphere-wall clearance is a value "
+        "drawn in this range (m; may be negative: a sphere overlapping a wall, the real geometry still clear)",
+    )
+    joint_gap: Range | None = Field(
+        None, description="with `joint_probability`, one joint of the start put this far (rad) from its nearer limit"
+    )
+    joint_probability: FiniteFloat = Field(0.0, ge=0, le=1, description="chance a start gets a `joint_gap`")
 
 
 class SplitConfig(StrictModel):

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
@@ -76,7 +77,7 @@ class SceneRuntime:
             for sc in cc.sets:
                 cs = CubbySet(
                     sc.name, sc.rows, sc.cols, np.array(sc.opening), sc.yaw, tuple(sc.row_names), cc.size, cc.wall,
-                    cc.target_depth,
+                    cc.target_depth, sc.posts,
                 )
                 obstacles.extend(cs.walls())
                 cubbies.update({c.name: c for c in cs.cubbies()})
@@ -194,6 +195,60 @@ class SceneRuntime:
             f"the clearest has {best[0]:.4f} m"
         )
         return best[1]
+
+    def banded_start(self, q0: np.ndarray, clearance: float, joint: float, gap: float, seed: float) -> np.ndarray:
+        """A start near ``q0`` at the edge of the barriers' margins (a family's ``start_band``, ``joint_gap``): joint
+        ``joint`` (unless ``-1``) put ``gap`` from its nearer limit, then ``q0`` moved along a random joint-space
+        direction ``d`` until the smallest sphere–wall clearance is ``clearance`` (unless NaN): the root of
+        ``c(q0 + s d) − clearance`` on the first bracket of ``s ∈ (0, 0.8]`` rad, by bisection. Draws whose start
+        has a MuJoCo contact (the real geometry) or leaves the joint limits are redrawn; ``q0`` if none of 40 is
+        clear (so a family problem always has a start)."""
+        robot = self.system.robot
+        rng = np.random.default_rng(int(seed))
+        c_of = self._clearance_map()
+        lo, hi = robot.lower, robot.upper
+        j = int(joint)
+        for _ in range(40):
+            q = np.array(q0, dtype=float)
+            if j >= 0:
+                q[j] = lo[j] + gap if q[j] - lo[j] < hi[j] - q[j] else hi[j] - gap
+            d = rng.normal(size=q.size)
+            if j >= 0:
+                d[j] = 0.0
+            d /= np.linalg.norm(d)
+            if not math.isnan(clearance):
+                q = self._to_clearance(q, d, clearance, c_of, lo, hi)
+                if q is None:
+                    continue
+            if np.any(q < lo) or np.any(q > hi):
+                continue
+            self.sim.reset(q)
+            if self.sim.contact_now() is None:
+                return q
+        return np.array(q0, dtype=float)
+
+    @staticmethod
+    def _to_clearance(q, d, target, c_of, lo, hi, step=0.02, reach=0.8):
+        """``q + s d`` with ``c = target`` on the first sign change of ``c − target`` along ``s`` (bisection)."""
+        f0 = c_of(q) - target
+        if f0 == 0.0:
+            return q
+        a, s = 0.0, step
+        while s <= reach:
+            p = q + s * d
+            if np.any(p < lo) or np.any(p > hi):
+                return None
+            if (c_of(p) - target) * f0 <= 0.0:
+                b = s
+                for _ in range(30):
+                    m = 0.5 * (a + b)
+                    if (c_of(q + m * d) - target) * f0 > 0.0:
+                        a = m
+                    else:
+                        b = m
+                return q + b * d
+            a, s = s, s + step
+        return None
 
     def _clearance_map(self):
         """``q ↦`` smallest distance of the robot's collision spheres to the scene's boxes."""

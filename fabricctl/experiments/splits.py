@@ -43,16 +43,37 @@ class SplitProblem:
     goal_cubby: str | None = None
     problem: str | None = None
     world: str | None = None
+    start: tuple[float, ...] | None = None
+    """A family's start band: ``(clearance, joint, gap, seed)`` for :meth:`SceneRuntime.banded_start` (``nan``
+    clearance, joint ``-1``: not drawn)."""
 
     def as_dict(self) -> dict:
         d = asdict(self)
         d["base_offset"] = list(self.base_offset)
+        if d["start"] is None:
+            del d["start"]
+        else:
+            d["start"] = list(self.start)
         return d
 
 
 def _num(v: float) -> str:
     r = round(float(v), 4)
     return f"{0.0 if r == 0 else r:g}"
+
+
+_ROW_NAMES = {1: ["mid"], 2: ["top", "bottom"], 3: ["top", "middle", "bottom"]}
+
+
+def _start_band(f: FamilyConfig, rng: np.random.Generator) -> tuple[float, ...] | None:
+    """A problem's start draw ``(clearance, joint, gap, seed)`` (``SplitProblem.start``), or ``None``."""
+    if f.start_band is None and f.joint_gap is None:
+        return None
+    clearance = float(rng.uniform(*f.start_band)) if f.start_band is not None else math.nan
+    joint, gap = -1, 0.0
+    if f.joint_gap is not None and rng.random() < f.joint_probability:
+        joint, gap = int(rng.integers(7)), float(rng.uniform(*f.joint_gap))
+    return (clearance, float(joint), gap, float(rng.integers(2**31)))
 
 
 def problem_id(base: str, offset: Offset) -> str:
@@ -177,7 +198,7 @@ class _Resolver:
         if unknown:
             raise self.error(("splits", name, "family", "optional_sets"), f"unknown cubby sets {unknown}")
         fixed = None
-        if isinstance(f.pairs, str):
+        if isinstance(f.pairs, str) and f.pairs != "all":
             if f.pairs not in split_names(self.scene) or f.pairs == name:
                 raise self.error(
                     ("splits", name, "family", "pairs"),
@@ -187,7 +208,7 @@ class _Resolver:
             fixed = [(p.start_cubby, p.goal_cubby) for p in self.bases(f.pairs, (name,)) if p.start_cubby]
             if not fixed:
                 raise self.error(("splits", name, "family", "pairs"), f"split {f.pairs!r} has no cubby pairs")
-        elif not 1 <= f.pairs <= 1000:
+        elif isinstance(f.pairs, int) and not 1 <= f.pairs <= 1000:
             raise self.error(("splits", name, "family", "pairs"), f"`pairs` must be 1 to 1000, not {f.pairs}")
         out = []
         for v in range(f.variants):
@@ -195,17 +216,24 @@ class _Resolver:
             size, dist, up = (float(rng.uniform(*r)) for r in (f.size, f.distance, f.height))
             kept = {n: bool(rng.random() < f.keep_probability) for n in f.optional_sets}
             offset = tuple(float(rng.uniform(*r)) for r in (f.dx, f.dy, f.dtheta))
+            first: dict = {}
+            if f.layouts:  # drawn after the draws above, so a family without layouts keeps its variants
+                rows, cols = f.layouts[int(rng.integers(len(f.layouts)))]
+                first = {"rows": rows, "cols": cols, "row_names": _ROW_NAMES[rows]}
+            if f.posts_probability > 0.0:
+                first["posts"] = bool(rng.random() < f.posts_probability)
             sets = []
-            for sc in base.sets:
+            for i, sc in enumerate(base.sets):
                 if kept.get(sc.name, True):
                     n = (math.cos(sc.yaw), math.sin(sc.yaw))
                     o = sc.opening
-                    sets.append(sc.model_copy(update={"opening": [o[0] - dist * n[0], o[1] - dist * n[1], o[2] + up]}))
+                    moved = {"opening": [o[0] - dist * n[0], o[1] - dist * n[1], o[2] + up]}
+                    sets.append(sc.model_copy(update={**moved, **(first if i == 0 else {})}))
             names = [
                 c.name
                 for sc in sets
                 for c in CubbySet(sc.name, sc.rows, sc.cols, np.array(sc.opening), sc.yaw, tuple(sc.row_names),
-                                  size, base.wall, base.target_depth).cubbies()
+                                  size, base.wall, base.target_depth, sc.posts).cubbies()
             ]
             pairs = [(a, b) for a in names for b in names if a != b]
             update = {"size": size, "sets": sets, "default": [pairs[0]], "consistency_targets": []}
@@ -214,10 +242,14 @@ class _Resolver:
             world = base.model_copy(update=update).model_dump_json()
             if fixed is not None:
                 chosen = [(a, b) for a, b in fixed if a in names and b in names]
+            elif f.pairs == "all":
+                chosen = pairs
             else:
                 chosen = [pairs[int(i)] for i in rng.choice(len(pairs), size=min(f.pairs, len(pairs)), replace=False)]
-            for a, b in chosen:
-                out.append(SplitProblem(problem_id(f"v{v:03d}:{a}->{b}", offset), offset, a, b, world=world))
+            for i, (a, b) in enumerate(chosen):
+                start = _start_band(f, np.random.default_rng([f.seed, v, 1 + i]))
+                pid = problem_id(f"v{v:03d}:{a}->{b}", offset)
+                out.append(SplitProblem(pid, offset, a, b, world=world, start=start))
         return out
 
     def resolve(self, name: str) -> list[SplitProblem]:

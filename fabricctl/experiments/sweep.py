@@ -138,7 +138,10 @@ class Worker:
         if sp.problem is not None:
             by_id = {p.id: p for p in self.job.scene.problems}
             return by_id[sp.problem].model_copy(update={"id": sp.id})
-        return rt.cubby_problem(sp.start_cubby, sp.goal_cubby).model_copy(update={"id": sp.id})
+        problem = rt.cubby_problem(sp.start_cubby, sp.goal_cubby).model_copy(update={"id": sp.id})
+        if sp.start is not None:
+            problem = problem.model_copy(update={"start": list(rt.banded_start(problem.start, *sp.start))})
+        return problem
 
     def run(self, sp: SplitProblem) -> Record:
         t0 = time.perf_counter()

@@ -14,7 +14,12 @@ import numpy as np
 
 from fabricctl.geometry import Box
 
-_COLS = {1: [""], 2: ["left", "right"], 3: ["left", "middle", "right"]}
+_COLS = {
+    1: [""],
+    2: ["left", "right"],
+    3: ["left", "middle", "right"],
+    4: ["left", "inner_left", "inner_right", "right"],
+}
 
 
 @dataclass(frozen=True)
@@ -57,6 +62,9 @@ class CubbySet:
     size: float
     wall: float
     depth: float
+    posts: bool = False
+    """Two vertical posts (4 cm square) from the floor to the set's top, 3 cm in front of the opening, 2 cm
+    outside the sides."""
 
     def frame(self) -> np.ndarray:
         n = np.array([np.cos(self.yaw), np.sin(self.yaw), 0.0])
@@ -87,4 +95,9 @@ class CubbySet:
             (np.array([-s / 2, -W / 2 + j * s, 0]), np.array([s, t, H + 2 * t]), f"side{j}")
             for j in range(self.cols + 1)
         ]
+        if self.posts:
+            top = float(self.opening[2]) + H / 2 + t
+            for side, sign in (("left", -1.0), ("right", 1.0)):
+                c = np.array([0.03, sign * (W / 2 + t + 0.04), top / 2 - float(self.opening[2])])
+                local.append((c, np.array([0.04, 0.04, top]), f"post_{side}"))
         return [Box(self.opening + R @ c, size, self.yaw, f"{self.name}_{tag}") for c, size, tag in local]
