@@ -16,6 +16,7 @@ from fabricctl.experiments.splits import resolve_split
 from fabricctl.experiments.sweep import SweepJob, Worker
 
 SCENE = Path(__file__).resolve().parents[1] / "scenes" / "franka_cubbies.yaml"
+ROOT_BEHAVIOR = SCENE.parents[1] / "behaviors" / "franka" / "cubbies.yaml"
 
 
 @pytest.fixture(scope="module")
@@ -33,7 +34,7 @@ def test_robust_family_draws_layouts_posts_and_every_pair(scene):
     layouts = {(w["sets"][0]["rows"], w["sets"][0]["cols"]) for w in worlds.values()}
     assert layouts == {(2, 3), (3, 3), (2, 4)}
     assert {w["sets"][0]["posts"] for w in worlds.values()} == {True, False}
-    for world, w in worlds.items():  # `pairs: all`: every ordered pair of the variant's cubbies, once
+    for world in worlds:  # `pairs: all`: every ordered pair of the variant's cubbies, once
         ids = [p for p in problems if p.world == world]
         cubbies = {p.start_cubby for p in ids}
         assert len(ids) == len(cubbies) * (len(cubbies) - 1) == len({(p.start_cubby, p.goal_cubby) for p in ids})
@@ -88,3 +89,59 @@ def test_banded_start_is_the_same_for_the_same_draw(scene):
     c = rt.banded_start(q0, 0.004, 6, 0.01, 8)
     assert np.array_equal(a, b) and not np.array_equal(a, c)
     assert rt._clearance_map()(a) == pytest.approx(0.004, abs=1e-6)
+
+
+# --------------------------------------------------------------------------------------- escaping a tight start
+def _tight_problem(scene, pid="v000:left_high->front_top_inner_left"):
+    cfg, src, rt = scene
+    sp = next(p for p in resolve_split(cfg, "robust", list(rt.cubbies), src) if p.id.startswith(pid + "@"))
+    worker = Worker(SweepJob(cfg, str(SCENE.parent), None))
+    wrt = worker.runtime(sp.base_offset, sp.world)
+    return wrt, worker.problem(wrt, sp)
+
+
+def _walls(fabric):
+    node = next(n for n in fabric.tree.nodes() if n.name.endswith("/distances"))
+    return node
+
+
+def test_escape_is_zero_outside_the_margin_and_pushes_out_inside(scene):
+    from fabricctl.config.load import load_behavior
+
+    rt, problem = _tight_problem(scene)
+    with_escape = load_behavior(ROOT_BEHAVIOR).config
+    without = load_behavior(ROOT_BEHAVIOR, ["overrides.walls.escape_k=0"]).config
+    fa, fb = rt.compile(with_escape, problem), rt.compile(without, problem)
+    q = np.array(problem.start)
+    qd = np.zeros_like(q)
+    node = _walls(fb)
+    fb.tree.forward(q, qd)
+    inside = np.flatnonzero(node.x < 0.0)
+    assert inside.size  # the family's start overlaps the margin
+    a_tree, a_plan = fa.reference_accel(q, qd), fa.accel(q, qd)
+    np.testing.assert_allclose(a_plan, a_tree, rtol=1e-9, atol=1e-9)  # the compiled escape is the tree's
+    # at rest (J̇q̇ = 0) the escape potential ψ = Σ ½k y_i² over the coordinates inside falls: d²ψ/dt² = Σ k y_i ÿ_i
+    # < 0, and the deepest coordinate moves out far faster than without the escape
+    y = node.x[inside]
+    ydd, ydd_without = node.J[inside] @ a_tree, node.J[inside] @ fb.accel(q, qd)
+    assert y @ ydd < 0.0 and y @ ydd < y @ ydd_without, (y, ydd, ydd_without)
+    deepest = int(np.argmin(y))
+    assert ydd[deepest] > 10.0 * abs(ydd_without[deepest])
+    # a start with every sphere outside the margin: the escape adds exact zeros
+    q_free = rt.start_configuration(problem.goal_cubby)
+    fb.tree.forward(q_free, qd)
+    assert node.x.min() > 0.0
+    for v in (qd, np.full_like(qd, 0.3)):
+        assert np.array_equal(fa.accel(q_free, v), fb.accel(q_free, v))
+
+
+def test_a_start_overlapping_the_margin_leaves_it_without_contact(scene):
+    """The robust family's early-contact class: the hand starts with a sphere 1.8 cm inside the 1.5 cm margin;
+    without the escape its real geometry turns into the shelf at t = 0.07 s."""
+    from fabricctl.config.load import load_behavior
+
+    rt, problem = _tight_problem(scene)
+    result = rt.run_problem(load_behavior(ROOT_BEHAVIOR).config, problem)
+    assert result.success, result.reason
+    failed = rt.run_problem(load_behavior(ROOT_BEHAVIOR, ["overrides.walls.escape_k=0"]).config, problem)
+    assert failed.reason.startswith("contact"), failed.reason

@@ -6,4 +6,9 @@ terms:
     type: box_collision
     # velocity gate s(ẏ) = [ẏ < 0] on the metric and the policy (paper Sec. VII-C / IX-A3): without it the
     # walls' k_b/y² mass stalls the tool short of deep targets and feeds null-space energy into divergence.
-    params: {k_b: 0.005, alpha_b: 1.0e-15, power: 8, margin: 0.015, metric_gate: true, policy_gate: true}
+    # escape_k 1000 (a priori: 10 m/s² outward at 1 cm inside the margin, of the order of the rated accelerations):
+    # a start whose spheres overlap the 1.5 cm margin first moves them out of it; the gated barrier alone only
+    # stops approach, and the links' real geometry (up to 1.5 cm outside the spheres) then turned into walls the
+    # spheres already overlapped (7 early contacts on the `robust` family, all gone with it; 4000 gave the same).
+    params: {k_b: 0.005, alpha_b: 1.0e-15, power: 8, margin: 0.015, metric_gate: true, policy_gate: true,
+             escape_k: 1000.0}

@@ -18,7 +18,7 @@ from numba import njit
 _JIT = {"cache": True, "fastmath": False, "nogil": True, "error_model": "numpy"}
 
 # ------------------------------------------------------------------------------------------- 1-D shapes
-INV_POWER, LIMIT_BARRIER = 0, 1
+INV_POWER, LIMIT_BARRIER, INSIDE_MARGIN = 0, 1, 2
 # bank term row: [mkind, m0..m4, pkind, p0..p4, lagrangian, forcing role, metric gate, policy gate]
 LAG, FORCING, MGATE, PGATE = 12, 13, 14, 15
 BANK_WIDTH = 16
@@ -26,10 +26,12 @@ BANK_WIDTH = 16
 
 def encode_1d(shape) -> tuple[int, list[float]] | None:
     """``(kind, params)`` of an ``Elementwise`` shape the kernels know, else ``None``."""
-    from fabricctl.terms.shapes import InversePower, LimitBarrier
+    from fabricctl.terms.shapes import InsideMargin, InversePower, LimitBarrier
 
     if type(shape) is InversePower:
         return INV_POWER, [float(shape.c), float(shape.p), float(shape.y0), 0.0, 0.0]
+    if type(shape) is InsideMargin:
+        return INSIDE_MARGIN, [float(shape.c), float(shape.p), 0.0, 0.0, 0.0]
     if type(shape) is LimitBarrier:
         return LIMIT_BARRIER, [float(shape.a1), float(shape.a2), float(shape.a3), float(shape.a4), float(shape.y0)]
     return None
@@ -79,6 +81,9 @@ def continued_power(c, p, y0, x):
 def _shape1(kind, a0, a1, a2, a3, a4, x):
     if kind == INV_POWER:
         return continued_power(a0, a1, a2, x)
+    if kind == INSIDE_MARGIN:
+        z = -x if x < 0.0 else 0.0
+        return a0 * z**a1, -a0 * a1 * z ** (a1 - 1.0)
     z = -a2 * (x - a3)
     softplus = max(z, 0.0) + math.log1p(math.exp(-abs(z)))
     sigmoid = 0.5 * (1.0 + math.tanh(0.5 * z))

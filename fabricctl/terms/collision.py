@@ -5,7 +5,11 @@ boxes by the vectorised sphere-box map (``maps/boxes.py``), spheres, cylinders, 
 
 Both continue below ``y₀`` as their quadratic Taylor polynomials (``shapes.continued_power``), so a sphere inside
 the margin or overlapping a wall (``y ≤ 0``, normal: the spheres are conservative) sees a finite, C², monotone
-barrier. An approach never reaches ``y₀`` from outside: along the HD2 geometry ``ÿ = −ẏ² ψ₁'(y)`` the approach
+barrier. With ``escape_k > 0`` a forcing term on the same distances, metric ``c min(y, 0)²`` and potential
+``ψ = ½ k min(y, 0)²`` (both zero outside the margin, C¹ at its edge), pushes a sphere that *starts* inside the
+margin out of it with the acceleration ``k |y|``: the gated barrier only stops approach, so without it the links'
+real geometry (up to 1.5 cm outside their spheres) can turn into a wall the spheres already overlap. An approach
+never reaches ``y₀`` from outside: along the HD2 geometry ``ÿ = −ẏ² ψ₁'(y)`` the approach
 speed obeys ``|ẏ(y)| = |ẏ(y_s)| exp(−(ψ₁(y) − ψ₁(y_s)))``, and ``ψ₁(y₀) ≫ 1``."""
 
 from __future__ import annotations
@@ -17,7 +21,7 @@ from fabricctl.maps.boxes import SpheresToBoxes
 from fabricctl.maps.shapes import SpheresToShapes
 from fabricctl.terms.base import Params, Placement, TermType, register
 from fabricctl.terms.separable import SeparableTerm
-from fabricctl.terms.shapes import barrier
+from fabricctl.terms.shapes import InsideMargin, barrier
 
 
 class BoxCollisionParams(Params):
@@ -36,6 +40,16 @@ class BoxCollisionParams(Params):
     )
     metric_gate: bool = False
     policy_gate: bool = False
+    escape_k: float = Field(
+        0.0,
+        ge=0,
+        le=1e6,
+        description="gain (1/s²) of the escape potential ψ = ½ k min(y, 0)² that pushes a sphere out of the margin "
+        "it starts in (a forcing term, zero outside the margin); 0: off",
+    )
+    escape_metric: float = Field(
+        1e6, gt=0, le=1e9, description="escape metric c min(y, 0)² (1/m²): its priority deep inside the margin"
+    )
     points: list[str] | None = Field(None, description="collision points; all if omitted")
 
 
@@ -79,4 +93,8 @@ class BoxCollision(TermType):
                 p.policy_gate,
             )
             placements.append(Placement(space, t))
+            if p.escape_k > 0.0:
+                metric, potential = InsideMargin(p.escape_metric, 2.0), InsideMargin(0.5 * p.escape_k, 2.0)
+                escape = SeparableTerm(term, layer, metric, potential, "forcing", form)
+                placements.append(Placement(space, escape))
         return placements

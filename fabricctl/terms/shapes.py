@@ -223,6 +223,23 @@ class SmoothNorm(Shape):
 
 
 @dataclass(frozen=True)
+class InsideMargin(Elementwise):
+    """1-D ``f(x) = c max(−x, 0)^p`` (``p ≥ 2``): zero with all its derivatives up to order ``p − 1`` on
+    ``x ≥ 0`` (outside a barrier's margin), growing as ``c|x|^p`` inside it; ``f' = −c p max(−x, 0)^(p−1)``."""
+
+    c: float
+    p: float
+
+    def elementwise(self, x):
+        z = np.maximum(-x, 0.0)
+        return self.c * z**self.p, -self.c * self.p * z ** (self.p - 1.0)
+
+    def scalar1(self, x: float) -> tuple[float, float]:
+        z = -x if x < 0.0 else 0.0
+        return self.c * z**self.p, -self.c * self.p * z ** (self.p - 1.0)
+
+
+@dataclass(frozen=True)
 class LimitBarrier(Elementwise):
     """Eq. 12: ``ψ = α₁/x² + α₂ log(exp(−α₃ (x − α₄)) + 1)`` on a 1-D distance ``x``; the ``α₁/x²`` barrier is
     continued below ``y0`` (:func:`continued_power`), the softplus is smooth everywhere."""
