@@ -311,15 +311,16 @@ def test_generic_fabric_with_a_mesh(franka):
 
 
 def test_broad_phase_changes_nothing(franka):
-    """Skipping the pairs that recede from a shape's bounding ball (primitives in the kernel, meshes before
-    coal) leaves every channel bit for bit as evaluating all pairs, and it does skip pairs."""
+    """Skipping the pairs whose contribution is exactly zero (receding from a shape's bounding ball for the gated
+    barrier, beyond the reach of the escape term; primitives in the kernel, meshes before coal) leaves every
+    channel bit for bit as evaluating all pairs, and it does skip pairs."""
     from fabricctl.fabric.plan import _ShapeBlock
 
     rng = np.random.default_rng(9)
     boxes, solids = generic_world(rng, 2, 9)
     f = generic_fabric(franka, boxes, [*solids, _shelf([0.5, 0.0, 0.25])])
     (blk,) = [b for b in f.plan._blocks if isinstance(b, _ShapeBlock)]
-    assert blk.cull and blk.kernel is not None
+    assert blk.cull and len(blk.bank) == len(f.tree.node("walls/shapes").terms)
     seen = []
     real = blk.map.coal_pairs
 
@@ -330,11 +331,9 @@ def test_broad_phase_changes_nothing(franka):
     blk.map.coal_pairs = spy
     for q, qd in _states(f, rng, READY, 8):
         culled = f.plan.channels(q, qd)
-        blk.cull = False
-        blk.kernel = (*blk.kernel[:7], False, blk.kernel[8])
+        blk.set_cull(False)
         full = f.plan.channels(q, qd)
-        blk.cull = True
-        blk.kernel = (*blk.kernel[:7], True, blk.kernel[8])
+        blk.set_cull(True)
         for a, b in zip(culled._parts(), full._parts(), strict=True):
             assert np.array_equal(a.dense(), b.dense()) and np.array_equal(a.f, b.f)
     assert sum(seen) > 0

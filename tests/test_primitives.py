@@ -80,7 +80,8 @@ def test_primitive_distances_equal_coal(shape):
 
 
 def test_broad_phase_keeps_every_approaching_pair():
-    """Whenever ``receding`` says a pair recedes from the shape's ball, the exact ``ẏ`` is not negative."""
+    """Whenever ``receding`` says a pair recedes from the shape's ball, the exact ``ẏ`` is not negative; the
+    distance bound holds; ``vanishes`` only where every term's condition does."""
     culled = 0
     for shape in SHAPES:
         kind, a, h, rho = primitives.encode(shape)
@@ -88,9 +89,16 @@ def test_broad_phase_keeps_every_approaching_pair():
         for _ in range(2000):
             P = np.asarray(shape.center) + RNG.normal(size=3) * 0.3
             V = RNG.normal(size=3)
-            if primitives.receding(*P, *V, np.asarray(shape.center, dtype=float), rho):
+            c = np.asarray(shape.center, dtype=float)
+            y, yd = (a[0, 0] for a in m.pairs(P[None], V[None], np.zeros((1, 3)))[:2])
+            if primitives.receding(*P, *V, c, rho):
                 culled += 1
-                assert m.pairs(P[None], V[None], np.zeros((1, 3)))[1][0, 0] >= 0.0
+                assert yd >= 0.0
+            assert y >= np.linalg.norm(P - c) - rho - 0.02
+            # a gated term (reach inf) and a term of reach 0: vanishes only where both do
+            gated, reach = np.array([True, False]), np.array([np.inf, 0.0])
+            if primitives.vanishes(*P, *V, c, rho, 0.02, gated, reach):
+                assert yd >= 0.0 and y >= 0.0
     assert culled > 1000
 
 

@@ -182,17 +182,26 @@ class _BoxBlock:
 class _ShapeBlock:
     """Every collision sphere × every other shape (``SpheresToShapes``): spheres, capsules and cylinders by
     their compiled exact distances in one kernel (``maps/primitives.py``), meshes through coal at the batch's
-    sphere centres, pulled back by ``kernels.pairs_block``. With a metric-gated geometric bank (a receding pair
-    contributes exactly zero) the broad phase skips every pair receding from the shape's bounding ball."""
+    sphere centres, pulled back by ``kernels.pairs_block``. A broad phase skips the pairs whose contribution is
+    exactly zero (``primitives.vanishes``: receding from the shape's bounding ball for metric-gated terms,
+    beyond its reach for terms of compact support), where every term of the bank is one of these."""
 
     def __init__(self, m, batch, rows, terms, bank):
         from fabricctl.maps import primitives
 
         self.map, self.batch, self.rows = m, batch, np.asarray(rows, dtype=np.int64)
-        self.cull = all(t.metric_gate and t.form != "lagrangian" for t in terms)
+        self.gated = np.array([t.metric_gate and t.form != "lagrangian" for t in terms], dtype=np.bool_)
+        self.reach = np.array([getattr(t.metric, "reach", math.inf) for t in terms], dtype=float)
         self.bank = bank
         self._block = primitives.block
-        self.kernel = (self.rows, m.kinds, m.prim_centers, m.prim_rotations, m.dims, m.rho, m.off, self.cull, bank)
+        self.set_cull(bool(np.all(self.gated | np.isfinite(self.reach))))
+
+    def set_cull(self, on: bool) -> None:
+        """Switch the broad phase (on wherever the bank allows it; off evaluates every pair)."""
+        m = self.map
+        self.cull = on
+        self.kernel = (self.rows, m.kinds, m.prim_centers, m.prim_rotations, m.dims, m.rho, m.off, on, self.gated,
+                       self.reach, self.bank)
 
     def __call__(self, q, qd, M, f):
         b, m = self.batch, self.map
@@ -203,13 +212,17 @@ class _ShapeBlock:
             self._coal(b.P[r], b.V[r], b.C[r], M, f)
 
     def _coal(self, P, V, C, M, f):
-        """The coal shapes' pairs that are not culled (each culled pair contributes exactly zero)."""
+        """The coal shapes' pairs that do not vanish (each skipped pair contributes exactly zero)."""
         m = self.map
         keep, active = list(range(len(m.other))), None
         if self.cull:
-            # (p − c)·ṗ ≥ ρ‖ṗ‖: every normal the shape can have gives ẏ ≥ 0, the gated bank's contribution is 0
-            s = np.einsum("ki,ski->sk", V, P[None] - m.ball_centers[:, None])
-            active = s < m.ball_radius[:, None] * np.sqrt((V * V).sum(axis=1))[None]
+            D = P[None] - m.ball_centers[:, None]  # (S, K, 3)
+            rec = np.einsum("ki,ski->sk", V, D) >= m.ball_radius[:, None] * np.sqrt((V * V).sum(axis=1))[None]
+            lb = np.sqrt((D * D).sum(axis=2)) - m.ball_radius[:, None] - m.off[None]
+            zero = np.ones(rec.shape, dtype=bool)
+            for g, r in zip(self.gated.tolist(), self.reach.tolist(), strict=True):
+                zero &= (rec if g else False) | (lb >= r)
+            active = ~zero
             keep = np.flatnonzero(active.any(axis=1)).tolist()
             if not keep:
                 return

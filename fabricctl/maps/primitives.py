@@ -14,9 +14,12 @@ the normal ``n = ∇δ`` (from the shape to the sphere), ``y = δ − r_k − ma
   ``|u_z| > h``, ``w = a e ± h e_z`` sliding along ``t`` by ``a/ρ``) ``(‖v‖² − (n·v)² − (a/ρ)(t·v)²)/‖d‖``;
   inside, the nearer of side and face.
 
-A pair's contribution is zero when its bank is metric-gated and the sphere recedes (``ẏ ≥ 0``); with ``ρ_s``
-the radius of a ball around the shape, ``(p − c)·ṗ ≥ ρ_s ‖ṗ‖`` guarantees that for every normal the shape can
-have (the broad phase :func:`receding`; exact, no pair with a nonzero contribution is skipped).
+The broad phase (exact: no pair with a nonzero contribution is skipped). A term of a 1-D bank contributes exactly
+zero where its metric vanishes: for a metric-gated geometric term while the sphere recedes (``ẏ ≥ 0``), for a
+metric of compact support (``Elementwise.reach``) where ``y ≥ reach``. With ``ρ_s`` the radius of a ball about
+``c`` holding the shape, ``(p − c)·ṗ ≥ ρ_s ‖ṗ‖`` guarantees ``ẏ ≥ 0`` for every normal the shape can have
+(:func:`receding`), and ``y ≥ ‖p − c‖ − ρ_s − r_k − margin``; a pair every term of whose bank vanishes by one
+of these is skipped (:func:`vanishes`).
 """
 
 from __future__ import annotations
@@ -113,6 +116,19 @@ def receding(p0, p1, p2, w0, w1, w2, c, rho):
 
 
 @njit(**JIT)
+def vanishes(p0, p1, p2, w0, w1, w2, c, rho, off, gated, reach):
+    """Whether every term of the bank is exactly zero for a sphere (centre ``p``, velocity ``w``, ``off = r +
+    margin``) against any shape inside the ball ``(c, ρ)``: gated terms while receding, terms of compact
+    support beyond their reach."""
+    rec = receding(p0, p1, p2, w0, w1, w2, c, rho)
+    lb = math.sqrt((p0 - c[0]) ** 2 + (p1 - c[1]) ** 2 + (p2 - c[2]) ** 2) - rho - off
+    for t in range(gated.shape[0]):
+        if not ((gated[t] and rec) or lb >= reach[t]):
+            return False
+    return True
+
+
+@njit(**JIT)
 def _local(R, b, c, x0, x1, x2, out):
     for j in range(3):
         out[j] = R[b, 0, j] * (x0 - c[0]) + R[b, 1, j] * (x1 - c[1]) + R[b, 2, j] * (x2 - c[2])
@@ -141,9 +157,9 @@ def pairs(P, V, C, kinds, cen, R, dims, off, y, xd, Jd, n):
 
 
 @njit(**JIT)
-def block(P, V, J, C, rows, kinds, cen, R, dims, rho, off, cull, terms, M, f):
+def block(P, V, J, C, rows, kinds, cen, R, dims, rho, off, cull, gated, reach, terms, M, f):
     """Every sphere ``rows[k]`` of the frame batch against every primitive with the 1-D bank ``terms``,
-    pulled back as the box kernel's; with ``cull`` (a metric-gated geometric bank) receding pairs are skipped."""
+    pulled back as the box kernel's; with ``cull`` the pairs that :func:`vanishes` are skipped."""
     K = rows.shape[0]
     n = J.shape[2]
     A = np.zeros((2, 3, 3))
@@ -163,7 +179,7 @@ def block(P, V, J, C, rows, kinds, cen, R, dims, rho, off, cull, terms, M, f):
         w0, w1, w2 = V[k, 0], V[k, 1], V[k, 2]
         hit = False
         for s in range(kinds.shape[0]):
-            if cull and receding(p0, p1, p2, w0, w1, w2, cen[s], rho[s]):
+            if cull and vanishes(p0, p1, p2, w0, w1, w2, cen[s], rho[s], off[kk], gated, reach):
                 continue
             hit = True
             _local(R, s, cen[s], p0, p1, p2, u)

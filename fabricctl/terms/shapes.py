@@ -94,6 +94,9 @@ class TanhSwitch(Shape):
 class Elementwise(Shape):
     """A 1-D shape; ``elementwise`` applies it to every coordinate of a vector of distances."""
 
+    reach: float = math.inf
+    """``f = f' = 0`` for every ``x ≥ reach`` (a shape of compact support; ``inf``: none)."""
+
     @abstractmethod
     def elementwise(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]: ...
 
@@ -154,6 +157,24 @@ class SmoothNorm(Shape):
 
     def compiled(self):
         return Compiled("potential", kernels.P_SMOOTHNORM, [self.k, self.alpha_psi])
+
+
+@dataclass(frozen=True)
+class InsideMargin(Elementwise):
+    """1-D ``f(x) = c max(−x, 0)^p`` (``p ≥ 2``): zero with all its derivatives up to order ``p − 1`` on
+    ``x ≥ 0`` (outside a barrier's margin), growing as ``c|x|^p`` inside it; ``f' = −c p max(−x, 0)^(p−1)``."""
+
+    c: float
+    p: float
+
+    reach = 0.0
+
+    def elementwise(self, x):
+        z = np.maximum(-x, 0.0)
+        return self.c * z**self.p, -self.c * self.p * z ** (self.p - 1.0)
+
+    def compiled(self):
+        return Compiled("1d", kernels.INSIDE_MARGIN, [self.c, self.p, 0.0, 0.0, 0.0])
 
 
 @dataclass(frozen=True)
