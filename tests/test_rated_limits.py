@@ -175,3 +175,28 @@ def test_a_self_collision_fails_the_run(panda):
     settings = replace(rt.settings, duration=0.05, time_scaling=False)
     result = run("folded", oscillator(0, 0.0, 1.0), rt.sim, folded, np.zeros(3), settings)
     assert result.reason.startswith("contact self "), result.reason
+
+
+def test_the_horizon_ends_where_the_clock_can_still_brake():
+    """A path at speed 3 rad/s (in fabric time) runs into a region of strong braking just beyond one horizon:
+    planned to the speed bound at its end, the clock cannot slow down within the next horizon and the
+    reference acceleration overshoots the 2 rad/s² rating; with the viable terminal level it keeps c·a."""
+
+    def accel(q, qd):
+        s = 0.5 * (1.0 + np.tanh((q[0] - 2.0) / 0.05))  # cruise at 3 rad/s, then q'' = −20 q'
+        return np.array([(1.0 - s) * 10.0 * (3.0 - qd[0]) - s * 20.0 * qd[0]])
+
+    peaks = {}
+    for viable in (True, False):
+        clock = TimeScaling(np.array([100.0]), np.array([2.0]))
+        ref = Reference(accel, np.zeros(1), dt=0.005, control=ErrorControl(max_dt=0.005), scaling=clock,
+                        viable_end=viable)  # fmt: skip
+        q, _, a, _ = ref.at(np.arange(0.0, 20.0, 0.001))
+        assert q[-1, 0] > 2.15  # through the braking region
+        peaks[viable] = float(np.abs(a).max())
+    assert peaks[True] <= 0.9 * 2.0 * (1 + 1e-3), peaks  # the share c = 0.9 of the rating (checked at 5 points a step)
+    assert peaks[False] > 2.0 * 1.5, peaks
+    x_min = clock.sigma_min**2
+    qd, qdd = np.array([3.0]), np.array([0.0])
+    u = -(clock.viable(qd, qdd) - x_min) / clock.horizon  # braking at x_b to x_min in one horizon: at the limit
+    assert abs(clock.viable(qd, qdd) * qdd[0] + 0.5 * u * qd[0]) == pytest.approx(0.9 * 2.0)

@@ -18,7 +18,15 @@ limit is kept at five points of each step. As in TOPP-RA (Pham & Pham 2018), a b
 ``x_{i+1} ≤ X_{i+1}`` (a two-variable linear programme, solved exactly as the lowest crossing of its lower and
 upper ``u``-bounds);
 the forward pass takes the largest such ``u``. The path is known only a horizon ahead, so ``X`` at the horizon's
-end is ``x_v``, and ``X_i`` only falls as the horizon moves on. Where no limit binds, ``σ ≡ 1``, ``u = 0``: the
+end is a *viable* level (the receding horizon's terminal condition): the largest ``x ≤ x_v`` from which the clock
+can brake to ``x_min = σ_min²`` within one more horizon ``H`` at constant ``u = −(x − x_min)/H`` while the end
+knot's ``(q', q'')`` keep every acceleration limit,
+
+    ``x ≤ x_b = min_j (c a_j + x_min |q'_j|/(2H)) / (|q'_j|/(2H) + |q''_j|)``,
+
+so a horizon never ends in a state from which the next one cannot slow down (without it the plan ended at
+``x_v`` and a bend revealed by the next horizon could need more braking than ``H`` allows). ``X_i`` only falls
+as the horizon moves on. Where no limit binds, ``σ ≡ 1``, ``u = 0``: the
 robot runs the fabric as it is.
 """
 
@@ -53,6 +61,13 @@ class TimeScaling:
         if self.tool_speed is not None and tool_speed is not None and tool_speed > 0.0:
             bound = min(bound, (c * self.tool_speed / tool_speed) ** 2)
         return bound
+
+    def viable(self, qd: np.ndarray, qdd: np.ndarray) -> float:
+        """``x_b``: the largest clock level from which braking to ``σ_min²`` within one horizon keeps the
+        acceleration limits at the fabric state ``(q', q'')`` (module docstring)."""
+        w = np.abs(qd) / (2.0 * self.horizon)
+        x_min = self.sigma_min**2
+        return float(np.min((self.share * self.acceleration + x_min * w) / np.maximum(w + np.abs(qdd), 1e-300)))
 
     def step(self, dtau: float, points) -> Step:
         """A step's acceleration limits at its ``points`` ``(f, q', q'')`` (at ``τ_i + f Δ``, where

@@ -69,8 +69,10 @@ class Reference:
         scaling: TimeScaling | None = None,
         tool_speed: Callable[[np.ndarray, np.ndarray], float] | None = None,
         max_speed: float = math.inf,
+        viable_end: bool = True,
     ):
         self.accel, self.dt, self.scaling, self.max_speed = accel, dt, scaling, max_speed
+        self.viable_end = viable_end  # the horizon's terminal condition (``TimeScaling.viable``); off: ``x_v`` only
         self.control = control
         self.integrate = None if control is not None else INTEGRATORS[method]
         self.tool_speed = tool_speed
@@ -101,7 +103,8 @@ class Reference:
         self.tau[i], self.Q[i], self.V[i], self.A[i] = tau, q, qd, qdd
         if self.scaling is not None:
             tool = self.tool_speed(q, qd) if self.tool_speed is not None else None
-            self.xv[i] = self.X[i] = self.scaling.speed_bound(qd, tool)
+            self.xv[i] = self.scaling.speed_bound(qd, tool)
+            self.X[i] = min(self.xv[i], self.scaling.viable(qd, qdd)) if self.viable_end else self.xv[i]
         self.n += 1
 
     def _extend(self) -> None:
