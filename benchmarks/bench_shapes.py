@@ -8,7 +8,8 @@ target, so no orientation term): ``boxes20`` (20 rotated boxes), ``cylinders20``
 convex hull). Per world:
 
 - ``collision_us``: median µs of the collision block of the plan (distances, normals, curvature terms and the
-  pull-back of every sphere–obstacle pair): the numba sphere-box kernel for boxes, coal for the others;
+  pull-back of every sphere–obstacle pair): the numba sphere-box kernel for boxes, the compiled exact
+  distances for cylinders, coal for meshes (behind the broad phase);
 - ``accel_us``: median µs of one whole policy evaluation ``Fabric.accel(q, q̇)``;
 - ``per_pair_us``: ``collision_us`` per sphere–obstacle pair.
 
@@ -100,7 +101,7 @@ def median_us(fn, states, reps: int) -> float:
 
 def bench(reps: int) -> dict:
     from fabricctl.config.load import load_behavior
-    from fabricctl.fabric.plan import _BoxBlock, _ShapeBlock
+    from fabricctl.fabric.plan import _bank, _BoxBlock, _ShapeBlock
     from fabricctl.maps.shapes import SpheresToShapes
 
     behavior = load_behavior(BEHAVIOR).config
@@ -136,15 +137,15 @@ def bench(reps: int) -> dict:
             out["worlds"][name] = row
             print(f"{name}: {row}", file=sys.stderr, flush=True)
             if name == "boxes20":
-                m = block
                 coal_map = SpheresToShapes(
-                    m.batch and rt.system.kinematics,
+                    rt.system.kinematics,
                     [p.name for p in robot.collision_points],
                     np.array([p.radius for p in robot.collision_points]),
                     rt.boxes,
                     0.015,
                 )
-                coal_block = _ShapeBlock(coal_map, m.batch, m.rows, fabric.tree.node("walls/distances").terms)
+                terms = fabric.tree.node("walls/distances").terms
+                coal_block = _ShapeBlock(coal_map, block.batch, block.kernel[0], terms, _bank(terms))
 
                 def coal_collision(q, qd, block=coal_block, plan=plan, M=M, f=f):
                     for b in plan._batches:

@@ -385,6 +385,7 @@ def test_every_registered_term_type_runs_compiled(particles, franka):
             compare(f, q, rng.normal(size=q.shape[0]))
     assert covered == set(REGISTRY), set(REGISTRY) - covered
     assert maps == _library_maps(), _library_maps() - maps
+    assert all(m.plan_role is not None for m in maps)
 
 
 def _library_maps() -> set[type]:

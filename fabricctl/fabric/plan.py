@@ -427,10 +427,6 @@ class Plan:
 
 def build_plan(tree: TransformTree, law: ExecutionLaw, goal_space: str) -> Plan:
     """Compile ``tree`` into a :class:`Plan` (raises :class:`NotPlannable` for a goal space it cannot read)."""
-    from fabricctl.maps.basic import CoordinateLimit, Offset, SphereDistance
-    from fabricctl.maps.boxes import SpheresToBoxes
-    from fabricctl.maps.frame import FrameOffsetPoint, FramePoint
-    from fabricctl.maps.shapes import SpheresToShapes
     from fabricctl.terms.fabric_term import FabricTerm
     from fabricctl.terms.separable import SeparableTerm
 
@@ -446,19 +442,16 @@ def build_plan(tree: TransformTree, law: ExecutionLaw, goal_space: str) -> Plan:
             if (nm, offset) not in entry[1]:
                 entry[1].append((nm, offset))
 
-    def point_of(m) -> tuple[str, tuple[float, float, float]]:
-        if isinstance(m, FrameOffsetPoint):
-            return m.frame, tuple(float(v) for v in m.offset)
-        return m.frame, origin
+    def role(c: Node) -> str | None:
+        return type(c.map).plan_role
 
-    pairs = SpheresToBoxes | SpheresToShapes
-    points = FramePoint | FrameOffsetPoint
+    pairs = ("boxes", "shapes")
     for node in root.children:
-        if isinstance(node.map, pairs) and all(isinstance(t, SeparableTerm) for t in node.terms):
+        if role(node) in pairs and all(isinstance(t, SeparableTerm) for t in node.terms):
             want(node.map.kinematics, node.map.frames)
     for node in root.children:
-        if isinstance(node.map, points):
-            frame, offset = point_of(node.map)
+        if role(node) == "point":
+            frame, offset = node.map.point()
             want(node.map.kinematics, [frame], offset)
     batches = {
         key: kin.batch([nm for nm, _ in pts], np.array([o for _, o in pts], dtype=float))
@@ -476,7 +469,7 @@ def build_plan(tree: TransformTree, law: ExecutionLaw, goal_space: str) -> Plan:
 
     def sphere_bank(c: Node) -> np.ndarray | None:
         """The 1-D bank row of a childless ``SphereDistance`` with one fabric term, if it has a compiled form."""
-        if not isinstance(c.map, SphereDistance) or c.children or len(c.terms) != 1:
+        if role(c) != "sphere_distance" or c.children or len(c.terms) != 1:
             return None
         t = c.terms[0]
         if type(t) not in (FabricTerm, SeparableTerm):
@@ -499,13 +492,13 @@ def build_plan(tree: TransformTree, law: ExecutionLaw, goal_space: str) -> Plan:
         for c in node.children:
             bank = sphere_bank(c)
             iso = all(_compiled_iso(t, base.dim) for t in c.terms)
-            if isinstance(c.map, Offset) and not c.children and iso and c.terms:
+            if role(c) == "offset" and not c.children and iso and c.terms:
                 placed.extend((t, c.map.origin) for t in c.terms)
                 bases[c.name] = base
                 _goal_origins[c.name] = c.map.origin
             elif bank is not None:
                 spheres.setdefault(bank.tobytes(), ([], bank))[0].append(c.map)
-            elif node is root and isinstance(c.map, CoordinateLimit | SpheresToBoxes | SpheresToShapes | points):
+            elif node is root and role(c) in ("limit", "point", *pairs):
                 continue  # handled below
             else:
                 blocks.append(_Fallback(c, base, n))
@@ -525,7 +518,7 @@ def build_plan(tree: TransformTree, law: ExecutionLaw, goal_space: str) -> Plan:
     # coordinate limits: group by their terms
     limits: dict[tuple, tuple[list, list]] = {}
     for c in root.children:
-        if not isinstance(c.map, CoordinateLimit):
+        if role(c) != "limit":
             continue
         ok = not c.children and len(c.terms) == 1 and type(c.terms[0]) in (FabricTerm, SeparableTerm)
         bank = _bank(c.terms) if ok else None
@@ -542,13 +535,13 @@ def build_plan(tree: TransformTree, law: ExecutionLaw, goal_space: str) -> Plan:
         blocks.append(_LimitBlock(n, maps, terms, bank))
     # frame points
     for c in root.children:
-        if isinstance(c.map, points):
-            base = frame_base(c.map.kinematics, point_of(c.map))
+        if role(c) == "point":
+            base = frame_base(c.map.kinematics, c.map.point())
             bases[c.name] = base
             point_block(base, c)
     # sphere-box and sphere-shape banks
     for c in root.children:
-        if not isinstance(c.map, pairs):
+        if role(c) not in pairs:
             continue
         ok = not c.children and c.terms and all(isinstance(t, SeparableTerm) for t in c.terms)
         bank = _bank(c.terms) if ok else None
@@ -560,7 +553,7 @@ def build_plan(tree: TransformTree, law: ExecutionLaw, goal_space: str) -> Plan:
         kin = c.map.kinematics
         names = frames[id(kin)][1]
         rows = [names.index((nm, origin)) for nm in c.map.frames]
-        if isinstance(c.map, SpheresToBoxes):
+        if role(c) == "boxes":
             blocks.append(_BoxBlock(c.map, batches[id(kin)], rows, bank))
         else:
             blocks.append(_ShapeBlock(c.map, batches[id(kin)], rows, c.terms, bank))

@@ -11,16 +11,23 @@ from __future__ import annotations
 from abc import ABC, abstractmethod
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import ClassVar, Literal
 
 import numpy as np
 
 from fabricctl.fabric.spec import Spec
 
+PlanRole = Literal["offset", "limit", "point", "boxes", "shapes", "sphere_distance"]
+
 
 class TaskMap(ABC):
-    """A differentiable map ``x = φ(y)`` from a parent space to a child space of dimension ``dim``."""
+    """A differentiable map ``x = φ(y)`` from a parent space to a child space of dimension ``dim``.
+
+    ``plan_role`` names the compiled block of the flat plan (``plan.py``) that evaluates the map's kind;
+    ``None``: the plan evaluates its subtree with this code."""
 
     dim: int
+    plan_role: ClassVar[PlanRole | None] = None
 
     @abstractmethod
     def __call__(self, y: np.ndarray, yd: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

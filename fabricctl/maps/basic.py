@@ -17,6 +17,7 @@ class Offset(TaskMap):
     """``x = y − y₀``: ``J = I``, ``J̇ẏ = 0``. ``y₀`` (the map's own array) is a parameter: :meth:`place`."""
 
     origin: np.ndarray
+    plan_role = "offset"
 
     def __post_init__(self):
         self.origin = np.array(self.origin, dtype=float)
@@ -40,6 +41,7 @@ class CoordinateLimit(TaskMap):
     sign: float
     n: int
     dim: int = 1
+    plan_role = "limit"
 
     def __call__(self, y, yd):
         J = np.zeros((1, self.n))
@@ -57,6 +59,7 @@ class SphereDistance(TaskMap):
     center: np.ndarray
     radius: float
     dim: int = 1
+    plan_role = "sphere_distance"
 
     def __post_init__(self):
         self.center = np.array(self.center, dtype=float)

@@ -26,6 +26,7 @@ class SpheresToBoxes(TaskMap):
     rotations: np.ndarray  # (B, 3, 3)
     half: np.ndarray  # (B, 3)
     margin: float = 0.0
+    plan_role = "boxes"
 
     def __post_init__(self):
         self.dim = len(self.frames) * len(self.centers)

@@ -19,6 +19,11 @@ class FramePoint(TaskMap):
     kinematics: Any
     frame: str
     dim: int = 3
+    plan_role = "point"
+
+    def point(self) -> tuple[str, tuple[float, float, float]]:
+        """``(frame, offset in it)`` of the point, for the plan's frame batch."""
+        return self.frame, (0.0, 0.0, 0.0)
 
     def __call__(self, q, qd):
         return self.kinematics.point(self.frame)
@@ -34,9 +39,14 @@ class FrameOffsetPoint(TaskMap):
     frame: str
     offset: np.ndarray
     dim: int = 3
+    plan_role = "point"
 
     def __post_init__(self):
         self._id = self.kinematics.frame_id(self.frame)
+
+    def point(self) -> tuple[str, tuple[float, float, float]]:
+        """``(frame, offset in it)`` of the point, for the plan's frame batch."""
+        return self.frame, (float(self.offset[0]), float(self.offset[1]), float(self.offset[2]))
 
     def __call__(self, q, qd):
         model, data = self.kinematics.model, self.kinematics.data

@@ -82,6 +82,7 @@ class SpheresToShapes(TaskMap):
     shapes: list[Box | Solid]
     margin: float = 0.0
     _coal: list = field(default_factory=list, repr=False)
+    plan_role = "shapes"
 
     def __post_init__(self):
         self.dim = len(self.frames) * len(self.shapes)
