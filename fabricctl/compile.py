@@ -194,7 +194,11 @@ def compile_fabric(
     goal_rotation: np.ndarray | None = None,
 ) -> Fabric:
     """Build the transform tree of ``behavior`` for one problem (layers already resolved to inline layers);
-    with ``fast`` also its flat evaluation plan, which :meth:`Fabric.accel` then runs."""
+    with ``fast`` also its flat evaluation plan, which :meth:`Fabric.accel` then runs.
+
+    The goal (``target``, with ``goal_rotation`` for a pose goal) and the obstacles stay inputs of the result:
+    :meth:`Fabric.set_goal`, and :meth:`Fabric.set_obstacle_pose` with the index of an obstacle among
+    ``boxes``, then ``solids``, then ``obstacles`` (circles), in that order."""
     tree = TransformTree(system.nq, system.prepare)
     ctx = CompileContext(
         tree,
