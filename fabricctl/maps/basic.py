@@ -8,7 +8,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from fabricctl.fabric.kernels import JIT, accumulate_pair, pull_sphere
+from fabricctl.fabric.kernels import JIT, accumulate_leaf, pull_sphere
 from fabricctl.fabric.tree import TaskMap
 
 
@@ -107,7 +107,7 @@ def sphere_distance_block(x, xd, J, C, k, frame, centers, radii, terms, M, f):
             nc += ni * C[i]
             g[i] = ni / r
         Jd = nc / r + (xx - nx * nx) / (r * dist)
-        accumulate_pair(terms, dist / r - 1.0, nx / r, Jd, g, A, H)
+        accumulate_leaf(terms, dist / r - 1.0, nx / r, Jd, g, A, H)
     if frame:
         AJ = np.zeros((3, J.shape[2]))
         pull_sphere(J, k, terms, A, H, AJ, M, f)
