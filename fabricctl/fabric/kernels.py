@@ -102,6 +102,16 @@ def _shape1(kind, a0, a1, a2, a3, a4, x):
     return b + a1 * softplus, db - a1 * a2 * sigmoid
 
 
+@njit(**INLINE)
+def zero_term(t, x, xd):
+    """Whether a 1-D term contributes exactly zero at ``(x, ẋ)``: its metric is zero — gated (geometric
+    form) while ``ẋ ≥ 0``, or of compact support (``INSIDE_MARGIN``) at ``x ≥ 0`` — so every output is a
+    signed zero and skipping it leaves every sum bit for bit as it is."""
+    if t[LAG] == 0.0 and t[MGATE] != 0.0 and not xd < 0.0:
+        return True
+    return int(t[0]) == INSIDE_MARGIN and x >= 0.0
+
+
 @njit(**JIT)
 def _bank1(t, x, xd):
     """``(Me, f_geometry, f_forcing, f_energy)`` of one 1-D term (``SeparableTerm.evaluate``)."""
@@ -153,6 +163,8 @@ def accumulate_leaf(terms, y, xd, Jd, nw, A, H):
     ``m J̇q̇``) times ``n`` to ``H``."""
     for t in range(terms.shape[0]):
         tr = terms[t]
+        if zero_term(tr, y, xd):
+            continue
         Me, fg, ff, fe = _bank1(tr, y, xd)
         mJd = Me * Jd
         if tr[LAG] == 0.0 and tr[FORCING] != 0.0:
@@ -180,6 +192,8 @@ def accumulate_pair(terms, y, xd, Jd, nw, A, H):
     (:func:`accumulate_leaf` in three dimensions, written out for the compiler)."""
     for t in range(terms.shape[0]):
         tr = terms[t]
+        if zero_term(tr, y, xd):
+            continue
         Me, fg, ff, fe = _bank1(tr, y, xd)
         mJd = Me * Jd
         if tr[LAG] == 0.0 and tr[FORCING] != 0.0:
@@ -302,6 +316,8 @@ def box_block(P, V, J, C, rows, R, cen, half, off, terms, M, f):
                 nw[i] = R[b, i, 0] * nl[0] + R[b, i, 1] * nl[1] + R[b, i, 2] * nl[2]
             for t in range(T):
                 tr = terms[t]
+                if zero_term(tr, y, xd):
+                    continue
                 Me, fg, ff, fe = _bank1(tr, y, xd)
                 mJd = Me * Jd
                 if tr[LAG] == 0.0 and tr[FORCING] != 0.0:
