@@ -4,8 +4,9 @@ Every kernel is the plan's maths written as loops (``numba.njit``, ``fastmath`` 
 formulas as the shapes' ``__call__``/``elementwise`` methods and the terms' ``evaluate`` (the tree), in a
 different summation order only. A shape declares its compiled form (``Shape.compiled``: a :class:`Compiled`
 kind code of this module and a row of parameters); a term whose shapes have none is evaluated by the tree's
-code for its subtree. Maps with kernels of their own keep them with the map (``maps/primitives.py``,
-``maps.basic.sphere_distance_block``), built from the pair accumulation here.
+code for its subtree. Every kernel is in this one file, the primitives' distances (maths and encoding in
+``maps/primitives.py``) too: numba's on-disk cache is invalidated by a change to a kernel's own source file
+only, so kernels that call each other (the pair accumulation, ``_bank1``) must share it.
 
 The kernels accumulate into the plan's ``M (5, n, n)`` and ``f (≥4, n)`` (see ``plan.py``).
 """
@@ -543,6 +544,196 @@ def iso_block(x, xd, J, C, frame, flags, origin, mprm, pprm, execution, M, f):
             for i in range(d):
                 s += Fb[r, i] * J[i, a]
             f[r, a] += s
+
+
+# ------------------------------------------------------------------------------------------- sphere distances
+@njit(**JIT)
+def sphere_distance_block(x, xd, J, C, k, frame, centers, radii, terms, M, f):
+    """Every ``maps.basic.SphereDistance`` of one base (state ``x, ẋ``; a frame point ``k`` of a batch with ``J``,
+    ``C = J̇q̇`` if ``frame``, else the root, ``J = I``) with the 1-D bank ``terms``: per sphere ``y = ‖x − c‖/r − 1``,
+    gradient ``n/r``, ``ẏ = n·ẋ/r``, ``J̇q̇ = n·C/r + (‖ẋ‖² − (n·ẋ)²)/(r ‖x − c‖)``, summed in the base and
+    pulled back once."""
+    d = x.shape[0]
+    A = np.zeros((2, d, d))
+    H = np.zeros((3, d))
+    g = np.zeros(d)
+    xx = 0.0
+    for i in range(d):
+        xx += xd[i] * xd[i]
+    for j in range(centers.shape[0]):
+        dd = 0.0
+        for i in range(d):
+            dd += (x[i] - centers[j, i]) ** 2
+        dist = math.sqrt(dd)
+        r = radii[j]
+        nx = 0.0
+        nc = 0.0
+        for i in range(d):
+            ni = (x[i] - centers[j, i]) / dist
+            nx += ni * xd[i]
+            nc += ni * C[i]
+            g[i] = ni / r
+        Jd = nc / r + (xx - nx * nx) / (r * dist)
+        accumulate_leaf(terms, dist / r - 1.0, nx / r, Jd, g, A, H)
+    if frame:
+        AJ = np.zeros((3, J.shape[2]))
+        pull_sphere(J, k, terms, A, H, AJ, M, f)
+        return
+    for ch in range(2):
+        for a in range(d):
+            for b in range(d):
+                M[ch, a, b] += A[ch, a, b]
+    for c in range(3):
+        for a in range(d):
+            f[c, a] += H[c, a]
+
+
+# ------------------------------------------------------------------------------------------- primitives
+# sphere–primitive distances (maps/primitives.py: the maths and the encoding)
+SPHERE, CAPSULE, CYLINDER = 0, 1, 2
+
+
+@njit(**JIT)
+def prim_distance(kind, a, h, u, v, cl, nl):
+    """``(δ, ẏ, J̇q̇)`` of one sphere centre in the shape's frame (``u``, ``v``, ``cl = RᵀJ̇_p q̇``); the local
+    normal into ``nl``."""
+    vv = v[0] * v[0] + v[1] * v[1] + v[2] * v[2]
+    if kind == SPHERE:
+        r = math.sqrt(u[0] * u[0] + u[1] * u[1] + u[2] * u[2])
+        r = r if r > 1e-12 else 1e-12
+        for j in range(3):
+            nl[j] = u[j] / r
+        delta = r - a
+        xd = nl[0] * v[0] + nl[1] * v[1] + nl[2] * v[2]
+        curv = (vv - xd * xd) / r
+    elif kind == CAPSULE:
+        wz = u[2] if u[2] < h else h
+        wz = wz if wz > -h else -h
+        d2 = u[2] - wz
+        r = math.sqrt(u[0] * u[0] + u[1] * u[1] + d2 * d2)
+        r = r if r > 1e-12 else 1e-12
+        nl[0], nl[1], nl[2] = u[0] / r, u[1] / r, d2 / r
+        delta = r - a
+        xd = nl[0] * v[0] + nl[1] * v[1] + nl[2] * v[2]
+        m = v[0] * v[0] + v[1] * v[1] + (v[2] * v[2] if abs(u[2]) >= h else 0.0)
+        curv = (m - xd * xd) / r
+    else:
+        rho = math.sqrt(u[0] * u[0] + u[1] * u[1])
+        if rho > 1e-12:
+            e0, e1 = u[0] / rho, u[1] / rho
+        else:
+            e0, e1 = 1.0, 0.0
+        tv = -e1 * v[0] + e0 * v[1]
+        az = abs(u[2])
+        sz = 1.0 if u[2] >= 0.0 else -1.0
+        side = rho > a
+        face = az > h
+        if side and face:  # rim
+            d0, d1, d2 = (rho - a) * e0, (rho - a) * e1, u[2] - sz * h
+            r = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
+            nl[0], nl[1], nl[2] = d0 / r, d1 / r, d2 / r
+            delta = r
+            xd = nl[0] * v[0] + nl[1] * v[1] + nl[2] * v[2]
+            curv = (vv - xd * xd - (a / rho) * tv * tv) / r
+            return delta, xd, nl[0] * cl[0] + nl[1] * cl[1] + nl[2] * cl[2] + curv
+        if not side and not face:  # inside: the nearer of side and face
+            side = a - rho <= h - az
+        if side:
+            nl[0], nl[1], nl[2] = e0, e1, 0.0
+            delta = rho - a
+            curv = tv * tv / rho if rho > 1e-12 else 0.0
+        else:
+            nl[0], nl[1], nl[2] = 0.0, 0.0, sz
+            delta = az - h
+            curv = 0.0
+        xd = nl[0] * v[0] + nl[1] * v[1] + nl[2] * v[2]
+    return delta, xd, nl[0] * cl[0] + nl[1] * cl[1] + nl[2] * cl[2] + curv
+
+
+@njit(**JIT)
+def prim_receding(p0, p1, p2, w0, w1, w2, c, rho):
+    """Whether a sphere centre at ``p`` moving at ``ṗ = w`` recedes from every point of the ball ``(c, ρ)``:
+    ``(p − c)·ṗ ≥ ρ‖ṗ‖`` (then ``ẏ = n·ṗ ≥ 0`` for every normal a shape inside the ball can have)."""
+    s = (p0 - c[0]) * w0 + (p1 - c[1]) * w1 + (p2 - c[2]) * w2
+    return s >= rho * math.sqrt(w0 * w0 + w1 * w1 + w2 * w2)
+
+
+@njit(**JIT)
+def prim_vanishes(p0, p1, p2, w0, w1, w2, c, rho, off, gated, reach):
+    """Whether every term of the bank is exactly zero for a sphere (centre ``p``, velocity ``w``, ``off = r +
+    margin``) against any shape inside the ball ``(c, ρ)``: gated terms while receding, terms of compact
+    support beyond their reach."""
+    rec = prim_receding(p0, p1, p2, w0, w1, w2, c, rho)
+    lb = math.sqrt((p0 - c[0]) ** 2 + (p1 - c[1]) ** 2 + (p2 - c[2]) ** 2) - rho - off
+    for t in range(gated.shape[0]):
+        if not ((gated[t] and rec) or lb >= reach[t]):
+            return False
+    return True
+
+
+@njit(**JIT)
+def _prim_local(R, b, c, x0, x1, x2, out):
+    for j in range(3):
+        out[j] = R[b, 0, j] * (x0 - c[0]) + R[b, 1, j] * (x1 - c[1]) + R[b, 2, j] * (x2 - c[2])
+
+
+@njit(**JIT)
+def prim_pairs(P, V, C, kinds, cen, R, dims, off, y, xd, Jd, n):
+    """``y, ẏ, J̇q̇`` ``(S, K)`` and world normals ``n`` ``(3, S, K)`` of spheres ``P, V, C`` ``(K, 3)`` (the tree's
+    map), ``off[k] = r_k + margin``."""
+    u = np.zeros(3)
+    v = np.zeros(3)
+    cl = np.zeros(3)
+    nl = np.zeros(3)
+    zero = np.zeros(3)
+    for s in range(kinds.shape[0]):
+        for k in range(P.shape[0]):
+            _prim_local(R, s, cen[s], P[k, 0], P[k, 1], P[k, 2], u)
+            _prim_local(R, s, zero, V[k, 0], V[k, 1], V[k, 2], v)
+            _prim_local(R, s, zero, C[k, 0], C[k, 1], C[k, 2], cl)
+            delta, yd, jd = prim_distance(kinds[s], dims[s, 0], dims[s, 1], u, v, cl, nl)
+            y[s, k] = delta - off[k]
+            xd[s, k] = yd
+            Jd[s, k] = jd
+            for i in range(3):
+                n[i, s, k] = R[s, i, 0] * nl[0] + R[s, i, 1] * nl[1] + R[s, i, 2] * nl[2]
+
+
+@njit(**JIT)
+def prim_block(P, V, J, C, rows, kinds, cen, R, dims, rho, off, cull, gated, reach, terms, M, f):
+    """Every sphere ``rows[k]`` of the frame batch against every primitive with the 1-D bank ``terms``,
+    pulled back as the box kernel's; with ``cull`` the pairs that :func:`prim_vanishes` are skipped."""
+    K = rows.shape[0]
+    n = J.shape[2]
+    A = np.zeros((2, 3, 3))
+    H = np.zeros((3, 3))
+    AJ = np.zeros((3, n))
+    u = np.zeros(3)
+    v = np.zeros(3)
+    cl = np.zeros(3)
+    nl = np.zeros(3)
+    nw = np.zeros(3)
+    zero = np.zeros(3)
+    for kk in range(K):
+        k = rows[kk]
+        A[:] = 0.0
+        H[:] = 0.0
+        p0, p1, p2 = P[k, 0], P[k, 1], P[k, 2]
+        w0, w1, w2 = V[k, 0], V[k, 1], V[k, 2]
+        hit = False
+        for s in range(kinds.shape[0]):
+            if cull and prim_vanishes(p0, p1, p2, w0, w1, w2, cen[s], rho[s], off[kk], gated, reach):
+                continue
+            hit = True
+            _prim_local(R, s, cen[s], p0, p1, p2, u)
+            _prim_local(R, s, zero, w0, w1, w2, v)
+            _prim_local(R, s, zero, C[k, 0], C[k, 1], C[k, 2], cl)
+            delta, xd, Jd = prim_distance(kinds[s], dims[s, 0], dims[s, 1], u, v, cl, nl)
+            for i in range(3):
+                nw[i] = R[s, i, 0] * nl[0] + R[s, i, 1] * nl[1] + R[s, i, 2] * nl[2]
+            accumulate_pair(terms, delta - off[kk], xd, Jd, nw, A, H)
+        if hit:
+            pull_sphere(J, k, terms, A, H, AJ, M, f)
 
 
 # ------------------------------------------------------------------------------------------- kinematics

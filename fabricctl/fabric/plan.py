@@ -234,12 +234,10 @@ class _ShapeBlock:
 # --------------------------------------------------------------------------------------------- spheres
 class _SphereDistanceBlock:
     """Every normalised sphere distance ``y = ‖x − c‖/r − 1`` (``SphereDistance``) with the same 1-D terms
-    on one base, in one kernel (``maps.basic.sphere_distance_block``)."""
+    on one base, in one kernel (``kernels.sphere_distance_block``)."""
 
     def __init__(self, base: _Base, n: int, maps: list, bank: np.ndarray):
-        from fabricctl.maps.basic import sphere_distance_block
-
-        self.base, self.maps, self._kernel = base, maps, sphere_distance_block
+        self.base, self.maps, self._kernel = base, maps, kernels.sphere_distance_block
         self.centers = np.array([m.center for m in maps], dtype=float)
         self.radii = np.array([m.radius for m in maps], dtype=float)
         self.bank = bank[None, :]

@@ -2,13 +2,10 @@
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
 
-from fabricctl.fabric.kernels import JIT, accumulate_leaf, pull_sphere
 from fabricctl.fabric.tree import TaskMap
 
 
@@ -78,44 +75,3 @@ class SphereDistance(TaskMap):
             (n / self.radius)[None, :],
             np.array([(yd @ yd - ndot * ndot) / (self.radius * dist)]),
         )
-
-
-@njit(**JIT)
-def sphere_distance_block(x, xd, J, C, k, frame, centers, radii, terms, M, f):
-    """Every :class:`SphereDistance` of one base (state ``x, ẋ``; a frame point ``k`` of a batch with ``J``,
-    ``C = J̇q̇`` if ``frame``, else the root, ``J = I``) with the 1-D bank ``terms``: per sphere ``y = ‖x − c‖/r − 1``,
-    gradient ``n/r``, ``ẏ = n·ẋ/r``, ``J̇q̇ = n·C/r + (‖ẋ‖² − (n·ẋ)²)/(r ‖x − c‖)``, summed in the base and
-    pulled back once."""
-    d = x.shape[0]
-    A = np.zeros((2, d, d))
-    H = np.zeros((3, d))
-    g = np.zeros(d)
-    xx = 0.0
-    for i in range(d):
-        xx += xd[i] * xd[i]
-    for j in range(centers.shape[0]):
-        dd = 0.0
-        for i in range(d):
-            dd += (x[i] - centers[j, i]) ** 2
-        dist = math.sqrt(dd)
-        r = radii[j]
-        nx = 0.0
-        nc = 0.0
-        for i in range(d):
-            ni = (x[i] - centers[j, i]) / dist
-            nx += ni * xd[i]
-            nc += ni * C[i]
-            g[i] = ni / r
-        Jd = nc / r + (xx - nx * nx) / (r * dist)
-        accumulate_leaf(terms, dist / r - 1.0, nx / r, Jd, g, A, H)
-    if frame:
-        AJ = np.zeros((3, J.shape[2]))
-        pull_sphere(J, k, terms, A, H, AJ, M, f)
-        return
-    for ch in range(2):
-        for a in range(d):
-            for b in range(d):
-                M[ch, a, b] += A[ch, a, b]
-    for c in range(3):
-        for a in range(d):
-            f[c, a] += H[c, a]
