@@ -161,12 +161,25 @@ def franka_stress(ctx: Context) -> list[Row]:
                 FRANKA_TUNED + "; the stress family never looked at while tuning"), _rated_peaks(ctx, ["stress"])]
 
 
+def franka_robust(ctx: Context) -> list[Row]:
+    doc = _sweep(ctx, "robust", "robust")
+    problems = doc["problems"]
+    feasible = [p for p in problems if not p["reason"].startswith("setup")]
+    ok = sum(p["success"] for p in feasible)
+    return [Row("Franka robustness family (every pair on 16 drawn shelves: 2×3 / 3×3 / 2×4, posts; starts across the "
+                "barriers' margins)",
+                f"{ok}/{len(feasible)} of the problems whose cubbies the robot reaches without contact "
+                f"({100 * ok / max(len(feasible), 1):.1f} %; {len(problems) - len(feasible)} of {len(problems)} drawn "
+                f"have none), {doc['divergences']} divergences (failures: {_kinds([doc])})",
+                FRANKA_TUNED + "; the robustness family never tuned on"), _rated_peaks(ctx, ["robust"])]
+
+
 def _rated_peaks(ctx: Context, names: list[str]) -> Row:
     """The largest share of each rated limit over the sweeps' problems, and how many exceed the rated jerk."""
     problems = [p for name in names for p in ctx.docs[name]["problems"] if p.get("peaks")]
     peak = {q: max(max(p["peaks"][q]) for p in problems) for q in ("speed", "acceleration", "jerk", "torque")}
     jerky = sum(max(p["peaks"]["jerk"]) > 1.02 for p in problems)
-    ctx.measured["rated_peaks"] = peak | {"problems": len(problems), "over_jerk": jerky}
+    ctx.measured[f"rated_peaks_{'+'.join(names)}"] = peak | {"problems": len(problems), "over_jerk": jerky}
     return Row(f"Franka {' + '.join(names)}: peak share of the rated joint speed (MuJoCo) / "
                "reference acceleration / commanded torque, every 1 ms",
                f"{peak['speed']:.2f} / {peak['acceleration']:.2f} / {peak['torque']:.2f}; reference jerk over its "
@@ -223,6 +236,7 @@ EXPERIMENTS: list[tuple[Callable[[Context], list[Row]], bool]] = [  # (experimen
     (franka_layers, False),
     (franka_splits, False),
     (franka_stress, False),
+    (franka_robust, False),
     (franka_train, True),
     (table_one, False),
     (evaluation_cost, True),

@@ -145,3 +145,25 @@ def test_a_start_overlapping_the_margin_leaves_it_without_contact(scene):
     assert result.success, result.reason
     failed = rt.run_problem(load_behavior(ROOT_BEHAVIOR, ["overrides.walls.escape_k=0"]).config, problem)
     assert failed.reason.startswith("contact"), failed.reason
+
+
+def test_joint_escape_moves_a_start_at_its_limit_back_inside(scene):
+    """Public benchmark starts sit on a joint limit (MotionBenchMaker table-under-pick: joint 2 at 1.7628); the
+    gated limit barrier does not push back at rest, so the other forces crept the joint over its limit by 1e-7 rad.
+    With the escape the joint accelerates away from the limit; without it, towards it."""
+    from fabricctl.config.load import load_behavior
+
+    _, _, rt = scene
+    problem = rt.cubby_problem("front_top_left", "right_low")
+    q = np.array(problem.start)
+    lower, upper = rt.system.robot.lower, rt.system.robot.upper
+    q[1] = lower[1]  # on the limit: 20 mrad inside the margin; the other forces push it further
+    qd = np.zeros_like(q)
+    fa = rt.compile(load_behavior(ROOT_BEHAVIOR).config, problem)
+    fb = rt.compile(load_behavior(ROOT_BEHAVIOR, ["overrides.joint_limits.escape_k=0"]).config, problem)
+    a = fa.accel(q, qd)
+    np.testing.assert_allclose(a, fa.reference_accel(q, qd), rtol=1e-9, atol=1e-9)
+    assert a[1] > 10.0 and fb.accel(q, qd)[1] < -10.0  # away from the limit with the escape, into it without
+    q_free = np.array(problem.start)  # every joint outside its margin: the escape adds exact zeros
+    assert np.all(q_free > lower + 0.02) and np.all(q_free < upper - 0.02)
+    assert np.array_equal(fa.accel(q_free, np.full_like(q, 0.2)), fb.accel(q_free, np.full_like(q, 0.2)))

@@ -12,7 +12,7 @@ terms:
     type: joint_limits
     # a4 0.2 (was 0.1): the soft wall of Eq. 12 engages 0.2 rad before the limit, so left↔right crossings over the
     # top no longer drive the wrist (joint 6) into its limit, where the energized λ/x metric stiffens RK4
-    params: {lam: 0.1, a1: 0.01, a2: 0.5, a3: 20.0, a4: 0.2, margin: 0.02}
+    params: {lam: 0.1, a1: 0.01, a2: 0.5, a3: 20.0, a4: 0.2, margin: 0.02, escape_k: 1000.0}
   - name: posture_front_high
     type: default_configuration
     params: {configuration: [0.0, -0.1, 0.0, -1.8, 0.0, 3.2, 0.78], lambda_dc: 0.05, k: 1.0, alpha_psi: 2.0,

@@ -1,6 +1,9 @@
 """Joint-limit avoidance (Sec. VIII): two 1-D maps per joint, ``x = q_j − q̲_j`` and ``x = q̄_j − q_j``;
 metric ``G_l = s(ẋ) λ/x`` (velocity-gated), potential Eq. 12; the ``λ/x`` and ``α₁/x²`` singularities continue
-below ``y0`` as quadratic Taylor polynomials, so a start inside the margin (``x ≤ 0``) is an ordinary state."""
+below ``y0`` as quadratic Taylor polynomials, so a start inside the margin (``x ≤ 0``) is an ordinary state. With
+``escape_k > 0`` a forcing term on the same distances, metric ``c min(x, 0)²`` and potential ``ψ = ½ k min(x, 0)²``
+(zero outside the margin), moves a joint that starts inside the margin out of it: the gated barrier only stops
+approach, so a start at the limit itself (public benchmark starts are) crept over it under the other forces."""
 
 from __future__ import annotations
 
@@ -10,7 +13,7 @@ from pydantic import Field
 from fabricctl.maps.basic import CoordinateLimit
 from fabricctl.terms.base import Params, Placement, TermType, register
 from fabricctl.terms.fabric_term import FabricTerm
-from fabricctl.terms.shapes import InversePower, LimitBarrier
+from fabricctl.terms.shapes import InsideMargin, InversePower, LimitBarrier
 
 
 class JointLimitParams(Params):
@@ -26,6 +29,16 @@ class JointLimitParams(Params):
     )
     metric_gate: bool = True
     policy_gate: bool = True
+    escape_k: float = Field(
+        0.0,
+        ge=0,
+        le=1e6,
+        description="gain (1/s²) of the escape potential ψ = ½ k min(x, 0)² that moves a joint out of the margin it "
+        "starts in (a forcing term, zero outside the margin); 0: off",
+    )
+    escape_metric: float = Field(
+        1e4, gt=0, le=1e9, description="escape metric c min(x, 0)² (1/rad²): its priority deep inside the margin"
+    )
 
 
 @register
@@ -51,4 +64,8 @@ class JointLimits(TermType):
                     potential_origin=np.ones(1),
                 )
                 out.append(Placement(space, t))
+                if p.escape_k > 0.0:  # its own space: the plan batches it as one more bank of coordinate limits
+                    esc = ctx.add_space(f"limit_escape/{j}/{side}", "root", CoordinateLimit(j, limit, sign, ctx.nq))
+                    metric, potential = InsideMargin(p.escape_metric, 2.0), InsideMargin(0.5 * p.escape_k, 2.0)
+                    out.append(Placement(esc, FabricTerm(term, layer, metric, potential, "forcing", form)))
         return out
