@@ -147,8 +147,8 @@ def limit_block(q, qd, idx, sign, limit, terms, channel, M, f):
         x = s * (q[i] - limit[r])
         for t in range(terms.shape[0]):
             tr = terms[t]
-            if tr[MGATE] != 0.0 and tr[PGATE] != 0.0 and tr[LAG] == 0.0 and not xd < 0.0:
-                continue  # both gates closed, geometric form: exactly zero
+            if zero_term(tr, x, xd):
+                continue  # metric exactly zero: every contribution a signed zero
             Me, fg, ff, fe = _bank1(tr, x, xd)
             M[channel, i, i] += s * s * Me
             f[0, i] += s * fg
