@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 from pathlib import Path
 
 import numpy as np
@@ -167,3 +168,25 @@ def test_joint_escape_moves_a_start_at_its_limit_back_inside(scene):
     q_free = np.array(problem.start)  # every joint outside its margin: the escape adds exact zeros
     assert np.all(q_free > lower + 0.02) and np.all(q_free < upper - 0.02)
     assert np.array_equal(fa.accel(q_free, np.full_like(q, 0.2)), fb.accel(q_free, np.full_like(q, 0.2)))
+
+
+def test_robust_sample_sweeps_without_divergence_or_rated_limit_failure(tmp_path):
+    """The CI sample of the robustness family through `fabricctl sweep` (the full family: benchmarks/reproduce.py)."""
+    import subprocess
+    import sys
+
+    from fabricctl.experiments.sweep import NUMERICAL
+
+    out = tmp_path / "robust"
+    proc = subprocess.run(
+        [sys.executable, "-m", "fabricctl", "sweep", str(SCENE), "--split", "robust_sample", "--workers", "2",
+         "--out", str(out)],
+        capture_output=True, text=True, timeout=900,
+    )  # fmt: skip
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    doc = json.loads((out / "results.json").read_text())
+    assert doc["n"] == 8 and doc["divergences"] == 0, doc["failures"]
+    assert not set(doc["failures"]) & set(NUMERICAL)
+    rated = re.compile(r"joint \d+ speed|reference acceleration|torque .* clipped|joint limit crossed")
+    assert not [p["reason"] for p in doc["problems"] if rated.search(p["reason"])]
+    assert sum(p["success"] for p in doc["problems"]) >= 6, [p["reason"] for p in doc["problems"]]
