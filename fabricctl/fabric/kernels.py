@@ -736,6 +736,16 @@ def prim_block(P, V, J, C, rows, kinds, cen, R, dims, rho, off, cull, gated, rea
             pull_sphere(J, k, terms, A, H, AJ, M, f)
 
 
+@njit(**JIT)
+def iso_blocks(P, V, J, C, rows, starts, flags, origin, mprm, pprm, execution, M, f):
+    """:func:`iso_block` for several frame-point bases of one batch in one call: base ``i`` is batch row
+    ``rows[i]`` with the terms ``starts[i]:starts[i + 1]`` and ``execution[i]`` execution energies."""
+    for i in range(rows.shape[0]):
+        k = rows[i]
+        a, b = starts[i], starts[i + 1]
+        iso_block(P[k], V[k], J[k], C[k], True, flags[a:b], origin[a:b], mprm[a:b], pprm[a:b], execution[i], M, f)
+
+
 # ------------------------------------------------------------------------------------------- kinematics
 @njit(**JIT)
 def frame_points(T, R, off, has_off, ids, Jw, dJw, mask, qd, P, V, Jp, C):

@@ -231,6 +231,33 @@ class _ShapeBlock:
         kernels.pairs_block(self.batch.J, self.rows, y, xd, Jd, np.ascontiguousarray(n), self.bank, M, f)
 
 
+class _FramePointBlocks:
+    """The point blocks of several frame points of one batch in one kernel call (``kernels.iso_blocks``): their
+    arrays are concatenated here and each block's become views of them (so its :meth:`_PointBlock.refresh`
+    writes here)."""
+
+    def __init__(self, blocks: list[_PointBlock]):
+        self.blocks = blocks
+        self.batch = blocks[0].base.batch
+        rows = np.array([b.base.row for b in blocks], dtype=np.int64)
+        sizes = [b.kernel[0].shape[0] for b in blocks]
+        starts = np.concatenate([[0], np.cumsum(sizes)]).astype(np.int64)
+        arrays = [np.concatenate([b.kernel[j] for b in blocks]) for j in range(4)]
+        ex = np.array([b.kernel[4] for b in blocks], dtype=float)
+        for i, b in enumerate(blocks):
+            a, e = int(starts[i]), int(starts[i + 1])
+            b.kernel = (*[arr[a:e] for arr in arrays], b.kernel[4])
+        self.kernel = (rows, starts, *arrays, ex)
+
+    def refresh(self) -> None:
+        for b in self.blocks:
+            b.refresh()
+
+    def __call__(self, q, qd, M, f):
+        B = self.batch
+        kernels.iso_blocks(B.P, B.V, B.J, B.C, *self.kernel, M, f)
+
+
 # --------------------------------------------------------------------------------------------- spheres
 class _SphereDistanceBlock:
     """Every normalised sphere distance ``y = ‖x − c‖/r − 1`` (``SphereDistance``) with the same 1-D terms
@@ -339,7 +366,7 @@ class Plan:
     def refresh_goal(self) -> None:
         """After a goal update (``Fabric.set_goal``): the point blocks re-read their terms' parameters."""
         for blk in self._blocks:
-            if isinstance(blk, _PointBlock):
+            if isinstance(blk, _PointBlock | _FramePointBlocks):
                 blk.refresh()
 
     def refresh_world(self) -> None:
@@ -531,12 +558,19 @@ def build_plan(tree: TransformTree, law: ExecutionLaw, goal_space: str) -> Plan:
         limits[key][1].append(t)
     for maps, terms, bank in limits.values():
         blocks.append(_LimitBlock(n, maps, terms, bank))
-    # frame points
+    # frame points: their point blocks of one batch in one kernel call, where the first of them was
+    first = len(blocks)
     for c in root.children:
         if role(c) == "point":
             base = frame_base(c.map.kinematics, c.map.point())
             bases[c.name] = base
             point_block(base, c)
+    for batch in batches.values():
+        points = [b for b in blocks[first:] if isinstance(b, _PointBlock) and b.base.batch is batch]
+        if len(points) > 1:
+            at = blocks.index(points[0])
+            blocks[:] = [b for b in blocks if not any(b is p for p in points)]
+            blocks.insert(at, _FramePointBlocks(points))
     # sphere-box and sphere-shape banks
     for c in root.children:
         if role(c) not in pairs:
