@@ -7,7 +7,7 @@ from dataclasses import dataclass
 from typing import ClassVar, Protocol
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict
+from pydantic import BaseModel, ConfigDict, Field
 
 from fabricctl.fabric.tree import TaskMap
 from fabricctl.terms.fabric_term import FabricTerm, Form, Role
@@ -17,6 +17,19 @@ class Params(BaseModel):
     """Base of every term type's parameter model: unknown keys are errors, NaN/inf rejected."""
 
     model_config = ConfigDict(extra="forbid", allow_inf_nan=False, frozen=True)
+
+
+class EscapeParams(Params):
+    """The escape of a barrier term: ``ψ = ½ k min(x, 0)²`` with metric ``c min(x, 0)²`` on its distances, a forcing
+    term that moves a start inside the margin out of it (``shapes.escape``)."""
+
+    escape_k: float = Field(
+        0.0,
+        ge=0,
+        le=1e6,
+        description="gain (1/s²) of the escape potential ψ = ½ k min(x, 0)² that moves a distance x out of the margin "
+        "it starts in (a forcing term, zero outside the margin); 0: off",
+    )
 
 
 class BuildContext(Protocol):

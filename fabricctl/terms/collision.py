@@ -19,12 +19,13 @@ from pydantic import Field
 
 from fabricctl.maps.boxes import SpheresToBoxes
 from fabricctl.maps.shapes import SpheresToShapes
-from fabricctl.terms.base import Params, Placement, TermType, register
+from fabricctl.terms import shapes
+from fabricctl.terms.base import EscapeParams, Placement, TermType, register
 from fabricctl.terms.separable import SeparableTerm
-from fabricctl.terms.shapes import InsideMargin, barrier
+from fabricctl.terms.shapes import barrier
 
 
-class BoxCollisionParams(Params):
+class BoxCollisionParams(EscapeParams):
     k_b: float = Field(0.05, gt=0, le=10000, description="barrier gain of the metric k_b/y²")
     alpha_b: float = Field(1e-8, gt=0, le=10000, description="barrier gain of ψ₁ = α_b/y^power")
     power: float = Field(8.0, gt=0, le=20)
@@ -40,13 +41,6 @@ class BoxCollisionParams(Params):
     )
     metric_gate: bool = False
     policy_gate: bool = False
-    escape_k: float = Field(
-        0.0,
-        ge=0,
-        le=1e6,
-        description="gain (1/s²) of the escape potential ψ = ½ k min(y, 0)² that pushes a sphere out of the margin "
-        "it starts in (a forcing term, zero outside the margin); 0: off",
-    )
     escape_metric: float = Field(
         1e6, gt=0, le=1e9, description="escape metric c min(y, 0)² (1/m²): its priority deep inside the margin"
     )
@@ -94,7 +88,6 @@ class BoxCollision(TermType):
             )
             placements.append(Placement(space, t))
             if p.escape_k > 0.0:
-                metric, potential = InsideMargin(p.escape_metric, 2.0), InsideMargin(0.5 * p.escape_k, 2.0)
-                escape = SeparableTerm(term, layer, metric, potential, "forcing", form)
+                escape = SeparableTerm(term, layer, *shapes.escape(p.escape_k, p.escape_metric), "forcing", form)
                 placements.append(Placement(space, escape))
         return placements

@@ -11,12 +11,12 @@ import numpy as np
 from pydantic import Field
 
 from fabricctl.maps.basic import CoordinateLimit
-from fabricctl.terms.base import Params, Placement, TermType, register
+from fabricctl.terms.base import EscapeParams, Placement, TermType, register
 from fabricctl.terms.fabric_term import FabricTerm
-from fabricctl.terms.shapes import InsideMargin, InversePower, LimitBarrier
+from fabricctl.terms.shapes import InversePower, LimitBarrier, escape
 
 
-class JointLimitParams(Params):
+class JointLimitParams(EscapeParams):
     lam: float = Field(0.25, gt=0, le=1000, description="metric gain λ of λ/x")
     a1: float = Field(0.4, ge=0, le=10000, description="α₁ of Eq. 12 (1/x² barrier)")
     a2: float = Field(0.2, ge=0, le=10000, description="α₂ of Eq. 12 (softplus gain)")
@@ -29,13 +29,6 @@ class JointLimitParams(Params):
     )
     metric_gate: bool = True
     policy_gate: bool = True
-    escape_k: float = Field(
-        0.0,
-        ge=0,
-        le=1e6,
-        description="gain (1/s²) of the escape potential ψ = ½ k min(x, 0)² that moves a joint out of the margin it "
-        "starts in (a forcing term, zero outside the margin); 0: off",
-    )
     escape_metric: float = Field(
         1e4, gt=0, le=1e9, description="escape metric c min(x, 0)² (1/rad²): its priority deep inside the margin"
     )
@@ -66,6 +59,6 @@ class JointLimits(TermType):
                 out.append(Placement(space, t))
                 if p.escape_k > 0.0:  # its own space: the plan batches it as one more bank of coordinate limits
                     esc = ctx.add_space(f"limit_escape/{j}/{side}", "root", CoordinateLimit(j, limit, sign, ctx.nq))
-                    metric, potential = InsideMargin(p.escape_metric, 2.0), InsideMargin(0.5 * p.escape_k, 2.0)
-                    out.append(Placement(esc, FabricTerm(term, layer, metric, potential, "forcing", form)))
+                    shape = escape(p.escape_k, p.escape_metric)
+                    out.append(Placement(esc, FabricTerm(term, layer, *shape, "forcing", form)))
         return out

@@ -239,6 +239,11 @@ class InsideMargin(Elementwise):
         return self.c * z**self.p, -self.c * self.p * z ** (self.p - 1.0)
 
 
+def escape(k: float, c: float) -> tuple[InsideMargin, InsideMargin]:
+    """The escape's metric ``c min(x, 0)²`` and potential ``ψ₁ = ½ k min(x, 0)²`` (forcing: ``ẍ = k|x|`` inside)."""
+    return InsideMargin(c, 2.0), InsideMargin(0.5 * k, 2.0)
+
+
 @dataclass(frozen=True)
 class LimitBarrier(Elementwise):
     """Eq. 12: ``ψ = α₁/x² + α₂ log(exp(−α₃ (x − α₄)) + 1)`` on a 1-D distance ``x``; the ``α₁/x²`` barrier is
