@@ -1,8 +1,5 @@
 """fabricctl: declarative geometric fabrics (Xie, Van Wyk, Li et al.) compiled to transform trees and run in MuJoCo."""
 
-import os
+from fabricctl._version import __version__
 
-# Headless offscreen rendering unless the user chose a GL backend; must precede the first `import mujoco`.
-os.environ.setdefault("MUJOCO_GL", "egl")
-
-__version__ = "0.1.0"
+__all__ = ["__version__"]

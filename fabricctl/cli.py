@@ -47,9 +47,9 @@ def user_errors(fn: Callable) -> Callable:
     """Report a user's mistake (bad file, bad option) as a message and exit code 2, never a traceback.
 
     Before the command runs, what its arguments name (``scene``, ``behavior``, ``--set``, ``--layers``,
-    ``--from``/``--to``, ``--problem``) is checked by :func:`fabricctl.config.load.preflight`, so every mistake
-    is reported at its ``FILE:LINE:COL``, all at once. Commands that load their files themselves opt out with
-    ``fn.preflight = False``.
+    ``--from``/``--to``, ``--problem``) is checked by :func:`fabricctl.experiments.checks.preflight`, so every
+    mistake is reported at its ``FILE:LINE:COL``, all at once; the scene it builds is the one the command runs on.
+    Commands that load their files themselves opt out with ``fn.preflight = False``.
     """
 
     @wraps(fn)
@@ -57,6 +57,8 @@ def user_errors(fn: Callable) -> Callable:
         from pydantic import ValidationError
 
         try:
+            if kwargs.get("video"):
+                import fabricctl.sim.video  # noqa: F401 - chooses MuJoCo's GL backend, before mujoco is imported
             if getattr(fn, "preflight", True):
                 _preflight(kwargs)
             return fn(*args, **kwargs)
@@ -76,12 +78,16 @@ def user_errors(fn: Callable) -> Callable:
     return wrapper
 
 
+_CHECKED: dict[Path, object] = {}
+"""The scene each preflight built, by path, for :func:`_runtime` (a scene is built once per command)."""
+
+
 def _preflight(kw: dict) -> None:
     """Validate the files and names a command is given (see :func:`user_errors`)."""
     scene = kw.get("scene")
     if not isinstance(scene, Path):
         return
-    from fabricctl.config.load import preflight
+    from fabricctl.experiments.checks import preflight
 
     b = kw.get("behavior")
     behaviors = [b] if isinstance(b, Path) else [p for p in (b or []) if isinstance(p, Path)]
@@ -99,7 +105,9 @@ def _preflight(kw: dict) -> None:
             cubbies.append((option, kw[key].split(",")))
     problems = [p for p in (kw.get("problem") or []) if isinstance(p, str)]
     sets = [x for x in (kw.get("set_") or []) if isinstance(x, str)]
-    preflight(scene, behaviors, sets, layers, cubbies, problems)
+    checked = preflight(scene, behaviors, sets, layers, cubbies, problems)
+    if checked is not None:
+        _CHECKED[scene] = checked
 
 
 def _log(msg: str) -> None:
@@ -117,12 +125,16 @@ def _progress(title: str, total: int):
     return ProblemProgress(title, total)
 
 
-def _runtime(scene: Path, sets: list[str] | None = None):
+def _runtime(scene: Path):
+    """``(config, source, runtime)`` of the scene: the preflight's, else loaded and built here."""
+    checked = _CHECKED.pop(scene, None)
+    if checked is not None:
+        return checked.config, checked.source, checked.runtime
     from fabricctl.config.load import load_scene
     from fabricctl.experiments.scene_runtime import SceneRuntime
 
-    cfg, _ = load_scene(scene)
-    return cfg, SceneRuntime.build(cfg, scene.resolve().parent)
+    cfg, src = load_scene(scene)
+    return cfg, src, SceneRuntime.build(cfg, scene.resolve().parent)
 
 
 @app.command()
@@ -151,7 +163,7 @@ def run(
         raise ValueError("--video needs --out DIR")
     if bool(from_) != bool(to):
         raise ValueError("--from and --to go together (cubby names)")
-    cfg, runtime = _runtime(scene)
+    cfg, _, runtime = _runtime(scene)
     bpath = behavior or default_behavior_path(cfg, scene)
     keep = [int(k) for k in layers.split(",")] if layers else None
     b = load_behavior(bpath, set_ or [], layers=keep)
@@ -206,7 +218,7 @@ def compare(
     from fabricctl.report.run_figures import compare_figures
     from fabricctl.report.tables import compare_table, console
 
-    cfg, runtime = _runtime(scene)
+    cfg, _, runtime = _runtime(scene)
     vs = [float(v) for v in speeds.split(",")] if speeds else None
     try:
         subsets = [[int(k) for k in ls.split(",")] for ls in layer_sets] if layer_sets else [None]
@@ -248,7 +260,7 @@ def consistency(
     from fabricctl.report.run_figures import consistency_figures
     from fabricctl.report.tables import consistency_tables, console
 
-    cfg, runtime = _runtime(scene)
+    cfg, _, runtime = _runtime(scene)
     paths = behavior or [default_behavior_path(cfg, scene)]
     vs = [float(v) for v in speeds.split(",")]
     tg = targets.split(",") if targets else None
@@ -290,9 +302,8 @@ def sweep(
     """Run every problem of a split in parallel: a progress bar, each result appended to DIR/results.jsonl as it
     ends, a summary (success rate, failures by reason, slowest problems) and DIR/success_matrix.png. Ctrl-C keeps
     the finished results; --resume continues."""
-    from fabricctl.config.load import load_behavior, load_scene
+    from fabricctl.config.load import load_behavior
     from fabricctl.experiments.runs import default_behavior_path
-    from fabricctl.experiments.scene_runtime import SceneRuntime
     from fabricctl.experiments.splits import resolve_split
     from fabricctl.experiments.sweep import (
         SweepJob,
@@ -308,7 +319,7 @@ def sweep(
 
     if resume and overwrite:
         raise ValueError("--resume and --overwrite exclude each other")
-    cfg, src = load_scene(scene)
+    cfg, src, runtime = _runtime(scene)  # the scene builds; its cubbies, in order
     bpath = behavior or default_behavior_path(cfg, scene)
     try:
         keep = [int(k) for k in layers.split(",")] if layers else None
@@ -316,7 +327,6 @@ def sweep(
         raise ValueError(f"--layers takes layer numbers like 1,2,3, not {layers!r}") from None
     b = load_behavior(bpath, set_ or [], layers=keep)
     base_dir = scene.resolve().parent
-    runtime = SceneRuntime.build(cfg, base_dir)  # the scene builds; its cubbies, in order
     problems = resolve_split(cfg, split, list(runtime.cubbies), src, str(scene))
     runner = make_backend(backend, workers, address)
     out = out or Path("runs") / f"{scene.stem}-{split}-{bpath.stem}"
@@ -394,12 +404,12 @@ def tune(
     from fabricctl.experiments.tune import run_tune
     from fabricctl.report.progress import TrialProgress
     from fabricctl.report.tables import console
-    from fabricctl.report.tune_report import best_trials_table, holdout_table
+    from fabricctl.report.tune_report import best_trials_table, holdout_table, study_figure
 
     doc = run_tune(
         scene, behavior, split, param or [], trials, out=out, backend=backend, workers=workers, address=address,
         storage=storage, study_name=study, holdout=holdout, sampler=sampler, seed=seed, resume=resume,
-        overlay=overlay, progress=TrialProgress,
+        overlay=overlay, progress=TrialProgress, figure=study_figure,
     )  # fmt: skip
     if json_out:
         print(json.dumps(doc))
@@ -426,7 +436,7 @@ def validate_cmd(
     set_: SetOpt = None,
 ) -> None:
     """Check files without running anything: "ok" per file, or every problem and exit code 2."""
-    from fabricctl.config.load import validate_file
+    from fabricctl.experiments.checks import validate_file
 
     failed = False
     for f in files:

@@ -4,17 +4,19 @@ transform tree of task maps carrying fabric terms, wrapped as a ``Fabric``."""
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from fabricctl.config.behavior import BehaviorConfig, DampingConfig, SpeedControlConfig, TermConfig
 from fabricctl.fabric import BasicDamping, EnergizedGeometry, Fabric, SpeedControl, TransformTree
 from fabricctl.fabric.execution import ExecutionEnergy, ExecutionLaw
 from fabricctl.fabric.tree import TaskMap
 from fabricctl.maps.frame import FramePoint
 from fabricctl.terms import REGISTRY
 from fabricctl.terms.base import Placement
+
+if TYPE_CHECKING:  # the file models (config/) are the compiler's input, read by duck typing: config imports compile
+    from fabricctl.config.behavior import BehaviorConfig, TermConfig
 
 
 class PointSystem:
@@ -145,10 +147,12 @@ def place_term(ctx: CompileContext, cfg: TermConfig, layer: str, fabric_kind: st
 
 
 def execution_law(cfg: Any, joint_speed_limits: np.ndarray | None = None) -> ExecutionLaw:
-    if isinstance(cfg, SpeedControlConfig):
+    """The law of a behaviour's ``execution`` block (``speed_control``, ``damping``, else the energized geometry)."""
+    law = getattr(cfg, "law", None)
+    if law == "speed_control":
         limits = None if joint_speed_limits is None else tuple(float(v) for v in joint_speed_limits)
         return SpeedControl(**cfg.model_dump(exclude={"law", "frame"}), joint_speed_limits=limits)
-    if isinstance(cfg, DampingConfig):
+    if law == "damping":
         return BasicDamping(cfg.beta)
     return EnergizedGeometry()
 

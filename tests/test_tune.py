@@ -24,6 +24,7 @@ from fabricctl.config.load import load_behavior, load_scene
 from fabricctl.experiments.splits import resolve_split
 from fabricctl.experiments.sweep import make_backend
 from fabricctl.experiments.tune import Evaluator, block_params, run_tune, score
+from fabricctl.report.tune_report import study_figure
 
 ROOT = Path(__file__).resolve().parents[1]
 PARTICLES = ROOT / "scenes/particles.yaml"
@@ -143,7 +144,7 @@ def test_a_study_resumes_never_runs_holdouts_during_search_and_its_overlay_repro
     scene, out = tiny_scene(tmp_path), tmp_path / "study"
     backend = Recording()
     try:
-        kw = dict(out=out, holdout="hold", backend_obj=backend, seed=3)
+        kw = dict(out=out, holdout="hold", backend_obj=backend, seed=3, figure=study_figure)
         doc = run_tune(scene, BEHAVIOR, "train", PARAMS, 2, **kw)
         # search: two trials on the training particles only, then the hold-out sweep, once, last
         assert backend.runs == [TRAIN, TRAIN, HOLD]

@@ -16,7 +16,8 @@ from typer.testing import CliRunner
 
 from fabricctl.cli import app
 from fabricctl.config.errors import ConfigError
-from fabricctl.config.load import load_behavior, load_scene, load_scene_runtime
+from fabricctl.config.load import load_behavior, load_scene
+from fabricctl.experiments.checks import load_scene_runtime
 from fabricctl.experiments.design_check import run_check
 from fabricctl.experiments.scene_runtime import SceneRuntime
 from fabricctl.geometry import Box, Solid, rpy_quat

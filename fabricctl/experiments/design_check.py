@@ -33,14 +33,9 @@ from typing import Any
 import numpy as np
 
 from fabricctl.config.errors import ConfigError, unknown_name_hint
-from fabricctl.config.load import (
-    LoadedBehavior,
-    check_against_scene,
-    light_problems,
-    load_behavior,
-    load_scene_runtime,
-)
+from fabricctl.config.load import LoadedBehavior, load_behavior
 from fabricctl.config.scene import ProblemConfig
+from fabricctl.experiments.checks import check_against_scene, light_problems, load_scene_runtime
 from fabricctl.fabric import EnergizedGeometry, Fabric, TransformTree, rk4
 from fabricctl.fabric.execution import resolve
 from fabricctl.fabric.tree import Channels, Node, Term

@@ -10,6 +10,7 @@ import numpy as np
 
 from fabricctl.compile import PointSystem, RobotSystem, compile_fabric
 from fabricctl.config.behavior import BehaviorConfig
+from fabricctl.config.errors import unknown_name_hint
 from fabricctl.config.scene import (
     BoxConfig,
     CircleConfig,
@@ -24,7 +25,9 @@ from fabricctl.fabric import Fabric
 from fabricctl.geometry import Box, Circle, Solid, load_mesh, quat_matrix
 from fabricctl.maps.boxes import SpheresToBoxes
 from fabricctl.maps.cubbies import Cubby, CubbySet
+from fabricctl.robots import Robot, load_robot
 from fabricctl.robots.ik import solve_ik
+from fabricctl.sim.robot_model import add_robot
 from fabricctl.sim.runner import RunResult, RunSettings, Simulation, run
 from fabricctl.sim.scene_model import add_obstacles, add_point, new_spec
 
@@ -53,7 +56,9 @@ class SceneRuntime:
     """MuJoCo site of each pose goal's frame."""
 
     @staticmethod
-    def build(config: SceneConfig, base_dir: Path) -> SceneRuntime:
+    def build(config: SceneConfig, base_dir: Path, robot: Robot | None = None) -> SceneRuntime:
+        """The scene's system, MuJoCo model and settings; ``robot`` is the scene's robot if already loaded (without
+        the scene's ``joint_limits``, which need a robot of their own)."""
         obstacles = [obstacle_geometry(o, i, base_dir) for i, o in enumerate(config.obstacles)]
         sysc = config.system
         spec = new_spec(config.tracking.dt, gravity=not isinstance(sysc, PointSystemConfig))
@@ -62,11 +67,9 @@ class SceneRuntime:
             system = PointSystem(sysc.dim)
             add_point(spec, sysc.dim, sysc.radius, sysc.mass)
         else:
-            from fabricctl.robots import load_robot
-            from fabricctl.sim.robot_model import add_robot
-
             limits = None if sysc.joint_limits is None else (sysc.joint_limits.lower, sysc.joint_limits.upper)
-            robot = load_robot(base_dir / sysc.robot, base_pose=tuple(sysc.base_pose), joint_limits=limits)
+            if robot is None or limits is not None:
+                robot = load_robot(base_dir / sysc.robot, base_pose=tuple(sysc.base_pose), joint_limits=limits)
             system = RobotSystem(robot)
             add_robot(spec, robot)
             lower, upper, rated = robot.lower, robot.upper, robot.rated
@@ -133,8 +136,6 @@ class SceneRuntime:
         """Start at rest inside cubby ``start`` (IK, collision-free), target cubby ``goal``'s target point."""
         for name in (start, goal):
             if name not in self.cubbies:
-                from fabricctl.config.errors import unknown_name_hint
-
                 raise ValueError(
                     f"unknown cubby {name!r}; " + unknown_name_hint(name, list(self.cubbies), what="cubbies")
                 )

@@ -47,6 +47,7 @@ from multiprocessing.connection import wait
 from pathlib import Path
 from typing import Any
 
+from fabricctl._version import __version__
 from fabricctl.config.behavior import BehaviorConfig
 from fabricctl.config.scene import SceneConfig
 from fabricctl.experiments.splits import Offset, SplitProblem
@@ -549,7 +550,6 @@ def effective_config(
 ) -> dict:
     """Everything the sweep's results depend on (and how it was asked for), as plain JSON; ``inputs`` holds the
     SHA-256 of every file the run reads."""
-    from fabricctl import __version__
     from fabricctl.config.load import input_files
 
     scene_d = scene.model_dump(mode="json", exclude=set(_SCENE_NOT_COMPARED))

@@ -44,6 +44,7 @@ from typing import Any
 
 import yaml
 
+from fabricctl._version import __version__
 from fabricctl.config.errors import ConfigError, Issue, KeyPath, KeyPathSyntaxError, as_keypath, format_keypath
 from fabricctl.config.load import LoadedBehavior, load_behavior
 from fabricctl.experiments.splits import SplitProblem
@@ -503,12 +504,13 @@ def run_tune(
     overlay: Path | None = None,
     progress: Callable[[str, int, int], Any] | None = None,
     backend_obj: Any = None,
+    figure: Callable[..., Path] | None = None,
 ) -> dict[str, Any]:
     """The whole command: check everything, search, write the overlay, sweep the hold-outs; returns ``tune.json``.
 
     ``split`` may name several splits (``train,perturbed``: their problems together). ``backend_obj`` replaces the
-    backend made from ``backend``/``workers``/``address`` (kept open by the caller)."""
-    from fabricctl import __version__
+    backend made from ``backend``/``workers``/``address`` (kept open by the caller). ``figure`` draws the study
+    (``report.tune_report.study_figure``: trials, importances, path, title) into ``DIR/tune.png``."""
     from fabricctl.config.load import load_scene
     from fabricctl.experiments.runs import default_behavior_path
     from fabricctl.experiments.scene_runtime import SceneRuntime
@@ -626,10 +628,10 @@ def run_tune(
             if backend_obj is None:
                 runner.close()
     doc["wall_s"] = round(time.perf_counter() - t0, 1)
-    from fabricctl.report.tune_report import study_figure
-
-    doc["figure"] = str(study_figure(complete_trials(study), importances(study), out / "tune.png",
-                                     f"{study_name}: J on {split_label} ({len(problems)} problems)"))  # fmt: skip
+    doc["figure"] = None
+    if figure is not None:
+        doc["figure"] = str(figure(complete_trials(study), importances(study), out / "tune.png",
+                                   f"{study_name}: J on {split_label} ({len(problems)} problems)"))  # fmt: skip
     (out / "tune.json").write_text(json.dumps(doc, indent=2) + "\n")
     return doc
 

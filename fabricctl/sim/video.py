@@ -1,5 +1,8 @@
 """Offscreen MP4 of a recorded run (MuJoCo renderer; headless with ``MUJOCO_GL=egl``).
 
+MuJoCo picks its GL backend when it is first imported: this module chooses EGL (unless ``MUJOCO_GL`` is set), so
+import it before anything imports ``mujoco`` (the CLI does for ``run --video``) or set ``MUJOCO_GL`` yourself.
+
 Drawn for the video only (the simulated model is not changed): a checkered floor, a brighter headlight, the
 target as a green sphere, the tool's path so far, and an overlay with the time and the tool speed. The camera
 looks at the middle of the tool's path from behind and above the robot, far enough to hold the whole path.
@@ -8,11 +11,14 @@ looks at the middle of the tool's path from behind and above the robot, far enou
 from __future__ import annotations
 
 import copy
+import os
 from pathlib import Path
 
-import mujoco
-import numpy as np
-from PIL import Image, ImageDraw, ImageFont
+os.environ.setdefault("MUJOCO_GL", "egl")  # headless rendering unless the user chose a backend; before mujoco
+
+import mujoco  # noqa: E402
+import numpy as np  # noqa: E402
+from PIL import Image, ImageDraw, ImageFont  # noqa: E402
 
 FONT = ImageFont.load_default(size=18)
 
