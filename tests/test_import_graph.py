@@ -41,6 +41,30 @@ PENDING = {"fabric/plan.py", "fabric/kernels.py"}
 issue 22 item 1); :func:`test_fabric_imports_no_shapes` fails (strictly) once they have."""
 
 
+LOCAL = {
+    ("compile.py", "fabricctl.fabric.plan"): "numba kernels: `validate`, `tree`, `check` compile without a plan",
+    ("robots/kinematics.py", "fabricctl.fabric.kernels"): "numba kernels: a robot file loads and checks without them",
+}
+"""The function-local ``fabricctl`` imports outside ``cli.py`` (which imports each command's modules lazily, for
+``fabricctl --help``) and :data:`PENDING`, each with the start-up time it buys (README § Layout)."""
+
+
+def local_imports() -> set[tuple[str, str]]:
+    out = set()
+    for path in sorted(PACKAGE.rglob("*.py")):
+        rel = str(path.relative_to(PACKAGE))
+        if rel == "cli.py" or rel in PENDING:
+            continue
+        for fn in ast.walk(ast.parse(path.read_text())):
+            if isinstance(fn, ast.FunctionDef | ast.AsyncFunctionDef):
+                for node in ast.walk(fn):
+                    if isinstance(node, ast.ImportFrom) and (node.module or "").startswith("fabricctl"):
+                        out.add((rel, node.module))
+                    elif isinstance(node, ast.Import):
+                        out.update((rel, a.name) for a in node.names if a.name.startswith("fabricctl"))
+    return out
+
+
 def _part(module: str) -> str:
     parts = module.split(".")
     return parts[1] if len(parts) > 1 else parts[0]
@@ -151,3 +175,7 @@ def test_fabric_imports_no_shapes():
     edges = import_edges()
     bad = [f"fabric -> {b}: {', '.join(w)}" for (a, b), w in edges.items() if a == "fabric" and RANK[b] > 0]
     assert not bad, "\n".join(bad)
+
+
+def test_function_local_imports_are_the_listed_ones():
+    assert local_imports() == set(LOCAL)

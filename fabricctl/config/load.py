@@ -29,6 +29,8 @@ from fabricctl.config.errors import ConfigError, Issue, IssueCollector, KeyPath,
 from fabricctl.config.overrides import with_overrides
 from fabricctl.config.scene import PointSystemConfig, PoseTargetConfig, SceneConfig
 from fabricctl.config.source import Source, file_problem, issues_from_validation_error, load_source, validate
+from fabricctl.geometry import load_mesh
+from fabricctl.robots import RobotFile, load_robot, resolve_uri
 from fabricctl.terms import REGISTRY
 
 
@@ -404,8 +406,6 @@ def load_robot_file(
     """
     import pinocchio as pin
 
-    from fabricctl.robots import RobotFile, load_robot, resolve_uri
-
     path = _shown(Path(path))
     if referenced_from is not None:
         _check_named(*referenced_from, path, "robot file", "the robot file is relative to the scene")
@@ -483,8 +483,6 @@ def _collision_meshes(urdf: Path) -> list[tuple[str, str, Path | None]]:
     """``(link, filename as written, resolved path or None)`` of every collision mesh of the URDF."""
     import xml.etree.ElementTree as ET
 
-    from fabricctl.robots import resolve_uri
-
     out = []
     for link in ET.parse(urdf).getroot().iter("link"):
         for mesh in link.findall("collision/geometry/mesh"):
@@ -513,8 +511,6 @@ def input_files(scene: str | Path, behavior: str | Path) -> list[Path]:
     """Every file a run of ``behavior`` on ``scene`` reads (real paths, no repeats): the scene, its mesh obstacles,
     the behaviour with its ``extends`` chain and layer files, and for a robot its robot file, URDF and collision
     meshes."""
-    from fabricctl.robots import RobotFile, resolve_uri
-
     files = [_real(scene)]
     bsrc = load_behavior_source(Path(behavior))
     files += [_real(s.path) for s in (bsrc, *bsrc.owners.values())]
@@ -548,8 +544,6 @@ def flag_duplicates(
 
 def _check_mesh(src: Source, kp: KeyPath, path: Path, scale: float) -> None:
     """A mesh obstacle's file must be an STL or OBJ file with triangles (read by coal's loader)."""
-    from fabricctl.geometry import load_mesh
-
     try:
         load_mesh(path, scale)
     except ValueError as exc:

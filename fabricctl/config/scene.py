@@ -7,6 +7,7 @@ from typing import Annotated, Literal
 from pydantic import Field, model_validator
 
 from fabricctl.config.source import FiniteFloat, StrictModel
+from fabricctl.geometry import rpy_quat
 
 Vec = list[FiniteFloat]
 
@@ -67,8 +68,6 @@ class _Posed(StrictModel):
         return self
 
     def quat(self) -> tuple[float, float, float, float]:
-        from fabricctl.geometry import rpy_quat
-
         if self.orientation is not None:
             n = sum(v * v for v in self.orientation) ** 0.5
             return tuple(v / n for v in self.orientation)

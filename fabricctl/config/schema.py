@@ -21,6 +21,8 @@ from pydantic import BaseModel
 
 from fabricctl.config.behavior import BehaviorConfig, LayerFile
 from fabricctl.config.scene import SceneConfig
+from fabricctl.robots.description import RobotFile
+from fabricctl.terms import REGISTRY
 
 __all__ = ["KINDS", "all_schemas", "schema_for", "write_schemas"]
 
@@ -43,16 +45,12 @@ def _model(kind: str) -> type[BaseModel]:
     if kind == "scene":
         return SceneConfig
     if kind == "robot":
-        from fabricctl.robots.description import RobotFile
-
         return RobotFile
     raise ValueError(f"unknown schema kind {kind!r}; one of {', '.join(KINDS)}")
 
 
 def _term_params(defs: dict[str, Any]) -> list[dict[str, Any]]:
     """Add every term type's params model to ``defs``; the ``if type == T then params`` rules."""
-    from fabricctl.terms import REGISTRY
-
     rules = []
     for name in sorted(REGISTRY):
         params = REGISTRY[name].Params.model_json_schema(ref_template="#/$defs/{model}")
@@ -77,8 +75,6 @@ def schema_for(kind: str) -> dict[str, Any]:
     schema = copy.deepcopy(_model(kind).model_json_schema(ref_template="#/$defs/{model}"))
     defs = schema.setdefault("$defs", {})
     if "TermConfig" in defs:
-        from fabricctl.terms import REGISTRY
-
         term = defs["TermConfig"]
         term["properties"]["type"] = {
             "type": "string",

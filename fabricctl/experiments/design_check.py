@@ -39,6 +39,9 @@ from fabricctl.experiments.checks import check_against_scene, light_problems, lo
 from fabricctl.fabric import EnergizedGeometry, Fabric, TransformTree, rk4
 from fabricctl.fabric.execution import resolve
 from fabricctl.fabric.tree import Channels, Node, Term
+from fabricctl.maps.basic import CoordinateLimit, SphereDistance
+from fabricctl.maps.boxes import SpheresToBoxes
+from fabricctl.maps.shapes import SpheresToShapes
 
 __all__ = [
     "PROPERTIES",
@@ -190,9 +193,6 @@ def load_for_scene(
 
 
 def _barrier_maps() -> tuple[type, ...]:
-    from fabricctl.maps.basic import CoordinateLimit, SphereDistance
-    from fabricctl.maps.boxes import SpheresToBoxes
-    from fabricctl.maps.shapes import SpheresToShapes
 
     return (CoordinateLimit, SphereDistance, SpheresToBoxes, SpheresToShapes)
 

@@ -26,6 +26,7 @@ import numpy as np
 from fabricctl.config.errors import ConfigError, unknown_name_hint
 from fabricctl.config.scene import FamilyConfig, OffsetGridConfig, PointSystemConfig, SceneConfig, SplitConfig
 from fabricctl.config.source import Source
+from fabricctl.maps.cubbies import CubbySet
 
 Offset = tuple[float, float, float]
 ZERO: Offset = (0.0, 0.0, 0.0)
@@ -168,8 +169,6 @@ class _Resolver:
         ``(dx, dy, dtheta)``, and ``f.pairs`` distinct cubby pairs (or the pairs of split ``f.pairs`` whose cubbies
         the variant has); variant ``v`` drawn from a generator seeded
         ``(f.seed, v)``, so the first variants of a family are those of a larger one with the same seed."""
-        from fabricctl.maps.cubbies import CubbySet
-
         base = self.scene.cubbies
         if base is None:
             raise self.error(("splits", name, "family"), "a `family` needs a cubby scene")

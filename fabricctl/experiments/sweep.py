@@ -49,7 +49,9 @@ from typing import Any
 
 from fabricctl._version import __version__
 from fabricctl.config.behavior import BehaviorConfig
-from fabricctl.config.scene import SceneConfig
+from fabricctl.config.load import input_files
+from fabricctl.config.scene import CubbiesConfig, SceneConfig
+from fabricctl.experiments.scene_runtime import build_with_base_offset
 from fabricctl.experiments.splits import Offset, SplitProblem
 
 Record = dict[str, Any]
@@ -116,9 +118,6 @@ class Worker:
         self.job = job
 
     def runtime(self, offset: Offset, world: str | None = None):
-        from fabricctl.config.scene import CubbiesConfig
-        from fabricctl.experiments.scene_runtime import build_with_base_offset
-
         key = (offset, world)
         if key not in self._runtimes:
             scene = self.job.scene
@@ -550,8 +549,6 @@ def effective_config(
 ) -> dict:
     """Everything the sweep's results depend on (and how it was asked for), as plain JSON; ``inputs`` holds the
     SHA-256 of every file the run reads."""
-    from fabricctl.config.load import input_files
-
     scene_d = scene.model_dump(mode="json", exclude=set(_SCENE_NOT_COMPARED))
     if scene_d.get("cubbies"):
         scene_d["cubbies"].pop("default", None)

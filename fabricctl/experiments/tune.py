@@ -46,9 +46,22 @@ import yaml
 
 from fabricctl._version import __version__
 from fabricctl.config.errors import ConfigError, Issue, KeyPath, KeyPathSyntaxError, as_keypath, format_keypath
-from fabricctl.config.load import LoadedBehavior, load_behavior
-from fabricctl.experiments.splits import SplitProblem
-from fabricctl.experiments.sweep import Record, SweepJob
+from fabricctl.config.load import LoadedBehavior, load_behavior, load_scene
+from fabricctl.experiments.runs import default_behavior_path
+from fabricctl.experiments.scene_runtime import SceneRuntime
+from fabricctl.experiments.splits import SplitProblem, resolve_split
+from fabricctl.experiments.sweep import (
+    COMPARED_KEYS,
+    Record,
+    SweepJob,
+    config_differences,
+    effective_config,
+    interrupt_once,
+    make_backend,
+    run_sweep,
+    sweep_document,
+    sweep_lock,
+)
 
 CLEARANCE_SCALE = 0.1
 """c₀ (m): a mean clearance beyond it earns no more."""
@@ -249,8 +262,6 @@ def open_study(url: str, name: str, sampler, definition: dict, resume: bool):
     """The study ``name`` at ``url``: created (with ``definition`` — what its trials depend on — as a user attribute),
     or, with ``resume``, loaded and checked against ``definition``."""
     import optuna
-
-    from fabricctl.experiments.sweep import config_differences
 
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     study = optuna.create_study(storage=url, study_name=name, direction="maximize", sampler=sampler,
@@ -511,19 +522,6 @@ def run_tune(
     ``split`` may name several splits (``train,perturbed``: their problems together). ``backend_obj`` replaces the
     backend made from ``backend``/``workers``/``address`` (kept open by the caller). ``figure`` draws the study
     (``report.tune_report.study_figure``: trials, importances, path, title) into ``DIR/tune.png``."""
-    from fabricctl.config.load import load_scene
-    from fabricctl.experiments.runs import default_behavior_path
-    from fabricctl.experiments.scene_runtime import SceneRuntime
-    from fabricctl.experiments.splits import resolve_split
-    from fabricctl.experiments.sweep import (
-        COMPARED_KEYS,
-        effective_config,
-        interrupt_once,
-        make_backend,
-        run_sweep,
-        sweep_document,
-        sweep_lock,
-    )
 
     cfg, src = load_scene(scene)
     bpath = Path(behavior or default_behavior_path(cfg, scene))

@@ -13,6 +13,8 @@ from fabricctl.experiments.compare import Comparison
 from fabricctl.experiments.consistency import Study
 from fabricctl.experiments.runs import SpeedRuns, damping_radius, speed_profile
 from fabricctl.experiments.scene_runtime import SceneRuntime
+from fabricctl.experiments.sweep import reason_kind
+from fabricctl.report.arm_figure import arm_figure as draw
 from fabricctl.report.figures import FRONT, TOP, Panel, PathGroup, SpeedSeries, View, paths_figure, speed_figure
 from fabricctl.sim.runner import RunResult
 
@@ -49,7 +51,6 @@ def targets(runtime: SceneRuntime, results: Sequence[RunResult]) -> list[tuple[s
 
 def group(label: str, results: Sequence[RunResult]) -> PathGroup:
     """The results' paths of the system point, each failure marked with its kind (contact, joint limit …)."""
-    from fabricctl.experiments.sweep import reason_kind
 
     return PathGroup(label, [r.trajectory["point"] for r in results],
                      ["" if r.success else reason_kind(r.reason) for r in results])
@@ -121,6 +122,4 @@ def arm_figure(out: Path, runtime: SceneRuntime, runs: Mapping[str, list[RunResu
     """Fig. 3 for planar robots: the arm along its trajectories, one column per behaviour."""
     robot = getattr(runtime.system, "robot", None)
     if robot is not None and robot.planar:
-        from fabricctl.report.arm_figure import arm_figure as draw
-
         draw(runs, runtime, out / "arm.png")

@@ -12,6 +12,9 @@ from pydantic.fields import FieldInfo
 from pydantic_core import PydanticUndefined
 from rich.table import Table
 
+from fabricctl.config.behavior import DampingConfig, EnergizedConfig, SpeedControlConfig
+from fabricctl.terms import REGISTRY
+
 _UNIT = re.compile(r"\((m|s|rad|1/s|m/s|rad/s)\)")
 _BOUNDS = (("gt", "> {}"), ("ge", "≥ {}"), ("lt", "< {}"), ("le", "≤ {}"))
 
@@ -56,9 +59,6 @@ def _summary(cls: type) -> str:
 
 def terms_tables(only: str | None = None) -> list[Table]:
     """A table per term type (``type:``) and per execution law (``execution.law``); ``only`` picks one."""
-    from fabricctl.config.behavior import DampingConfig, EnergizedConfig, SpeedControlConfig
-    from fabricctl.terms import REGISTRY
-
     laws = {m.model_fields["law"].annotation.__args__[0]: m for m in (SpeedControlConfig, DampingConfig,
                                                                         EnergizedConfig)}
     known = [*sorted(REGISTRY), *laws]
