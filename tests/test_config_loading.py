@@ -420,3 +420,41 @@ def test_issue_collector_and_at(tmp_path):
     assert (a.line, a.col, a.keypath) == (7, 15, "layers[0].terms[0].type")  # scalar -> value position
     assert (b.line, b.col) == (14, 3)  # mapping -> key position
     assert str(c) == "other.yaml:2:3: frame: unknown frame"
+
+
+# ----------------------------------------------------------------------------- libyaml's parser, same results
+
+ROOT = Path(__file__).resolve().parents[1]
+_FILES = sorted(p for p in ROOT.glob("**/*.yaml") if "runs" not in p.parts and p.stat().st_size < 2**21)
+
+
+@pytest.mark.parametrize("text", [
+    "a: 1\nb: [1, 2, {c: 3}]\n",
+    "ünïcode: 'ä'\nkey: {x: [1, 2], 'y ü': 'ß'}\nlist:\n  - é: 1\n    ö: [a, b]\n",
+    "base: &b {k: 1, m: 2}\nuse:\n  <<: *b\n  k: 3\n",
+    "s: |\n  multi\n  line\nt: >\n  folded\n  text\nu: \"q\\u00e9\"\n",
+    "x: ~\ny: .inf\nz: 0x1f\nw: 1_000\nv: 2001-12-14\n",
+    "\ufeffbom: 1\n",
+])  # fmt: skip
+def test_libyaml_parser_gives_the_reference_loaders_data_and_positions(text):
+    from fabricctl.config.source import FastLoader, PositionLoader, _parse
+
+    assert FastLoader is not None
+    fast, ref = _parse(FastLoader, "t", text), _parse(PositionLoader, "t", text)
+    assert fast[1] == ref[1] and fast[2] == ref[2]
+
+
+def test_libyaml_parser_gives_the_reference_loaders_data_and_positions_on_every_shipped_file():
+    from fabricctl.config.source import FastLoader, PositionLoader, _parse
+
+    assert len(_FILES) > 40
+    for path in _FILES:
+        text = path.read_text(encoding="utf-8")
+        try:
+            ref = _parse(PositionLoader, str(path), text)
+        except (yaml.YAMLError, ConfigError):
+            with pytest.raises((yaml.YAMLError, ConfigError)):
+                _parse(FastLoader, str(path), text)
+            continue
+        fast = _parse(FastLoader, str(path), text)
+        assert fast[1] == ref[1] and fast[2] == ref[2], path

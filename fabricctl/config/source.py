@@ -1,8 +1,10 @@
 """Load YAML with positions of every key, value and list item.
 
-:func:`load_source` parses with :class:`PositionLoader` (a ``yaml.SafeLoader`` subclass: no python tags,
-no code execution) and returns a :class:`Source` holding the plain data (dicts / lists / scalars) plus a
-table ``keypath -> (line, col)`` (1-based) for every mapping key, value and sequence item.
+:func:`load_source` parses with :class:`FastLoader` (libyaml's parser under PyYAML's safe composer and
+constructor: no python tags, no code execution; a file it cannot read is read again by the pure-Python
+:class:`PositionLoader`, the reference, for the error it reports) and returns a :class:`Source` holding the
+plain data (dicts / lists / scalars) plus a table ``keypath -> (line, col)`` (1-based) for every mapping key,
+value and sequence item.
 """
 
 from __future__ import annotations
@@ -92,15 +94,12 @@ class _LimitError(yaml.MarkedYAMLError):
         self.hint = hint
 
 
-class PositionLoader(yaml.SafeLoader):
-    """``yaml.SafeLoader`` that rejects duplicate mapping keys (error at the second occurrence) and documents
-    over :data:`MAX_NODES` (aliases counted expanded) or :data:`MAX_DEPTH`, as soon as the parser gets there.
+class _Checks:
+    """What the loaders add to YAML's composer and constructor: duplicate mapping keys are rejected (error at the
+    second occurrence), and so are documents over :data:`MAX_NODES` (aliases counted expanded) or
+    :data:`MAX_DEPTH`, as soon as the composer gets there."""
 
-    Positions are collected after construction by :func:`_collect_positions` walking the node tree.
-    """
-
-    def __init__(self, stream: Any):
-        super().__init__(stream)
+    def _start_checks(self) -> None:
         self._dup_checked: set[int] = set()
         self._nodes = 0  # nodes so far, aliases expanded
         self._depth = 0
@@ -152,12 +151,45 @@ class PositionLoader(yaml.SafeLoader):
         super().flatten_mapping(node)
 
 
+class PositionLoader(_Checks, yaml.SafeLoader):
+    """``yaml.SafeLoader`` (pure Python) with :class:`_Checks`: the reference loader, whose messages every
+    error reports. Positions are collected after construction by :func:`_collect_positions`."""
+
+    def __init__(self, stream: Any):
+        super().__init__(stream)
+        self._start_checks()
+
+
+try:
+    from yaml._yaml import CParser as _CParser
+except ImportError:  # PyYAML without libyaml: the pure-Python loader alone
+    _CParser = None
+
+
+if _CParser is not None:
+
+    class FastLoader(_Checks, yaml.composer.Composer, yaml.constructor.SafeConstructor, yaml.resolver.Resolver,
+                     _CParser):  # fmt: skip
+        """:class:`PositionLoader` on libyaml's scanner and parser: the same composer (in Python, so the checks
+        see every event), constructor and resolver, on events with the same marks, at C speed."""
+
+        def __init__(self, stream: Any):
+            _CParser.__init__(self, stream)
+            yaml.composer.Composer.__init__(self)
+            yaml.constructor.SafeConstructor.__init__(self)
+            yaml.resolver.Resolver.__init__(self)
+            self._start_checks()
+
+else:  # pragma: no cover
+    FastLoader = None
+
+
 def _pos(mark: yaml.Mark) -> Pos:
     return (mark.line + 1, mark.column + 1)
 
 
 def _collect_positions(
-    loader: PositionLoader, root: Node
+    loader: Any, root: Node
 ) -> tuple[dict[KeyPath, Pos], dict[KeyPath, Pos], set[KeyPath]]:
     """Walk the (already constructed, merge-flattened) node tree.
 
@@ -197,6 +229,34 @@ def _collect_positions(
     return key_pos, val_pos, collections
 
 
+_NON_PRINTABLE = yaml.reader.Reader.NON_PRINTABLE
+"""Characters PyYAML's reader refuses (libyaml's differ): a text with one goes to the reference loader."""
+
+
+def _parse(loader_cls: type, name: str, text: str) -> tuple[Node, Any, tuple]:
+    """``(root node, data, positions)`` of a one-document YAML ``text``; an empty document is an error."""
+    loader = loader_cls(text)
+    try:
+        root = loader.get_single_node()
+        if root is None:
+            hint = "expected a YAML mapping of 'key: value' entries at the top level"
+            raise ConfigError(Issue(name, 1, 1, "", "file is empty", hint))
+        data = loader.construct_document(root)
+        if data is None:
+            raise ConfigError(
+                Issue(
+                    name,
+                    *_pos(root.start_mark),
+                    "",
+                    "file is empty (the document has no content)",
+                    "expected a YAML mapping of 'key: value' entries at the top level",
+                )
+            )
+        return root, data, _collect_positions(loader, root)
+    finally:
+        loader.dispose()
+
+
 def _is_prefix(prefix: KeyPath, kp: KeyPath) -> bool:
     return len(prefix) <= len(kp) and kp[: len(prefix)] == prefix
 
@@ -225,48 +285,28 @@ class Source:
     def from_string(cls, text: str, path: str | os.PathLike[str] = "<string>") -> Source:
         """Parse YAML ``text`` as if it were the file ``path`` (same checks as :func:`load_source`)."""
         name = str(path)
-        loader: PositionLoader | None = None
-        try:
-            loader = PositionLoader(text)
-            root = loader.get_single_node()
-            if root is None:
+        parsed = None
+        if FastLoader is not None and not _NON_PRINTABLE.search(text):
+            try:
+                parsed = _parse(FastLoader, name, text)
+            except yaml.YAMLError:  # reported as the reference loader reports it, below
+                parsed = None
+        if parsed is None:
+            try:
+                parsed = _parse(PositionLoader, name, text)
+            except _LimitError as exc:
+                raise _yaml_error(name, exc) from None
+            except yaml.MarkedYAMLError as exc:
+                raise ConfigError([_with_syntax_key(i, text) for i in _yaml_error(name, exc).issues]) from None
+            except yaml.YAMLError as exc:  # e.g. ReaderError (control characters)
+                line, col = _reader_position(text, exc)
+                reason = getattr(exc, "reason", None) or str(exc).splitlines()[0]
+                char = getattr(exc, "character", None)
+                what = f"character #x{char:04x}: {reason}" if isinstance(char, int) else reason
                 raise ConfigError(
-                    Issue(
-                        name,
-                        1,
-                        1,
-                        "",
-                        "file is empty",
-                        "expected a YAML mapping of 'key: value' entries at the top level",
-                    )
-                )
-            data = loader.construct_document(root)
-            if data is None:
-                raise ConfigError(
-                    Issue(
-                        name,
-                        *_pos(root.start_mark),
-                        "",
-                        "file is empty (the document has no content)",
-                        "expected a YAML mapping of 'key: value' entries at the top level",
-                    )
-                )
-            positions = _collect_positions(loader, root)
-        except _LimitError as exc:
-            raise _yaml_error(name, exc) from None
-        except yaml.MarkedYAMLError as exc:
-            raise ConfigError([_with_syntax_key(i, text) for i in _yaml_error(name, exc).issues]) from None
-        except yaml.YAMLError as exc:  # e.g. ReaderError (control characters)
-            line, col = _reader_position(text, exc)
-            reason = getattr(exc, "reason", None) or str(exc).splitlines()[0]
-            char = getattr(exc, "character", None)
-            what = f"character #x{char:04x}: {reason}" if isinstance(char, int) else reason
-            raise ConfigError(
-                Issue(name, line, col, "", f"invalid YAML: {what}", "remove control characters from the file")
-            ) from None
-        finally:
-            if loader is not None:
-                loader.dispose()
+                    Issue(name, line, col, "", f"invalid YAML: {what}", "remove control characters from the file")
+                ) from None
+        root, data, positions = parsed
         if not isinstance(data, dict):
             kind = "a list" if isinstance(data, list) else f"a single value ({_short(data, 30)})"
             raise ConfigError(
