@@ -2,6 +2,7 @@
 
     python benchmarks/bench_load.py                  # builds the scenes in a temporary directory, prints a table
     python benchmarks/bench_load.py --json --repeat 3
+    python benchmarks/bench_load.py --repo /path/to/an/older/checkout      # the same scenes, another version
 
 The scene: every problem of ``../shared/data/robometrics/mb_train.yaml`` (19 sets, the MπNets and
 MotionBenchMaker sample), repeated and imported as one set (``fabricctl import robometrics``) up to the loader's
@@ -30,13 +31,20 @@ _CHILD = r"""
 import json, sys, time
 t0 = time.perf_counter()
 import numpy as np
-from fabricctl.config.load import load_behavior
-from fabricctl.experiments.checks import preflight
+from fabricctl.config.load import load_behavior, load_scene
 from fabricctl.experiments.runs import default_behavior_path
+from fabricctl.experiments.scene_runtime import SceneRuntime
 from pathlib import Path
+try:
+    from fabricctl.experiments.checks import preflight
+except ImportError:  # before: the preflight in config/load.py, and the command built the scene again
+    from fabricctl.config.load import preflight
 t1 = time.perf_counter()
 scene = Path(sys.argv[1])
 checked = preflight(scene)
+if checked is None:
+    cfg, _ = load_scene(scene)
+    checked = type("Checked", (), {"config": cfg, "runtime": SceneRuntime.build(cfg, scene.resolve().parent)})
 t2 = time.perf_counter()
 rt = checked.runtime
 b = load_behavior(default_behavior_path(checked.config, scene))
@@ -80,8 +88,8 @@ def make_scenes(out: Path) -> list[Path]:
     return [big, padded]
 
 
-def time_scene(scene: Path) -> dict:
-    out = subprocess.run([sys.executable, "-c", _CHILD, str(scene)], cwd=ROOT, capture_output=True, text=True,
+def time_scene(scene: Path, repo: Path = ROOT) -> dict:
+    out = subprocess.run([sys.executable, "-c", _CHILD, str(scene)], cwd=repo, capture_output=True, text=True,
                          check=True)  # fmt: skip
     return json.loads(out.stdout.strip().splitlines()[-1])
 
@@ -90,11 +98,12 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--repeat", type=int, default=1, help="runs per scene (the best is reported)")
     ap.add_argument("--json", action="store_true")
+    ap.add_argument("--repo", type=Path, default=ROOT, help="checkout whose fabricctl is timed (e.g. an older one)")
     args = ap.parse_args()
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
         for scene in make_scenes(Path(tmp)):
-            runs = [time_scene(scene) for _ in range(args.repeat)]
+            runs = [time_scene(scene, args.repo) for _ in range(args.repeat)]
             best = min(runs, key=lambda r: r["total_s"])
             text = scene.read_text()
             n_problems = len(yaml.load(text, Loader=getattr(yaml, "CSafeLoader", yaml.SafeLoader))["problems"])

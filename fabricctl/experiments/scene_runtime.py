@@ -54,6 +54,7 @@ class SceneRuntime:
     """The MuJoCo geoms of each obstacle."""
     goal_sites: dict[str, int] = field(default_factory=dict)
     """MuJoCo site of each pose goal's frame."""
+    _by_name: dict[str, int] = field(default_factory=dict, repr=False)
 
     @staticmethod
     def build(config: SceneConfig, base_dir: Path, robot: Robot | None = None) -> SceneRuntime:
@@ -225,7 +226,9 @@ class SceneRuntime:
         n = len(self.config.obstacles)
         if problem.obstacles is None:
             return list(range(len(self.obstacles)))
-        by_name = {name: i for i, name in enumerate(self.obstacle_names[:n])}
+        if len(self._by_name) != n:
+            self._by_name = {name: i for i, name in enumerate(self.obstacle_names[:n])}
+        by_name = self._by_name
         chosen = [by_name[o] if isinstance(o, str) else o for o in problem.obstacles]
         return sorted(set(chosen)) + list(range(n, len(self.obstacles)))
 
