@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import Annotated, Literal
 
+import numpy as np
 from pydantic import Field, model_validator
 
 from fabricctl.config.source import FiniteFloat, StrictModel
-from fabricctl.geometry import rpy_quat
+from fabricctl.geometry import Box, Circle, Solid, load_mesh, rpy_quat
 
 Vec = list[FiniteFloat]
 
@@ -321,3 +323,19 @@ class SceneConfig(StrictModel):
     splits: dict[str, SplitConfig] = Field(
         default_factory=dict, description="named problem sets for `fabricctl sweep --split NAME`"
     )
+
+
+def obstacle_geometry(o: CircleConfig | BoxConfig | SphereConfig | CylinderConfig | CapsuleConfig | MeshConfig,
+                      index: int, base_dir: Path) -> Circle | Box | Solid:
+    """The geometry of a scene's ``obstacles[index]`` (a mesh file read relative to ``base_dir``)."""
+    name = o.name or f"obstacle{index}"
+    if isinstance(o, CircleConfig):
+        return Circle(np.array(o.center, dtype=float), o.radius, name)
+    if isinstance(o, BoxConfig):
+        quat = None if o.orientation is None and o.rpy is None else o.quat()
+        return Box(np.array(o.center, dtype=float), np.array(o.size, dtype=float), o.yaw, name, quat)
+    center = np.array(o.center, dtype=float)
+    if isinstance(o, MeshConfig):
+        V, F = load_mesh(base_dir / o.file, o.scale)
+        return Solid("mesh", center, o.quat(), vertices=V, faces=F, convex=o.convex, name=name)
+    return Solid(o.type, center, o.quat(), o.radius, getattr(o, "height", getattr(o, "length", 0.0)), name=name)

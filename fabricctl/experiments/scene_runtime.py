@@ -12,17 +12,16 @@ from fabricctl.compile import PointSystem, RobotSystem, compile_fabric
 from fabricctl.config.behavior import BehaviorConfig
 from fabricctl.config.errors import unknown_name_hint
 from fabricctl.config.scene import (
-    BoxConfig,
-    CircleConfig,
-    MeshConfig,
     PointSystemConfig,
     PoseTargetConfig,
     ProblemConfig,
     SceneConfig,
+    obstacle_geometry,
 )
+from fabricctl.controller import Controller, Goal
 from fabricctl.experiments.start_check import tight_start
 from fabricctl.fabric import Fabric
-from fabricctl.geometry import Box, Circle, Solid, load_mesh, quat_matrix
+from fabricctl.geometry import Box, Circle, Solid, quat_matrix
 from fabricctl.maps.boxes import SpheresToBoxes
 from fabricctl.maps.cubbies import Cubby, CubbySet
 from fabricctl.robots import Robot, load_robot
@@ -266,19 +265,30 @@ class SceneRuntime:
             goal_rotation=quat_matrix(pose.orientation) if pose and pose.orientation else None,
         )
 
+    def controller(self, behavior: BehaviorConfig, problem: ProblemConfig) -> Controller:
+        """The controller of ``behavior`` for ``problem`` (:meth:`compile`), integrated as the scene says: the
+        object :meth:`run_problem` runs, and a library user gets."""
+        robot = getattr(self.system, "robot", None)
+        target = problem.target
+        pose = target if isinstance(target, PoseTargetConfig) else None
+        goal = Goal(np.array(problem.position(), dtype=float), pose.frame if pose else None,
+                    np.array(pose.orientation, dtype=float) if pose and pose.orientation else None)  # fmt: skip
+        return Controller(self.compile(behavior, problem), self.system.nq, self.settings.integration, robot, goal)
+
     def run_problem(self, behavior: BehaviorConfig, problem: ProblemConfig) -> RunResult:
         target = np.array(problem.position(), dtype=float)
         world = self.world_indices(problem)
         limits = self.problem_limits(problem)
         settings = self.settings if limits is None else replace(self.settings, lower=limits[0], upper=limits[1])
-        fabric = self.compile(behavior, problem)
+        controller = self.controller(behavior, problem)
+        fabric = controller.fabric
         self.sim.enable_obstacles([g for i in world for g in self.obstacle_geoms[i]])
         pose = problem.target if isinstance(problem.target, PoseTargetConfig) else None
         self.sim.site = self.goal_sites[pose.frame] if pose else self.tcp_site
         q0 = np.array(problem.start, dtype=float)
         notes = [n for c, n in self.start_notes.items() if np.array_equal(self._starts[c], q0)]
         notes += tight_start(fabric, q0, [self.obstacle_names[i] for i in world if isinstance(self.obstacles[i], Box)])
-        result = run(problem.id, fabric.accel, self.sim, q0, target, settings)
+        result = run(problem.id, controller, self.sim, q0, target, settings)
         result.notes = notes
         if pose is not None and pose.orientation is not None:
             self._judge_orientation(result, pose)
@@ -317,21 +327,6 @@ def add_frame_site(spec: mujoco.MjSpec, robot, frame: str, name: str) -> None:
     spec.body(model.frames[link].name).add_site(
         name=name, pos=list(rel.translation), quat=[q.w, q.x, q.y, q.z], size=[0.01, 0.0, 0.0], group=4
     )
-
-
-def obstacle_geometry(o, index: int, base_dir: Path) -> Circle | Box | Solid:
-    """The geometry of a scene's ``obstacles[index]`` (a mesh file read relative to ``base_dir``)."""
-    name = o.name or f"obstacle{index}"
-    if isinstance(o, CircleConfig):
-        return Circle(np.array(o.center, dtype=float), o.radius, name)
-    if isinstance(o, BoxConfig):
-        quat = None if o.orientation is None and o.rpy is None else o.quat()
-        return Box(np.array(o.center, dtype=float), np.array(o.size, dtype=float), o.yaw, name, quat)
-    center = np.array(o.center, dtype=float)
-    if isinstance(o, MeshConfig):
-        V, F = load_mesh(base_dir / o.file, o.scale)
-        return Solid("mesh", center, o.quat(), vertices=V, faces=F, convex=o.convex, name=name)
-    return Solid(o.type, center, o.quat(), o.radius, getattr(o, "height", getattr(o, "length", 0.0)), name=name)
 
 
 def with_base_offset(config: SceneConfig, offset: tuple[float, float, float]) -> SceneConfig:

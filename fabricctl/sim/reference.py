@@ -13,14 +13,47 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
+from dataclasses import dataclass
 
 import numpy as np
 from numba import njit
 
 from fabricctl.fabric.integrators import INTEGRATORS, ErrorControl
 from fabricctl.fabric.time_scaling import TimeScaling
+from fabricctl.robots.description import RatedLimits
 
 Accel = Callable[[np.ndarray, np.ndarray], np.ndarray]
+ToolSpeed = Callable[[np.ndarray, np.ndarray], float]
+
+
+@dataclass(frozen=True)
+class Integration:
+    """How the fabric is integrated into a reference: spans of ``dt`` (s) by ``method`` (``rk43``: error control
+    with ``atol``/``rtol``, steps down to ``min_dt``), a state faster than ``max_speed`` is a divergence, and with
+    ``rated`` limits and ``time_scaling`` the clock keeps them (module docstring)."""
+
+    dt: float = 0.005
+    method: str = "rk43"
+    atol: float = 1e-4
+    rtol: float = 1e-3
+    min_dt: float = 1e-8
+    max_speed: float = math.inf
+    rated: RatedLimits | None = None
+    time_scaling: bool = True
+
+    def start(self, accel: Accel, q0: np.ndarray, tool_speed: ToolSpeed | None = None) -> Reference:
+        """The reference of ``accel`` from rest at ``q0`` (integrates its first horizon: may raise
+        :class:`Diverged`, ``StepTooSmall`` or a floating-point error). ``tool_speed(q, q̇)`` is needed only if the
+        rated limits bound the tool's speed."""
+        control = None
+        if self.method == "rk43":
+            control = ErrorControl(self.atol, self.rtol, max_dt=self.dt, min_dt=self.min_dt)
+        scaling = None
+        if self.rated is not None and self.time_scaling:
+            scaling = TimeScaling(self.rated.velocity, self.rated.acceleration, self.rated.tool_speed)
+        tool = tool_speed if self.rated is not None and self.rated.tool_speed is not None else None
+        return Reference(accel, q0, dt=self.dt, method=self.method, control=control, scaling=scaling,
+                         tool_speed=tool, max_speed=self.max_speed)  # fmt: skip
 
 
 _CHECKS = np.linspace(0.0, 1.0, 5)

@@ -15,16 +15,16 @@ import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import Protocol
 
 import mujoco
 import numpy as np
 
-from fabricctl.fabric.integrators import ErrorControl, StepTooSmall
-from fabricctl.fabric.time_scaling import TimeScaling
+from fabricctl.fabric.integrators import StepTooSmall
 from fabricctl.robots.description import RatedLimits
 from fabricctl.sim.clearance import ClearanceMonitor
 from fabricctl.sim.judge import Judge
-from fabricctl.sim.reference import Diverged, Reference
+from fabricctl.sim.reference import Diverged, Integration, Reference, ToolSpeed
 
 
 @dataclass(frozen=True)
@@ -48,6 +48,12 @@ class RunSettings:
     time_scaling: bool = True
     jerk_limit: bool = False
     """Also fail a run whose reference jerk exceeds the rated jerk (else only reported in ``peaks``)."""
+
+    @property
+    def integration(self) -> Integration:
+        """How the fabric is integrated into the reference the robot tracks."""
+        return Integration(self.dt, self.method, self.atol, self.rtol, self.min_dt, self.max_speed, self.rated,
+                           self.time_scaling)  # fmt: skip
 
 
 @dataclass
@@ -199,6 +205,13 @@ class Simulation:
 
 Accel = Callable[[np.ndarray, np.ndarray], np.ndarray]
 
+
+class ReferenceSource(Protocol):
+    """What the runner tracks: a compiled controller (``fabricctl.Controller``) starts the reference."""
+
+    def reference(self, q0: np.ndarray, tool_speed: ToolSpeed | None = None) -> Reference: ...
+
+
 _MJ_WARNINGS = {
     mujoco.mjtWarning.mjWARN_INERTIA: "bad inertia (a mass matrix that is not positive definite)",
     mujoco.mjtWarning.mjWARN_CONTACTFULL: "contact buffer overflow",
@@ -221,7 +234,7 @@ def mujoco_warning(data: mujoco.MjData) -> str | None:
 
 def run(
     problem_id: str,
-    accel: Accel,
+    source: ReferenceSource | Accel,
     sim: Simulation,
     q0: np.ndarray,
     target: np.ndarray,
@@ -229,21 +242,22 @@ def run(
 ) -> RunResult:
     """Run one problem to its time limit (or to rest at the target if ``stop_at_rest``).
 
-    Each control interval ``h`` of real time advances the fabric by ``Δτ = σ h + ½ σ̇ h²`` of its own time
-    (``σ ≡ 1`` without rated limits or time scaling). Recorded at every MuJoCo step (1 ms): time, MuJoCo joint
-    positions and velocities, the reference position and acceleration, the commanded torque and the tool point,
-    each row one consistent state; a contact in any of them (the final one included) fails the run.
+    ``source`` is the controller whose reference the robot tracks (``fabricctl.Controller``, as the CLI runs it),
+    or a bare ``accel(q, q̇)`` integrated by ``settings.integration``. Each control interval ``h`` of real time
+    advances the fabric by ``Δτ = σ h + ½ σ̇ h²`` of its own time (``σ ≡ 1`` without rated limits or time
+    scaling). Recorded at every MuJoCo step (1 ms): time, MuJoCo joint positions and velocities, the reference
+    position and acceleration, the commanded torque and the tool point, each row one consistent state; a contact
+    in any of them (the final one included) fails the run.
 
     ``min_clearance`` is the minimum clearance (``sim/clearance.py``) over these states up to the failing one."""
     wall0 = time.perf_counter()
     h = settings.dt
-    control = None
-    if settings.method == "rk43":
-        control = ErrorControl(settings.atol, settings.rtol, max_dt=h, min_dt=settings.min_dt)
     rated = settings.rated
-    scaling = None
-    if rated is not None and settings.time_scaling:
-        scaling = TimeScaling(rated.velocity, rated.acceleration, rated.tool_speed)
+    if hasattr(source, "reference"):
+        start = source.reference
+    else:
+        integration = settings.integration
+        start = lambda q, tool_speed=None: integration.start(source, q, tool_speed)  # noqa: E731
     n_sub = max(1, round(h / sim.model.opt.timestep))
     fractions = np.arange(n_sub) / n_sub
     n_steps = math.ceil(settings.duration / h)
@@ -260,8 +274,7 @@ def run(
         times = k * h + fractions * h
         try:
             if reference is None:  # integrates the fabric's first horizon: may diverge too
-                reference = Reference(accel, q0, dt=h, method=settings.method, control=control, scaling=scaling,
-                                      tool_speed=tool, max_speed=settings.max_speed)  # fmt: skip
+                reference = start(q0, tool_speed=tool)
             Qr, Vr, Ar, sigma = reference.at(times)
         except StepTooSmall as exc:
             failure = f"stiff at t={t:.3f}s: {exc}"

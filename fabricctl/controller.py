@@ -1,0 +1,269 @@
+"""The unit a user holds: a behaviour compiled once for a robot and a world, stepped in the user's control loop.
+
+    import fabricctl
+
+    ctl = fabricctl.Controller.from_files("behaviors/franka/generic.yaml", "behaviors/robots/panda.yaml",
+                                          goal=[0.5, 0.1, 0.4], obstacles=[{"type": "box", "center": [0.6, 0, 0.2],
+                                                                            "size": [0.2, 0.6, 0.02]}])
+    qdd = ctl.accel(q, qd)                  # one control tick: the measured state in, the fabric's q̈ out
+    ref = ctl.stream(q0, period=0.001)      # or a reference for a position/velocity-commanded robot
+    q_r, qd_r, qdd_r = ref.step()           # the reference one control period later (rated-limit clock)
+
+The CLI's runner tracks the same object's reference (``SceneRuntime.controller``), so a library run and a CLI run
+of one problem give the same bits. Goal and obstacles are compiled in: :meth:`Controller.with_goal` compiles the
+same behaviour, robot and world for another goal (a recompile; numba's kernels are cached, so no warm-up). Runtime
+``set_goal``/``set_obstacles`` without a recompile are not available yet: they wait for the fabric's goal and
+obstacle poses to become inputs of the flat plan (``Fabric.set_goal``, ``Fabric.set_obstacle_pose``).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from pydantic import TypeAdapter, ValidationError
+
+from fabricctl.compile import PointSystem, RobotSystem, compile_fabric
+from fabricctl.config.behavior import BehaviorConfig, LayerConfig
+from fabricctl.config.load import LoadedBehavior, load_behavior, load_robot_file
+from fabricctl.config.scene import Obstacle, obstacle_geometry
+from fabricctl.fabric import Fabric
+from fabricctl.geometry import Box, Circle, Solid, quat_matrix
+from fabricctl.robots import Robot
+from fabricctl.sim.reference import Integration, Reference, ToolSpeed
+
+BehaviorLike = str | Path | LoadedBehavior | BehaviorConfig | Mapping[str, Any]
+"""A behaviour file, a loaded one, its model, or the model as a mapping (inline layers only)."""
+ObstacleLike = Box | Circle | Solid | Mapping[str, Any]
+"""A geometry, or an obstacle as a scene file writes it (``{type: box, center, size, rpy}``, …)."""
+
+_OBSTACLE = TypeAdapter(Obstacle)
+
+
+@dataclass(frozen=True)
+class Goal:
+    """Where the objective attracts: ``position`` (3,) of ``frame`` (the tool point ``tcp`` if ``None``), and for a
+    pose goal the frame's ``orientation`` (quaternion ``wxyz``)."""
+
+    position: np.ndarray
+    frame: str | None = None
+    orientation: np.ndarray | None = None
+
+
+@dataclass
+class Controller:
+    """A compiled fabric with the integration settings of its reference.
+
+    :meth:`accel` is one control tick (checked inputs, clear errors); :meth:`reference` / :meth:`stream` integrate
+    the fabric from rest into the reference a robot tracks, on the rated-limit clock when the robot has limits and
+    ``integration.time_scaling`` is on."""
+
+    fabric: Fabric
+    nq: int
+    integration: Integration = field(default_factory=Integration)
+    robot: Robot | None = None
+    goal: Goal | None = None
+    _build: dict[str, Any] = field(default_factory=dict, repr=False)
+
+    # ------------------------------------------------------------------ construction
+
+    @classmethod
+    def from_files(
+        cls,
+        behavior: BehaviorLike,
+        robot: str | Path | Robot,
+        goal: Sequence[float] | np.ndarray,
+        *,
+        frame: str | None = None,
+        orientation: Sequence[float] | np.ndarray | None = None,
+        obstacles: Sequence[ObstacleLike] = (),
+        sets: Sequence[str] = (),
+        base_pose: Sequence[float] = (0.0, 0.0, 0.0),
+        joint_limits: tuple[Sequence[float], Sequence[float]] | None = None,
+        integration: Integration | None = None,
+    ) -> Controller:
+        """Compile ``behavior`` for ``robot`` (a robot file or a loaded robot) and a world of ``obstacles``, with
+        the objective attracting ``frame`` to ``goal`` (and to ``orientation`` for a pose goal).
+
+        ``sets`` are ``--set`` overrides of a behaviour file; ``joint_limits`` (lower, upper) replace the robot's
+        for the ``joint_limits`` term. File errors are :class:`~fabricctl.config.ConfigError` (``FILE:LINE:COL``);
+        bad arguments, unknown frames and what the compiler refuses are ``ValueError``."""
+        config = _behavior(behavior, sets)
+        if not isinstance(robot, Robot):
+            robot = load_robot_file(robot, base_pose=base_pose)
+        position = _vector(goal, 3, "goal")
+        rotation = None
+        if orientation is not None:
+            quat = _vector(orientation, 4, "orientation")
+            if not np.linalg.norm(quat) > 0:
+                raise ValueError("orientation: a quaternion (w, x, y, z) must not be zero")
+            rotation = quat_matrix(quat)
+        for name in [frame] if frame is not None else []:
+            if name not in robot.frame_names:
+                robot.frame_id(name)  # raises with the known frames
+        world = [_geometry(o, i) for i, o in enumerate(obstacles)]
+        limits = None
+        if joint_limits is not None:
+            limits = (_vector(joint_limits[0], robot.nq, "joint_limits lower"),
+                      _vector(joint_limits[1], robot.nq, "joint_limits upper"))  # fmt: skip
+        fabric = _compile(config, RobotSystem(robot), position, world, limits, frame, rotation)
+        rated = robot.rated
+        integration = integration or Integration(rated=rated)
+        build = dict(config=config, robot=robot, obstacles=list(obstacles), joint_limits=joint_limits)
+        goal_ = Goal(position, frame, None if orientation is None else np.asarray(orientation, dtype=float))
+        return cls(fabric, robot.nq, integration, robot, goal_, build)
+
+    def with_goal(self, goal: Sequence[float] | np.ndarray, *, frame: str | None = None,
+                  orientation: Sequence[float] | None = None) -> Controller:  # fmt: skip
+        """The same behaviour, robot, world and integration compiled for another goal (a recompile: until the plan
+        takes its goal as an input, the stand-in for ``set_goal``)."""
+        if not self._build:
+            raise ValueError("with_goal needs a controller made by Controller.from_files")
+        b = self._build
+        return Controller.from_files(b["config"], b["robot"], goal, frame=frame, orientation=orientation,
+                                     obstacles=b["obstacles"], joint_limits=b["joint_limits"],
+                                     integration=self.integration)  # fmt: skip
+
+    # ------------------------------------------------------------------ one control tick
+
+    def accel(self, q: Sequence[float] | np.ndarray, qd: Sequence[float] | np.ndarray) -> np.ndarray:
+        """The fabric's acceleration ``q̈`` (nq,) at the measured state ``(q, q̇)``."""
+        qa, qda = _vector(q, self.nq, "q"), _vector(qd, self.nq, "qd")
+        with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+            out = np.array(self.fabric.accel(qa, qda), dtype=float)
+        if not np.all(np.isfinite(out)):
+            raise FloatingPointError(f"the fabric's acceleration is not finite at q={qa.tolist()}, qd={qda.tolist()}")
+        return out
+
+    def goal_distance(self) -> float:
+        """``‖x‖`` of the objective's space (the distance to the goal) at the last evaluation."""
+        return self.fabric.goal_distance()
+
+    # ------------------------------------------------------------------ references
+
+    def reference(
+        self, q0: Sequence[float] | np.ndarray, tool_speed: ToolSpeed | None = None, *, time_scaling: bool | None = None
+    ) -> Reference:
+        """The fabric integrated from rest at ``q0`` by :attr:`integration` (the runner's reference): its
+        :meth:`~fabricctl.sim.reference.Reference.at` gives ``(q_r, q̇_r, q̈_r, σ)`` at real times. With rated limits
+        the clock keeps them (unless ``time_scaling=False``); ``tool_speed(q, q̇)`` bounds the tool's speed if the
+        limits rate it (default: the ``tcp`` frame's by Pinocchio)."""
+        q = _vector(q0, self.nq, "q0")
+        integration = self.integration
+        if time_scaling is not None and time_scaling != integration.time_scaling:
+            integration = replace(integration, time_scaling=time_scaling)
+        rated = integration.rated
+        if tool_speed is None and self.robot is not None and rated is not None and rated.tool_speed is not None:
+            tool_speed = _tcp_speed(self.robot)
+        return integration.start(self.fabric.accel, q, tool_speed)
+
+    def stream(self, q0: Sequence[float] | np.ndarray, period: float = 0.001, *,
+               time_scaling: bool | None = None) -> ReferenceStream:  # fmt: skip
+        """The reference from rest at ``q0``, one control ``period`` (s) at a time (:class:`ReferenceStream`)."""
+        if not period > 0:
+            raise ValueError(f"period must be positive, got {period}")
+        return ReferenceStream(self.reference(q0, time_scaling=time_scaling), float(period))
+
+
+@dataclass
+class ReferenceStream:
+    """A reference read at successive control ticks ``t_k = k · period``."""
+
+    reference: Reference
+    period: float
+    ticks: int = 0
+    sigma: np.ndarray = field(default_factory=lambda: np.ones(1), repr=False)
+    """The clock ``σ = dτ/dt`` at the last step (1: the fabric runs at its own speed)."""
+
+    @property
+    def t(self) -> float:
+        """Real time (s) of the last :meth:`step`."""
+        return self.ticks * self.period
+
+    def step(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(q_r, q̇_r, q̈_r)`` one period later."""
+        self.ticks += 1
+        q, v, a, self.sigma = self.reference.at(np.array([self.t]))
+        return q[0], v[0], a[0]
+
+
+# ---------------------------------------------------------------------------------------------- helpers
+
+
+def _vector(value: Any, n: int, what: str) -> np.ndarray:
+    """``value`` as a finite float vector of ``n`` entries, else a ``ValueError`` saying what is wrong."""
+    try:
+        arr = np.array(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"{what}: expected {n} numbers, got {value!r}") from None
+    if arr.shape != (n,):
+        raise ValueError(f"{what}: expected shape ({n},), got {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        bad = [int(i) for i in np.flatnonzero(~np.isfinite(arr))]
+        raise ValueError(f"{what}: not finite at index {', '.join(map(str, bad))} ({arr.tolist()})")
+    return arr
+
+
+def _behavior(behavior: BehaviorLike, sets: Sequence[str]) -> BehaviorConfig:
+    if isinstance(behavior, str | Path):
+        return load_behavior(behavior, sets).config
+    if sets:
+        raise ValueError("sets (--set overrides) apply to a behaviour file; edit the model instead")
+    if isinstance(behavior, LoadedBehavior):
+        return behavior.config
+    if isinstance(behavior, Mapping):
+        try:
+            behavior = BehaviorConfig.model_validate(dict(behavior))
+        except ValidationError as exc:
+            raise ValueError(f"behaviour: {exc}") from None
+    if not isinstance(behavior, BehaviorConfig):
+        raise TypeError(f"behavior: expected a file, a LoadedBehavior or a BehaviorConfig, got {type(behavior)}")
+    if any(not isinstance(layer, LayerConfig) for layer in behavior.layers) or behavior.overrides:
+        raise ValueError("a behaviour given as an object has inline layers and no overrides; load a file for those")
+    return behavior
+
+
+def _geometry(o: ObstacleLike, index: int) -> Box | Circle | Solid:
+    if isinstance(o, Box | Circle | Solid):
+        return o
+    try:
+        config = _OBSTACLE.validate_python(dict(o))
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"obstacles[{index}]: {exc}") from None
+    return obstacle_geometry(config, index, Path.cwd())
+
+
+def _compile(config: BehaviorConfig, system: PointSystem | RobotSystem, position: np.ndarray,
+             world: list[Box | Circle | Solid], limits: Any, frame: str | None, rotation: Any) -> Fabric:  # fmt: skip
+    """The fabric of ``config`` for one goal and world, through the flat plan (``SceneRuntime.compile``'s)."""
+    try:
+        return compile_fabric(
+            config,
+            system,
+            position,
+            [(np.array(o.center, dtype=float), o.radius) for o in world if isinstance(o, Circle)],
+            limits,
+            [o for o in world if isinstance(o, Box)],
+            [],
+            None,
+            fast=True,
+            solids=[o for o in world if isinstance(o, Solid)],
+            goal_frame=frame,
+            goal_rotation=rotation,
+        )
+    except KeyError as exc:  # an unknown frame or name: its message, not a KeyError's repr
+        raise ValueError(str(exc.args[0]) if exc.args else str(exc)) from None
+
+
+def _tcp_speed(robot: Robot) -> ToolSpeed:
+    """``(q, q̇) ↦ ‖J_tcp(q) q̇‖`` by Pinocchio (on kinematics of its own)."""
+    kin = robot.kinematics()
+
+    def speed(q: np.ndarray, qd: np.ndarray) -> float:
+        kin.update(q, qd)
+        return float(np.linalg.norm(kin.point("tcp")[1] @ qd))
+
+    return speed
