@@ -66,6 +66,8 @@ class Controller:
     integration: Integration = field(default_factory=Integration)
     robot: Robot | None = None
     goal: Goal | None = None
+    world: list[Box | Circle | Solid] = field(default_factory=list)
+    """The obstacles the fabric sees (geometry)."""
     _build: dict[str, Any] = field(default_factory=dict, repr=False)
 
     # ------------------------------------------------------------------ construction
@@ -114,7 +116,7 @@ class Controller:
         integration = integration or Integration(rated=rated)
         build = dict(config=config, robot=robot, obstacles=list(obstacles), joint_limits=joint_limits)
         goal_ = Goal(position, frame, None if orientation is None else np.asarray(orientation, dtype=float))
-        return cls(fabric, robot.nq, integration, robot, goal_, build)
+        return cls(fabric, robot.nq, integration, robot, goal_, world, build)
 
     def with_goal(self, goal: Sequence[float] | np.ndarray, *, frame: str | None = None,
                   orientation: Sequence[float] | None = None) -> Controller:  # fmt: skip

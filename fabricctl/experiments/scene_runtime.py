@@ -273,7 +273,8 @@ class SceneRuntime:
         pose = target if isinstance(target, PoseTargetConfig) else None
         goal = Goal(np.array(problem.position(), dtype=float), pose.frame if pose else None,
                     np.array(pose.orientation, dtype=float) if pose and pose.orientation else None)  # fmt: skip
-        return Controller(self.compile(behavior, problem), self.system.nq, self.settings.integration, robot, goal)
+        fabric = self.compile(behavior, problem)
+        return Controller(fabric, self.system.nq, self.settings.integration, robot, goal, self.problem_world(problem))
 
     def run_problem(self, behavior: BehaviorConfig, problem: ProblemConfig) -> RunResult:
         target = np.array(problem.position(), dtype=float)

@@ -1,0 +1,167 @@
+"""The public API: ``fabricctl.Controller`` built from files or objects, checked inputs, its reference, the same bits
+as the CLI, and the examples (short horizons)."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+from typer.testing import CliRunner
+
+import fabricctl
+from fabricctl.cli import app
+from fabricctl.config.load import load_behavior
+from fabricctl.experiments.checks import load_scene_runtime
+from fabricctl.experiments.sweep import trajectory_digest
+from fabricctl.sim.runner import run
+
+ROOT = Path(__file__).resolve().parents[1]
+GENERIC, PANDA = ROOT / "behaviors/franka/generic.yaml", ROOT / "behaviors/robots/panda.yaml"
+START = [0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785]
+TABLE = {"type": "box", "name": "table", "center": [0.55, 0.0, 0.05], "size": [0.5, 0.9, 0.04], "rpy": [0, 0, 0.2]}
+POST = {"type": "cylinder", "name": "post", "center": [0.3, -0.35, 0.4], "radius": 0.03, "height": 0.6}
+
+
+@pytest.fixture(scope="module")
+def controller():
+    return fabricctl.Controller.from_files(GENERIC, PANDA, goal=[0.5, 0.25, 0.45], obstacles=[TABLE, POST])
+
+
+def test_the_package_exports_its_api_lazily():
+    code = "import sys, fabricctl; print(int('mujoco' in sys.modules or 'pinocchio' in sys.modules))"
+    out = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "0"  # `import fabricctl` (and so the CLI's start) loads no heavy module
+    assert set(fabricctl.__all__) >= {"Controller", "ReferenceStream", "Integration", "load_behavior", "ConfigError"}
+    for name in fabricctl.__all__:
+        assert getattr(fabricctl, name) is not None
+    assert (ROOT / "fabricctl/py.typed").exists()
+
+
+@pytest.mark.parametrize(("q", "qd", "says"), [
+    (np.zeros(6), np.zeros(7), "q: expected shape (7,), got (6,)"),
+    (np.zeros((1, 7)), np.zeros(7), "q: expected shape (7,), got (1, 7)"),
+    (START, [0, 0, np.nan, 0, 0, 0, 0], "qd: not finite at index 2"),
+    (START, [0, 0, 0, np.inf, 0, 0, 0], "qd: not finite at index 3"),
+    ("seven", np.zeros(7), "q: expected 7 numbers"),
+])  # fmt: skip
+def test_bad_states_are_clear_errors(controller, q, qd, says):
+    with pytest.raises(ValueError, match="^" + says.replace("(", r"\(").replace(")", r"\)")):
+        controller.accel(q, qd)
+
+
+def test_bad_construction_arguments_are_clear_errors():
+    with pytest.raises(ValueError, match="unknown frame 'panda_hnd'; did you mean 'panda_hand'"):
+        fabricctl.Controller.from_files(GENERIC, PANDA, goal=[0.5, 0.2, 0.4], frame="panda_hnd")
+    with pytest.raises(ValueError, match=r"goal: expected shape \(3,\)"):
+        fabricctl.Controller.from_files(GENERIC, PANDA, goal=[0.5, 0.2])
+    with pytest.raises(ValueError, match=r"orientation: not finite"):
+        fabricctl.Controller.from_files(GENERIC, PANDA, goal=[0.5, 0.2, 0.4], frame="panda_hand",
+                                        orientation=[1, 0, np.nan, 0])  # fmt: skip
+    with pytest.raises(ValueError, match=r"obstacles\[0\]"):
+        fabricctl.Controller.from_files(GENERIC, PANDA, goal=[0.5, 0.2, 0.4], obstacles=[{"type": "box"}])
+    with pytest.raises(fabricctl.ConfigError, match="--set:1:18: overrides.goal.k: -1 is out of range"):
+        fabricctl.Controller.from_files(GENERIC, PANDA, goal=[0.5, 0.2, 0.4], sets=["overrides.goal.k=-1"])
+
+
+def test_a_behaviour_given_as_an_object_compiles_to_the_same_fabric():
+    loaded = load_behavior(GENERIC)
+    q, qd = np.array(START) + 0.1, np.linspace(-0.2, 0.3, 7)
+    accels = []
+    for behaviour in (GENERIC, loaded, loaded.config, loaded.config.model_dump()):
+        ctl = fabricctl.Controller.from_files(behaviour, PANDA, goal=[0.5, 0.25, 0.45], obstacles=[TABLE])
+        accels.append(ctl.accel(q, qd))
+    for a in accels[1:]:
+        np.testing.assert_array_equal(a, accels[0])
+
+
+def test_with_goal_equals_a_controller_compiled_with_that_goal(controller):
+    other = [0.45, -0.3, 0.35]
+    fresh = fabricctl.Controller.from_files(GENERIC, PANDA, goal=other, obstacles=[TABLE, POST])
+    q, qd = np.array(START) - 0.05, np.linspace(0.3, -0.1, 7)
+    np.testing.assert_array_equal(controller.with_goal(other).accel(q, qd), fresh.accel(q, qd))
+    assert not np.array_equal(controller.accel(q, qd), fresh.accel(q, qd))
+
+
+def test_the_stream_is_the_reference_at_each_control_tick(controller):
+    stream = controller.stream(START, period=0.002)
+    reference = controller.reference(START)
+    for k in range(1, 40):
+        q, qd, qdd = stream.step()
+        rq, rv, ra, sigma = reference.at(np.array([k * 0.002]))
+        np.testing.assert_array_equal(q, rq[0])
+        np.testing.assert_array_equal(qd, rv[0])
+        np.testing.assert_array_equal(qdd, ra[0])
+    assert stream.t == pytest.approx(39 * 0.002)
+    free = controller.stream(START, period=0.002, time_scaling=False)
+    free.step()
+    assert free.sigma[0] == 1.0 and stream.sigma[0] < 1.0  # the Panda's rated limits slow the clock at the start
+
+
+# ---------------------------------------------------------------------------------- the CLI's bits
+
+
+def _cli_digests(tmp_path: Path, *args: str) -> dict[str, str]:
+    out = tmp_path / "cli"
+    r = CliRunner().invoke(app, ["run", *args, "--out", str(out), "--json"])
+    assert r.exit_code == 0, r.output
+    digests = {}
+    for f in sorted((out / "trajectories").glob("*.npz")):
+        digests[f.stem] = trajectory_digest(dict(np.load(f)))
+    return digests
+
+
+def _library_run(runtime, controller, problem):
+    """The problem run in the scene's MuJoCo model by the runner, tracking ``controller``'s reference."""
+    runtime.sim.enable_obstacles([g for i in runtime.world_indices(problem) for g in runtime.obstacle_geoms[i]])
+    runtime.sim.site = runtime.tcp_site
+    target = np.array(problem.position(), dtype=float)
+    return run(problem.id, controller, runtime.sim, np.array(problem.start), target, runtime.settings)
+
+
+def test_a_controller_built_from_files_runs_the_bits_of_the_cli(tmp_path):
+    scene = {
+        "name": "library", "system": {"type": "robot", "robot": str(PANDA)}, "duration": 0.4,
+        "integrator": {"method": "rk43", "dt": 0.005}, "tracking": {"dt": 0.001},
+        "behavior": str(GENERIC), "obstacles": [TABLE, POST],
+        "problems": [{"id": "reach", "start": START, "target": [0.5, 0.25, 0.45]}],
+    }  # fmt: skip
+    path = tmp_path / "scene.yaml"
+    path.write_text(yaml.safe_dump(scene))
+    cli = _cli_digests(tmp_path, str(path))
+    _, _, runtime = load_scene_runtime(path)
+    problem = runtime.problem("reach")
+    ctl = fabricctl.Controller.from_files(GENERIC, PANDA, goal=problem.target, obstacles=[TABLE, POST],
+                                          integration=runtime.settings.integration)  # fmt: skip
+    assert trajectory_digest(_library_run(runtime, ctl, problem).trajectory) == cli["reach"]
+
+
+@pytest.mark.parametrize(("start", "goal"), [("front_top_left", "right_low"), ("left_high", "front_bottom_middle")])
+def test_the_scene_controller_runs_the_bits_of_the_cli_on_validation_problems(tmp_path, start, goal):
+    scene = ROOT / "scenes/franka_cubbies.yaml"
+    cli = _cli_digests(tmp_path, str(scene), "--from", start, "--to", goal)
+    cfg, _, runtime = load_scene_runtime(scene)
+    behaviour = load_behavior(scene.parent / cfg.behavior).config
+    problem = runtime.problem(f"{start}->{goal}")
+    controller = runtime.controller(behaviour, problem)
+    assert isinstance(controller, fabricctl.Controller)
+    assert trajectory_digest(_library_run(runtime, controller, problem).trajectory) == cli[f"{start}->{goal}"]
+
+
+# ---------------------------------------------------------------------------------- the examples
+
+
+@pytest.mark.parametrize("example", ["mujoco_loop.py", "reference_generator.py"])
+def test_the_examples_run(example):
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    out = subprocess.run([sys.executable, str(ROOT / "examples" / example), "--seconds", "0.05"], cwd=ROOT, env=env,
+                         capture_output=True, text=True, timeout=300)  # fmt: skip
+    assert out.returncode == 0, out.stderr
+    result = yaml.safe_load(out.stdout.strip().splitlines()[-1].replace("'", '"'))
+    assert result["seconds"] == pytest.approx(0.05)
+    json.dumps(result)
