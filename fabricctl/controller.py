@@ -40,7 +40,7 @@ BehaviorLike = str | Path | LoadedBehavior | BehaviorConfig | Mapping[str, Any]
 ObstacleLike = Box | Circle | Solid | Mapping[str, Any]
 """A geometry, or an obstacle as a scene file writes it (``{type: box, center, size, rpy}``, …)."""
 
-_OBSTACLE = TypeAdapter(Obstacle)
+_OBSTACLE: TypeAdapter[Any] = TypeAdapter(Obstacle)
 
 
 @dataclass(frozen=True)
@@ -94,8 +94,7 @@ class Controller:
         for the ``joint_limits`` term. File errors are :class:`~fabricctl.config.ConfigError` (``FILE:LINE:COL``);
         bad arguments, unknown frames and what the compiler refuses are ``ValueError``."""
         config = _behavior(behavior, sets)
-        if not isinstance(robot, Robot):
-            robot = load_robot_file(robot, base_pose=base_pose)
+        rob: Robot = robot if isinstance(robot, Robot) else load_robot_file(robot, base_pose=base_pose)
         position = _vector(goal, 3, "goal")
         rotation = None
         if orientation is not None:
@@ -104,19 +103,19 @@ class Controller:
                 raise ValueError("orientation: a quaternion (w, x, y, z) must not be zero")
             rotation = quat_matrix(quat)
         for name in [frame] if frame is not None else []:
-            if name not in robot.frame_names:
-                robot.frame_id(name)  # raises with the known frames
+            if name not in rob.frame_names:
+                rob.frame_id(name)  # raises with the known frames
         world = [_geometry(o, i) for i, o in enumerate(obstacles)]
         limits = None
         if joint_limits is not None:
-            limits = (_vector(joint_limits[0], robot.nq, "joint_limits lower"),
-                      _vector(joint_limits[1], robot.nq, "joint_limits upper"))  # fmt: skip
-        fabric = _compile(config, RobotSystem(robot), position, world, limits, frame, rotation)
-        rated = robot.rated
+            limits = (_vector(joint_limits[0], rob.nq, "joint_limits lower"),
+                      _vector(joint_limits[1], rob.nq, "joint_limits upper"))  # fmt: skip
+        fabric = _compile(config, RobotSystem(rob), position, world, limits, frame, rotation)
+        rated = rob.rated
         integration = integration or Integration(rated=rated)
-        build = dict(config=config, robot=robot, obstacles=list(obstacles), joint_limits=joint_limits)
+        build = dict(config=config, robot=rob, obstacles=list(obstacles), joint_limits=joint_limits)
         goal_ = Goal(position, frame, None if orientation is None else np.asarray(orientation, dtype=float))
-        return cls(fabric, robot.nq, integration, robot, goal_, world, build)
+        return cls(fabric, rob.nq, integration, rob, goal_, world, build)
 
     def with_goal(self, goal: Sequence[float] | np.ndarray, *, frame: str | None = None,
                   orientation: Sequence[float] | None = None) -> Controller:  # fmt: skip

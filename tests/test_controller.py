@@ -165,3 +165,9 @@ def test_the_examples_run(example):
     result = yaml.safe_load(out.stdout.strip().splitlines()[-1].replace("'", '"'))
     assert result["seconds"] == pytest.approx(0.05)
     json.dumps(result)
+
+
+def test_the_public_modules_type_check():
+    pytest.importorskip("mypy")
+    out = subprocess.run([sys.executable, "-m", "mypy"], cwd=ROOT, capture_output=True, text=True, timeout=600)
+    assert out.returncode == 0, out.stdout + out.stderr

@@ -146,6 +146,7 @@ class Reference:
                 knots, _, self.h_try, r = self.control.advance(self.accel, q, qd, a0, self.dt, self.h_try)
                 self.rejected += r
             else:
+                assert self.integrate is not None  # no error control: a fixed-step method
                 q1, qd1 = self.integrate(self.accel, q, qd, self.dt)
                 knots = [(0.0, q, qd, a0), (self.dt, q1, qd1, self.accel(q1, qd1))]
         old = self.n
@@ -172,6 +173,7 @@ class Reference:
 
     def _backward(self, old: int) -> None:
         """``X_i`` from the new horizon's end back to where it no longer changes (it only falls)."""
+        assert self.scaling is not None
         for i in range(self.n - 2, self.fixed, -1):
             new = self.scaling.controllable(self._step(i), self.X[i + 1], self.xv[i])
             if i < old - 1 and new >= self.X[i]:
