@@ -266,8 +266,8 @@ def consistency(
     tg = targets.split(",") if targets else None
     total = len(paths) * len(vs) * len(consistency_problems(runtime, tg))
     with _progress(f"consistency · {cfg.name}", total) as progress:
-        studies = [run_study(scene, bpath, vs, tg, set_ or [], workers, lambda r: progress.update(r.summary()))
-                   for bpath in paths]
+        studies = [run_study(scene, bpath, vs, tg, set_ or [], workers, lambda r: progress.update(r.summary()),
+                             runtime) for bpath in paths]  # fmt: skip
     doc = consistency_document(str(scene), studies)
     if out:
         out.mkdir(parents=True, exist_ok=True)
@@ -409,7 +409,7 @@ def tune(
     doc = run_tune(
         scene, behavior, split, param or [], trials, out=out, backend=backend, workers=workers, address=address,
         storage=storage, study_name=study, holdout=holdout, sampler=sampler, seed=seed, resume=resume,
-        overlay=overlay, progress=TrialProgress, figure=study_figure,
+        overlay=overlay, progress=TrialProgress, figure=study_figure, runtime=_runtime(scene)[2],
     )  # fmt: skip
     if json_out:
         print(json.dumps(doc))

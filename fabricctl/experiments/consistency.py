@@ -107,10 +107,12 @@ def consistency_document(scene: str, studies: Sequence[Study]) -> dict:
 
 def run_study(scene: Path, behavior: Path, speeds: Sequence[float], targets: Sequence[str] | None,
               sets: Sequence[str] = (), workers: int = 1,
-              on_result: Callable[[RunResult], None] | None = None) -> Study:
-    """Run ``behavior`` towards every target at every speed; ``on_result`` is called as each run ends."""
-    cfg, _ = load_scene(scene)
-    runtime = SceneRuntime.build(cfg, scene.resolve().parent)
+              on_result: Callable[[RunResult], None] | None = None, runtime: SceneRuntime | None = None) -> Study:
+    """Run ``behavior`` towards every target at every speed; ``on_result`` is called as each run ends. ``runtime``
+    is the scene already built (by the preflight), else it is built here."""
+    if runtime is None:
+        cfg, _ = load_scene(scene)
+        runtime = SceneRuntime.build(cfg, scene.resolve().parent)
     problems = consistency_problems(runtime, targets)
     b = load_behavior(behavior, sets)
     study = Study(str(behavior), b.config.name or behavior.stem, b.config.execution, list(speeds),

@@ -516,12 +516,14 @@ def run_tune(
     progress: Callable[[str, int, int], Any] | None = None,
     backend_obj: Any = None,
     figure: Callable[..., Path] | None = None,
+    runtime: SceneRuntime | None = None,
 ) -> dict[str, Any]:
     """The whole command: check everything, search, write the overlay, sweep the hold-outs; returns ``tune.json``.
 
     ``split`` may name several splits (``train,perturbed``: their problems together). ``backend_obj`` replaces the
     backend made from ``backend``/``workers``/``address`` (kept open by the caller). ``figure`` draws the study
-    (``report.tune_report.study_figure``: trials, importances, path, title) into ``DIR/tune.png``."""
+    (``report.tune_report.study_figure``: trials, importances, path, title) into ``DIR/tune.png``. ``runtime`` is
+    the scene already built (by the preflight), else it is built here."""
 
     cfg, src = load_scene(scene)
     bpath = Path(behavior or default_behavior_path(cfg, scene))
@@ -539,7 +541,7 @@ def run_tune(
                 f"--holdout {h}: {h!r} is the split being tuned on; hold out others, e.g. --holdout validation,test"
             )
     base_dir = scene.resolve().parent
-    cubbies = list(SceneRuntime.build(cfg, base_dir).cubbies)
+    cubbies = list((runtime or SceneRuntime.build(cfg, base_dir)).cubbies)
     problems: dict[str, SplitProblem] = {}
     for name in splits:
         problems.update((p.id, p) for p in resolve_split(cfg, name, cubbies, src, str(scene)) if p.id not in problems)
