@@ -96,12 +96,11 @@ class Controller:
         config = _behavior(behavior, sets)
         rob: Robot = robot if isinstance(robot, Robot) else load_robot_file(robot, base_pose=base_pose)
         position = _vector(goal, 3, "goal")
-        rotation = None
+        quat = None
         if orientation is not None:
             quat = _vector(orientation, 4, "orientation")
             if not np.linalg.norm(quat) > 0:
                 raise ValueError("orientation: a quaternion (w, x, y, z) must not be zero")
-            rotation = quat_matrix(quat)
         for name in [frame] if frame is not None else []:
             if name not in rob.frame_names:
                 rob.frame_id(name)  # raises with the known frames
@@ -110,11 +109,13 @@ class Controller:
         if joint_limits is not None:
             limits = (_vector(joint_limits[0], rob.nq, "joint_limits lower"),
                       _vector(joint_limits[1], rob.nq, "joint_limits upper"))  # fmt: skip
-        fabric = _compile(config, RobotSystem(rob), position, world, limits, frame, rotation)
-        rated = rob.rated
-        integration = integration or Integration(rated=rated)
+        goal_ = Goal(position, frame, quat)
+        try:
+            fabric = compile_world(config, RobotSystem(rob), goal_, world, limits)
+        except KeyError as exc:  # an unknown frame or name: its message, not a KeyError's repr
+            raise ValueError(str(exc.args[0]) if exc.args else str(exc)) from None
+        integration = integration or Integration(rated=rob.rated)
         build = dict(config=config, robot=rob, obstacles=list(obstacles), joint_limits=joint_limits)
-        goal_ = Goal(position, frame, None if orientation is None else np.asarray(orientation, dtype=float))
         return cls(fabric, rob.nq, integration, rob, goal_, world, build)
 
     def with_goal(self, goal: Sequence[float] | np.ndarray, *, frame: str | None = None,
@@ -237,26 +238,33 @@ def _geometry(o: ObstacleLike, index: int) -> Box | Circle | Solid:
     return obstacle_geometry(config, index, Path.cwd())
 
 
-def _compile(config: BehaviorConfig, system: PointSystem | RobotSystem, position: np.ndarray,
-             world: list[Box | Circle | Solid], limits: Any, frame: str | None, rotation: Any) -> Fabric:  # fmt: skip
-    """The fabric of ``config`` for one goal and world, through the flat plan (``SceneRuntime.compile``'s)."""
-    try:
-        return compile_fabric(
-            config,
-            system,
-            position,
-            [(np.array(o.center, dtype=float), o.radius) for o in world if isinstance(o, Circle)],
-            limits,
-            [o for o in world if isinstance(o, Box)],
-            [],
-            None,
-            fast=True,
-            solids=[o for o in world if isinstance(o, Solid)],
-            goal_frame=frame,
-            goal_rotation=rotation,
-        )
-    except KeyError as exc:  # an unknown frame or name: its message, not a KeyError's repr
-        raise ValueError(str(exc.args[0]) if exc.args else str(exc)) from None
+def compile_world(
+    config: BehaviorConfig,
+    system: PointSystem | RobotSystem,
+    goal: Goal,
+    world: Sequence[Box | Circle | Solid],
+    limits: tuple[np.ndarray, np.ndarray] | None = None,
+    cubbies: Sequence[Any] = (),
+    goal_cubby: Any = None,
+    *,
+    fast: bool = True,
+) -> Fabric:
+    """The fabric of ``config`` for one goal and world: what a problem sees, decided here for the library and the
+    scenes (``SceneRuntime.compile``); ``fast`` also builds the flat plan :meth:`Fabric.accel` runs."""
+    return compile_fabric(
+        config,
+        system,
+        np.asarray(goal.position, dtype=float),
+        [(np.array(o.center, dtype=float), o.radius) for o in world if isinstance(o, Circle)],
+        limits,
+        [o for o in world if isinstance(o, Box)],
+        list(cubbies),
+        goal_cubby,
+        fast=fast,
+        solids=[o for o in world if isinstance(o, Solid)],
+        goal_frame=goal.frame,
+        goal_rotation=None if goal.orientation is None else quat_matrix(goal.orientation),
+    )
 
 
 def _tcp_speed(robot: Robot) -> ToolSpeed:

@@ -8,7 +8,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from fabricctl.compile import PointSystem, RobotSystem, compile_fabric
+from fabricctl.compile import PointSystem, RobotSystem
 from fabricctl.config.behavior import BehaviorConfig
 from fabricctl.config.errors import unknown_name_hint
 from fabricctl.config.scene import (
@@ -18,7 +18,7 @@ from fabricctl.config.scene import (
     SceneConfig,
     obstacle_geometry,
 )
-from fabricctl.controller import Controller, Goal
+from fabricctl.controller import Controller, Goal, compile_world
 from fabricctl.experiments.start_check import tight_start
 from fabricctl.fabric import Fabric
 from fabricctl.geometry import Box, Circle, Solid, quat_matrix
@@ -247,34 +247,23 @@ class SceneRuntime:
     def compile(self, behavior: BehaviorConfig, problem: ProblemConfig, *, fast: bool = True) -> Fabric:
         """The fabric of ``behavior`` for ``problem``: its target, obstacles, limits and target cubby. ``fast``
         evaluates it through the flat plan (fabric/plan.py); the tree stays the reference."""
-        world = self.problem_world(problem)
-        target = problem.target
-        pose = target if isinstance(target, PoseTargetConfig) else None
-        return compile_fabric(
-            behavior,
-            self.system,
-            np.array(problem.position(), dtype=float),
-            self.problem_circles(problem),
-            self.problem_limits(problem),
-            [o for o in world if isinstance(o, Box)],
-            list(self.cubbies.values()),
-            self.cubbies.get(problem.goal_cubby) if problem.goal_cubby else None,
-            fast=fast,
-            solids=[o for o in world if isinstance(o, Solid)],
-            goal_frame=pose.frame if pose else None,
-            goal_rotation=quat_matrix(pose.orientation) if pose and pose.orientation else None,
-        )
+        cubby = self.cubbies.get(problem.goal_cubby) if problem.goal_cubby else None
+        return compile_world(behavior, self.system, self.goal(problem), self.problem_world(problem),
+                             self.problem_limits(problem), list(self.cubbies.values()), cubby, fast=fast)  # fmt: skip
+
+    def goal(self, problem: ProblemConfig) -> Goal:
+        """``problem``'s target: a position of the tool point, or a pose of a frame."""
+        pose = problem.target if isinstance(problem.target, PoseTargetConfig) else None
+        orientation = np.array(pose.orientation, dtype=float) if pose and pose.orientation else None
+        return Goal(np.array(problem.position(), dtype=float), pose.frame if pose else None, orientation)
 
     def controller(self, behavior: BehaviorConfig, problem: ProblemConfig) -> Controller:
         """The controller of ``behavior`` for ``problem`` (:meth:`compile`), integrated as the scene says: the
         object :meth:`run_problem` runs, and a library user gets."""
         robot = getattr(self.system, "robot", None)
-        target = problem.target
-        pose = target if isinstance(target, PoseTargetConfig) else None
-        goal = Goal(np.array(problem.position(), dtype=float), pose.frame if pose else None,
-                    np.array(pose.orientation, dtype=float) if pose and pose.orientation else None)  # fmt: skip
         fabric = self.compile(behavior, problem)
-        return Controller(fabric, self.system.nq, self.settings.integration, robot, goal, self.problem_world(problem))
+        return Controller(fabric, self.system.nq, self.settings.integration, robot, self.goal(problem),
+                          self.problem_world(problem))  # fmt: skip
 
     def run_problem(self, behavior: BehaviorConfig, problem: ProblemConfig) -> RunResult:
         target = np.array(problem.position(), dtype=float)
