@@ -8,9 +8,11 @@ The scene: every problem of ``../shared/data/robometrics/mb_train.yaml`` (19 set
 MotionBenchMaker sample), repeated and imported as one set (``fabricctl import robometrics``) up to the loader's
 limit of 20,000 values; then the same scene padded to the 2 MB file limit with longer obstacle names (the values
 limit binds first on real data: a scene of 20,000 values is about 1 MB). Each is timed in a fresh process, after
-the imports (reported apart), through what ``fabricctl run`` does before its first MuJoCo step: the preflight
-(read, validate, build the scene, check the default behaviour against it), the behaviour loaded, the first
-problem's fabric compiled (flat plan) and its first evaluation.
+the imports (reported apart), through what ``fabricctl run`` does before its first step: the preflight (read,
+validate, build the scene, check the default behaviour against it), the behaviour loaded, the first problem's
+fabric compiled (flat plan) and its first evaluation (``total``). Reported apart: the runner's first reference
+(the fabric integrated over its first 0.3 s horizon for the rated-limit clock), which the first MuJoCo step also
+waits for and which costs what the fabric's evaluations cost (issue 22 items 1–2).
 """
 
 from __future__ import annotations
@@ -53,7 +55,20 @@ fabric = rt.compile(b.config, problem)
 q0 = np.array(problem.start, dtype=float)
 fabric.accel(q0, np.zeros_like(q0))
 t3 = time.perf_counter()
-print(json.dumps({"imports_s": t1 - t0, "preflight_s": t2 - t1, "first_step_s": t3 - t2, "total_s": t3 - t1}))
+# the runner's first reference (its first horizon), what the first MuJoCo step waits for; as sim/runner.py builds it
+from fabricctl.fabric.integrators import ErrorControl
+from fabricctl.fabric.time_scaling import TimeScaling
+from fabricctl.sim.reference import Reference
+s = rt.settings
+control = ErrorControl(s.atol, s.rtol, max_dt=s.dt, min_dt=s.min_dt) if s.method == "rk43" else None
+scaling = None if s.rated is None or not s.time_scaling else TimeScaling(s.rated.velocity, s.rated.acceleration,
+                                                                        s.rated.tool_speed)
+tool = rt.sim.tool_speed if s.rated is not None and s.rated.tool_speed is not None else None
+Reference(fabric.accel, q0, dt=s.dt, method=s.method, control=control, scaling=scaling, tool_speed=tool,
+          max_speed=s.max_speed)
+t4 = time.perf_counter()
+print(json.dumps({"imports_s": t1 - t0, "preflight_s": t2 - t1, "first_eval_s": t3 - t2, "total_s": t3 - t1,
+                  "first_horizon_s": t4 - t3}))
 """
 
 
@@ -112,10 +127,11 @@ def main() -> None:
     if args.json:
         print(json.dumps(rows, indent=2))
         return
-    print(f"{'scene':14} {'MB':>6} {'problems':>8} {'imports':>8} {'preflight':>9} {'1st step':>8} {'total':>7}")
+    print(f"{'scene':14} {'MB':>6} {'problems':>8} {'imports':>8} {'preflight':>9} {'1st eval':>8} {'total':>7} "
+          f"{'1st horizon':>11}")  # fmt: skip
     for r in rows:
         print(f"{r['scene']:14} {r['bytes'] / 2**20:6.2f} {r['problems']:8d} {r['imports_s']:8.2f} "
-              f"{r['preflight_s']:9.2f} {r['first_step_s']:8.2f} {r['total_s']:7.2f}")  # fmt: skip
+              f"{r['preflight_s']:9.2f} {r['first_eval_s']:8.2f} {r['total_s']:7.2f} {r['first_horizon_s']:11.2f}")
 
 
 if __name__ == "__main__":
