@@ -55,7 +55,7 @@ class MergedSource(Source):
         return Source.locate(src, kp, where=where) if src is not self else super().locate(kp, where=where)
 
 
-def _real(path: str | Path) -> Path:
+def real_path(path: str | Path) -> Path:
     """``path`` with symlinks resolved as far as they go (a symlink loop stays as it is, for the reader to
     report: ``Path.resolve`` raises on one)."""
     return Path(os.path.realpath(path))
@@ -64,7 +64,7 @@ def _real(path: str | Path) -> Path:
 def _shown(path: Path) -> Path:
     """``path`` relative to the working directory when it lies below it (shorter messages)."""
     try:
-        return _real(path).relative_to(Path.cwd())
+        return real_path(path).relative_to(Path.cwd())
     except ValueError:
         return path
 
@@ -104,14 +104,14 @@ MAX_EXTENDS = 32
 def load_behavior_source(path: Path, _chain: tuple[Path, ...] = ()) -> MergedSource:
     """The behaviour file with its ``extends`` chain merged."""
     src = load_source(path)
-    here = _real(path)
+    here = real_path(path)
     owners: dict[KeyPath, Source] = {(): src}
     data = src.data
     base_name = data.get("extends") if isinstance(data, dict) else None
     if base_name is not None:
         if not isinstance(base_name, str):
             raise ConfigError.at(src, ("extends",), "must be a file name", "e.g. `extends: base.yaml`")
-        base_path = _real(here.parent / base_name)
+        base_path = real_path(here.parent / base_name)
         if base_path in (*_chain, here):
             cycle = " -> ".join(p.name for p in (*_chain, here, base_path))
             raise ConfigError.at(src, ("extends",), f"circular extends: {cycle}", "remove one of the extends")
@@ -191,7 +191,7 @@ def load_behavior(path: str | Path, sets: Sequence[str] = (), layers: Iterable[i
     except ConfigError as err:
         issues.extend(err)
         _raw_term_checks(src, issues)  # report the terms' problems too, not only the schema's
-        raise ConfigError(_dedupe(issues.issues)) from None
+        raise ConfigError(dedupe(issues.issues)) from None
     resolved: list[tuple[LayerConfig, Source, KeyPath]] = []
     for i, entry in enumerate(cfg.layers):
         if isinstance(entry, str):
@@ -286,7 +286,7 @@ def load_behavior(path: str | Path, sets: Sequence[str] = (), layers: Iterable[i
     objective = cfg.objective
     if objective is not None:
         objective = None if objective.name in disabled else term(objective, src, ("objective",))
-    _raise_all(issues)
+    raise_all(issues)
     out = cfg.model_copy(update={"layers": layers_out, "objective": objective, "disable": [], "overrides": {}})
     over_keys = {name: frozenset(v) for name, v in cfg.overrides.items()}
     return LoadedBehavior(out, path, layer_names, src, names, over_keys)
@@ -294,7 +294,7 @@ def load_behavior(path: str | Path, sets: Sequence[str] = (), layers: Iterable[i
 
 def _load_layer_file(src: MergedSource, i: int, entry: str, issues: IssueCollector) -> tuple[Any, Source | None]:
     owner = src.owner(("layers", i))
-    lpath = _real(owner.path).parent / entry
+    lpath = real_path(owner.path).parent / entry
     with issues.catch():
         _check_named(src, ("layers", i), lpath, "layer file", "layer paths are relative to the file that lists them")
         lsrc = load_source(_shown(lpath))
@@ -308,7 +308,7 @@ def _load_layer_file(src: MergedSource, i: int, entry: str, issues: IssueCollect
         try:
             return validate(lsrc, LayerFile), lsrc
         except ConfigError as err:
-            _raw_layer_terms(lsrc, (), lsrc.data, issues)
+            check_layer_terms(lsrc, (), lsrc.data, issues)
             raise err from None
     return None, None
 
@@ -320,14 +320,15 @@ def _raw_term_checks(src: Source, issues: IssueCollector) -> None:
     if isinstance(layers, list):
         for i, layer in enumerate(layers):
             if isinstance(layer, dict):
-                _raw_layer_terms(src, ("layers", i), layer, issues)
+                check_layer_terms(src, ("layers", i), layer, issues)
             elif isinstance(layer, str) and isinstance(src, MergedSource):
                 _load_layer_file(src, i, layer, issues)
     if isinstance(data.get("objective"), dict):
         _raw_term(src, ("objective",), data["objective"], issues)
 
 
-def _raw_layer_terms(src: Source, kp: KeyPath, layer: Any, issues: IssueCollector) -> None:
+def check_layer_terms(src: Source, kp: KeyPath, layer: Any, issues: IssueCollector) -> None:
+    """Each term of the (raw) layer at ``kp``: a known type, its params valid for it (issues at their lines)."""
     terms = layer.get("terms") if isinstance(layer, dict) else None
     if isinstance(terms, list):
         for j, t in enumerate(terms):
@@ -351,7 +352,7 @@ def _raw_term(src: Source, kp: KeyPath, t: dict, issues: IssueCollector) -> None
             _validate_params(REGISTRY[ttype].Params, params, src, (*kp, "params"), src, (*kp, "params"), {})
 
 
-def _dedupe(issues: Iterable[Issue]) -> list[Issue]:
+def dedupe(issues: Iterable[Issue]) -> list[Issue]:
     """Issues without repeats, grouped by file (in order of first appearance), by position within a file."""
     seen: set[tuple[Any, ...]] = set()
     files: dict[str, int] = {}
@@ -365,9 +366,10 @@ def _dedupe(issues: Iterable[Issue]) -> list[Issue]:
     return sorted(out, key=lambda i: (files[i.path], i.line, i.col))
 
 
-def _raise_all(issues: IssueCollector) -> None:
+def raise_all(issues: IssueCollector) -> None:
+    """One :class:`ConfigError` with every collected issue (:func:`dedupe`d), if there are any."""
     if issues:
-        raise ConfigError(_dedupe(issues.issues))
+        raise ConfigError(dedupe(issues.issues))
 
 
 def _validate_params(model, params: dict, tsrc: Source, tkp: KeyPath, osrc: Source, okp: KeyPath, over: dict):
@@ -412,7 +414,7 @@ def load_robot_file(
     src = load_source(path)
     desc = validate(src, RobotFile)
     try:
-        urdf = resolve_uri(desc.urdf, _real(path).parent)
+        urdf = resolve_uri(desc.urdf, real_path(path).parent)
     except FileNotFoundError as exc:
         raise ConfigError.at(
             src,
@@ -469,7 +471,7 @@ def load_robot_file(
             ("joint_limits", "lower"),
             f"expected {nq} values (one per joint), found {len(desc.joint_limits.lower)}",
         )
-    _raise_all(issues)
+    raise_all(issues)
     try:
         return load_robot(path, base_pose=tuple(base_pose), joint_limits=joint_limits)
     except (ValueError, KeyError, FileNotFoundError) as exc:
@@ -501,7 +503,7 @@ def _check_meshes(src: Source, urdf: Path) -> None:
         problem = file_problem(path) if path is not None else ("not found", _MESH_HINT)
         if problem is not None and not problem[0].startswith("file is"):  # meshes may be larger than YAML
             issues.at(src, ("urdf",), f"collision mesh {uri!r} of link {link!r}: {problem[0]}", problem[1])
-    _raise_all(issues)
+    raise_all(issues)
 
 
 _MESH_HINT = "package://PKG/... is looked up in the installed packages; other paths are relative to the URDF"
@@ -511,16 +513,16 @@ def input_files(scene: str | Path, behavior: str | Path) -> list[Path]:
     """Every file a run of ``behavior`` on ``scene`` reads (real paths, no repeats): the scene, its mesh obstacles,
     the behaviour with its ``extends`` chain and layer files, and for a robot its robot file, URDF and collision
     meshes."""
-    files = [_real(scene)]
+    files = [real_path(scene)]
     bsrc = load_behavior_source(Path(behavior))
-    files += [_real(s.path) for s in (bsrc, *bsrc.owners.values())]
+    files += [real_path(s.path) for s in (bsrc, *bsrc.owners.values())]
     for i, entry in enumerate(bsrc.data.get("layers") or []):
         if isinstance(entry, str):
-            files.append(_real(_real(bsrc.owner(("layers", i)).path).parent / entry))
+            files.append(real_path(real_path(bsrc.owner(("layers", i)).path).parent / entry))
     cfg, _ = load_scene(scene)
-    files += [_real(files[0].parent / o.file) for o in cfg.obstacles if o.type == "mesh"]
+    files += [real_path(files[0].parent / o.file) for o in cfg.obstacles if o.type == "mesh"]
     if not isinstance(cfg.system, PointSystemConfig):
-        robot = _real(files[0].parent / cfg.system.robot)
+        robot = real_path(files[0].parent / cfg.system.robot)
         urdf = resolve_uri(validate(load_source(robot), RobotFile).urdf, robot.parent)
         files += [robot, urdf] + [path for _, _, path in _collision_meshes(urdf) if path is not None]
     return list(dict.fromkeys(files))
@@ -575,7 +577,7 @@ def check_scene(path: str | Path, sets: Sequence[str] = ()) -> CheckedScene:
     """
     path = Path(path)
     cfg, src = load_scene(path, sets)
-    base = _real(path).parent
+    base = real_path(path).parent
     issues = IssueCollector()
     sysc = cfg.system
     nq: int | None = None
@@ -610,9 +612,9 @@ def check_scene(path: str | Path, sets: Sequence[str] = ()) -> CheckedScene:
         if o.type == "mesh":
             with issues.catch():
                 _check_named(
-                    src, ("obstacles", k, "file"), _real(base / o.file), "mesh file", "relative to the scene file"
+                    src, ("obstacles", k, "file"), real_path(base / o.file), "mesh file", "relative to the scene file"
                 )
-                _check_mesh(src, ("obstacles", k, "file"), _real(base / o.file), o.scale)
+                _check_mesh(src, ("obstacles", k, "file"), real_path(base / o.file), o.scale)
     flag_duplicates(issues, src, ("problems",), [p.id for p in cfg.problems], "id", "problem id")
     for i, p in enumerate(cfg.problems):
         if nq is not None and len(p.start) != nq:
@@ -670,11 +672,11 @@ def check_scene(path: str | Path, sets: Sequence[str] = ()) -> CheckedScene:
             _check_named(
                 src,
                 ("behavior",),
-                _real(base / cfg.behavior),
+                real_path(base / cfg.behavior),
                 "behaviour file",
                 "the default behaviour is relative to the scene file",
             )
-    _raise_all(issues)
+    raise_all(issues)
     return CheckedScene(cfg, src, base, robot if not isinstance(sysc, PointSystemConfig) else None)
 
 

@@ -17,15 +17,15 @@ from fabricctl.config.behavior import BehaviorConfig, LayerConfig, LayerFile, Sp
 from fabricctl.config.errors import ConfigError, IssueCollector, KeyPath, unknown_name_hint
 from fabricctl.config.load import (
     LoadedBehavior,
-    _dedupe,
-    _raise_all,
-    _raw_layer_terms,
-    _real,
+    check_layer_terms,
     check_scene,
+    dedupe,
     detect_kind,
     flag_duplicates,
     load_behavior,
     load_robot_file,
+    raise_all,
+    real_path,
 )
 from fabricctl.config.scene import ProblemConfig, SceneConfig
 from fabricctl.config.source import Source, file_problem, load_source, validate
@@ -73,7 +73,7 @@ def load_scene_runtime(path: str | Path, sets: Sequence[str] = ()) -> tuple[Scen
                     "the scene has no cubbies",
                     "remove goal_cubby or add `cubbies:`",
                 )
-    _raise_all(issues)
+    raise_all(issues)
     return cfg, src, runtime
 
 
@@ -94,7 +94,7 @@ def check_cubby_names(runtime: SceneRuntime, src: Source, option: str, names: Se
                 unknown_name_hint(name, cubbies, what="cubbies"),
                 where="key",
             )
-    _raise_all(issues)
+    raise_all(issues)
 
 
 
@@ -191,7 +191,7 @@ def check_against_scene(loaded: LoadedBehavior, target: Any) -> None:
                         kp,
                         f"cannot build term {t.name!r} ({t.type}) for scene {runtime.config.name!r}{where}: {msg}",
                     )
-    _raise_all(issues)
+    raise_all(issues)
 
 
 def light_problems(runtime: Any) -> list[ProblemConfig]:
@@ -266,11 +266,11 @@ def validate_file(path: str | Path, *, sets: Sequence[str] = (), scene: str | Pa
         layer = None
         with issues.catch():
             layer = validate(src, LayerFile)
-        _raw_layer_terms(src, (), src.data, issues)
+        check_layer_terms(src, (), src.data, issues)
         if layer is not None:
             flag_duplicates(issues, src, ("terms",), [t.name for t in layer.terms], "name", "term name")
         if issues:
-            raise ConfigError(_dedupe(issues.issues))
+            raise ConfigError(dedupe(issues.issues))
         return f"layer {layer.name!r}: {len(layer.terms)} terms"
     if kind == "scene":
         issues = IssueCollector()
@@ -281,14 +281,14 @@ def validate_file(path: str | Path, *, sets: Sequence[str] = (), scene: str | Pa
             cfg = validate(src, SceneConfig)  # schema passed: the problem is in the robot/semantics (raised above)
         n = len(cfg.problems) or (len(cfg.cubbies.default) if cfg.cubbies is not None else 0)
         summary = f"scene {cfg.name!r}: {n} problems"
-        if cfg.behavior is not None and file_problem(_real(path).parent / cfg.behavior) is None:
+        if cfg.behavior is not None and file_problem(real_path(path).parent / cfg.behavior) is None:
             with issues.catch():
-                lb = load_behavior(_real(path).parent / cfg.behavior, sets)
+                lb = load_behavior(real_path(path).parent / cfg.behavior, sets)
                 if runtime is not None:
                     check_against_scene(lb, runtime)
                 summary += f", default behaviour {cfg.behavior} ok"
         if issues:
-            raise ConfigError(_dedupe(issues.issues))
+            raise ConfigError(dedupe(issues.issues))
         return summary
     lb = load_behavior(path, sets)
     n = sum(1 for _ in lb.terms())
@@ -327,7 +327,7 @@ def preflight(
             cfg, src, runtime = load_scene_runtime(scene)
     paths = [Path(b) for b in behaviors]
     if not paths and cfg is not None and cfg.behavior is not None:
-        paths = [_real(Path(scene).parent / cfg.behavior)]
+        paths = [real_path(Path(scene).parent / cfg.behavior)]
     for b in paths:
         with issues.catch():
             lb = load_behavior(b, sets, layers)
@@ -348,5 +348,5 @@ def preflight(
                     where="key",
                 )
     if issues:
-        raise ConfigError(_dedupe(issues.issues))
+        raise ConfigError(dedupe(issues.issues))
     return None if runtime is None else Preflight(cfg, src, runtime)
