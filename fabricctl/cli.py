@@ -74,6 +74,8 @@ def user_errors(fn: Callable) -> Callable:
             msg = exc.args[0] if isinstance(exc, KeyError) and not isinstance(exc, ValueError) and exc.args else exc
             typer.echo(f"error: {msg}", err=True)
             raise typer.Exit(2) from None
+        finally:
+            _CHECKED.clear()
 
     return wrapper
 

@@ -13,7 +13,11 @@ The CLI's runner tracks the same object's reference (``SceneRuntime.controller``
 of one problem give the same bits. Goal and obstacles are compiled in: :meth:`Controller.with_goal` compiles the
 same behaviour, robot and world for another goal (a recompile; numba's kernels are cached, so no warm-up). Runtime
 ``set_goal``/``set_obstacles`` without a recompile are not available yet: they wait for the fabric's goal and
-obstacle poses to become inputs of the flat plan (``Fabric.set_goal``, ``Fabric.set_obstacle_pose``).
+obstacle poses to become inputs of the flat plan. Against that interface they will be
+``set_goal(position, orientation=None)`` → ``Fabric.set_goal(position, rotation)`` (``rotation`` from the quaternion,
+the frame fixed at compile time) and ``set_obstacle_pose(index, center, orientation)`` →
+``Fabric.set_obstacle_pose(index, center, rotation)``, ``index`` into :attr:`Controller.world`, updating
+:attr:`Controller.goal` / :attr:`Controller.world` alike.
 """
 
 from __future__ import annotations
