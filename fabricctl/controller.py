@@ -105,9 +105,8 @@ class Controller:
             quat = _vector(orientation, 4, "orientation")
             if not np.linalg.norm(quat) > 0:
                 raise ValueError("orientation: a quaternion (w, x, y, z) must not be zero")
-        for name in [frame] if frame is not None else []:
-            if name not in rob.frame_names:
-                rob.frame_id(name)  # raises with the known frames
+        if frame is not None and frame not in rob.frame_names:
+            rob.frame_id(frame)  # raises UnknownFrameError (a ValueError) naming the known frames
         world = [_geometry(o, i) for i, o in enumerate(obstacles)]
         limits = None
         if joint_limits is not None:
@@ -125,7 +124,8 @@ class Controller:
     def with_goal(self, goal: Sequence[float] | np.ndarray, *, frame: str | None = None,
                   orientation: Sequence[float] | None = None) -> Controller:  # fmt: skip
         """The same behaviour, robot, world and integration compiled for another goal (a recompile: until the plan
-        takes its goal as an input, the stand-in for ``set_goal``)."""
+        takes its goal as an input, the stand-in for ``set_goal``); ``frame`` and ``orientation`` as for
+        :meth:`from_files` (a pose goal names them again)."""
         if not self._build:
             raise ValueError("with_goal needs a controller made by Controller.from_files")
         b = self._build
