@@ -444,6 +444,21 @@ def test_libyaml_parser_gives_the_reference_loaders_data_and_positions(text):
     assert fast[1] == ref[1] and fast[2] == ref[2]
 
 
+@pytest.mark.parametrize("text", ["a:\t1\n", "a: 1\n\tb: 2\n", "k: \u2028x\n", "a: {b: 1\n", "a: 1\na: 2\n",
+                                  "a: \x07\n"])  # fmt: skip
+def test_a_text_libyaml_reads_differently_is_reported_as_the_reference_loader_reports_it(text):
+    from fabricctl.config.source import PositionLoader, _parse
+
+    try:
+        ref = _parse(PositionLoader, "t.yaml", text)
+    except yaml.YAMLError:
+        with pytest.raises(ConfigError):
+            Source.from_string(text, "t.yaml")
+    else:
+        src = Source.from_string(text, "t.yaml")
+        assert src.data == ref[1] and src.key_positions == ref[2][0]
+
+
 def test_libyaml_parser_gives_the_reference_loaders_data_and_positions_on_every_shipped_file():
     from fabricctl.config.source import FastLoader, PositionLoader, _parse
 

@@ -230,7 +230,8 @@ def _collect_positions(
 
 
 _NON_PRINTABLE = yaml.reader.Reader.NON_PRINTABLE
-"""Characters PyYAML's reader refuses (libyaml's differ): a text with one goes to the reference loader."""
+"""Characters PyYAML's reader refuses (libyaml's differ): a text with one goes to the reference loader, and so does
+a text with a tab (libyaml takes tabs as separating white space where PyYAML refuses them)."""
 
 
 def _parse(loader_cls: type, name: str, text: str) -> tuple[Node, Any, tuple]:
@@ -286,7 +287,7 @@ class Source:
         """Parse YAML ``text`` as if it were the file ``path`` (same checks as :func:`load_source`)."""
         name = str(path)
         parsed = None
-        if FastLoader is not None and not _NON_PRINTABLE.search(text):
+        if FastLoader is not None and "\t" not in text and not _NON_PRINTABLE.search(text):
             try:
                 parsed = _parse(FastLoader, name, text)
             except yaml.YAMLError:  # reported as the reference loader reports it, below
