@@ -473,3 +473,32 @@ def test_libyaml_parser_gives_the_reference_loaders_data_and_positions_on_every_
             continue
         fast = _parse(FastLoader, str(path), text)
         assert fast[1] == ref[1] and fast[2] == ref[2], path
+
+
+def test_mutated_files_load_or_fail_as_with_the_reference_loader_alone():
+    """Random small edits of the shipped files (the kind a user makes): the same data and positions, or an error,
+    as the pure-Python loader gives (6,000 such cases agreed when the libyaml path was written)."""
+    import random
+
+    from fabricctl.config.source import PositionLoader, _parse
+
+    rng = random.Random(11)
+    texts = [p.read_text(encoding="utf-8") for p in _FILES if p.stat().st_size < 20_000]
+    pieces = [*":-[]{},#&*!|>'\"%@` \n?", "  ", "\n  ", "- ", ": ", "\\", "é", ".inf", "~", "<<: ", "\r\n", "&a ", "*a",
+              "!!str ", "\t"]  # fmt: skip
+    for _ in range(400):
+        t = rng.choice(texts)
+        for _ in range(rng.randint(1, 3)):
+            i = rng.randrange(len(t))
+            t = t[:i] + rng.choice(pieces) + t[i:] if rng.random() < 0.5 else t[:i] + t[i + rng.randint(1, 3):]
+        try:
+            root, data, positions = _parse(PositionLoader, "t", t)
+            ref = (data, positions) if isinstance(data, dict) else None
+        except (yaml.YAMLError, ConfigError, RecursionError):
+            ref = None
+        try:
+            src = Source.from_string(t, "t")
+            got = (src.data, (src.key_positions, src.value_positions, src.collection_paths))
+        except ConfigError:
+            got = None
+        assert got == ref, t

@@ -179,6 +179,22 @@ if _CParser is not None:
             yaml.constructor.SafeConstructor.__init__(self)
             yaml.resolver.Resolver.__init__(self)
             self._start_checks()
+            self._text = stream if isinstance(stream, str) else ""
+            """The text (for :meth:`compose_scalar_node`'s marks)."""
+
+        def compose_scalar_node(self, anchor: Any) -> Node:
+            node = super().compose_scalar_node(anchor)
+            i = j = node.start_mark.index
+            if node.value == "" and not node.style and self._text[i : i + 1] in (",", "]", "}"):
+                # an empty value in a flow collection: libyaml marks the next token, PyYAML the end of its ':'
+                while j > 0 and self._text[j - 1] in " \r\n":
+                    j -= 1
+                if j < i and self._text[j - 1] == ":":
+                    gap = self._text[j:i]
+                    line = node.start_mark.line - (gap.count("\n") + gap.count("\r") - gap.count("\r\n"))
+                    col = j - (max(self._text.rfind("\n", 0, j), self._text.rfind("\r", 0, j)) + 1)
+                    node.start_mark = node.end_mark = yaml.Mark(node.start_mark.name, j, line, col, None, None)
+            return node
 
 else:  # pragma: no cover
     FastLoader = None
@@ -229,9 +245,10 @@ def _collect_positions(
     return key_pos, val_pos, collections
 
 
-_NON_PRINTABLE = yaml.reader.Reader.NON_PRINTABLE
-"""Characters PyYAML's reader refuses (libyaml's differ): a text with one goes to the reference loader, and so does
-a text with a tab (libyaml takes tabs as separating white space where PyYAML refuses them)."""
+_REFERENCE_ONLY = re.compile(yaml.reader.Reader.NON_PRINTABLE.pattern + "|[\t?]")
+"""Characters of a text only the reference loader reads (libyaml reads them differently): those PyYAML's reader
+refuses, tabs (libyaml takes them as separating white space where PyYAML refuses them) and ``?`` (libyaml takes
+``a?b`` as a plain scalar in a flow collection, PyYAML refuses it)."""
 
 
 def _parse(loader_cls: type, name: str, text: str) -> tuple[Node, Any, tuple]:
@@ -287,7 +304,7 @@ class Source:
         """Parse YAML ``text`` as if it were the file ``path`` (same checks as :func:`load_source`)."""
         name = str(path)
         parsed = None
-        if FastLoader is not None and "\t" not in text and not _NON_PRINTABLE.search(text):
+        if FastLoader is not None and not _REFERENCE_ONLY.search(text):
             try:
                 parsed = _parse(FastLoader, name, text)
             except yaml.YAMLError:  # reported as the reference loader reports it, below
