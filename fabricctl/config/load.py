@@ -6,10 +6,11 @@
 - ``--set key.path=value`` overrides apply to the merged behaviour before validation.
 - ``disable:`` and ``overrides:`` address terms and layers by name; every term's ``params`` are validated
   against its type's parameter model. All problems of a file are reported together, each at its file:line.
-- :func:`check_against_scene` checks a loaded behaviour against the system of a scene (robot frames,
-  collision points, what the compiler needs) and reports every problem at the term that causes it.
-- :func:`load_robot_file` and :func:`load_scene_runtime` validate robot and scene files with positions
-  before building the Pinocchio / MuJoCo models from them.
+- :func:`load_robot_file` and :func:`check_scene` validate robot and scene files with positions (the robot's
+  Pinocchio model is built to check its frames and joints).
+
+Checks that need a built scene or a compiled fabric (a behaviour against a scene, ``validate``, the preflight)
+are the application's: ``fabricctl/experiments/checks.py``.
 """
 
 from __future__ import annotations
@@ -23,11 +24,13 @@ from typing import Any
 
 from pydantic import ValidationError
 
-from fabricctl.config.behavior import BehaviorConfig, LayerConfig, LayerFile, SpeedControlConfig, TermConfig
+from fabricctl.config.behavior import BehaviorConfig, LayerConfig, LayerFile, TermConfig
 from fabricctl.config.errors import ConfigError, Issue, IssueCollector, KeyPath, format_keypath, unknown_name_hint
 from fabricctl.config.overrides import with_overrides
-from fabricctl.config.scene import PointSystemConfig, PoseTargetConfig, ProblemConfig, SceneConfig
+from fabricctl.config.scene import PointSystemConfig, PoseTargetConfig, SceneConfig
 from fabricctl.config.source import Source, file_problem, issues_from_validation_error, load_source, validate
+from fabricctl.geometry import load_mesh
+from fabricctl.robots import RobotFile, load_robot, resolve_uri
 from fabricctl.terms import REGISTRY
 
 
@@ -52,7 +55,7 @@ class MergedSource(Source):
         return Source.locate(src, kp, where=where) if src is not self else super().locate(kp, where=where)
 
 
-def _real(path: str | Path) -> Path:
+def real_path(path: str | Path) -> Path:
     """``path`` with symlinks resolved as far as they go (a symlink loop stays as it is, for the reader to
     report: ``Path.resolve`` raises on one)."""
     return Path(os.path.realpath(path))
@@ -61,7 +64,7 @@ def _real(path: str | Path) -> Path:
 def _shown(path: Path) -> Path:
     """``path`` relative to the working directory when it lies below it (shorter messages)."""
     try:
-        return _real(path).relative_to(Path.cwd())
+        return real_path(path).relative_to(Path.cwd())
     except ValueError:
         return path
 
@@ -101,14 +104,14 @@ MAX_EXTENDS = 32
 def load_behavior_source(path: Path, _chain: tuple[Path, ...] = ()) -> MergedSource:
     """The behaviour file with its ``extends`` chain merged."""
     src = load_source(path)
-    here = _real(path)
+    here = real_path(path)
     owners: dict[KeyPath, Source] = {(): src}
     data = src.data
     base_name = data.get("extends") if isinstance(data, dict) else None
     if base_name is not None:
         if not isinstance(base_name, str):
             raise ConfigError.at(src, ("extends",), "must be a file name", "e.g. `extends: base.yaml`")
-        base_path = _real(here.parent / base_name)
+        base_path = real_path(here.parent / base_name)
         if base_path in (*_chain, here):
             cycle = " -> ".join(p.name for p in (*_chain, here, base_path))
             raise ConfigError.at(src, ("extends",), f"circular extends: {cycle}", "remove one of the extends")
@@ -188,7 +191,7 @@ def load_behavior(path: str | Path, sets: Sequence[str] = (), layers: Iterable[i
     except ConfigError as err:
         issues.extend(err)
         _raw_term_checks(src, issues)  # report the terms' problems too, not only the schema's
-        raise ConfigError(_dedupe(issues.issues)) from None
+        raise ConfigError(dedupe(issues.issues)) from None
     resolved: list[tuple[LayerConfig, Source, KeyPath]] = []
     for i, entry in enumerate(cfg.layers):
         if isinstance(entry, str):
@@ -283,7 +286,7 @@ def load_behavior(path: str | Path, sets: Sequence[str] = (), layers: Iterable[i
     objective = cfg.objective
     if objective is not None:
         objective = None if objective.name in disabled else term(objective, src, ("objective",))
-    _raise_all(issues)
+    raise_all(issues)
     out = cfg.model_copy(update={"layers": layers_out, "objective": objective, "disable": [], "overrides": {}})
     over_keys = {name: frozenset(v) for name, v in cfg.overrides.items()}
     return LoadedBehavior(out, path, layer_names, src, names, over_keys)
@@ -291,7 +294,7 @@ def load_behavior(path: str | Path, sets: Sequence[str] = (), layers: Iterable[i
 
 def _load_layer_file(src: MergedSource, i: int, entry: str, issues: IssueCollector) -> tuple[Any, Source | None]:
     owner = src.owner(("layers", i))
-    lpath = _real(owner.path).parent / entry
+    lpath = real_path(owner.path).parent / entry
     with issues.catch():
         _check_named(src, ("layers", i), lpath, "layer file", "layer paths are relative to the file that lists them")
         lsrc = load_source(_shown(lpath))
@@ -305,7 +308,7 @@ def _load_layer_file(src: MergedSource, i: int, entry: str, issues: IssueCollect
         try:
             return validate(lsrc, LayerFile), lsrc
         except ConfigError as err:
-            _raw_layer_terms(lsrc, (), lsrc.data, issues)
+            check_layer_terms(lsrc, (), lsrc.data, issues)
             raise err from None
     return None, None
 
@@ -317,14 +320,15 @@ def _raw_term_checks(src: Source, issues: IssueCollector) -> None:
     if isinstance(layers, list):
         for i, layer in enumerate(layers):
             if isinstance(layer, dict):
-                _raw_layer_terms(src, ("layers", i), layer, issues)
+                check_layer_terms(src, ("layers", i), layer, issues)
             elif isinstance(layer, str) and isinstance(src, MergedSource):
                 _load_layer_file(src, i, layer, issues)
     if isinstance(data.get("objective"), dict):
         _raw_term(src, ("objective",), data["objective"], issues)
 
 
-def _raw_layer_terms(src: Source, kp: KeyPath, layer: Any, issues: IssueCollector) -> None:
+def check_layer_terms(src: Source, kp: KeyPath, layer: Any, issues: IssueCollector) -> None:
+    """Each term of the (raw) layer at ``kp``: a known type, its params valid for it (issues at their lines)."""
     terms = layer.get("terms") if isinstance(layer, dict) else None
     if isinstance(terms, list):
         for j, t in enumerate(terms):
@@ -348,7 +352,7 @@ def _raw_term(src: Source, kp: KeyPath, t: dict, issues: IssueCollector) -> None
             _validate_params(REGISTRY[ttype].Params, params, src, (*kp, "params"), src, (*kp, "params"), {})
 
 
-def _dedupe(issues: Iterable[Issue]) -> list[Issue]:
+def dedupe(issues: Iterable[Issue]) -> list[Issue]:
     """Issues without repeats, grouped by file (in order of first appearance), by position within a file."""
     seen: set[tuple[Any, ...]] = set()
     files: dict[str, int] = {}
@@ -362,9 +366,10 @@ def _dedupe(issues: Iterable[Issue]) -> list[Issue]:
     return sorted(out, key=lambda i: (files[i.path], i.line, i.col))
 
 
-def _raise_all(issues: IssueCollector) -> None:
+def raise_all(issues: IssueCollector) -> None:
+    """One :class:`ConfigError` with every collected issue (:func:`dedupe`d), if there are any."""
     if issues:
-        raise ConfigError(_dedupe(issues.issues))
+        raise ConfigError(dedupe(issues.issues))
 
 
 def _validate_params(model, params: dict, tsrc: Source, tkp: KeyPath, osrc: Source, okp: KeyPath, over: dict):
@@ -403,15 +408,13 @@ def load_robot_file(
     """
     import pinocchio as pin
 
-    from fabricctl.robots import RobotFile, load_robot, resolve_uri
-
     path = _shown(Path(path))
     if referenced_from is not None:
         _check_named(*referenced_from, path, "robot file", "the robot file is relative to the scene")
     src = load_source(path)
     desc = validate(src, RobotFile)
     try:
-        urdf = resolve_uri(desc.urdf, _real(path).parent)
+        urdf = resolve_uri(desc.urdf, real_path(path).parent)
     except FileNotFoundError as exc:
         raise ConfigError.at(
             src,
@@ -468,7 +471,7 @@ def load_robot_file(
             ("joint_limits", "lower"),
             f"expected {nq} values (one per joint), found {len(desc.joint_limits.lower)}",
         )
-    _raise_all(issues)
+    raise_all(issues)
     try:
         return load_robot(path, base_pose=tuple(base_pose), joint_limits=joint_limits)
     except (ValueError, KeyError, FileNotFoundError) as exc:
@@ -481,8 +484,6 @@ def load_robot_file(
 def _collision_meshes(urdf: Path) -> list[tuple[str, str, Path | None]]:
     """``(link, filename as written, resolved path or None)`` of every collision mesh of the URDF."""
     import xml.etree.ElementTree as ET
-
-    from fabricctl.robots import resolve_uri
 
     out = []
     for link in ET.parse(urdf).getroot().iter("link"):
@@ -502,7 +503,7 @@ def _check_meshes(src: Source, urdf: Path) -> None:
         problem = file_problem(path) if path is not None else ("not found", _MESH_HINT)
         if problem is not None and not problem[0].startswith("file is"):  # meshes may be larger than YAML
             issues.at(src, ("urdf",), f"collision mesh {uri!r} of link {link!r}: {problem[0]}", problem[1])
-    _raise_all(issues)
+    raise_all(issues)
 
 
 _MESH_HINT = "package://PKG/... is looked up in the installed packages; other paths are relative to the URDF"
@@ -512,18 +513,16 @@ def input_files(scene: str | Path, behavior: str | Path) -> list[Path]:
     """Every file a run of ``behavior`` on ``scene`` reads (real paths, no repeats): the scene, its mesh obstacles,
     the behaviour with its ``extends`` chain and layer files, and for a robot its robot file, URDF and collision
     meshes."""
-    from fabricctl.robots import RobotFile, resolve_uri
-
-    files = [_real(scene)]
+    files = [real_path(scene)]
     bsrc = load_behavior_source(Path(behavior))
-    files += [_real(s.path) for s in (bsrc, *bsrc.owners.values())]
+    files += [real_path(s.path) for s in (bsrc, *bsrc.owners.values())]
     for i, entry in enumerate(bsrc.data.get("layers") or []):
         if isinstance(entry, str):
-            files.append(_real(_real(bsrc.owner(("layers", i)).path).parent / entry))
+            files.append(real_path(real_path(bsrc.owner(("layers", i)).path).parent / entry))
     cfg, _ = load_scene(scene)
-    files += [_real(files[0].parent / o.file) for o in cfg.obstacles if o.type == "mesh"]
+    files += [real_path(files[0].parent / o.file) for o in cfg.obstacles if o.type == "mesh"]
     if not isinstance(cfg.system, PointSystemConfig):
-        robot = _real(files[0].parent / cfg.system.robot)
+        robot = real_path(files[0].parent / cfg.system.robot)
         urdf = resolve_uri(validate(load_source(robot), RobotFile).urdf, robot.parent)
         files += [robot, urdf] + [path for _, _, path in _collision_meshes(urdf) if path is not None]
     return list(dict.fromkeys(files))
@@ -547,8 +546,6 @@ def flag_duplicates(
 
 def _check_mesh(src: Source, kp: KeyPath, path: Path, scale: float) -> None:
     """A mesh obstacle's file must be an STL or OBJ file with triangles (read by coal's loader)."""
-    from fabricctl.geometry import load_mesh
-
     try:
         load_mesh(path, scale)
     except ValueError as exc:
@@ -560,17 +557,27 @@ def _check_mesh(src: Source, kp: KeyPath, path: Path, scale: float) -> None:
         ) from None
 
 
-def load_scene_runtime(path: str | Path, sets: Sequence[str] = ()) -> tuple[SceneConfig, Source, Any]:
-    """Load and check a scene file (and its robot file) and build its runtime (``SceneRuntime``).
+@dataclass(frozen=True)
+class CheckedScene:
+    """A scene file read and checked by :func:`check_scene`: its configuration, its source (for positions) and,
+    for a robot scene, the robot it names (loaded once, for the runtime to reuse)."""
 
-    Beyond the schema: problem sizes against the system, obstacle indices, cubby names, the default
-    behaviour's file, the robot file (errors at their line in the robot file).
+    config: SceneConfig
+    source: Source
+    base_dir: Path
+    robot: Any = None
+
+
+def check_scene(path: str | Path, sets: Sequence[str] = ()) -> CheckedScene:
+    """Load and check a scene file and its robot file, every problem at its ``FILE:LINE:COL``.
+
+    Beyond the schema: problem sizes against the system, obstacle indices and names, mesh files, pose-goal
+    frames, joint limits, the default behaviour's file, the robot file (errors at their line in the robot file).
+    What needs the built scene (cubby names) is checked by ``experiments.checks.load_scene_runtime``.
     """
-    from fabricctl.experiments.scene_runtime import SceneRuntime
-
     path = Path(path)
     cfg, src = load_scene(path, sets)
-    base = _real(path).parent
+    base = real_path(path).parent
     issues = IssueCollector()
     sysc = cfg.system
     nq: int | None = None
@@ -605,9 +612,9 @@ def load_scene_runtime(path: str | Path, sets: Sequence[str] = ()) -> tuple[Scen
         if o.type == "mesh":
             with issues.catch():
                 _check_named(
-                    src, ("obstacles", k, "file"), _real(base / o.file), "mesh file", "relative to the scene file"
+                    src, ("obstacles", k, "file"), real_path(base / o.file), "mesh file", "relative to the scene file"
                 )
-                _check_mesh(src, ("obstacles", k, "file"), _real(base / o.file), o.scale)
+                _check_mesh(src, ("obstacles", k, "file"), real_path(base / o.file), o.scale)
     flag_duplicates(issues, src, ("problems",), [p.id for p in cfg.problems], "id", "problem id")
     for i, p in enumerate(cfg.problems):
         if nq is not None and len(p.start) != nq:
@@ -665,48 +672,12 @@ def load_scene_runtime(path: str | Path, sets: Sequence[str] = ()) -> tuple[Scen
             _check_named(
                 src,
                 ("behavior",),
-                _real(base / cfg.behavior),
+                real_path(base / cfg.behavior),
                 "behaviour file",
                 "the default behaviour is relative to the scene file",
             )
-    _raise_all(issues)
-    try:
-        runtime = SceneRuntime.build(cfg, base)
-    except ConfigError:
-        raise
-    except (ValueError, KeyError, FileNotFoundError) as exc:
-        msg = exc.args[0] if isinstance(exc, KeyError) and exc.args else str(exc)
-        raise ConfigError.at(src, ("system",), f"cannot build the scene: {msg}") from None
-    if cfg.cubbies is not None:
-        names = list(runtime.cubbies)
-        for i, pair in enumerate(cfg.cubbies.default):
-            for k, name in enumerate(pair):
-                if name not in runtime.cubbies:
-                    issues.at(
-                        src,
-                        ("cubbies", "default", i, k),
-                        f"unknown cubby {name!r}",
-                        unknown_name_hint(name, names, what="cubbies"),
-                    )
-        for i, p in enumerate(cfg.problems):
-            if p.goal_cubby is not None and p.goal_cubby not in runtime.cubbies:
-                issues.at(
-                    src,
-                    ("problems", i, "goal_cubby"),
-                    f"unknown cubby {p.goal_cubby!r}",
-                    unknown_name_hint(p.goal_cubby, names, what="cubbies"),
-                )
-    else:
-        for i, p in enumerate(cfg.problems):
-            if p.goal_cubby is not None:
-                issues.at(
-                    src,
-                    ("problems", i, "goal_cubby"),
-                    "the scene has no cubbies",
-                    "remove goal_cubby or add `cubbies:`",
-                )
-    _raise_all(issues)
-    return cfg, src, runtime
+    raise_all(issues)
+    return CheckedScene(cfg, src, base, robot if not isinstance(sysc, PointSystemConfig) else None)
 
 
 def _check_limits(src: Source, kp: KeyPath, limits: Any, nq: int, issues: IssueCollector) -> None:
@@ -719,171 +690,7 @@ def _check_limits(src: Source, kp: KeyPath, limits: Any, nq: int, issues: IssueC
         issues.at(src, (*kp, "lower", j), f"lower limit {limits.lower[j]} is not below the upper {limits.upper[j]}")
 
 
-def check_cubby_names(runtime: Any, src: Source, option: str, names: Sequence[str]) -> None:
-    """``--from`` / ``--to`` cubby names against the scene's cubbies, reported at the scene's ``cubbies``."""
-    issues = IssueCollector()
-    cubbies = list(getattr(runtime, "cubbies", {}) or {})
-    for name in names:
-        if not cubbies:
-            issues.at(src, (), f"{option} {name!r}: the scene has no cubbies", "--from/--to need a cubby scene")
-        elif name not in cubbies:
-            issues.at(
-                src,
-                ("cubbies", "sets"),
-                f"unknown cubby {name!r} given to {option}",
-                unknown_name_hint(name, cubbies, what="cubbies"),
-                where="key",
-            )
-    _raise_all(issues)
-
-
-# ============================================================================================ behaviour x scene
-
-
-def _system_of(target: Any) -> tuple[Any, Any, Any]:
-    """``(system, robot or None, runtime or None)`` of a SceneRuntime, Robot, RobotSystem or PointSystem."""
-    from fabricctl.compile import PointSystem, RobotSystem
-
-    if hasattr(target, "system") and hasattr(target, "config"):  # SceneRuntime
-        system = target.system
-        return system, getattr(system, "robot", None), target
-    if isinstance(target, RobotSystem):
-        return target, target.robot, None
-    if isinstance(target, PointSystem):
-        return target, None, None
-    if hasattr(target, "frame_names") and hasattr(target, "model"):  # Robot
-        return RobotSystem(target), target, None
-    raise TypeError(f"check_against_scene: expected a SceneRuntime, Robot or system, got {type(target).__name__}")
-
-
-def check_against_scene(loaded: LoadedBehavior, target: Any) -> None:
-    """Check a loaded behaviour against a scene's system; raise a :class:`ConfigError` with every problem.
-
-    ``target`` is a ``SceneRuntime`` (full check: frames, collision points, and every term compiled for
-    each problem of the scene), or a ``Robot`` / ``RobotSystem`` / ``PointSystem`` (frames only).
-    Each problem is reported where the offending parameter is written (the term's file, its
-    ``overrides`` entry, or ``--set``).
-    """
-    _, robot, runtime = _system_of(target)
-    issues = IssueCollector()
-    flagged: set[str] = set()
-    frames = list(robot.frame_names) if robot is not None else []
-    spheres = [c.name for c in robot.collision_points] if robot is not None else []
-
-    def bad_name(term: str, key: tuple, name: Any, known: list[str], what: str) -> None:
-        src, kp = loaded.param_location(term, key[0])
-        kp = (*kp, *key[1:])
-        flagged.add(term)
-        if robot is None:
-            issues.at(
-                src,
-                kp,
-                f"the scene's system is a point: it has no frame {name!r}",
-                "omit it: the term acts on the point itself",
-            )
-        else:
-            issues.at(
-                src,
-                kp,
-                f"unknown {what} {name!r} of robot {robot.name!r}",
-                unknown_name_hint(str(name), known, what=what + "s", limit=60),
-            )
-
-    for _, t in loaded.terms():
-        frame = t.params.get("frame")
-        if frame is not None and frame not in frames:
-            bad_name(t.name, ("frame",), frame, frames, "frame")
-        points = t.params.get("points")
-        if isinstance(points, list):
-            known, what = (spheres, "collision point") if t.type == "box_collision" else (frames, "frame")
-            for k, name in enumerate(points):
-                if name not in known:
-                    bad_name(t.name, ("points", k), name, known, what)
-    ex = loaded.config.execution
-    if (
-        isinstance(ex, SpeedControlConfig)
-        and ex.frame is not None
-        and ex.frame not in frames
-        and loaded.source is not None
-    ):
-        if robot is None:
-            issues.at(
-                loaded.source,
-                ("execution", "frame"),
-                f"the scene's system is a point: it has no frame {ex.frame!r}",
-                "omit it: the execution energy is the point's",
-            )
-        else:
-            issues.at(
-                loaded.source,
-                ("execution", "frame"),
-                f"unknown frame {ex.frame!r} of robot {robot.name!r}",
-                unknown_name_hint(ex.frame, frames, what="frames", limit=60),
-            )
-    if runtime is not None:
-        for problem in light_problems(runtime):
-            for layer, t in loaded.terms():
-                if t.name in flagged:
-                    continue
-                msg = _compile_term(runtime, problem, loaded.config, layer, t)
-                if msg is not None:
-                    flagged.add(t.name)
-                    src, kp = _locate_message(loaded, t, msg)
-                    where = f" (problem {problem.id})" if len(runtime.config.problems) > 1 else ""
-                    issues.at(
-                        src,
-                        kp,
-                        f"cannot build term {t.name!r} ({t.type}) for scene {runtime.config.name!r}{where}: {msg}",
-                    )
-    _raise_all(issues)
-
-
-def light_problems(runtime: Any) -> list[ProblemConfig]:
-    """The scene's problems, cubby pairs without their (IK) start configurations: enough to compile."""
-    cfg = runtime.config
-    if cfg.problems or cfg.cubbies is None:
-        return list(cfg.problems)
-    out = []
-    for a, b in cfg.cubbies.default:
-        c = runtime.cubbies.get(b)
-        if c is None:
-            continue
-        target = getattr(c, "target", c.center)
-        out.append(ProblemConfig(id=f"{a}->{b}", start=[0.0] * runtime.system.nq, target=list(target), goal_cubby=b))
-    return out
-
-
-def _compile_term(
-    runtime: Any, problem: ProblemConfig, behavior: BehaviorConfig, layer: str, t: TermConfig
-) -> str | None:
-    """Compile one term for one problem the way ``SceneRuntime.run_problem`` does; the error text or None.
-    Obstacle indices out of range are the scene's error (reported there), not the term's: they are dropped."""
-    if problem.obstacles is not None:
-        names = runtime.obstacle_names[: len(runtime.config.obstacles)]
-        keep = [o for o in problem.obstacles if (o in names if isinstance(o, str) else 0 <= o < len(names))]
-        problem = problem.model_copy(update={"obstacles": keep})
-    one = BehaviorConfig(fabric=behavior.fabric, layers=[LayerConfig(name=layer, terms=[t])])
-    try:
-        runtime.compile(one, problem, fast=False)
-    except (ValueError, KeyError, IndexError) as exc:
-        msg = exc.args[0] if isinstance(exc, KeyError) and not isinstance(exc, ValueError) and exc.args else str(exc)
-        return str(msg)
-    return None
-
-
-def _locate_message(loaded: LoadedBehavior, t: TermConfig, msg: str) -> tuple[Source, KeyPath]:
-    """The parameter an error message is about (named at its start, or whose value it names), else the term."""
-    for key in t.params:
-        if re.match(rf"{re.escape(key)}\b", msg):
-            return loaded.param_location(t.name, key)
-    for key, value in t.params.items():
-        if isinstance(value, str) and repr(value) in msg:
-            return loaded.param_location(t.name, key)
-    src, kp = loaded.term_location(t.name)
-    return src, (*kp, "type")
-
-
-# ============================================================================================ whole commands
+# ============================================================================================ file kinds
 
 FILE_KINDS = ("behavior", "layer", "scene", "robot")
 _MODELINE = re.compile(r"yaml-language-server:\s*\$schema=\S*?\b(behavior|layer|scene|robot)\.schema\.json")
@@ -906,103 +713,3 @@ def detect_kind(src: Source) -> str | None:
     return m.group(1) if m else None
 
 
-def validate_file(path: str | Path, *, sets: Sequence[str] = (), scene: str | Path | None = None) -> str:
-    """Validate one file of any kind without running anything; returns a one-line summary.
-
-    A scene is checked with its robot file and its default behaviour; a behaviour, against ``scene`` if
-    given. Raises :class:`ConfigError` with every problem found.
-    """
-    path = Path(path)
-    src = load_source(path)
-    kind = detect_kind(src)
-    if kind is None:
-        raise ConfigError.at(
-            src,
-            (),
-            "cannot tell what kind of file this is",
-            "a behaviour has layers/objective/execution, a layer file name/terms, a scene system/problems, "
-            "a robot file urdf/tcp; or start the file with the schema modeline, e.g. "
-            "`# yaml-language-server: $schema=../schemas/behavior.schema.json`",
-            where="key",
-        )
-    if kind == "robot":
-        robot = load_robot_file(path)
-        return f"robot {robot.name!r}: {robot.nq} joints, {len(robot.collision_points)} collision points"
-    if kind == "layer":
-        issues = IssueCollector()
-        layer = None
-        with issues.catch():
-            layer = validate(src, LayerFile)
-        _raw_layer_terms(src, (), src.data, issues)
-        if layer is not None:
-            flag_duplicates(issues, src, ("terms",), [t.name for t in layer.terms], "name", "term name")
-        if issues:
-            raise ConfigError(_dedupe(issues.issues))
-        return f"layer {layer.name!r}: {len(layer.terms)} terms"
-    if kind == "scene":
-        issues = IssueCollector()
-        cfg = runtime = None
-        with issues.catch():
-            cfg, _, runtime = load_scene_runtime(path)
-        if cfg is None:
-            cfg = validate(src, SceneConfig)  # schema passed: the problem is in the robot/semantics (raised above)
-        n = len(cfg.problems) or (len(cfg.cubbies.default) if cfg.cubbies is not None else 0)
-        summary = f"scene {cfg.name!r}: {n} problems"
-        if cfg.behavior is not None and file_problem(_real(path).parent / cfg.behavior) is None:
-            with issues.catch():
-                lb = load_behavior(_real(path).parent / cfg.behavior, sets)
-                if runtime is not None:
-                    check_against_scene(lb, runtime)
-                summary += f", default behaviour {cfg.behavior} ok"
-        if issues:
-            raise ConfigError(_dedupe(issues.issues))
-        return summary
-    lb = load_behavior(path, sets)
-    n = sum(1 for _ in lb.terms())
-    if scene is not None:
-        _, _, runtime = load_scene_runtime(scene)
-        check_against_scene(lb, runtime)
-        return f"behaviour {lb.config.name or path.stem!r}: {n} terms, checked against {scene}"
-    return f"behaviour {lb.config.name or path.stem!r}: {n} terms in {len(lb.config.layers)} layers"
-
-
-def preflight(
-    scene: str | Path | None = None,
-    behaviors: Sequence[str | Path] = (),
-    sets: Sequence[str] = (),
-    layers: Iterable[int] | None = None,
-    cubby_options: Sequence[tuple[str, Sequence[str]]] = (),
-    problems: Sequence[str] = (),
-) -> None:
-    """Check everything a command is given before it runs: the scene (and its robot file), each behaviour
-    (the scene's default if none) against the scene, ``--set``, ``--from``/``--to`` cubbies and
-    ``--problem`` ids. Raises one :class:`ConfigError` with every problem."""
-    issues = IssueCollector()
-    cfg = src = runtime = None
-    if scene is not None:
-        with issues.catch():
-            cfg, src, runtime = load_scene_runtime(scene)
-    paths = [Path(b) for b in behaviors]
-    if not paths and cfg is not None and cfg.behavior is not None:
-        paths = [_real(Path(scene).parent / cfg.behavior)]
-    for b in paths:
-        with issues.catch():
-            lb = load_behavior(b, sets, layers)
-            if runtime is not None:
-                check_against_scene(lb, runtime)
-    if runtime is not None:
-        for option, names in cubby_options:
-            with issues.catch():
-                check_cubby_names(runtime, src, option, names)
-        ids = [p.id for p in cfg.problems]
-        for pid in problems:
-            if ids and pid not in ids:
-                issues.at(
-                    src,
-                    ("problems",),
-                    f"no problem {pid!r} (given to --problem)",
-                    unknown_name_hint(pid, ids, what="problem ids"),
-                    where="key",
-                )
-    if issues:
-        raise ConfigError(_dedupe(issues.issues))

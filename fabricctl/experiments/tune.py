@@ -44,10 +44,24 @@ from typing import Any
 
 import yaml
 
+from fabricctl._version import __version__
 from fabricctl.config.errors import ConfigError, Issue, KeyPath, KeyPathSyntaxError, as_keypath, format_keypath
-from fabricctl.config.load import LoadedBehavior, load_behavior
-from fabricctl.experiments.splits import SplitProblem
-from fabricctl.experiments.sweep import Record, SweepJob
+from fabricctl.config.load import LoadedBehavior, load_behavior, load_scene
+from fabricctl.experiments.runs import default_behavior_path
+from fabricctl.experiments.scene_runtime import SceneRuntime
+from fabricctl.experiments.splits import SplitProblem, resolve_split
+from fabricctl.experiments.sweep import (
+    COMPARED_KEYS,
+    Record,
+    SweepJob,
+    config_differences,
+    effective_config,
+    interrupt_once,
+    make_backend,
+    run_sweep,
+    sweep_document,
+    sweep_lock,
+)
 
 CLEARANCE_SCALE = 0.1
 """c₀ (m): a mean clearance beyond it earns no more."""
@@ -248,8 +262,6 @@ def open_study(url: str, name: str, sampler, definition: dict, resume: bool):
     """The study ``name`` at ``url``: created (with ``definition`` — what its trials depend on — as a user attribute),
     or, with ``resume``, loaded and checked against ``definition``."""
     import optuna
-
-    from fabricctl.experiments.sweep import config_differences
 
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     study = optuna.create_study(storage=url, study_name=name, direction="maximize", sampler=sampler,
@@ -503,25 +515,15 @@ def run_tune(
     overlay: Path | None = None,
     progress: Callable[[str, int, int], Any] | None = None,
     backend_obj: Any = None,
+    figure: Callable[..., Path] | None = None,
+    runtime: SceneRuntime | None = None,
 ) -> dict[str, Any]:
     """The whole command: check everything, search, write the overlay, sweep the hold-outs; returns ``tune.json``.
 
     ``split`` may name several splits (``train,perturbed``: their problems together). ``backend_obj`` replaces the
-    backend made from ``backend``/``workers``/``address`` (kept open by the caller)."""
-    from fabricctl import __version__
-    from fabricctl.config.load import load_scene
-    from fabricctl.experiments.runs import default_behavior_path
-    from fabricctl.experiments.scene_runtime import SceneRuntime
-    from fabricctl.experiments.splits import resolve_split
-    from fabricctl.experiments.sweep import (
-        COMPARED_KEYS,
-        effective_config,
-        interrupt_once,
-        make_backend,
-        run_sweep,
-        sweep_document,
-        sweep_lock,
-    )
+    backend made from ``backend``/``workers``/``address`` (kept open by the caller). ``figure`` draws the study
+    (``report.tune_report.study_figure``: trials, importances, path, title) into ``DIR/tune.png``. ``runtime`` is
+    the scene already built (by the preflight), else it is built here."""
 
     cfg, src = load_scene(scene)
     bpath = Path(behavior or default_behavior_path(cfg, scene))
@@ -539,7 +541,7 @@ def run_tune(
                 f"--holdout {h}: {h!r} is the split being tuned on; hold out others, e.g. --holdout validation,test"
             )
     base_dir = scene.resolve().parent
-    cubbies = list(SceneRuntime.build(cfg, base_dir).cubbies)
+    cubbies = list((runtime or SceneRuntime.build(cfg, base_dir)).cubbies)
     problems: dict[str, SplitProblem] = {}
     for name in splits:
         problems.update((p.id, p) for p in resolve_split(cfg, name, cubbies, src, str(scene)) if p.id not in problems)
@@ -626,10 +628,10 @@ def run_tune(
             if backend_obj is None:
                 runner.close()
     doc["wall_s"] = round(time.perf_counter() - t0, 1)
-    from fabricctl.report.tune_report import study_figure
-
-    doc["figure"] = str(study_figure(complete_trials(study), importances(study), out / "tune.png",
-                                     f"{study_name}: J on {split_label} ({len(problems)} problems)"))  # fmt: skip
+    doc["figure"] = None
+    if figure is not None:
+        doc["figure"] = str(figure(complete_trials(study), importances(study), out / "tune.png",
+                                   f"{study_name}: J on {split_label} ({len(problems)} problems)"))  # fmt: skip
     (out / "tune.json").write_text(json.dumps(doc, indent=2) + "\n")
     return doc
 
