@@ -420,3 +420,85 @@ def test_issue_collector_and_at(tmp_path):
     assert (a.line, a.col, a.keypath) == (7, 15, "layers[0].terms[0].type")  # scalar -> value position
     assert (b.line, b.col) == (14, 3)  # mapping -> key position
     assert str(c) == "other.yaml:2:3: frame: unknown frame"
+
+
+# ----------------------------------------------------------------------------- libyaml's parser, same results
+
+ROOT = Path(__file__).resolve().parents[1]
+_FILES = sorted(p for p in ROOT.glob("**/*.yaml") if "runs" not in p.parts and p.stat().st_size < 2**21)
+
+
+@pytest.mark.parametrize("text", [
+    "a: 1\nb: [1, 2, {c: 3}]\n",
+    "ünïcode: 'ä'\nkey: {x: [1, 2], 'y ü': 'ß'}\nlist:\n  - é: 1\n    ö: [a, b]\n",
+    "base: &b {k: 1, m: 2}\nuse:\n  <<: *b\n  k: 3\n",
+    "s: |\n  multi\n  line\nt: >\n  folded\n  text\nu: \"q\\u00e9\"\n",
+    "x: ~\ny: .inf\nz: 0x1f\nw: 1_000\nv: 2001-12-14\n",
+    "\ufeffbom: 1\n",
+])  # fmt: skip
+def test_libyaml_parser_gives_the_reference_loaders_data_and_positions(text):
+    from fabricctl.config.source import FastLoader, PositionLoader, _parse
+
+    assert FastLoader is not None
+    fast, ref = _parse(FastLoader, "t", text), _parse(PositionLoader, "t", text)
+    assert fast[1] == ref[1] and fast[2] == ref[2]
+
+
+@pytest.mark.parametrize("text", ["a:\t1\n", "a: 1\n\tb: 2\n", "k: \u2028x\n", "a: {b: 1\n", "a: 1\na: 2\n",
+                                  "a: \x07\n"])  # fmt: skip
+def test_a_text_libyaml_reads_differently_is_reported_as_the_reference_loader_reports_it(text):
+    from fabricctl.config.source import PositionLoader, _parse
+
+    try:
+        ref = _parse(PositionLoader, "t.yaml", text)
+    except yaml.YAMLError:
+        with pytest.raises(ConfigError):
+            Source.from_string(text, "t.yaml")
+    else:
+        src = Source.from_string(text, "t.yaml")
+        assert src.data == ref[1] and src.key_positions == ref[2][0]
+
+
+def test_libyaml_parser_gives_the_reference_loaders_data_and_positions_on_every_shipped_file():
+    from fabricctl.config.source import FastLoader, PositionLoader, _parse
+
+    assert len(_FILES) > 40
+    for path in _FILES:
+        text = path.read_text(encoding="utf-8")
+        try:
+            ref = _parse(PositionLoader, str(path), text)
+        except (yaml.YAMLError, ConfigError):
+            with pytest.raises((yaml.YAMLError, ConfigError)):
+                _parse(FastLoader, str(path), text)
+            continue
+        fast = _parse(FastLoader, str(path), text)
+        assert fast[1] == ref[1] and fast[2] == ref[2], path
+
+
+def test_mutated_files_load_or_fail_as_with_the_reference_loader_alone():
+    """Random small edits of the shipped files (the kind a user makes): the same data and positions, or an error,
+    as the pure-Python loader gives (6,000 such cases agreed when the libyaml path was written)."""
+    import random
+
+    from fabricctl.config.source import PositionLoader, _parse
+
+    rng = random.Random(11)
+    texts = [p.read_text(encoding="utf-8") for p in _FILES if p.stat().st_size < 20_000]
+    pieces = [*":-[]{},#&*!|>'\"%@` \n?", "  ", "\n  ", "- ", ": ", "\\", "é", ".inf", "~", "<<: ", "\r\n", "&a ", "*a",
+              "!!str ", "\t"]  # fmt: skip
+    for _ in range(400):
+        t = rng.choice(texts)
+        for _ in range(rng.randint(1, 3)):
+            i = rng.randrange(len(t))
+            t = t[:i] + rng.choice(pieces) + t[i:] if rng.random() < 0.5 else t[:i] + t[i + rng.randint(1, 3):]
+        try:
+            root, data, positions = _parse(PositionLoader, "t", t)
+            ref = (data, positions) if isinstance(data, dict) else None
+        except (yaml.YAMLError, ConfigError, RecursionError):
+            ref = None
+        try:
+            src = Source.from_string(t, "t")
+            got = (src.data, (src.key_positions, src.value_positions, src.collection_paths))
+        except ConfigError:
+            got = None
+        assert got == ref, t

@@ -33,17 +33,15 @@ from typing import Any
 import numpy as np
 
 from fabricctl.config.errors import ConfigError, unknown_name_hint
-from fabricctl.config.load import (
-    LoadedBehavior,
-    check_against_scene,
-    light_problems,
-    load_behavior,
-    load_scene_runtime,
-)
+from fabricctl.config.load import LoadedBehavior, load_behavior
 from fabricctl.config.scene import ProblemConfig
+from fabricctl.experiments.checks import check_against_scene, light_problems, load_scene_runtime
 from fabricctl.fabric import EnergizedGeometry, Fabric, TransformTree, rk4
 from fabricctl.fabric.execution import resolve
 from fabricctl.fabric.tree import Channels, Node, Term
+from fabricctl.maps.basic import CoordinateLimit, SphereDistance
+from fabricctl.maps.boxes import SpheresToBoxes
+from fabricctl.maps.shapes import SpheresToShapes
 
 __all__ = [
     "PROPERTIES",
@@ -195,9 +193,6 @@ def load_for_scene(
 
 
 def _barrier_maps() -> tuple[type, ...]:
-    from fabricctl.maps.basic import CoordinateLimit, SphereDistance
-    from fabricctl.maps.boxes import SpheresToBoxes
-    from fabricctl.maps.shapes import SpheresToShapes
 
     return (CoordinateLimit, SphereDistance, SpheresToBoxes, SpheresToShapes)
 
