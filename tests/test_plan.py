@@ -402,3 +402,23 @@ def _library_maps() -> set[type]:
         out |= {v for v in vars(mod).values() if isinstance(v, type) and issubclass(v, TaskMap) and v is not TaskMap
                 and v.__module__ == mod.__name__}
     return out
+
+
+def test_every_library_shape_declares_its_compiled_form():
+    """Every metric and potential shape of the term library overrides ``Shape.compiled`` (its kernel kind and
+    parameter row): a new shape without one fails here instead of silently running on the tree."""
+    import importlib
+    import inspect
+    import pkgutil
+
+    import fabricctl.terms
+    from fabricctl.terms.shapes import Elementwise, Shape
+
+    found = set()
+    for info in pkgutil.iter_modules(fabricctl.terms.__path__):
+        mod = importlib.import_module(f"fabricctl.terms.{info.name}")
+        found |= {v for v in vars(mod).values() if inspect.isclass(v) and issubclass(v, Shape)
+                  and v.__module__ == mod.__name__ and not inspect.isabstract(v)}
+    assert len(found) >= 9
+    missing = sorted(c.__name__ for c in found if c.compiled is Shape.compiled or c.compiled is Elementwise.compiled)
+    assert not missing, missing
