@@ -146,7 +146,7 @@ def test_franka_plan_batches_every_kind(franka):
     problem = franka.cubby_problem("front_top_left", "right_low")
     f = fabric_for(franka, b, problem)
     kinds = sorted(type(blk).__name__ for blk in f.plan._blocks)
-    assert kinds == ["_BoxBlock", "_LimitBlock", "_PointBlock", "_PointBlock"]
+    assert kinds == ["_BoxBlock", "_LimitBlock", "_LimitBlock", "_PointBlock", "_PointBlock"]  # limits, their escape
     assert len(f.plan._batches) == 1  # one kinematics pass for every frame
 
 
