@@ -12,8 +12,6 @@ import ast
 from collections import defaultdict
 from pathlib import Path
 
-import pytest
-
 PACKAGE = Path(__file__).resolve().parents[1] / "fabricctl"
 
 RANK = {
@@ -36,14 +34,15 @@ RANK = {
 """``fabric ← maps ← terms ← compile ← config ← sim ← controller ← experiments ← report ← cli``: a part may import
 the parts of lower rank only."""
 
-PENDING = {"fabric/plan.py", "fabric/kernels.py"}
-"""Modules whose imports of ``maps``/``terms`` go away with the shapes owning their compiled forms (branch ``plan``,
-issue 22 item 1); :func:`test_fabric_imports_no_shapes` fails (strictly) once they have."""
+PENDING: set[str] = set()
+"""Modules allowed to import against the ranks for now (none: ``fabric/plan.py`` and ``kernels.py`` stopped importing
+``maps``/``terms`` when the shapes came to own their compiled forms, issue 22 item 1)."""
 
 
 LOCAL = {
     ("compile.py", "fabricctl.fabric.plan"): "numba kernels: `validate`, `tree`, `check` compile without a plan",
     ("robots/kinematics.py", "fabricctl.fabric.kernels"): "numba kernels: a robot file loads and checks without them",
+    ("maps/shapes.py", "fabricctl.fabric.kernels"): "numba kernels: the term library loads without them",
 }
 """The function-local ``fabricctl`` imports outside ``cli.py`` (which imports each command's modules lazily, for
 ``fabricctl --help``) and :data:`PENDING`, each with the start-up time it buys (README § Layout)."""
@@ -170,7 +169,6 @@ def test_parts_import_down_the_ranks():
     assert not up, "imports against the layering:\n" + "\n".join(up)
 
 
-@pytest.mark.xfail(strict=True, reason="fabric/plan.py and kernels.py import maps/terms until branch `plan` lands")
 def test_fabric_imports_no_shapes():
     edges = import_edges()
     bad = [f"fabric -> {b}: {', '.join(w)}" for (a, b), w in edges.items() if a == "fabric" and RANK[b] > 0]

@@ -14,7 +14,6 @@ from fabricctl.compile import compile_fabric
 from fabricctl.config.load import load_behavior
 from fabricctl.fabric import kernels
 from fabricctl.geometry import quat_matrix
-from fabricctl.maps import primitives
 
 ROOT = __import__("pathlib").Path(__file__).resolve().parents[1]
 
@@ -36,7 +35,8 @@ def same(a, b, states) -> None:
 
 
 def _signatures() -> int:
-    return sum(len(k.signatures) for k in (kernels.iso_block, kernels.box_block, kernels.limit_block, primitives.block))
+    blocks = (kernels.iso_block, kernels.box_block, kernels.limit_block, kernels.prim_block)
+    return sum(len(k.signatures) for k in blocks)
 
 
 @pytest.fixture(scope="module")

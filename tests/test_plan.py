@@ -422,3 +422,24 @@ def test_every_library_shape_declares_its_compiled_form():
     assert len(found) >= 9
     missing = sorted(c.__name__ for c in found if c.compiled is Shape.compiled or c.compiled is Elementwise.compiled)
     assert not missing, missing
+
+
+def test_kernel_codes_are_the_encoders_codes():
+    """``kernels.py`` compiles its kind numbers in as literals (numba caches them with its own source); they
+    equal ``codes.py``'s, which the shapes encode to."""
+    import ast
+
+    from fabricctl.fabric import codes
+
+    tree = ast.parse((ROOT / "fabricctl/fabric/kernels.py").read_text())
+    literal = {}
+    for node in tree.body:
+        if isinstance(node, ast.Assign) and isinstance(node.value, ast.Tuple | ast.Constant):
+            names = node.targets[0].elts if isinstance(node.targets[0], ast.Tuple) else [node.targets[0]]
+            values = node.value.elts if isinstance(node.value, ast.Tuple) else [node.value]
+            for n, v in zip(names, values, strict=True):
+                if isinstance(v, ast.Constant):
+                    literal[n.id] = v.value
+    shared = {k: v for k, v in vars(codes).items() if k.isupper() and isinstance(v, int)}
+    assert len(shared) >= 20
+    assert {k: literal.get(k) for k in shared} == shared

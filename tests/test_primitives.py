@@ -8,6 +8,7 @@ import coal
 import numpy as np
 import pytest
 
+from fabricctl.fabric import kernels
 from fabricctl.geometry import Solid
 from fabricctl.maps import primitives
 from fabricctl.maps.shapes import SpheresToShapes
@@ -91,13 +92,13 @@ def test_broad_phase_keeps_every_approaching_pair():
             V = RNG.normal(size=3)
             c = np.asarray(shape.center, dtype=float)
             y, yd = (a[0, 0] for a in m.pairs(P[None], V[None], np.zeros((1, 3)))[:2])
-            if primitives.receding(*P, *V, c, rho):
+            if kernels.prim_receding(*P, *V, c, rho):
                 culled += 1
                 assert yd >= 0.0
             assert y >= np.linalg.norm(P - c) - rho - 0.02
             # a gated term (reach inf) and a term of reach 0: vanishes only where both do
             gated, reach = np.array([True, False]), np.array([np.inf, 0.0])
-            if primitives.vanishes(*P, *V, c, rho, 0.02, gated, reach):
+            if kernels.prim_vanishes(*P, *V, c, rho, 0.02, gated, reach):
                 assert yd >= 0.0 and y >= 0.0
     assert culled > 1000
 

@@ -14,10 +14,11 @@ The kernels accumulate into the plan's ``M (5, n, n)`` and ``f (≥4, n)`` (see 
 from __future__ import annotations
 
 import math
-from typing import Literal, NamedTuple
 
 import numpy as np
 from numba import njit
+
+from fabricctl.fabric.codes import Compiled, encode_1d, encode_bank, encode_iso, needs_3d  # noqa: F401 (re-exported)
 
 JIT = {"cache": True, "fastmath": False, "nogil": True, "error_model": "numpy"}
 INLINE = {**JIT, "inline": "always"}  # helpers of the per-pair loops: inlined into each kernel (no call per pair)
@@ -27,35 +28,6 @@ INV_POWER, LIMIT_BARRIER, INSIDE_MARGIN = 0, 1, 2
 # bank term row: [mkind, m0..m4, pkind, p0..p4, lagrangian, forcing role, metric gate, policy gate]
 LAG, FORCING, MGATE, PGATE = 12, 13, 14, 15
 BANK_WIDTH = 16
-
-
-class Compiled(NamedTuple):
-    """A shape's compiled form (``Shape.compiled``): its family, its kind code here and its parameter row."""
-
-    family: Literal["1d", "metric", "potential"]
-    kind: int
-    params: list[float]
-
-
-def _form(shape, family: str) -> tuple[int, list[float]] | None:
-    form = shape.compiled() if callable(getattr(shape, "compiled", None)) else None
-    if form is None or form.family != family:
-        return None
-    return int(form.kind), [float(v) for v in form.params]
-
-
-def encode_1d(shape) -> tuple[int, list[float]] | None:
-    """``(kind, params)`` of a 1-D shape with a compiled form, else ``None``."""
-    return _form(shape, "1d")
-
-
-def encode_bank(metric, potential, role, form, metric_gate, policy_gate) -> np.ndarray | None:
-    m, p = encode_1d(metric), encode_1d(potential)
-    if m is None or p is None:
-        return None
-    row = [float(m[0]), *m[1], float(p[0]), *p[1]]
-    row += [float(form == "lagrangian"), float(role == "forcing"), float(bool(metric_gate)), float(bool(policy_gate))]
-    return np.array(row, dtype=float)
 
 
 @njit(**JIT)
@@ -359,22 +331,6 @@ M_CONSTANT, M_RBF, M_TANH, M_EXTRACTION, M_COLUMN, M_COLUMN_RBF = 0, 1, 2, 3, 4,
 P_SMOOTHNORM, P_FRONTPLANE = 0, 1
 # term row: [mkind, pkind, kind (0 geometry, 1 forcing, 2 Lagrangian), metric gate, policy gate]
 ISO_WIDTH = 24
-
-
-def encode_iso(term) -> tuple[list[float], list[float], list[float]] | None:
-    """``(flags, metric params, potential params)`` of an isotropic ``FabricTerm`` whose shapes have compiled
-    forms, else ``None``."""
-    m, p = _form(term.metric, "metric"), _form(term.potential, "potential")
-    if m is None or p is None:
-        return None
-    kind = 2 if term.form == "lagrangian" else (1 if term.role == "forcing" else 0)
-    flags = [float(m[0]), float(p[0]), float(kind), float(bool(term.metric_gate)), float(bool(term.policy_gate))]
-    return flags, m[1], p[1]
-
-
-def needs_3d(term) -> bool:
-    """Whether a term's compiled shapes read three coordinates (the cubby shapes)."""
-    return type(term.metric).only_3d or type(term.potential).only_3d
 
 
 @njit(**JIT)

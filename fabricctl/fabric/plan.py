@@ -27,8 +27,8 @@ accumulates a correction for terms it does not know. The goal and the obstacles 
 ``Fabric.set_goal`` / ``set_obstacle_pose`` the blocks re-read their parameters (:meth:`Plan.refresh_goal`,
 :meth:`Plan.refresh_world`).
 
-This module is part of the fabric core but recognises the library's map kinds; it imports them only when
-building a plan.
+This module is part of the fabric core and imports nothing of the library: maps declare their block
+(``TaskMap.plan_role``), terms their form (``Term.plan_term``), shapes their codes (``Shape.compiled``).
 """
 
 from __future__ import annotations
@@ -44,7 +44,7 @@ from scipy.linalg import lapack
 from fabricctl.fabric import kernels
 from fabricctl.fabric.execution import BasicDamping, EnergizedGeometry, ExecutionEnergy, ExecutionLaw, SpeedControl
 from fabricctl.fabric.spec import Spec, solve
-from fabricctl.fabric.tree import Channels, Node, TransformTree
+from fabricctl.fabric.tree import Channels, Node, TransformTree, plan_term
 
 _TINY = 1e-12  # as fabric.energy
 
@@ -75,9 +75,7 @@ class _Base:
 
 def _compiled_iso(term, dim: int) -> bool:
     """Whether an isotropic term runs in the point kernel on a base of dimension ``dim``."""
-    from fabricctl.terms.fabric_term import FabricTerm
-
-    if type(term) is not FabricTerm or kernels.encode_iso(term) is None:
+    if plan_term(term) != "isotropic" or kernels.encode_iso(term) is None:
         return False
     return dim == 3 or not kernels.needs_3d(term)
 
@@ -183,17 +181,15 @@ class _ShapeBlock:
     """Every collision sphere × every other shape (``SpheresToShapes``): spheres, capsules and cylinders by
     their compiled exact distances in one kernel (``maps/primitives.py``), meshes through coal at the batch's
     sphere centres, pulled back by ``kernels.pairs_block``. A broad phase skips the pairs whose contribution is
-    exactly zero (``primitives.vanishes``: receding from the shape's bounding ball for metric-gated terms,
+    exactly zero (``kernels.prim_vanishes``: receding from the shape's bounding ball for metric-gated terms,
     beyond its reach for terms of compact support), where every term of the bank is one of these."""
 
     def __init__(self, m, batch, rows, terms, bank):
-        from fabricctl.maps import primitives
-
         self.map, self.batch, self.rows = m, batch, np.asarray(rows, dtype=np.int64)
         self.gated = np.array([t.metric_gate and t.form != "lagrangian" for t in terms], dtype=np.bool_)
         self.reach = np.array([getattr(t.metric, "reach", math.inf) for t in terms], dtype=float)
         self.bank = bank
-        self._block = primitives.block
+        self._block = kernels.prim_block
         self.set_cull(bool(np.all(self.gated | np.isfinite(self.reach))))
 
     def set_cull(self, on: bool) -> None:
@@ -452,8 +448,6 @@ class Plan:
 
 def build_plan(tree: TransformTree, law: ExecutionLaw, goal_space: str) -> Plan:
     """Compile ``tree`` into a :class:`Plan` (raises :class:`NotPlannable` for a goal space it cannot read)."""
-    from fabricctl.terms.fabric_term import FabricTerm
-    from fabricctl.terms.separable import SeparableTerm
 
     n = tree.dim
     root = tree.root
@@ -472,7 +466,7 @@ def build_plan(tree: TransformTree, law: ExecutionLaw, goal_space: str) -> Plan:
 
     pairs = ("boxes", "shapes")
     for node in root.children:
-        if role(node) in pairs and all(isinstance(t, SeparableTerm) for t in node.terms):
+        if role(node) in pairs and all(plan_term(t) == "bank" for t in node.terms):
             want(node.map.kinematics, node.map.frames)
     for node in root.children:
         if role(node) == "point":
@@ -497,7 +491,7 @@ def build_plan(tree: TransformTree, law: ExecutionLaw, goal_space: str) -> Plan:
         if role(c) != "sphere_distance" or c.children or len(c.terms) != 1:
             return None
         t = c.terms[0]
-        if type(t) not in (FabricTerm, SeparableTerm):
+        if plan_term(t) is None:
             return None
         return kernels.encode_bank(t.metric, t.potential, t.role, t.form, t.metric_gate, t.policy_gate)
 
@@ -545,7 +539,7 @@ def build_plan(tree: TransformTree, law: ExecutionLaw, goal_space: str) -> Plan:
     for c in root.children:
         if role(c) != "limit":
             continue
-        ok = not c.children and len(c.terms) == 1 and type(c.terms[0]) in (FabricTerm, SeparableTerm)
+        ok = not c.children and len(c.terms) == 1 and plan_term(c.terms[0]) is not None
         bank = _bank(c.terms) if ok else None
         if bank is None:
             blocks.append(_Fallback(c, root_base, n))
@@ -575,7 +569,7 @@ def build_plan(tree: TransformTree, law: ExecutionLaw, goal_space: str) -> Plan:
     for c in root.children:
         if role(c) not in pairs:
             continue
-        ok = not c.children and c.terms and all(isinstance(t, SeparableTerm) for t in c.terms)
+        ok = not c.children and c.terms and all(plan_term(t) == "bank" for t in c.terms)
         bank = _bank(c.terms) if ok else None
         if bank is None:
             blocks.append(_Fallback(c, root_base, n))

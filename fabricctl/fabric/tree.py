@@ -17,6 +17,12 @@ import numpy as np
 
 from fabricctl.fabric.spec import Spec
 
+
+def plan_term(term: Term) -> str | None:
+    """The plan form ``term``'s own class declares (``Term.plan_term``), else ``None``."""
+    return vars(type(term)).get("plan_term")
+
+
 PlanRole = Literal["offset", "limit", "point", "boxes", "shapes", "sphere_distance"]
 
 
@@ -66,10 +72,15 @@ def _add(a: Spec | None, b: Spec | None) -> Spec | None:
 
 
 class Term(ABC):
-    """A fabric term on one space of the tree: contributes specs to the channels at ``(x, ẋ)``."""
+    """A fabric term on one space of the tree: contributes specs to the channels at ``(x, ẋ)``.
+
+    ``plan_term`` names the form the flat plan's kernels evaluate it in, declared by the class itself (a subclass
+    inherits none): ``"isotropic"`` (``Le = s g(x)‖ẋ‖²`` with a potential ``ψ₁``; on a 1-D space also a bank term),
+    ``"bank"`` (a bank of 1-D terms, one per coordinate); ``None``: the plan runs :meth:`evaluate`."""
 
     name: str
     layer: str
+    plan_term: ClassVar[Literal["isotropic", "bank"] | None] = None
 
     @abstractmethod
     def evaluate(self, x: np.ndarray, xd: np.ndarray) -> Channels:

@@ -20,21 +20,17 @@ The broad phase (exact: no pair with a nonzero contribution is skipped). A term 
 zero where its metric vanishes: for a metric-gated geometric term while the sphere recedes (``ẏ ≥ 0``), for a
 metric of compact support (``Elementwise.reach``) where ``y ≥ reach``. With ``ρ_s`` the radius of a ball about
 ``c`` holding the shape, ``(p − c)·ṗ ≥ ρ_s ‖ṗ‖`` guarantees ``ẏ ≥ 0`` for every normal the shape can have
-(:func:`receding`), and ``y ≥ ‖p − c‖ − ρ_s − r_k − margin``; a pair every term of whose bank vanishes by one
-of these is skipped (:func:`vanishes`).
+(``kernels.prim_receding``), and ``y ≥ ‖p − c‖ − ρ_s − r_k − margin``; a pair every term of whose bank vanishes by one
+of these is skipped (``kernels.prim_vanishes``).
 """
 
 from __future__ import annotations
 
 import math
 
-from fabricctl.fabric.kernels import CAPSULE, CYLINDER, SPHERE
-from fabricctl.fabric.kernels import prim_block as block
-from fabricctl.fabric.kernels import prim_pairs as pairs
-from fabricctl.fabric.kernels import prim_receding as receding
-from fabricctl.fabric.kernels import prim_vanishes as vanishes
+from fabricctl.fabric.codes import CAPSULE, CYLINDER, SPHERE
 
-__all__ = ["KINDS", "SLACK", "block", "encode", "is_primitive", "pairs", "receding", "vanishes"]
+__all__ = ["KINDS", "SLACK", "encode", "is_primitive"]
 KINDS = {"sphere": SPHERE, "capsule": CAPSULE, "cylinder": CYLINDER}
 SLACK = 1e-6  # added to a bounding radius (m): the broad phase's margin over rounding of the normal
 

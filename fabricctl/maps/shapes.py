@@ -158,9 +158,10 @@ class SpheresToShapes(TaskMap):
         if self.prim:
             Sp = len(self.prim)
             yp, xp, jp, np_ = np.empty((Sp, K)), np.empty((Sp, K)), np.empty((Sp, K)), np.empty((3, Sp, K))
-            primitives.pairs(
-                P, V, C, self.kinds, self.prim_centers, self.prim_rotations, self.dims, self.off, yp, xp, jp, np_
-            )
+            from fabricctl.fabric.kernels import prim_pairs  # numba: the term library loads without it
+
+            shape = (self.kinds, self.prim_centers, self.prim_rotations, self.dims)
+            prim_pairs(P, V, C, *shape, self.off, yp, xp, jp, np_)
             y[self.prim], xd[self.prim], Jd[self.prim], n[:, self.prim] = yp, xp, jp, np_
         if self.other:
             yo, xo, jo, no = self.coal_pairs(P, V, C, list(range(len(self.other))))

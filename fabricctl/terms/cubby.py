@@ -20,8 +20,8 @@ from dataclasses import dataclass
 import numpy as np
 from pydantic import Field
 
-from fabricctl.fabric import kernels
-from fabricctl.fabric.kernels import Compiled
+from fabricctl.fabric import codes
+from fabricctl.fabric.codes import Compiled
 from fabricctl.maps.basic import Offset
 from fabricctl.maps.cubbies import Cubby
 from fabricctl.terms.base import Params, Placement, TermType, register
@@ -68,7 +68,7 @@ class ExtractionMetric(Shape):
         h, t = self.here, self.target
         mp = [*h.front, *h.normal, self.column, self.front_range, *t.front, *t.normal]
         mp += [self.m_high - self.m_low, self.m_low, +1.0 * self.alpha_m, self.r]
-        return Compiled("metric", kernels.M_EXTRACTION, mp)
+        return Compiled("metric", codes.M_EXTRACTION, mp)
 
 
 @dataclass(frozen=True)
@@ -90,7 +90,7 @@ class FrontPlanePotential(Shape):
     def compiled(self):
         b = self.barrier
         pp = [*self.cubby.front, *self.cubby.normal, self.offset, b.a1, b.a2, b.a3, b.a4, b.y0]
-        return Compiled("potential", kernels.P_FRONTPLANE, pp)
+        return Compiled("potential", codes.P_FRONTPLANE, pp)
 
 
 @dataclass(frozen=True)
@@ -116,9 +116,9 @@ class ColumnMetric(Shape):
         t = self.target
         mp = [*self.origin, *t.front, *t.normal, self.alpha_m, self.r]
         if self.base is None:
-            return Compiled("metric", kernels.M_COLUMN, [*mp, self.m_high, self.m_low, self.front_range])
+            return Compiled("metric", codes.M_COLUMN, [*mp, self.m_high, self.m_low, self.front_range])
         b = self.base
-        return Compiled("metric", kernels.M_COLUMN_RBF, [*mp, b.m_high, b.m_low, b.alpha_m])
+        return Compiled("metric", codes.M_COLUMN_RBF, [*mp, b.m_high, b.m_low, b.alpha_m])
 
     def __call__(self, xo):
         x = xo + self.origin

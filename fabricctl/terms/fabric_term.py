@@ -46,6 +46,7 @@ class FabricTerm(Term):
     policy_gate: bool = False
     potential_origin: np.ndarray | None = None
     """Reference point of ``ψ`` (its zero) for the Lyapunov value; the space's origin if ``None``."""
+    plan_term = "isotropic"
 
     @property
     def channel(self) -> str:  # type: ignore[override]

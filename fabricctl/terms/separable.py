@@ -28,6 +28,7 @@ class SeparableTerm(Term):
     form: Form = "geometric"
     metric_gate: bool = False
     policy_gate: bool = False
+    plan_term = "bank"
 
     @property
     def channel(self) -> str:  # type: ignore[override]

@@ -14,8 +14,8 @@ from typing import ClassVar
 
 import numpy as np
 
-from fabricctl.fabric import kernels
-from fabricctl.fabric.kernels import Compiled
+from fabricctl.fabric import codes
+from fabricctl.fabric.codes import Compiled
 
 
 class Shape(ABC):
@@ -28,8 +28,8 @@ class Shape(ABC):
     def __call__(self, x: np.ndarray) -> tuple[float, np.ndarray]: ...
 
     def compiled(self) -> Compiled | None:
-        """The kernel kind and parameter row of this shape (``fabric/kernels.py``); ``None``: none, the plan
-        evaluates the term's subtree with the tree's code."""
+        """The kernel kind and parameter row of this shape (``fabric/codes.py``, run by ``fabric/kernels.py``);
+        ``None``: none, the plan evaluates the term's subtree with the tree's code."""
         return None
 
 
@@ -48,7 +48,7 @@ class Constant(Shape):
         return self.value, np.zeros_like(x)
 
     def compiled(self):
-        return Compiled("metric", kernels.M_CONSTANT, [self.value])
+        return Compiled("metric", codes.M_CONSTANT, [self.value])
 
 
 @dataclass(frozen=True)
@@ -64,7 +64,7 @@ class RadialBasis(Shape):
         return (self.m_high - self.m_low) * e + self.m_low, -2.0 * self.alpha_m**2 * (self.m_high - self.m_low) * e * x
 
     def compiled(self):
-        return Compiled("metric", kernels.M_RBF, [self.m_high, self.m_low, self.alpha_m])
+        return Compiled("metric", codes.M_RBF, [self.m_high, self.m_low, self.alpha_m])
 
 
 @dataclass(frozen=True)
@@ -88,7 +88,7 @@ class TanhSwitch(Shape):
         return (self.m_high - self.m_low) * s + self.m_low, (self.m_high - self.m_low) * ds * u
 
     def compiled(self):
-        return Compiled("metric", kernels.M_TANH, [self.m_high, self.m_low, self.alpha_m, self.r0])
+        return Compiled("metric", codes.M_TANH, [self.m_high, self.m_low, self.alpha_m, self.r0])
 
 
 class Elementwise(Shape):
@@ -132,7 +132,7 @@ class InversePower(Elementwise):
         return continued_power(self.c, self.p, self.y0, x)
 
     def compiled(self):
-        return Compiled("1d", kernels.INV_POWER, [self.c, self.p, self.y0, 0.0, 0.0])
+        return Compiled("1d", codes.INV_POWER, [self.c, self.p, self.y0, 0.0, 0.0])
 
 
 def barrier(k_b: float, alpha_b: float, power: float, y0: float) -> tuple[InversePower, InversePower]:
@@ -156,7 +156,7 @@ class SmoothNorm(Shape):
         return psi, scale * x
 
     def compiled(self):
-        return Compiled("potential", kernels.P_SMOOTHNORM, [self.k, self.alpha_psi])
+        return Compiled("potential", codes.P_SMOOTHNORM, [self.k, self.alpha_psi])
 
 
 @dataclass(frozen=True)
@@ -174,7 +174,7 @@ class InsideMargin(Elementwise):
         return self.c * z**self.p, -self.c * self.p * z ** (self.p - 1.0)
 
     def compiled(self):
-        return Compiled("1d", kernels.INSIDE_MARGIN, [self.c, self.p, 0.0, 0.0, 0.0])
+        return Compiled("1d", codes.INSIDE_MARGIN, [self.c, self.p, 0.0, 0.0, 0.0])
 
 
 def escape(k: float, c: float) -> tuple[InsideMargin, InsideMargin]:
@@ -201,4 +201,4 @@ class LimitBarrier(Elementwise):
         return b + self.a2 * softplus, db - self.a2 * self.a3 * sigmoid
 
     def compiled(self):
-        return Compiled("1d", kernels.LIMIT_BARRIER, [self.a1, self.a2, self.a3, self.a4, self.y0])
+        return Compiled("1d", codes.LIMIT_BARRIER, [self.a1, self.a2, self.a3, self.a4, self.y0])
