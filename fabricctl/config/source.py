@@ -307,6 +307,8 @@ class Source:
         if FastLoader is not None and not _REFERENCE_ONLY.search(text):
             try:
                 parsed = _parse(FastLoader, name, text)
+            except _LimitError as exc:  # the composer's own check, at the same node mark: no second parse
+                raise _yaml_error(name, exc) from None
             except yaml.YAMLError:  # reported as the reference loader reports it, below
                 parsed = None
         if parsed is None:
