@@ -130,6 +130,12 @@ class CompileContext:
             raise ValueError("collision spheres need a robot system")
         return self.system.robot.collision_points
 
+    def self_collision_pairs(self) -> list[tuple[str, str]]:
+        """The robot file's ``self_collision_pairs`` (collision sphere names)."""
+        if not isinstance(self.system, RobotSystem):
+            raise ValueError("self-collision pairs need a robot system")
+        return [tuple(pr) for pr in self.system.robot.description.self_collision_pairs]
+
     def kinematics(self) -> Any:
         return self.system.kinematics
 

@@ -7,3 +7,9 @@ terms:
     # velocity gate s(ẏ) = [ẏ < 0] on the metric and the policy (paper Sec. VII-C / IX-A3): without it the
     # walls' k_b/y² mass stalls the tool short of deep targets and feeds null-space energy into divergence.
     params: {k_b: 0.005, alpha_b: 1.0e-15, power: 8, margin: 0.015, metric_gate: true, policy_gate: true}
+  - name: self
+    type: self_collision
+    # the robot file's self_collision_pairs (spheres on non-adjacent links, benchmarks/self_pairs.py). Constants
+    # chosen a priori, on no split: the walls' own (shape, gains, margin and velocity gates), so a sphere sees
+    # another link of the arm as it sees a wall.
+    params: {k_b: 0.005, alpha_b: 1.0e-15, power: 8, margin: 0.015, metric_gate: true, policy_gate: true}

@@ -198,8 +198,9 @@ def _barrier_maps() -> tuple[type, ...]:
     from fabricctl.maps.basic import CoordinateLimit, SphereDistance
     from fabricctl.maps.boxes import SpheresToBoxes
     from fabricctl.maps.shapes import SpheresToShapes
+    from fabricctl.maps.sphere_pairs import SpherePairs
 
-    return (CoordinateLimit, SphereDistance, SpheresToBoxes, SpheresToShapes)
+    return (CoordinateLimit, SphereDistance, SpheresToBoxes, SpheresToShapes, SpherePairs)
 
 
 def _valid(tree: TransformTree, margin: float = 0.01) -> bool:

@@ -11,6 +11,7 @@ from fabricctl.fabric import Fabric
 from fabricctl.maps.basic import CoordinateLimit
 from fabricctl.maps.boxes import SpheresToBoxes
 from fabricctl.maps.shapes import SpheresToShapes
+from fabricctl.maps.sphere_pairs import SpherePairs
 
 
 def _is_barrier(term) -> bool:
@@ -26,6 +27,8 @@ def _coordinate(node, i: int, box_names: list[str]) -> str:
     if isinstance(m, SpheresToShapes):
         k, s = divmod(i, len(m.shapes))
         return f"sphere {m.frames[k]} to {m.shapes[s].name or f'shape {s}'}"
+    if isinstance(m, SpherePairs):
+        return f"sphere {m.frames[m.ia[i]]} to sphere {m.frames[m.ib[i]]}"
     if isinstance(m, CoordinateLimit):
         return f"joint {m.index + 1} {'lower' if m.sign > 0 else 'upper'} limit"
     return node.name
@@ -41,7 +44,7 @@ def tight_start(fabric: Fabric, q: np.ndarray, box_names: list[str] = ()) -> lis
         barriers = [t for t in node.terms if _is_barrier(t)]
         if not barriers or node.x is None:
             continue
-        unit = {CoordinateLimit: "rad", SpheresToBoxes: "m", SpheresToShapes: "m"}.get(type(node.map), "")
+        unit = {CoordinateLimit: "rad", SpheresToBoxes: "m", SpheresToShapes: "m", SpherePairs: "m"}.get(type(node.map), "")
         for i in np.flatnonzero(node.x <= 0.0):
             depth = float(-node.x[i])
             where = _coordinate(node, int(i), list(box_names))

@@ -708,10 +708,12 @@ class Plan:
 
 def build_plan(tree: TransformTree, law: ExecutionLaw, goal_space: str, min_group: int = 2) -> Plan:
     """Compile ``tree`` into a :class:`Plan` (raises :class:`NotPlannable` for a goal space it cannot read)."""
+    from fabricctl.fabric.pair_block import PairBlock
     from fabricctl.maps.basic import CoordinateLimit, Offset
     from fabricctl.maps.boxes import SpheresToBoxes
     from fabricctl.maps.frame import FramePoint
     from fabricctl.maps.shapes import SpheresToShapes
+    from fabricctl.maps.sphere_pairs import SpherePairs
     from fabricctl.terms.fabric_term import FabricTerm
     from fabricctl.terms.separable import SeparableTerm
     from fabricctl.terms.shapes import Elementwise
@@ -727,7 +729,7 @@ def build_plan(tree: TransformTree, law: ExecutionLaw, goal_space: str, min_grou
             if nm not in entry[1]:
                 entry[1].append(nm)
 
-    pairs = SpheresToBoxes | SpheresToShapes
+    pairs = SpheresToBoxes | SpheresToShapes | SpherePairs
     for node in root.children:
         if isinstance(node.map, pairs) and all(isinstance(t, SeparableTerm) for t in node.terms):
             want(node.map.kinematics, node.map.frames)
@@ -765,7 +767,7 @@ def build_plan(tree: TransformTree, law: ExecutionLaw, goal_space: str, min_grou
                 placed.extend((t, c.map.origin) for t in c.terms)
                 bases[c.name] = base
                 _goal_origins[c.name] = c.map.origin
-            elif node is root and isinstance(c.map, CoordinateLimit | SpheresToBoxes | SpheresToShapes | FramePoint):
+            elif node is root and isinstance(c.map, CoordinateLimit | pairs | FramePoint):
                 continue  # handled below
             else:
                 blocks.append(_Fallback(c, base, n))
@@ -823,7 +825,7 @@ def build_plan(tree: TransformTree, law: ExecutionLaw, goal_space: str, min_grou
             continue
         kin = c.map.kinematics
         names = frames[id(kin)][1]
-        block = _BoxBlock if isinstance(c.map, SpheresToBoxes) else _ShapeBlock
+        block = {SpheresToBoxes: _BoxBlock, SpheresToShapes: _ShapeBlock, SpherePairs: PairBlock}[type(c.map)]
         blocks.append(block(c.map, batches[id(kin)], [names.index(nm) for nm in c.map.frames], c.terms))
     # goal space
     if goal_space in _goal_origins:

@@ -133,6 +133,11 @@ class RobotFile(_Strict):
     joint_limits: JointLimitsConfig | None = None
     limits: RatedLimitsConfig | None = Field(None, description="rated speed, acceleration, jerk and torque limits")
     planar: bool = False
+    self_collision_pairs: list[tuple[str, str]] = Field(
+        default_factory=list,
+        description="pairs of collision points (by name) on links that can touch each other, for the "
+        "self_collision term: neither the same nor adjacent links",
+    )
 
     @field_validator("collision_points")
     @classmethod
@@ -145,6 +150,22 @@ class RobotFile(_Strict):
                 raise ValueError(f"duplicate collision point name {p.name!r}")
             seen.add(p.name)
         return points
+
+    @model_validator(mode="after")
+    def _known_pairs(self) -> RobotFile:
+        names = {p.name for p in self.collision_points}
+        seen: set[frozenset[str]] = set()
+        for i, (a, b) in enumerate(self.self_collision_pairs):
+            unknown = [n for n in (a, b) if n not in names]
+            if unknown:
+                raise ValueError(f"self_collision_pairs[{i}]: unknown collision point(s) {unknown}")
+            if a == b:
+                raise ValueError(f"self_collision_pairs[{i}]: a sphere paired with itself ({a!r})")
+            key = frozenset((a, b))
+            if key in seen:
+                raise ValueError(f"self_collision_pairs[{i}]: duplicate pair ({a!r}, {b!r})")
+            seen.add(key)
+        return self
 
 
 # --------------------------------------------------------------------------------------------

@@ -8,6 +8,7 @@ from fabricctl.terms import (  # noqa: F401  (registration)
     limits,
     orientation,
     repulsion,
+    self_collision,
 )
 from fabricctl.terms.base import REGISTRY, BuildContext, Placement, TermType
 

@@ -1,0 +1,106 @@
+"""The plan's block for pairs of the robot's own collision spheres (``SpherePairs``, the ``self_collision`` term).
+
+Pair ``p`` of spheres ``a, b`` (rows of the plan's frame batch): ``d = P_a − P_b``, ``n̂ = d/‖d‖``,
+``y = ‖d‖ − off_p``, ``ẏ = n̂ᵀ(V_a − V_b)``, ``J̇q̇ = n̂ᵀ(C_a − C_b) + (‖ḋ‖² − ẏ²)/‖d‖`` and the row ``j = n̂ᵀ(J_a − J_b)``;
+each 1-D term of the bank (``kernels._bank1``: ``Me, f_geometry, f_forcing, f_energy``) is pulled back as
+``M += Me jᵀj``, ``f += (f + Me J̇q̇) j`` — one rank-one update per pair. With both velocity gates on (geometric
+form) a pair that is not closing contributes exactly zero and is skipped.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from fabricctl.fabric import kernels
+from fabricctl.fabric.kernels import _JIT, FORCING, LAG, MGATE, PGATE, _bank1
+
+
+@njit(**_JIT)
+def pair_block(P, V, J, C, rows, ia, ib, off, terms, M, f):
+    """Every pair ``(rows[ia[p]], rows[ib[p]])`` of the frame batch with the 1-D bank ``terms``."""
+    n = J.shape[2]
+    T = terms.shape[0]
+    jr = np.zeros(n)
+    for p in range(ia.shape[0]):
+        a = rows[ia[p]]
+        b = rows[ib[p]]
+        d0, d1, d2 = P[a, 0] - P[b, 0], P[a, 1] - P[b, 1], P[a, 2] - P[b, 2]
+        v0, v1, v2 = V[a, 0] - V[b, 0], V[a, 1] - V[b, 1], V[a, 2] - V[b, 2]
+        dist = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
+        dist = dist if dist > 1e-12 else 1e-12
+        n0, n1, n2 = d0 / dist, d1 / dist, d2 / dist
+        xd = n0 * v0 + n1 * v1 + n2 * v2
+        skip = True
+        for t in range(T):
+            tr = terms[t]
+            if not (tr[MGATE] != 0.0 and tr[PGATE] != 0.0 and tr[LAG] == 0.0 and not xd < 0.0):
+                skip = False
+        if skip:
+            continue  # both gates closed, geometric form: exactly zero
+        y = dist - off[p]
+        ncl = n0 * (C[a, 0] - C[b, 0]) + n1 * (C[a, 1] - C[b, 1]) + n2 * (C[a, 2] - C[b, 2])
+        Jd = ncl + (v0 * v0 + v1 * v1 + v2 * v2 - xd * xd) / dist
+        for c in range(n):
+            jr[c] = n0 * (J[a, 0, c] - J[b, 0, c]) + n1 * (J[a, 1, c] - J[b, 1, c]) + n2 * (J[a, 2, c] - J[b, 2, c])
+        for t in range(T):
+            tr = terms[t]
+            Me, fg, ff, fe = _bank1(tr, y, xd)
+            mJd = Me * Jd
+            if tr[LAG] == 0.0 and tr[FORCING] != 0.0:
+                ch = 1
+                g0 = fg
+                g1 = ff + mJd
+            else:
+                ch = 0
+                g0 = fg + mJd
+                g1 = ff
+            g2 = fe + mJd
+            for r in range(n):
+                mr = Me * jr[r]
+                for c in range(n):
+                    M[ch, r, c] += mr * jr[c]
+                f[0, r] += g0 * jr[r]
+                f[1, r] += g1 * jr[r]
+                f[2, r] += g2 * jr[r]
+
+
+class PairBlock:
+    """Every pair of a ``SpherePairs`` map with its 1-D term bank(s), on the plan's frame batch (``rows``: the
+    batch row of each of the map's spheres); the numpy path (``separable.bank_1d``) where a shape has no code."""
+
+    def __init__(self, m, batch, rows, terms):
+        self.batch = batch
+        self.rows = np.asarray(rows, dtype=np.int64)
+        self.ia, self.ib = np.asarray(m.ia, dtype=np.int64), np.asarray(m.ib, dtype=np.int64)
+        self.off = np.ascontiguousarray(m.offset, dtype=float)
+        self.terms = [(t.metric, t.potential, t.role, t.form, t.metric_gate, t.policy_gate) for t in terms]
+        self.forcing = [t.form != "lagrangian" and t.role == "forcing" for t in terms]
+        banks = [kernels.encode_bank(*tt) for tt in self.terms]
+        self.kernel = np.array(banks) if all(bk is not None for bk in banks) else None
+
+    def __call__(self, q, qd, M, f):
+        b = self.batch
+        if self.kernel is not None:
+            pair_block(b.P, b.V, b.J, b.C, self.rows, self.ia, self.ib, self.off, self.kernel, M, f)
+            return
+        from fabricctl.terms.separable import bank_1d
+
+        ra, rb = self.rows[self.ia], self.rows[self.ib]
+        d = b.P[ra] - b.P[rb]
+        dv = b.V[ra] - b.V[rb]
+        dist = np.maximum(np.sqrt(np.einsum("pi,pi->p", d, d)), 1e-12)
+        nh = d / dist[:, None]
+        xd = np.einsum("pi,pi->p", nh, dv)
+        Jd = np.einsum("pi,pi->p", nh, b.C[ra] - b.C[rb]) + (np.einsum("pi,pi->p", dv, dv) - xd * xd) / dist
+        Jr = np.einsum("pi,pin->pn", nh, b.J[ra] - b.J[rb])  # (P, n)
+        y = dist - self.off
+        for args, forcing in zip(self.terms, self.forcing, strict=True):
+            Me, fg, ff, fe = bank_1d(*args, y, xd)
+            ff = np.zeros_like(Me) if ff is None else ff
+            mJd = Me * Jd
+            M[1 if forcing else 0] += Jr.T @ (Me[:, None] * Jr)
+            g0, g1 = (fg, ff + mJd) if forcing else (fg + mJd, ff)
+            f[:3] += np.stack([g0, g1, fe + mJd]) @ Jr
