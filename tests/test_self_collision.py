@@ -194,3 +194,31 @@ def test_plan_numpy_path_equals_the_kernel(runtime, robot):
             out.append((M, F))
         np.testing.assert_allclose(out[1][0], out[0][0], rtol=1e-10, atol=1e-12)
         np.testing.assert_allclose(out[1][1], out[0][1], rtol=1e-10, atol=1e-12)
+
+
+STRESS_SELF_CONTACTS = [  # `sweep --split stress` at be2c270 (benchmarks/results.json): contact self ... (5 of 500)
+    "v041:front_bottom_left->front_bottom_right@dx=0.1312,dy=-0.0172,dth=0.0632",  # link2/link5
+    "v090:front_bottom_left->right_low@dx=0.1262,dy=0.0606,dth=0.297",  # link1/hand
+    "v090:front_bottom_right->left_low@dx=0.1262,dy=0.0606,dth=0.297",  # link2/hand
+]
+
+
+@pytest.mark.parametrize("self_term", [True, False], ids=["with", "without"])
+def test_stress_self_contacts_are_avoided(self_term):
+    """The stress family's self-contacts: the cubby behaviour without its self term reproduces each one
+    (`contact self …`, as before the term existed) and with it each problem succeeds."""
+    from fabricctl.experiments.splits import resolve_split
+    from fabricctl.experiments.sweep import SweepJob, Worker
+
+    cfg, _ = load_scene(ROOT / "scenes/franka_cubbies.yaml")
+    problems = {p.id: p for p in resolve_split(cfg, "stress")}
+    b = load_behavior(ROOT / "behaviors/franka/cubbies.yaml").config
+    if not self_term:
+        b = b.model_copy(update={"disable": [*b.disable, "self"]})
+    worker = Worker(SweepJob(cfg, str(ROOT / "scenes"), b))
+    for pid in STRESS_SELF_CONTACTS:
+        rec = worker.run(problems[pid])
+        if self_term:
+            assert rec["success"], (pid, rec["reason"])
+        else:
+            assert rec["reason"].startswith("contact self"), (pid, rec["reason"])

@@ -13,6 +13,8 @@ from fabricctl.maps.boxes import SpheresToBoxes
 from fabricctl.maps.shapes import SpheresToShapes
 from fabricctl.maps.sphere_pairs import SpherePairs
 
+_DISTANCES = (SpheresToBoxes, SpheresToShapes, SpherePairs)
+
 
 def _is_barrier(term) -> bool:
     return any(hasattr(getattr(term, part, None), "y0") for part in ("metric", "potential"))
@@ -44,7 +46,7 @@ def tight_start(fabric: Fabric, q: np.ndarray, box_names: list[str] = ()) -> lis
         barriers = [t for t in node.terms if _is_barrier(t)]
         if not barriers or node.x is None:
             continue
-        unit = {CoordinateLimit: "rad", SpheresToBoxes: "m", SpheresToShapes: "m", SpherePairs: "m"}.get(type(node.map), "")
+        unit = "rad" if isinstance(node.map, CoordinateLimit) else "m" if isinstance(node.map, _DISTANCES) else ""
         for i in np.flatnonzero(node.x <= 0.0):
             depth = float(-node.x[i])
             where = _coordinate(node, int(i), list(box_names))

@@ -19,27 +19,29 @@ from fabricctl.fabric.kernels import _JIT, FORCING, LAG, MGATE, PGATE, _bank1
 
 
 @njit(**_JIT)
-def pair_block(P, V, J, C, rows, ia, ib, off, terms, M, f):
-    """Every pair ``(rows[ia[p]], rows[ib[p]])`` of the frame batch with the 1-D bank ``terms``."""
+def pair_block(P, V, J, C, ra, rb, off, terms, M, f):
+    """Every pair ``(ra[p], rb[p])`` of frame-batch rows with the 1-D bank ``terms``; the metric's upper triangle is
+    summed first and mirrored once (``M`` is symmetric)."""
     n = J.shape[2]
     T = terms.shape[0]
     jr = np.zeros(n)
-    for p in range(ia.shape[0]):
-        a = rows[ia[p]]
-        b = rows[ib[p]]
+    A = np.zeros((2, n, n))
+    used = np.zeros(2, dtype=np.bool_)
+    gated = True  # every term geometric with both gates: a pair that is not closing is exactly zero
+    for t in range(T):
+        if not (terms[t, MGATE] != 0.0 and terms[t, PGATE] != 0.0 and terms[t, LAG] == 0.0):
+            gated = False
+    for p in range(ra.shape[0]):
+        a = ra[p]
+        b = rb[p]
         d0, d1, d2 = P[a, 0] - P[b, 0], P[a, 1] - P[b, 1], P[a, 2] - P[b, 2]
         v0, v1, v2 = V[a, 0] - V[b, 0], V[a, 1] - V[b, 1], V[a, 2] - V[b, 2]
         dist = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
         dist = dist if dist > 1e-12 else 1e-12
         n0, n1, n2 = d0 / dist, d1 / dist, d2 / dist
         xd = n0 * v0 + n1 * v1 + n2 * v2
-        skip = True
-        for t in range(T):
-            tr = terms[t]
-            if not (tr[MGATE] != 0.0 and tr[PGATE] != 0.0 and tr[LAG] == 0.0 and not xd < 0.0):
-                skip = False
-        if skip:
-            continue  # both gates closed, geometric form: exactly zero
+        if gated and not xd < 0.0:
+            continue
         y = dist - off[p]
         ncl = n0 * (C[a, 0] - C[b, 0]) + n1 * (C[a, 1] - C[b, 1]) + n2 * (C[a, 2] - C[b, 2])
         Jd = ncl + (v0 * v0 + v1 * v1 + v2 * v2 - xd * xd) / dist
@@ -58,13 +60,21 @@ def pair_block(P, V, J, C, rows, ia, ib, off, terms, M, f):
                 g0 = fg + mJd
                 g1 = ff
             g2 = fe + mJd
+            used[ch] = True
             for r in range(n):
                 mr = Me * jr[r]
-                for c in range(n):
-                    M[ch, r, c] += mr * jr[c]
+                for c in range(r, n):
+                    A[ch, r, c] += mr * jr[c]
                 f[0, r] += g0 * jr[r]
                 f[1, r] += g1 * jr[r]
                 f[2, r] += g2 * jr[r]
+    for ch in range(2):
+        if used[ch]:
+            for r in range(n):
+                M[ch, r, r] += A[ch, r, r]
+                for c in range(r + 1, n):
+                    M[ch, r, c] += A[ch, r, c]
+                    M[ch, c, r] += A[ch, r, c]
 
 
 class PairBlock:
@@ -73,8 +83,8 @@ class PairBlock:
 
     def __init__(self, m, batch, rows, terms):
         self.batch = batch
-        self.rows = np.asarray(rows, dtype=np.int64)
-        self.ia, self.ib = np.asarray(m.ia, dtype=np.int64), np.asarray(m.ib, dtype=np.int64)
+        rows = np.asarray(rows, dtype=np.int64)
+        self.ra, self.rb = rows[np.asarray(m.ia)], rows[np.asarray(m.ib)]  # batch rows of each pair's spheres
         self.off = np.ascontiguousarray(m.offset, dtype=float)
         self.terms = [(t.metric, t.potential, t.role, t.form, t.metric_gate, t.policy_gate) for t in terms]
         self.forcing = [t.form != "lagrangian" and t.role == "forcing" for t in terms]
@@ -84,11 +94,11 @@ class PairBlock:
     def __call__(self, q, qd, M, f):
         b = self.batch
         if self.kernel is not None:
-            pair_block(b.P, b.V, b.J, b.C, self.rows, self.ia, self.ib, self.off, self.kernel, M, f)
+            pair_block(b.P, b.V, b.J, b.C, self.ra, self.rb, self.off, self.kernel, M, f)
             return
         from fabricctl.terms.separable import bank_1d
 
-        ra, rb = self.rows[self.ia], self.rows[self.ib]
+        ra, rb = self.ra, self.rb
         d = b.P[ra] - b.P[rb]
         dv = b.V[ra] - b.V[rb]
         dist = np.maximum(np.sqrt(np.einsum("pi,pi->p", d, d)), 1e-12)

@@ -28,7 +28,7 @@ from typing import Annotated, Any
 import numpy as np
 import pinocchio as pin
 import yaml
-from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+from pydantic import BaseModel, ConfigDict, Field, ValidationInfo, field_validator, model_validator
 
 from fabricctl.robots.kinematics import Kinematics, UnknownFrameError
 
@@ -151,21 +151,24 @@ class RobotFile(_Strict):
             seen.add(p.name)
         return points
 
-    @model_validator(mode="after")
-    def _known_pairs(self) -> RobotFile:
-        names = {p.name for p in self.collision_points}
+    @field_validator("self_collision_pairs")
+    @classmethod
+    def _known_pairs(cls, pairs: list[tuple[str, str]], info: ValidationInfo) -> list[tuple[str, str]]:
+        if "collision_points" not in info.data:
+            return pairs  # the points themselves are invalid (reported)
+        names = {p.name for p in info.data["collision_points"]}
         seen: set[frozenset[str]] = set()
-        for i, (a, b) in enumerate(self.self_collision_pairs):
+        for i, (a, b) in enumerate(pairs):
             unknown = [n for n in (a, b) if n not in names]
             if unknown:
-                raise ValueError(f"self_collision_pairs[{i}]: unknown collision point(s) {unknown}")
+                raise ValueError(f"pair {i}: unknown collision point(s) {unknown}")
             if a == b:
-                raise ValueError(f"self_collision_pairs[{i}]: a sphere paired with itself ({a!r})")
+                raise ValueError(f"pair {i}: a sphere paired with itself ({a!r})")
             key = frozenset((a, b))
             if key in seen:
-                raise ValueError(f"self_collision_pairs[{i}]: duplicate pair ({a!r}, {b!r})")
+                raise ValueError(f"pair {i}: duplicate pair ({a!r}, {b!r})")
             seen.add(key)
-        return self
+        return pairs
 
 
 # --------------------------------------------------------------------------------------------
@@ -426,6 +429,15 @@ def load_robot(
         parent = model.frames[parent_id]
         placement = parent.placement * pin.SE3(np.eye(3), np.array(point.offset, dtype=float))
         model.addFrame(pin.Frame(point.name, parent.parentJoint, parent_id, placement, pin.FrameType.OP_FRAME))
+
+    # Self-collision pairs: spheres of different, non-adjacent bodies (a body: what one joint moves).
+    for i, (a, b) in enumerate(desc.self_collision_pairs):
+        ja, jb = (model.frames[model.getFrameId(nm)].parentJoint for nm in (a, b))
+        if ja == jb or model.parents[ja] == jb or model.parents[jb] == ja:
+            raise ValueError(
+                f"self_collision_pairs[{i}]: {a!r} and {b!r} are on the same or adjacent links "
+                f"(joints {model.names[ja]!r}, {model.names[jb]!r}); such spheres always touch: leave the pair out"
+            )
 
     # Base pose: prepend T_base to everything attached to the universe.
     base = _planar_se3(*base_pose)
