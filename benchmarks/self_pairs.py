@@ -7,7 +7,10 @@ assistant chooses its collision pairs.
 2. ``--samples`` configurations uniform within the joint limits (``--seed``): a pair whose surface distance
    ``‖p_a − p_b‖ − r_a − r_b`` is below ``--margin`` in more than ``--default-share`` of them is excluded (the
    spheres overlap in the usual postures: MoveIt's "Default"/"Often" classes; the barrier would fight the arm's
-   normal motion), and so is a pair that never comes within ``--near`` (MoveIt's "Never": no barrier needed).
+   normal motion), so is a pair whose median distance is below ``--near`` (usually near: its barrier would act in
+   the typical posture; on the Panda ``link5_a/link7_a``, a function of joint 6 alone, 0.3–4.4 cm over the whole
+   range of joint 6, which the joint limits' barrier keeps from its limit), and so is a pair that never comes
+   within ``--near`` (MoveIt's "Never": no barrier needed).
 
     python benchmarks/self_pairs.py behaviors/robots/panda.yaml                 # the table and the YAML block
     python benchmarks/self_pairs.py behaviors/robots/panda.yaml --samples 100000 --seed 0
@@ -84,21 +87,26 @@ def main(argv: list[str] | None = None) -> None:
     y = distances(robot, pairs, args.samples, args.seed)
     share = (y < args.margin).mean(axis=0)
     low = y.min(axis=0)
+    median = np.median(y, axis=0)
     chosen = []
-    print(f"{'pair':<28} bodies  within-margin  min-dist  verdict", file=sys.stderr)
-    for (a, b), s, lo in zip(pairs, share, low, strict=True):
+    print(f"{'pair':<28} bodies  within-margin  min-dist  median  verdict", file=sys.stderr)
+    for (a, b), s, lo, md in zip(pairs, share, low, median, strict=True):
         if s > args.default_share:
-            verdict = "excluded: default"
+            verdict = "excluded: often within the margin"
+        elif md < args.near:
+            verdict = "excluded: usually near"
         elif lo >= args.near:
             verdict = "excluded: never near"
         else:
             verdict = "kept"
             chosen.append((a, b))
-        print(f"{a + '/' + b:<28} {body[a]}-{body[b]}     {s:8.4f}     {lo:7.3f}   {verdict}", file=sys.stderr)
+        row = f"{a + '/' + b:<28} {body[a]}-{body[b]}     {s:8.4f}     {lo:7.3f}  {md:6.3f}  {verdict}"
+        print(row, file=sys.stderr)
     print(f"{len(pairs)} non-adjacent candidates, {len(chosen)} kept", file=sys.stderr)
     cmd = " ".join(["python", "benchmarks/self_pairs.py", *(argv if argv is not None else sys.argv[1:])])
     print(f"# {len(chosen)} pairs by `{cmd}` ({args.samples} samples, seed {args.seed}, margin {args.margin} m,")
-    print(f"# excluded: adjacent bodies, within the margin in > {args.default_share:.0%}, never within {args.near} m)")
+    print(f"# excluded: adjacent bodies, within the margin in > {args.default_share:.0%}, median distance below")
+    print(f"# {args.near} m, never within {args.near} m)")
     print("self_collision_pairs:")
     for a, b in chosen:
         print(f"  - [{a}, {b}]")

@@ -50,9 +50,11 @@ collision_points:
   - {name: hand_b, parent: panda_hand, offset: [0.000, -0.050, 0.020], radius: 0.050}
   - {name: leftfinger, parent: panda_leftfinger, offset: [0.000, 0.015, 0.025], radius: 0.020}
   - {name: rightfinger, parent: panda_rightfinger, offset: [0.000, -0.015, 0.025], radius: 0.020}
-# 60 pairs by `python benchmarks/self_pairs.py behaviors/robots/panda.yaml --samples 20000 --seed 0` (20000 samples, seed 0, margin 0.015 m,
-# excluded: adjacent bodies, within the margin in > 20%, never within 0.05 m)
-# (the self_collision term of behaviors/franka/layer3_collision.yaml acts on them; MuJoCo judges the meshes)
+# Self-collision pairs: collision spheres of different, non-adjacent bodies (link7, hand and fingers are one),
+# for the self_collision term (behaviors/franka/layer3_collision.yaml); the judge is MuJoCo's mesh contacts.
+# 59 pairs by `python benchmarks/self_pairs.py behaviors/robots/panda.yaml --samples 20000 --seed 0` (20000 samples, seed 0, margin 0.015 m,
+# excluded: adjacent bodies, within the margin in > 20%, median distance below
+# 0.05 m, never within 0.05 m)
 self_collision_pairs:
   - [link1_a, link5_a]
   - [link1_a, link5_b]
@@ -100,7 +102,6 @@ self_collision_pairs:
   - [link3_b, link5_c]
   - [link4_b, leftfinger]
   - [link4_b, rightfinger]
-  - [link5_a, link7_a]
   - [link5_a, hand_a]
   - [link5_a, hand_b]
   - [link5_b, link7_a]
