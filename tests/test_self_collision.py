@@ -170,7 +170,7 @@ def test_plan_runs_the_pair_kernel_and_equals_the_tree_near_self_contact(runtime
         i = int(np.argmin(pairs.x))
         J = f.tree.node("self/pairs").map(q, np.zeros(7))[1][i]
         qd = rng.normal(size=7)
-        qd -= (1.0 + (J @ qd > 0)) * (J @ qd) / (J @ J) * J  # the closest pair closing: its barrier is on
+        qd += -(J @ qd) / (J @ J) * J - 0.5 * J / np.linalg.norm(J)  # the closest pair closing: its barrier is on
         compare(f, q, qd)
         checked += 1
         if checked == 8:
