@@ -2,9 +2,13 @@
 
 Pair ``p`` of spheres ``a, b`` (rows of the plan's frame batch): ``d = P_a − P_b``, ``n̂ = d/‖d‖``,
 ``y = ‖d‖ − off_p``, ``ẏ = n̂ᵀ(V_a − V_b)``, ``J̇q̇ = n̂ᵀ(C_a − C_b) + (‖ḋ‖² − ẏ²)/‖d‖`` and the row ``j = n̂ᵀ(J_a − J_b)``;
-each 1-D term of the bank (``kernels._bank1``: ``Me, f_geometry, f_forcing, f_energy``) is pulled back as
+each 1-D term of the bank (``Me, f_geometry, f_forcing, f_energy`` as ``separable.bank_1d``) is pulled back as
 ``M += Me jᵀj``, ``f += (f + Me J̇q̇) j`` — one rank-one update per pair. With both velocity gates on (geometric
 form) a pair that is not closing contributes exactly zero and is skipped.
+
+The kernel and its term encoding (:func:`encode`: barrier shapes ``c/y^p`` continued below ``y₀``, the only ones
+the term places; any other shape runs the numpy path) are this module's own, so that numba's on-disk cache, which
+is invalidated by changes to a kernel's own source file only, never holds a stale copy of another module's code.
 """
 
 from __future__ import annotations
@@ -14,8 +18,70 @@ import math
 import numpy as np
 from numba import njit
 
-from fabricctl.fabric import kernels
-from fabricctl.fabric.kernels import _JIT, FORCING, LAG, MGATE, PGATE, _bank1
+_JIT = {"cache": True, "fastmath": False, "nogil": True, "error_model": "numpy"}  # as fabric/kernels.py
+
+# term row: [k_m, p_m, y0_m, k_ψ, p_ψ, y0_ψ, lagrangian, forcing role, metric gate, policy gate]
+LAG, FORCING, MGATE, PGATE = 6, 7, 8, 9
+
+
+def encode(metric, potential, role, form, metric_gate, policy_gate) -> np.ndarray | None:
+    """The kernel's row of one bank term whose metric and potential are ``InversePower`` shapes, else ``None``."""
+    from fabricctl.terms.shapes import InversePower
+
+    if type(metric) is not InversePower or type(potential) is not InversePower:
+        return None
+    row = [metric.c, metric.p, metric.y0, potential.c, potential.p, potential.y0]
+    row += [form == "lagrangian", role == "forcing", bool(metric_gate), bool(policy_gate)]
+    return np.array(row, dtype=float)
+
+
+@njit(**_JIT)
+def _pow(s, p):
+    """``s**p``, by repeated squaring for the barriers' powers 2 and 8 (as ``kernels._pow``)."""
+    if p == 2.0:
+        return s * s
+    if p == 8.0:
+        s2 = s * s
+        s4 = s2 * s2
+        return s4 * s4
+    return s**p
+
+
+@njit(**_JIT)
+def continued_power(c, p, y0, x):
+    """``(f, f')`` of ``c/x^p`` above ``y₀``, its quadratic Taylor polynomial at ``y₀`` below
+    (``shapes.continued_power1``)."""
+    s = x if x > y0 else y0
+    f = c / _pow(s, p)
+    df = -p * f / s
+    if x >= y0:
+        return f, df
+    d = x - y0
+    d2f = (p + 1.0) * (-df) / s
+    return f + d * (df + 0.5 * d2f * d), df + d2f * d
+
+
+@njit(**_JIT)
+def _bank1(t, x, xd):
+    """``(Me, f_geometry, f_forcing, f_energy)`` of one 1-D term (``separable.bank_1d``)."""
+    g, dg = continued_power(t[0], t[1], t[2], x)
+    _, dpsi = continued_power(t[3], t[4], t[5], x)
+    xx = xd * xd
+    if t[MGATE] != 0.0:
+        s = 1.0 if xd < 0.0 else 0.0
+        Me = 2.0 * s * g
+        fe = s * xx * dg
+    else:
+        Me = 2.0 * g
+        fe = xx * dg
+    if t[LAG] != 0.0:
+        return Me, fe, 2.0 * g * dpsi, fe
+    if t[FORCING] != 0.0:
+        return Me, 0.0, Me * dpsi, fe
+    pi = xx * dpsi
+    if t[PGATE] != 0.0 and not xd < 0.0:
+        pi = 0.0 * pi
+    return Me, Me * pi, 0.0, fe
 
 
 @njit(**_JIT)
@@ -88,7 +154,7 @@ class PairBlock:
         self.off = np.ascontiguousarray(m.offset, dtype=float)
         self.terms = [(t.metric, t.potential, t.role, t.form, t.metric_gate, t.policy_gate) for t in terms]
         self.forcing = [t.form != "lagrangian" and t.role == "forcing" for t in terms]
-        banks = [kernels.encode_bank(*tt) for tt in self.terms]
+        banks = [encode(*tt) for tt in self.terms]
         self.kernel = np.array(banks) if all(bk is not None for bk in banks) else None
 
     def __call__(self, q, qd, M, f):
