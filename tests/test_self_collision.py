@@ -222,3 +222,13 @@ def test_stress_self_contacts_are_avoided(self_term):
             assert rec["success"], (pid, rec["reason"])
         else:
             assert rec["reason"].startswith("contact self"), (pid, rec["reason"])
+
+
+def test_params_are_validated():
+    from fabricctl.terms import REGISTRY
+
+    P = REGISTRY["self_collision"].Params
+    assert P().margin == 0.015 and P().metric_gate and P().policy_gate
+    for bad in ({"k_b": 0.0}, {"alpha_b": -1.0}, {"margin": -0.01}, {"y0": 0.0}, {"power": 30}, {"pairs": []}):
+        with pytest.raises(ValidationError):
+            P(**bad)

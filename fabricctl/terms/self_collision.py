@@ -20,16 +20,21 @@ from fabricctl.terms.shapes import barrier
 class SelfCollisionParams(Params):
     k_b: float = Field(0.005, gt=0, le=10000, description="barrier gain of the metric k_b/y²")
     alpha_b: float = Field(1e-15, gt=0, le=10000, description="barrier gain of ψ₁ = α_b/y^power")
-    power: float = Field(8.0, gt=0, le=20)
+    power: float = Field(8.0, gt=0, le=20, description="exponent p of the potential α_b/y^p")
     y0: float = Field(
         0.005,
         gt=0,
+        le=0.1,
         description="continuation point (m): below it k_b/y² and α_b/y^power continue as their quadratic Taylor "
         "polynomials, finite and outward-pushing on every state (y ≤ 0: two spheres overlapping)",
     )
     margin: float = Field(0.015, ge=0, le=1, description="added to the sum of each pair's radii (m)")
-    metric_gate: bool = True
-    policy_gate: bool = True
+    metric_gate: bool = Field(
+        True, description="velocity gate s(ẏ) = [ẏ < 0] on the metric: a pair that is not closing has none"
+    )
+    policy_gate: bool = Field(
+        True, description="the same gate on the policy: a pair that is not closing is not pushed apart"
+    )
 
 
 @register
