@@ -140,13 +140,13 @@ def test_franka_cubby_fabric(franka, layers, pair):
 
 
 def test_franka_plan_batches_every_kind(franka):
-    """Layers 1–3 run as: the postures (root), all joint limits as one block, the tool point, all spheres ×
-    walls as one block, all self-collision pairs as one block — no per-term fallbacks."""
+    """Layers 1–3 run as: the postures (root), all joint limits as one block (and their escape as another), the
+    tool point, all spheres × walls as one block, all self-collision pairs as one block — no per-term fallbacks."""
     b = load_behavior(ROOT / "behaviors/franka/cubbies.yaml").config
     problem = franka.cubby_problem("front_top_left", "right_low")
     f = fabric_for(franka, b, problem)
     kinds = sorted(type(blk).__name__ for blk in f.plan._blocks)
-    assert kinds == ["PairBlock", "_BoxBlock", "_LimitBlock", "_PointBlock", "_PointBlock"]
+    assert kinds == ["PairBlock", "_BoxBlock", "_LimitBlock", "_LimitBlock", "_PointBlock", "_PointBlock"]
     assert len(f.plan._batches) == 1  # one kinematics pass for every frame
 
 
