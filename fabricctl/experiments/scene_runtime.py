@@ -9,23 +9,25 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from fabricctl.compile import PointSystem, RobotSystem, compile_fabric
+from fabricctl.compile import PointSystem, RobotSystem
 from fabricctl.config.behavior import BehaviorConfig
+from fabricctl.config.errors import unknown_name_hint
 from fabricctl.config.scene import (
-    BoxConfig,
-    CircleConfig,
-    MeshConfig,
     PointSystemConfig,
     PoseTargetConfig,
     ProblemConfig,
     SceneConfig,
+    obstacle_geometry,
 )
+from fabricctl.controller import Controller, Goal, compile_world
 from fabricctl.experiments.start_check import tight_start
 from fabricctl.fabric import Fabric
-from fabricctl.geometry import Box, Circle, Solid, load_mesh, quat_matrix
+from fabricctl.geometry import Box, Circle, Solid, quat_matrix
 from fabricctl.maps.boxes import SpheresToBoxes
 from fabricctl.maps.cubbies import Cubby, CubbySet
+from fabricctl.robots import Robot, load_robot
 from fabricctl.robots.ik import solve_ik
+from fabricctl.sim.robot_model import add_robot
 from fabricctl.sim.runner import RunResult, RunSettings, Simulation, run
 from fabricctl.sim.scene_model import add_obstacles, add_point, new_spec
 
@@ -52,9 +54,12 @@ class SceneRuntime:
     """The MuJoCo geoms of each obstacle."""
     goal_sites: dict[str, int] = field(default_factory=dict)
     """MuJoCo site of each pose goal's frame."""
+    _by_name: dict[str, int] = field(default_factory=dict, repr=False)
 
     @staticmethod
-    def build(config: SceneConfig, base_dir: Path) -> SceneRuntime:
+    def build(config: SceneConfig, base_dir: Path, robot: Robot | None = None) -> SceneRuntime:
+        """The scene's system, MuJoCo model and settings; ``robot`` is the scene's robot if already loaded (without
+        the scene's ``joint_limits``, which need a robot of their own)."""
         obstacles = [obstacle_geometry(o, i, base_dir) for i, o in enumerate(config.obstacles)]
         sysc = config.system
         spec = new_spec(config.tracking.dt, gravity=not isinstance(sysc, PointSystemConfig))
@@ -63,11 +68,9 @@ class SceneRuntime:
             system = PointSystem(sysc.dim)
             add_point(spec, sysc.dim, sysc.radius, sysc.mass)
         else:
-            from fabricctl.robots import load_robot
-            from fabricctl.sim.robot_model import add_robot
-
             limits = None if sysc.joint_limits is None else (sysc.joint_limits.lower, sysc.joint_limits.upper)
-            robot = load_robot(base_dir / sysc.robot, base_pose=tuple(sysc.base_pose), joint_limits=limits)
+            if robot is None or limits is not None:
+                robot = load_robot(base_dir / sysc.robot, base_pose=tuple(sysc.base_pose), joint_limits=limits)
             system = RobotSystem(robot)
             add_robot(spec, robot)
             lower, upper, rated = robot.lower, robot.upper, robot.rated
@@ -134,8 +137,6 @@ class SceneRuntime:
         """Start at rest inside cubby ``start`` (IK, collision-free), target cubby ``goal``'s target point."""
         for name in (start, goal):
             if name not in self.cubbies:
-                from fabricctl.config.errors import unknown_name_hint
-
                 raise ValueError(
                     f"unknown cubby {name!r}; " + unknown_name_hint(name, list(self.cubbies), what="cubbies")
                 )
@@ -279,7 +280,9 @@ class SceneRuntime:
         n = len(self.config.obstacles)
         if problem.obstacles is None:
             return list(range(len(self.obstacles)))
-        by_name = {name: i for i, name in enumerate(self.obstacle_names[:n])}
+        if len(self._by_name) != n:
+            self._by_name = {name: i for i, name in enumerate(self.obstacle_names[:n])}
+        by_name = self._by_name
         chosen = [by_name[o] if isinstance(o, str) else o for o in problem.obstacles]
         return sorted(set(chosen)) + list(range(n, len(self.obstacles)))
 
@@ -299,37 +302,38 @@ class SceneRuntime:
     def compile(self, behavior: BehaviorConfig, problem: ProblemConfig, *, fast: bool = True) -> Fabric:
         """The fabric of ``behavior`` for ``problem``: its target, obstacles, limits and target cubby. ``fast``
         evaluates it through the flat plan (fabric/plan.py); the tree stays the reference."""
-        world = self.problem_world(problem)
-        target = problem.target
-        pose = target if isinstance(target, PoseTargetConfig) else None
-        return compile_fabric(
-            behavior,
-            self.system,
-            np.array(problem.position(), dtype=float),
-            self.problem_circles(problem),
-            self.problem_limits(problem),
-            [o for o in world if isinstance(o, Box)],
-            list(self.cubbies.values()),
-            self.cubbies.get(problem.goal_cubby) if problem.goal_cubby else None,
-            fast=fast,
-            solids=[o for o in world if isinstance(o, Solid)],
-            goal_frame=pose.frame if pose else None,
-            goal_rotation=quat_matrix(pose.orientation) if pose and pose.orientation else None,
-        )
+        cubby = self.cubbies.get(problem.goal_cubby) if problem.goal_cubby else None
+        return compile_world(behavior, self.system, self.goal(problem), self.problem_world(problem),
+                             self.problem_limits(problem), list(self.cubbies.values()), cubby, fast=fast)  # fmt: skip
+
+    def goal(self, problem: ProblemConfig) -> Goal:
+        """``problem``'s target: a position of the tool point, or a pose of a frame."""
+        pose = problem.target if isinstance(problem.target, PoseTargetConfig) else None
+        orientation = np.array(pose.orientation, dtype=float) if pose and pose.orientation else None
+        return Goal(np.array(problem.position(), dtype=float), pose.frame if pose else None, orientation)
+
+    def controller(self, behavior: BehaviorConfig, problem: ProblemConfig) -> Controller:
+        """The controller of ``behavior`` for ``problem`` (:meth:`compile`), integrated as the scene says: the
+        object :meth:`run_problem` runs, and a library user gets."""
+        robot = getattr(self.system, "robot", None)
+        fabric = self.compile(behavior, problem)
+        return Controller(fabric, self.system.nq, self.settings.integration, robot, self.goal(problem),
+                          self.problem_world(problem))  # fmt: skip
 
     def run_problem(self, behavior: BehaviorConfig, problem: ProblemConfig) -> RunResult:
         target = np.array(problem.position(), dtype=float)
         world = self.world_indices(problem)
         limits = self.problem_limits(problem)
         settings = self.settings if limits is None else replace(self.settings, lower=limits[0], upper=limits[1])
-        fabric = self.compile(behavior, problem)
+        controller = self.controller(behavior, problem)
+        fabric = controller.fabric
         self.sim.enable_obstacles([g for i in world for g in self.obstacle_geoms[i]])
         pose = problem.target if isinstance(problem.target, PoseTargetConfig) else None
         self.sim.site = self.goal_sites[pose.frame] if pose else self.tcp_site
         q0 = np.array(problem.start, dtype=float)
         notes = [n for c, n in self.start_notes.items() if np.array_equal(self._starts[c], q0)]
         notes += tight_start(fabric, q0, [self.obstacle_names[i] for i in world if isinstance(self.obstacles[i], Box)])
-        result = run(problem.id, fabric.accel, self.sim, q0, target, settings)
+        result = run(problem.id, controller, self.sim, q0, target, settings)
         result.notes = notes
         if pose is not None and pose.orientation is not None:
             self._judge_orientation(result, pose)
@@ -368,21 +372,6 @@ def add_frame_site(spec: mujoco.MjSpec, robot, frame: str, name: str) -> None:
     spec.body(model.frames[link].name).add_site(
         name=name, pos=list(rel.translation), quat=[q.w, q.x, q.y, q.z], size=[0.01, 0.0, 0.0], group=4
     )
-
-
-def obstacle_geometry(o, index: int, base_dir: Path) -> Circle | Box | Solid:
-    """The geometry of a scene's ``obstacles[index]`` (a mesh file read relative to ``base_dir``)."""
-    name = o.name or f"obstacle{index}"
-    if isinstance(o, CircleConfig):
-        return Circle(np.array(o.center, dtype=float), o.radius, name)
-    if isinstance(o, BoxConfig):
-        quat = None if o.orientation is None and o.rpy is None else o.quat()
-        return Box(np.array(o.center, dtype=float), np.array(o.size, dtype=float), o.yaw, name, quat)
-    center = np.array(o.center, dtype=float)
-    if isinstance(o, MeshConfig):
-        V, F = load_mesh(base_dir / o.file, o.scale)
-        return Solid("mesh", center, o.quat(), vertices=V, faces=F, convex=o.convex, name=name)
-    return Solid(o.type, center, o.quat(), o.radius, getattr(o, "height", getattr(o, "length", 0.0)), name=name)
 
 
 def with_base_offset(config: SceneConfig, offset: tuple[float, float, float]) -> SceneConfig:
