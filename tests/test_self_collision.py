@@ -19,9 +19,9 @@ from pydantic import ValidationError
 from fabricctl.compile import compile_fabric
 from fabricctl.config.load import load_behavior, load_scene
 from fabricctl.experiments.scene_runtime import SceneRuntime
-from fabricctl.fabric.pair_block import PairBlock
 from fabricctl.maps.sphere_pairs import SpherePairs
 from fabricctl.robots.description import RobotFile, load_robot
+from fabricctl.terms.pair_block import PairBlock
 from tests.helpers import check_map
 from tests.test_plan import compare
 

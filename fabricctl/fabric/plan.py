@@ -708,13 +708,13 @@ class Plan:
 
 def build_plan(tree: TransformTree, law: ExecutionLaw, goal_space: str, min_group: int = 2) -> Plan:
     """Compile ``tree`` into a :class:`Plan` (raises :class:`NotPlannable` for a goal space it cannot read)."""
-    from fabricctl.fabric.pair_block import PairBlock
     from fabricctl.maps.basic import CoordinateLimit, Offset
     from fabricctl.maps.boxes import SpheresToBoxes
     from fabricctl.maps.frame import FramePoint
     from fabricctl.maps.shapes import SpheresToShapes
     from fabricctl.maps.sphere_pairs import SpherePairs
     from fabricctl.terms.fabric_term import FabricTerm
+    from fabricctl.terms.pair_block import PairBlock
     from fabricctl.terms.separable import SeparableTerm
     from fabricctl.terms.shapes import Elementwise
 

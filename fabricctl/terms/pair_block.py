@@ -1,4 +1,5 @@
-"""The plan's block for pairs of the robot's own collision spheres (``SpherePairs``, the ``self_collision`` term).
+"""The ``self_collision`` term's compiled form: the flat plan's block (``fabric/plan.py`` imports it when it builds a
+plan) for the pairs of the robot's own collision spheres (``SpherePairs``).
 
 Pair ``p`` of spheres ``a, b`` (rows of the plan's frame batch): ``d = P_a − P_b``, ``n̂ = d/‖d‖``,
 ``y = ‖d‖ − off_p``, ``ẏ = n̂ᵀ(V_a − V_b)``, ``J̇q̇ = n̂ᵀ(C_a − C_b) + (‖ḋ‖² − ẏ²)/‖d‖`` and the row ``j = n̂ᵀ(J_a − J_b)``;
@@ -18,6 +19,9 @@ import math
 import numpy as np
 from numba import njit
 
+from fabricctl.terms.separable import bank_1d
+from fabricctl.terms.shapes import InversePower
+
 _JIT = {"cache": True, "fastmath": False, "nogil": True, "error_model": "numpy"}  # as fabric/kernels.py
 
 # term row: [k_m, p_m, y0_m, k_ψ, p_ψ, y0_ψ, lagrangian, forcing role, metric gate, policy gate]
@@ -26,8 +30,6 @@ LAG, FORCING, MGATE, PGATE = 6, 7, 8, 9
 
 def encode(metric, potential, role, form, metric_gate, policy_gate) -> np.ndarray | None:
     """The kernel's row of one bank term whose metric and potential are ``InversePower`` shapes, else ``None``."""
-    from fabricctl.terms.shapes import InversePower
-
     if type(metric) is not InversePower or type(potential) is not InversePower:
         return None
     row = [metric.c, metric.p, metric.y0, potential.c, potential.p, potential.y0]
@@ -162,8 +164,6 @@ class PairBlock:
         if self.kernel is not None:
             pair_block(b.P, b.V, b.J, b.C, self.ra, self.rb, self.off, self.kernel, M, f)
             return
-        from fabricctl.terms.separable import bank_1d
-
         ra, rb = self.ra, self.rb
         d = b.P[ra] - b.P[rb]
         dv = b.V[ra] - b.V[rb]
