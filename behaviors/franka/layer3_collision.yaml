@@ -12,3 +12,9 @@ terms:
     # spheres already overlapped (7 early contacts on the `robust` family, all gone with it; 4000 gave the same).
     params: {k_b: 0.005, alpha_b: 1.0e-15, power: 8, margin: 0.015, metric_gate: true, policy_gate: true,
              escape_k: 1000.0}
+  - name: self
+    type: self_collision
+    # the robot file's self_collision_pairs (spheres on non-adjacent links, benchmarks/self_pairs.py). Constants
+    # chosen a priori, on no split: the walls' own (shape, gains, margin and velocity gates), so a sphere sees
+    # another link of the arm as it sees a wall.
+    params: {k_b: 0.005, alpha_b: 1.0e-15, power: 8, margin: 0.015, metric_gate: true, policy_gate: true}
