@@ -42,6 +42,7 @@ from fabricctl.fabric.tree import Channels, Node, Term
 from fabricctl.maps.basic import CoordinateLimit, SphereDistance
 from fabricctl.maps.boxes import SpheresToBoxes
 from fabricctl.maps.shapes import SpheresToShapes
+from fabricctl.maps.sphere_pairs import SpherePairs
 
 __all__ = [
     "PROPERTIES",
@@ -194,7 +195,7 @@ def load_for_scene(
 
 def _barrier_maps() -> tuple[type, ...]:
 
-    return (CoordinateLimit, SphereDistance, SpheresToBoxes, SpheresToShapes)
+    return (CoordinateLimit, SphereDistance, SpheresToBoxes, SpheresToShapes, SpherePairs)
 
 
 def _valid(tree: TransformTree, margin: float = 0.01) -> bool:

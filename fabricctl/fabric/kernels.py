@@ -502,6 +502,70 @@ def iso_block(x, xd, J, C, frame, flags, origin, mprm, pprm, execution, M, f):
             f[r, a] += s
 
 
+# ------------------------------------------------------------------------------------------- sphere pairs
+@njit(**JIT)
+def pair_block(P, V, J, C, ra, rb, off, terms, M, f):
+    """Every pair ``(ra[p], rb[p])`` of frame-batch rows (``SpherePairs``: ``d = P_a − P_b``, ``n̂ = d/‖d‖``,
+    ``y = ‖d‖ − off_p``, ``ẏ = n̂ᵀ(V_a − V_b)``, ``J̇q̇ = n̂ᵀ(C_a − C_b) + (‖ḋ‖² − ẏ²)/‖d‖``, the row
+    ``j = n̂ᵀ(J_a − J_b)``) with the 1-D bank ``terms``, one rank-one update per pair; the metric's upper triangle
+    is summed first and mirrored once (``M`` is symmetric)."""
+    n = J.shape[2]
+    T = terms.shape[0]
+    jr = np.zeros(n)
+    A = np.zeros((2, n, n))
+    used = np.zeros(2, dtype=np.bool_)
+    for p in range(ra.shape[0]):
+        a = ra[p]
+        b = rb[p]
+        d0, d1, d2 = P[a, 0] - P[b, 0], P[a, 1] - P[b, 1], P[a, 2] - P[b, 2]
+        v0, v1, v2 = V[a, 0] - V[b, 0], V[a, 1] - V[b, 1], V[a, 2] - V[b, 2]
+        dist = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
+        dist = dist if dist > 1e-12 else 1e-12
+        n0, n1, n2 = d0 / dist, d1 / dist, d2 / dist
+        xd = n0 * v0 + n1 * v1 + n2 * v2
+        y = dist - off[p]
+        live = False
+        for t in range(T):
+            if not zero_term(terms[t], y, xd):
+                live = True
+        if not live:
+            continue  # every term's metric exactly zero
+        ncl = n0 * (C[a, 0] - C[b, 0]) + n1 * (C[a, 1] - C[b, 1]) + n2 * (C[a, 2] - C[b, 2])
+        Jd = ncl + (v0 * v0 + v1 * v1 + v2 * v2 - xd * xd) / dist
+        for c in range(n):
+            jr[c] = n0 * (J[a, 0, c] - J[b, 0, c]) + n1 * (J[a, 1, c] - J[b, 1, c]) + n2 * (J[a, 2, c] - J[b, 2, c])
+        for t in range(T):
+            tr = terms[t]
+            if zero_term(tr, y, xd):
+                continue
+            Me, fg, ff, fe = _bank1(tr, y, xd)
+            mJd = Me * Jd
+            if tr[LAG] == 0.0 and tr[FORCING] != 0.0:
+                ch = 1
+                g0 = fg
+                g1 = ff + mJd
+            else:
+                ch = 0
+                g0 = fg + mJd
+                g1 = ff
+            g2 = fe + mJd
+            used[ch] = True
+            for r in range(n):
+                mr = Me * jr[r]
+                for c in range(r, n):
+                    A[ch, r, c] += mr * jr[c]
+                f[0, r] += g0 * jr[r]
+                f[1, r] += g1 * jr[r]
+                f[2, r] += g2 * jr[r]
+    for ch in range(2):
+        if used[ch]:
+            for r in range(n):
+                M[ch, r, r] += A[ch, r, r]
+                for c in range(r + 1, n):
+                    M[ch, r, c] += A[ch, r, c]
+                    M[ch, c, r] += A[ch, r, c]
+
+
 # ------------------------------------------------------------------------------------------- sphere distances
 @njit(**JIT)
 def sphere_distance_block(x, xd, J, C, k, frame, centers, radii, terms, M, f):

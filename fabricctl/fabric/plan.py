@@ -254,6 +254,22 @@ class _FramePointBlocks:
         kernels.iso_blocks(B.P, B.V, B.J, B.C, *self.kernel, M, f)
 
 
+class _PairBlock:
+    """Every pair of the robot's own collision spheres (``SpherePairs``, the ``self_collision`` term) with its 1-D
+    bank, one rank-one update per pair (``kernels.pair_block``; a pair whose terms' metrics are all zero, e.g.
+    not closing under the gated barrier, is skipped)."""
+
+    def __init__(self, m, batch, rows, bank):
+        self.batch = batch
+        rows = np.asarray(rows, dtype=np.int64)
+        ra, rb = rows[np.asarray(m.ia)], rows[np.asarray(m.ib)]  # batch rows of each pair's spheres
+        self.kernel = (ra, rb, np.ascontiguousarray(m.offset, dtype=float), bank)
+
+    def __call__(self, q, qd, M, f):
+        b = self.batch
+        kernels.pair_block(b.P, b.V, b.J, b.C, *self.kernel, M, f)
+
+
 # --------------------------------------------------------------------------------------------- spheres
 class _SphereDistanceBlock:
     """Every normalised sphere distance ``y = ‖x − c‖/r − 1`` (``SphereDistance``) with the same 1-D terms
@@ -464,7 +480,7 @@ def build_plan(tree: TransformTree, law: ExecutionLaw, goal_space: str) -> Plan:
     def role(c: Node) -> str | None:
         return type(c.map).plan_role
 
-    pairs = ("boxes", "shapes")
+    pairs = ("boxes", "shapes", "sphere_pairs")
     for node in root.children:
         if role(node) in pairs and all(plan_term(t) == "bank" for t in node.terms):
             want(node.map.kinematics, node.map.frames)
@@ -581,6 +597,8 @@ def build_plan(tree: TransformTree, law: ExecutionLaw, goal_space: str) -> Plan:
         rows = [names.index((nm, origin)) for nm in c.map.frames]
         if role(c) == "boxes":
             blocks.append(_BoxBlock(c.map, batches[id(kin)], rows, bank))
+        elif role(c) == "sphere_pairs":
+            blocks.append(_PairBlock(c.map, batches[id(kin)], rows, bank))
         else:
             blocks.append(_ShapeBlock(c.map, batches[id(kin)], rows, c.terms, bank))
     # goal space

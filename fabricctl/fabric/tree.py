@@ -23,7 +23,7 @@ def plan_term(term: Term) -> str | None:
     return vars(type(term)).get("plan_term")
 
 
-PlanRole = Literal["offset", "limit", "point", "boxes", "shapes", "sphere_distance"]
+PlanRole = Literal["offset", "limit", "point", "boxes", "shapes", "sphere_distance", "sphere_pairs"]
 
 
 class TaskMap(ABC):
