@@ -10,14 +10,10 @@
     q_r, qd_r, qdd_r = ref.step()           # the reference one control period later (rated-limit clock)
 
 The CLI's runner tracks the same object's reference (``SceneRuntime.controller``), so a library run and a CLI run
-of one problem give the same bits. Goal and obstacles are compiled in: :meth:`Controller.with_goal` compiles the
-same behaviour, robot and world for another goal (a recompile; numba's kernels are cached, so no warm-up). Runtime
-``set_goal``/``set_obstacles`` without a recompile are not available yet: they wait for the fabric's goal and
-obstacle poses to become inputs of the flat plan. Against that interface they will be
-``set_goal(position, orientation=None)`` → ``Fabric.set_goal(position, rotation)`` (``rotation`` from the quaternion,
-the frame fixed at compile time) and ``set_obstacle_pose(index, center, orientation)`` →
-``Fabric.set_obstacle_pose(index, center, rotation)``, ``index`` into :attr:`Controller.world`, updating
-:attr:`Controller.goal` / :attr:`Controller.world` alike.
+of one problem give the same bits. Goal and obstacles are runtime inputs of the compiled fabric:
+:meth:`Controller.set_goal` and :meth:`Controller.set_obstacle_pose` update the parameters the fabric reads at every
+evaluation (no recompile, no new numba compilation, less than one evaluation's cost), and afterwards the controller
+equals one compiled with that goal and world (``tests/test_controller.py``).
 """
 
 from __future__ import annotations
@@ -133,6 +129,33 @@ class Controller:
                                      obstacles=b["obstacles"], joint_limits=b["joint_limits"],
                                      integration=self.integration)  # fmt: skip
 
+    def set_goal(self, goal: Sequence[float] | np.ndarray, orientation: Sequence[float] | None = None) -> None:
+        """Move the goal to ``goal`` (3,) of the compiled goal frame, and for a pose goal to ``orientation``
+        (quaternion ``wxyz``; ``None`` keeps it). The frame and the kind of goal are fixed at compile time."""
+        position = _vector(goal, 3, "goal")
+        rotation = quat = None
+        if orientation is not None:
+            if self.goal is not None and self.goal.orientation is None:
+                raise ValueError("orientation: this controller was compiled for a position goal; compile a pose goal")
+            quat = _vector(orientation, 4, "orientation")
+            if not np.linalg.norm(quat) > 0:
+                raise ValueError("orientation: a quaternion (w, x, y, z) must not be zero")
+            rotation = quat_matrix(quat)
+        self.fabric.set_goal(position, rotation)
+        if self.goal is not None:
+            self.goal = replace(self.goal, position=position, orientation=self.goal.orientation if quat is None else quat)
+
+    def set_obstacle_pose(self, index: int, center: Sequence[float] | np.ndarray,
+                          orientation: Sequence[float] | None = None) -> None:  # fmt: skip
+        """Move obstacle ``index`` of :attr:`world` to ``center`` (3,), turned to ``orientation`` (quaternion
+        ``wxyz``; ``None`` keeps it)."""
+        if not 0 <= index < len(self.world):
+            raise ValueError(f"index: the world has {len(self.world)} obstacles, not one numbered {index}")
+        c = _vector(center, 3, "center")
+        rotation = None if orientation is None else quat_matrix(_vector(orientation, 4, "orientation"))
+        self.fabric.set_obstacle_pose(_fabric_index(self.world, index), c, rotation)
+        self.world[index] = _moved(self.world[index], c, None if orientation is None else tuple(map(float, orientation)))
+
     # ------------------------------------------------------------------ one control tick
 
     def accel(self, q: Sequence[float] | np.ndarray, qd: Sequence[float] | np.ndarray) -> np.ndarray:
@@ -240,6 +263,20 @@ def _geometry(o: ObstacleLike, index: int) -> Box | Circle | Solid:
     except (TypeError, ValueError) as exc:
         raise ValueError(f"obstacles[{index}]: {exc}") from None
     return obstacle_geometry(config, index, Path.cwd())
+
+
+def _fabric_index(world: Sequence[Box | Circle | Solid], index: int) -> int:
+    """The index ``compile_world`` gives obstacle ``index`` of ``world``: boxes, then solids, then circles."""
+    order = [i for kind in (Box, Solid, Circle) for i, o in enumerate(world) if isinstance(o, kind)]
+    return order.index(index)
+
+
+def _moved(o: Box | Circle | Solid, center: np.ndarray, quat: tuple[float, ...] | None) -> Box | Circle | Solid:
+    """``o`` at ``center`` (and orientation ``quat``, where its kind has one)."""
+    changes: dict[str, Any] = {"center": center}
+    if quat is not None and not isinstance(o, Circle):
+        changes["quat"] = quat
+    return replace(o, **changes)
 
 
 def compile_world(

@@ -171,3 +171,28 @@ def test_the_public_modules_type_check():
     pytest.importorskip("mypy")
     out = subprocess.run([sys.executable, "-m", "mypy"], cwd=ROOT, capture_output=True, text=True, timeout=600)
     assert out.returncode == 0, out.stdout + out.stderr
+
+
+def test_set_goal_and_moving_an_obstacle_equal_a_fresh_compile():
+    """Runtime inputs: after ``set_goal`` (a pose goal) and ``set_obstacle_pose`` (the post: the world's second
+    obstacle, the fabric's first solid) the next accelerations are those of a controller compiled with them."""
+    quat, other_quat = [0.0, 1.0, 0.0, 0.0], [0.0, 0.9238795, 0.3826834, 0.0]
+    ctl = fabricctl.Controller.from_files(GENERIC, PANDA, goal=[0.5, 0.25, 0.45], frame="panda_hand",
+                                          orientation=quat, obstacles=[TABLE, POST])  # fmt: skip
+    moved_post = {**POST, "center": [0.35, -0.3, 0.45], "rpy": [0.3, 0.0, 0.0]}
+    fresh = fabricctl.Controller.from_files(GENERIC, PANDA, goal=[0.45, -0.2, 0.5], frame="panda_hand",
+                                            orientation=other_quat, obstacles=[TABLE, moved_post])  # fmt: skip
+    q, qd = np.array(START), np.linspace(-0.3, 0.3, 7)
+    before = ctl.accel(q, qd)
+    ctl.set_goal([0.45, -0.2, 0.5], other_quat)
+    ctl.set_obstacle_pose(1, moved_post["center"], fresh.world[1].quat)
+    after = ctl.accel(q, qd)
+    assert not np.allclose(before, after)
+    np.testing.assert_array_equal(after, fresh.accel(q, qd))
+    np.testing.assert_array_equal(ctl.fabric.reference_accel(q, qd), fresh.fabric.reference_accel(q, qd))
+    np.testing.assert_array_equal(ctl.goal.position, fresh.goal.position)
+    with pytest.raises(ValueError, match="index: the world has 2 obstacles"):
+        ctl.set_obstacle_pose(2, [0, 0, 0])
+    point = fabricctl.Controller.from_files(GENERIC, PANDA, goal=[0.5, 0.25, 0.45])
+    with pytest.raises(ValueError, match="compiled for a position goal"):
+        point.set_goal([0.5, 0.2, 0.4], quat)
