@@ -143,7 +143,8 @@ class Controller:
             rotation = quat_matrix(quat)
         self.fabric.set_goal(position, rotation)
         if self.goal is not None:
-            self.goal = replace(self.goal, position=position, orientation=self.goal.orientation if quat is None else quat)
+            kept = self.goal.orientation if quat is None else quat
+            self.goal = replace(self.goal, position=position, orientation=kept)
 
     def set_obstacle_pose(self, index: int, center: Sequence[float] | np.ndarray,
                           orientation: Sequence[float] | None = None) -> None:  # fmt: skip
@@ -154,7 +155,8 @@ class Controller:
         c = _vector(center, 3, "center")
         rotation = None if orientation is None else quat_matrix(_vector(orientation, 4, "orientation"))
         self.fabric.set_obstacle_pose(_fabric_index(self.world, index), c, rotation)
-        self.world[index] = _moved(self.world[index], c, None if orientation is None else tuple(map(float, orientation)))
+        quat = None if orientation is None else tuple(float(v) for v in orientation)
+        self.world[index] = _moved(self.world[index], c, quat)
 
     # ------------------------------------------------------------------ one control tick
 
