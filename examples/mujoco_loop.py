@@ -7,8 +7,8 @@ Every millisecond the controller gets MuJoCo's measured ``(q, q̇)`` and returns
 torque is computed torque, ``τ = M(q) q̈ + c(q, q̇)``, written with ``mujoco`` calls. The model (the Panda from its
 URDF and one box) is built with fabricctl's MuJoCo helpers; the loop is not fabricctl's runner.
 
-The goal switch is a recompile (``Controller.with_goal``, about a second; the numba kernels are cached): runtime
-``set_goal`` without a recompile waits for the fabric's goal to become an input of its plan.
+The goal switch is ``Controller.set_goal``: the goal is a runtime input of the compiled fabric (no recompile, less
+than one evaluation's cost), so the loop keeps its 1 kHz tick through the switch.
 """
 
 from __future__ import annotations
@@ -47,7 +47,7 @@ def main(seconds: float) -> dict:
     wall = time.perf_counter()
     for k in range(steps):
         if k == switch:
-            ctl = ctl.with_goal(GOAL_B)
+            ctl.set_goal(GOAL_B)
         mujoco.mj_step1(model, data)  # positions, velocities, M and c(q, q̇) of the measured state
         qdd = ctl.accel(data.qpos[:n], data.qvel[:n])
         mujoco.mj_mulM(model, data, Ma, qdd)
