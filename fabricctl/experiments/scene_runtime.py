@@ -32,6 +32,15 @@ from fabricctl.sim.runner import RunResult, RunSettings, Simulation, run
 from fabricctl.sim.scene_model import add_obstacles, add_point, new_spec
 
 
+class NoStart(ValueError):
+    """No collision-free IK configuration reaches a cubby's target; ``ik_error`` (m): the smallest position error
+    of the IK solutions (0 where they reach it, in contact)."""
+
+    def __init__(self, ik_error: float, message: str):
+        super().__init__(message)
+        self.ik_error = ik_error
+
+
 @dataclass
 class SceneRuntime:
     config: SceneConfig
@@ -148,10 +157,17 @@ class SceneRuntime:
         )
 
     def start_configuration(self, cubby: str) -> np.ndarray:
-        """A collision-free configuration with the tool at the cubby's centre, pointing into it."""
+        """A collision-free configuration with the tool at the cubby's centre, pointing into it (a failure,
+        :class:`NoStart`, is kept too)."""
         if cubby not in self._starts:
-            self._starts[cubby] = self._reach(self.cubbies[cubby])
-        return self._starts[cubby]
+            try:
+                self._starts[cubby] = self._reach(self.cubbies[cubby])
+            except NoStart as exc:
+                self._starts[cubby] = exc
+        found = self._starts[cubby]
+        if isinstance(found, NoStart):
+            raise found
+        return found
 
     def _reach(self, c: Cubby) -> np.ndarray:
         """IK from seeds facing the cubby, the tool along ``−n`` or tilted down by 20° / 35°: the first
@@ -187,7 +203,8 @@ class SceneRuntime:
                 elif err < best_err[0]:
                     best_err = (err, hit)
         if best is None:
-            raise ValueError(
+            raise NoStart(
+                best_err[0],
                 f"cubby {c.name!r}: no collision-free configuration reaches its target {c.target.round(3).tolist()} "
                 f"(best IK error {best_err[0]:.3f} m, contact {best_err[1]}); move the shelf or the base pose"
             )

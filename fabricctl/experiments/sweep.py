@@ -139,8 +139,14 @@ class Worker:
             by_id = {p.id: p for p in self.job.scene.problems}
             return by_id[sp.problem].model_copy(update={"id": sp.id})
         problem = rt.cubby_problem(sp.start_cubby, sp.goal_cubby).model_copy(update={"id": sp.id})
-        if sp.world is not None:  # a drawn shelf: its goal cubby must be reachable without contact, as its start
-            rt.start_configuration(sp.goal_cubby)
+        if sp.world is not None:  # a drawn shelf whose goal lies beyond the robot's reach has no solution
+            from fabricctl.experiments.scene_runtime import NoStart
+
+            try:
+                rt.start_configuration(sp.goal_cubby)
+            except NoStart as exc:
+                if exc.ik_error > rt.settings.tolerance:
+                    raise
         if sp.start is not None:
             problem = problem.model_copy(update={"start": list(rt.banded_start(problem.start, *sp.start))})
         return problem
