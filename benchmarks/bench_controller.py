@@ -1,5 +1,5 @@
 """Latency of the public controller (issue 23): one control tick (``Controller.accel`` with its input checks) and a
-goal change (``Controller.with_goal``, a recompile until the plan takes its goal as an input).
+goal change: ``Controller.with_goal`` (a recompile) and the runtime inputs ``set_goal`` / ``set_obstacle_pose``.
 
     python benchmarks/bench_controller.py            # a table
     python benchmarks/bench_controller.py --json
@@ -77,13 +77,25 @@ def main() -> None:
                 ctl.with_goal(g, frame=ctl.goal.frame, orientation=ctl.goal.orientation)
                 w.append(time.perf_counter() - t0)
             row["with_goal_p50_ms"] = round(float(np.percentile(np.array(w) * 1e3, 50)), 2)
+            sg, so = [], []
+            for k in range(200):  # runtime inputs: the goal moved, then the first obstacle
+                t0 = time.perf_counter()
+                ctl.set_goal(goals[k % 10])
+                t1 = time.perf_counter()
+                ctl.set_obstacle_pose(0, [0.6, 0.0, 0.02 + 0.001 * (k % 10)])
+                so.append(time.perf_counter() - t1)
+                sg.append(t1 - t0)
+            row["set_goal_p50_us"] = round(float(np.percentile(np.array(sg) * 1e6, 50)), 1)
+            row["set_obstacle_p50_us"] = round(float(np.percentile(np.array(so) * 1e6, 50)), 1)
         rows.append(row)
     if args.json:
         print(json.dumps(rows, indent=2))
         return
-    print(f"{'case':34} {'tick p50 µs':>12} {'tick p99 µs':>12} {'with_goal p50 ms':>17}")
+    print(f"{'case':34} {'tick p50 µs':>12} {'tick p99 µs':>12} {'with_goal p50 ms':>17} {'set_goal p50 µs':>16} "
+          f"{'set_obstacle_pose p50 µs':>25}")  # fmt: skip
     for r in rows:
-        print(f"{r['case']:34} {r['tick_p50_us']:12.1f} {r['tick_p99_us']:12.1f} {r.get('with_goal_p50_ms', '-'):>17}")
+        print(f"{r['case']:34} {r['tick_p50_us']:12.1f} {r['tick_p99_us']:12.1f} {r.get('with_goal_p50_ms', '-'):>17} "
+              f"{r.get('set_goal_p50_us', '-'):>16} {r.get('set_obstacle_p50_us', '-'):>25}")  # fmt: skip
 
 
 if __name__ == "__main__":
