@@ -51,7 +51,7 @@ from fabricctl._version import __version__
 from fabricctl.config.behavior import BehaviorConfig
 from fabricctl.config.load import input_files
 from fabricctl.config.scene import CubbiesConfig, SceneConfig
-from fabricctl.experiments.scene_runtime import build_with_base_offset
+from fabricctl.experiments.scene_runtime import NoStart, build_with_base_offset
 from fabricctl.experiments.splits import Offset, SplitProblem
 
 Record = dict[str, Any]
@@ -140,8 +140,6 @@ class Worker:
             return by_id[sp.problem].model_copy(update={"id": sp.id})
         problem = rt.cubby_problem(sp.start_cubby, sp.goal_cubby).model_copy(update={"id": sp.id})
         if sp.world is not None:  # a drawn shelf whose goal lies beyond the robot's reach has no solution
-            from fabricctl.experiments.scene_runtime import NoStart
-
             try:
                 rt.start_configuration(sp.goal_cubby)
             except NoStart as exc:
