@@ -190,3 +190,13 @@ def test_robust_sample_sweeps_without_divergence_or_rated_limit_failure(tmp_path
     rated = re.compile(r"joint \d+ speed|reference acceleration|torque .* clipped|joint limit crossed")
     assert not [p["reason"] for p in doc["problems"] if rated.search(p["reason"])]
     assert sum(p["success"] for p in doc["problems"]) >= 6, [p["reason"] for p in doc["problems"]]
+
+
+def test_a_layout_out_of_range_is_a_located_error(tmp_path):
+    from fabricctl.config.errors import ConfigError
+
+    text = SCENE.read_text().replace("layouts: [[2, 3], [3, 3], [2, 4]]", "layouts: [[2, 3], [5, 3], [2, 4]]", 1)
+    path = tmp_path / "scene.yaml"
+    path.write_text(text)
+    with pytest.raises(ConfigError, match=r"scene.yaml:\d+:\d+: splits.robust.family.layouts\[1\]\[0\]: 5 is out"):
+        load_scene(path)

@@ -277,7 +277,7 @@ class FamilyConfig(StrictModel):
     start_clearance: FiniteFloat | None = Field(
         None, ge=0, le=1, description="the variants' cubbies.start_clearance (0: tight starts)"
     )
-    layouts: list[tuple[int, int]] | None = Field(
+    layouts: list[tuple[Annotated[int, Field(ge=1, le=3)], Annotated[int, Field(ge=1, le=4)]]] | None = Field(
         None, description="(rows, cols) of the first cubby set, one drawn per variant (rows 1-3, cols 1-4)"
     )
     posts_probability: FiniteFloat = Field(0.0, ge=0, le=1, description="chance the first set has posts")

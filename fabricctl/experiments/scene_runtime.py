@@ -225,7 +225,7 @@ class SceneRuntime:
         rng = np.random.default_rng(int(seed))
         c_of = self._clearance_map()
         lo, hi = robot.lower, robot.upper
-        j = int(joint)
+        j = int(joint) % len(q0) if joint >= 0 else -1  # a drawn joint index, for any number of joints
         for _ in range(40):
             q = np.array(q0, dtype=float)
             if j >= 0:
