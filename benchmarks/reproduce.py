@@ -48,9 +48,13 @@ class Context:
     """The sweeps' documents by name, for rows that read several."""
 
 
+def _exe() -> str:
+    return shutil.which("fabricctl") or sys.exit("fabricctl is not on PATH: pip install -e .")
+
+
 def fabricctl(*args: str) -> dict:
     """Run ``fabricctl ARGS --json`` in the repository; its JSON document (stderr passes through)."""
-    exe = shutil.which("fabricctl") or sys.exit("fabricctl is not on PATH: pip install -e .")
+    exe = _exe()
     print(f"$ fabricctl {' '.join(args)}", file=sys.stderr, flush=True)
     out = subprocess.run([exe, *args, "--json"], cwd=ROOT, stdout=subprocess.PIPE, text=True)
     if out.returncode != 0:
@@ -192,8 +196,7 @@ def public_worlds(ctx: Context) -> list[Row]:
     for name in sets:
         scene = scenes / f"{name}.yaml"
         print(f"$ fabricctl import robometrics {MB_TRAIN} --set {name} --out {scene}", file=sys.stderr, flush=True)
-        exe = shutil.which("fabricctl") or sys.exit("fabricctl is not on PATH: pip install -e .")
-        subprocess.run([exe, "import", "robometrics", str(MB_TRAIN), "--set", name, "--out", str(scene)], cwd=ROOT,
+        subprocess.run([_exe(), "import", "robometrics", str(MB_TRAIN), "--set", name, "--out", str(scene)], cwd=ROOT,
                        check=True, stdout=subprocess.DEVNULL)  # fmt: skip
         docs[name] = fabricctl("sweep", str(scene), "--split", name, "--workers", str(ctx.workers), "--overwrite",
                                "--out", str(ctx.runs / "mb_train_runs" / name))  # fmt: skip
