@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field, replace
 from pathlib import Path
+from typing import Any
 
 import mujoco
 import numpy as np
@@ -64,6 +65,7 @@ class SceneRuntime:
     goal_sites: dict[str, int] = field(default_factory=dict)
     """MuJoCo site of each pose goal's frame."""
     _by_name: dict[str, int] = field(default_factory=dict, repr=False)
+    _clearance: Any = field(default=None, repr=False)
 
     @staticmethod
     def build(config: SceneConfig, base_dir: Path, robot: Robot | None = None) -> SceneRuntime:
@@ -269,7 +271,12 @@ class SceneRuntime:
         return None
 
     def _clearance_map(self):
-        """``q ↦`` smallest distance of the robot's collision spheres to the scene's boxes."""
+        """``q ↦`` smallest distance of the robot's collision spheres to the scene's boxes (built once)."""
+        if self._clearance is None:
+            self._clearance = self._new_clearance_map()
+        return self._clearance
+
+    def _new_clearance_map(self):
         robot = self.system.robot
         kin = robot.kinematics()
         pts = robot.collision_points
