@@ -59,7 +59,7 @@ class RobotSystem:
         return name
 
     def collision_points(self) -> list[str | None]:
-        return [c.name for c in self.robot.collision_points]
+        return [c.name for c in self.robot.moving_points]
 
     def joint_limits(self) -> tuple[np.ndarray, np.ndarray]:
         return self.robot.lower, self.robot.upper
@@ -153,10 +153,12 @@ class CompileContext:
             raise ValueError("this term needs a target cubby: the scene has no cubbies or the goal is not one")
         return self.target_cubby
 
-    def collision_spheres(self) -> list[Any]:
+    def collision_spheres(self, *, fixed: bool = False) -> list[Any]:
+        """The robot's moving collision spheres; with ``fixed`` also those on its fixed base (self-collision)."""
         if not isinstance(self.system, RobotSystem):
             raise ValueError("collision spheres need a robot system")
-        return self.system.robot.collision_points
+        robot = self.system.robot
+        return robot.collision_points if fixed else robot.moving_points
 
     def self_collision_pairs(self) -> list[tuple[str, str]]:
         """The robot file's ``self_collision_pairs`` (collision sphere names)."""

@@ -67,7 +67,7 @@ def test_load_offline(panda: Robot, planar: Robot) -> None:
     for robot in (panda, planar):
         names = robot.frame_names
         assert "tcp" in names and all(p.name in names for p in robot.collision_points)
-    assert 12 <= len(panda.collision_points) <= 20
+    assert 12 <= len(panda.collision_points) <= 24
     assert len(planar.collision_points) == 9
     np.testing.assert_allclose(panda.default_configuration, [0, -0.785, 0, -2.356, 0, 1.571, 0.785])
     np.testing.assert_allclose(planar.default_configuration, [np.pi / 2, -np.pi / 2, -np.pi / 2])
@@ -268,8 +268,6 @@ def test_panda_spheres_cover_collision_geometry(panda: Robot) -> None:
     for gid in idx.geom_ids:
         body = model.body(model.geom_bodyid[gid]).name
         spheres = [p for p in panda.collision_points if p.parent == body]
-        if body == "panda_link0":
-            continue
         assert spheres, f"no collision sphere on {body}"
         if model.geom_type[gid] == mujoco.mjtGeom.mjGEOM_MESH:
             mid = model.geom_dataid[gid]
@@ -286,5 +284,5 @@ def test_panda_spheres_cover_collision_geometry(panda: Robot) -> None:
         excess = (np.linalg.norm(verts[:, None] - centres[None], axis=2) - radii).min(axis=1)
         assert excess.max() <= 0.02, f"{body}: a vertex is {excess.max():.3f} m outside its spheres"
         covered_links.add(body)
-    expected = {f"panda_link{i}" for i in range(1, 8)} | {"panda_hand", "panda_leftfinger", "panda_rightfinger"}
+    expected = {f"panda_link{i}" for i in range(0, 8)} | {"panda_hand", "panda_leftfinger", "panda_rightfinger"}
     assert covered_links == expected

@@ -15,11 +15,12 @@ limits:
   jerk: [7500.0, 3750.0, 5000.0, 6250.0, 7500.0, 10000.0, 10000.0]   # rad/s³
   effort: [87.0, 87.0, 87.0, 87.0, 12.0, 12.0, 12.0]                  # N·m
   tool_speed: 1.7                                                     # m/s, the tcp's Cartesian speed
-# 19 collision spheres (links 1-7, hand, fingers), fitted (k-centre on vertices + 20 random surface
+# 22 collision spheres (the base link0, links 1-7, hand, fingers), fitted (k-centre on vertices + 20 random surface
 # samples per triangle, centres rounded to 5 mm, radii rounded up to 5 mm) so that every point of each
 # link's collision geometry lies within radius + 0.015 m of a sphere of that link.
 # Coverage, max over points of (distance to nearest sphere centre - radius), in metres:
 #   link            spheres  STL vertices  surface samples
+#   panda_link0        3       0.0082          -      (fixed: self-collision pairs only, never the world)
 #   panda_link1        2       0.0100        0.0107
 #   panda_link2        2       0.0105        0.0119
 #   panda_link3        2       0.0108        0.0140
@@ -31,6 +32,9 @@ limits:
 #   fingers (boxes)   1+1      0.0142        0.0142
 # i.e. every vertex is within radius + 0.02 m (tests/test_robots.py checks the STL vertices).
 collision_points:
+  - {name: link0_a, parent: panda_link0, offset: [0.010, 0.000, 0.070], radius: 0.090}
+  - {name: link0_b, parent: panda_link0, offset: [-0.075, -0.050, 0.035], radius: 0.090}
+  - {name: link0_c, parent: panda_link0, offset: [-0.075, 0.050, 0.030], radius: 0.090}
   - {name: link1_a, parent: panda_link1, offset: [0.000, -0.050, -0.020], radius: 0.080}
   - {name: link1_b, parent: panda_link1, offset: [0.000, -0.010, -0.130], radius: 0.080}
   - {name: link2_a, parent: panda_link2, offset: [-0.005, -0.020, 0.050], radius: 0.080}
@@ -50,12 +54,48 @@ collision_points:
   - {name: hand_b, parent: panda_hand, offset: [0.000, -0.050, 0.020], radius: 0.050}
   - {name: leftfinger, parent: panda_leftfinger, offset: [0.000, 0.015, 0.025], radius: 0.020}
   - {name: rightfinger, parent: panda_rightfinger, offset: [0.000, -0.015, 0.025], radius: 0.020}
-# Self-collision pairs: collision spheres of different, non-adjacent bodies (link7, hand and fingers are one),
-# for the self_collision term (behaviors/franka/layer3_collision.yaml); the judge is MuJoCo's mesh contacts.
-# 59 pairs by `python benchmarks/self_pairs.py behaviors/robots/panda.yaml --samples 20000 --seed 0` (20000 samples, seed 0, margin 0.015 m,
+# Self-collision pairs: collision spheres of different, non-adjacent bodies (link7, hand and fingers are one;
+# the base's spheres pair with the forearm, wrist and hand), for the self_collision term
+# (behaviors/franka/layer3_collision.yaml); the judge is MuJoCo's mesh contacts.
+# 94 pairs by `python benchmarks/self_pairs.py behaviors/robots/panda.yaml` (20000 samples, seed 0, margin 0.015 m,
 # excluded: adjacent bodies, within the margin in > 20%, median distance below
 # 0.05 m, never within 0.05 m)
 self_collision_pairs:
+  - [link0_a, link5_a]
+  - [link0_a, link5_b]
+  - [link0_a, link5_c]
+  - [link0_a, link6_a]
+  - [link0_a, link6_b]
+  - [link0_a, link7_a]
+  - [link0_a, link7_b]
+  - [link0_a, hand_a]
+  - [link0_a, hand_b]
+  - [link0_a, leftfinger]
+  - [link0_a, rightfinger]
+  - [link0_b, link4_b]
+  - [link0_b, link5_a]
+  - [link0_b, link5_b]
+  - [link0_b, link5_c]
+  - [link0_b, link6_a]
+  - [link0_b, link6_b]
+  - [link0_b, link7_a]
+  - [link0_b, link7_b]
+  - [link0_b, hand_a]
+  - [link0_b, hand_b]
+  - [link0_b, leftfinger]
+  - [link0_b, rightfinger]
+  - [link0_c, link4_b]
+  - [link0_c, link5_a]
+  - [link0_c, link5_b]
+  - [link0_c, link5_c]
+  - [link0_c, link6_a]
+  - [link0_c, link6_b]
+  - [link0_c, link7_a]
+  - [link0_c, link7_b]
+  - [link0_c, hand_a]
+  - [link0_c, hand_b]
+  - [link0_c, leftfinger]
+  - [link0_c, rightfinger]
   - [link1_a, link5_a]
   - [link1_a, link5_b]
   - [link1_a, link5_c]

@@ -124,7 +124,7 @@ def check_against_scene(loaded: LoadedBehavior, target: Any) -> None:
     issues = IssueCollector()
     flagged: set[str] = set()
     frames = list(robot.frame_names) if robot is not None else []
-    spheres = [c.name for c in robot.collision_points] if robot is not None else []
+    spheres = [c.name for c in robot.moving_points] if robot is not None else []
 
     def bad_name(term: str, key: tuple, name: Any, known: list[str], what: str) -> None:
         src, kp = loaded.param_location(term, key[0])

@@ -279,7 +279,7 @@ class SceneRuntime:
     def _new_clearance_map(self):
         robot = self.system.robot
         kin = robot.kinematics()
-        pts = robot.collision_points
+        pts = robot.moving_points
         m = SpheresToBoxes(kin, [p.name for p in pts], np.array([p.radius for p in pts]),
                            np.array([b.center for b in self.boxes]), np.array([b.rotation() for b in self.boxes]),
                            np.array([0.5 * b.size for b in self.boxes]))

@@ -311,6 +311,13 @@ class Robot:
             raise UnknownFrameError(name, self.frame_names)
         return self.model.getFrameId(name)
 
+    @property
+    def moving_points(self) -> list[CollisionPoint]:
+        """The collision spheres the joints move. A sphere on the fixed base keeps its distance to the world, so it
+        takes part in ``self_collision_pairs`` only (world barriers and clearances skip it)."""
+        m = self.model
+        return [p for p in self.collision_points if m.frames[m.getFrameId(p.name)].parentJoint != 0]
+
     def kinematics(self) -> Kinematics:
         """A fresh :class:`Kinematics` (own ``pin.Data``) for this robot."""
         return Kinematics(self.model)

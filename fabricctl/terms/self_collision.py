@@ -46,7 +46,7 @@ class SelfCollision(TermType):
         pairs = ctx.self_collision_pairs()
         if not pairs:
             return []
-        radii = {c.name: c.radius for c in ctx.collision_spheres()}
+        radii = {c.name: c.radius for c in ctx.collision_spheres(fixed=True)}
         space = ctx.add_space(f"{term}/pairs", "root", SpherePairs.of(ctx.kinematics(), radii, pairs, p.margin))
         t = SeparableTerm(
             term, layer, *barrier(p.k_b, p.alpha_b, p.power, p.y0), role, form, p.metric_gate, p.policy_gate
