@@ -79,8 +79,44 @@ def test_pairs_are_on_non_adjacent_bodies_and_cover_the_observed_contacts(robot)
         ("panda_hand", "panda_link2"),  # stress v090
         ("panda_link2", "panda_link5"),  # stress v041, v052, v057; validation with layers 1-2
         ("panda_link7", "panda_link1"),
+        ("panda_hand", "panda_link0"),  # robust v012 (the base had no spheres)
+        ("panda_rightfinger", "panda_link0"),  # robust v001, v012
     ]:
         assert frozenset((a, b)) in seen, (a, b)
+
+
+def test_every_mujoco_self_contact_has_a_pair_within_the_margin(robot, runtime):
+    """At configurations drawn uniformly within the joint limits, every self-contact MuJoCo finds between two
+    bodies (the meshes the judge uses) has a listed sphere pair of those bodies within the term's 1.5 cm margin
+    (+ 5 mm): the barrier sees every self-contact the judge can report, the fixed base's too."""
+    import mujoco
+
+    model = runtime.sim.model
+    runtime.sim.enable_obstacles([])
+    link = {c.name: c.parent for c in robot.collision_points}
+    wrist = {"panda_link7", "panda_link8", "panda_hand", "panda_leftfinger", "panda_rightfinger"}
+    body = lambda name: "wrist" if name in wrist else name  # noqa: E731  (one body: the fingers are locked)
+    pairs = robot.description.self_collision_pairs
+    pair_bodies = [frozenset((body(link[a]), body(link[b]))) for a, b in pairs]
+    m = _pairs_map(robot, margin=0.0)
+    rng = np.random.default_rng(0)
+    seen = 0
+    for _ in range(1500):
+        q = rng.uniform(robot.lower, robot.upper)
+        runtime.sim.reset(q)
+        mujoco.mj_forward(model, runtime.sim.data)
+        d = runtime.sim.data
+        names = lambda c: (model.body(model.geom_bodyid[g]).name for g in (c.geom1, c.geom2))  # noqa: E731
+        touching = {frozenset(body(n) for n in names(c)) for c in d.contact[: d.ncon]}
+        if not touching:
+            continue
+        m.kinematics.update(q, np.zeros(robot.nq))
+        y = m(q, np.zeros(robot.nq))[0]
+        for bodies in touching:
+            seen += 1
+            near = [y[k] for k, pb in enumerate(pair_bodies) if pb == bodies]
+            assert near and min(near) < 0.02, f"self-contact {sorted(bodies)} at q={q.round(3).tolist()}: no pair near"
+    assert seen > 100
 
 
 def test_robot_file_rejects_bad_pairs():
