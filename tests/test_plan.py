@@ -141,14 +141,14 @@ def test_franka_cubby_fabric(franka, layers, pair):
 
 
 def test_franka_plan_batches_every_kind(franka):
-    """Layers 1–3 run as: the postures (root), all joint limits as one block (their escape terms as another),
-    the tool point, all spheres × walls as one block, all self-collision pairs as one block — no per-term
-    fallbacks."""
+    """Layers 1–3 run as: the postures (root), all joint limits as one block (their escape terms as another, the
+    base joint's bearing guide as a third), the tool point, all spheres × walls as one block, all self-collision
+    pairs as one block — no per-term fallbacks."""
     b = load_behavior(ROOT / "behaviors/franka/cubbies.yaml").config
     problem = franka.cubby_problem("front_top_left", "right_low")
     f = fabric_for(franka, b, problem)
     kinds = sorted(type(blk).__name__ for blk in f.plan._blocks)
-    assert kinds == ["_BoxBlock", "_LimitBlock", "_LimitBlock", "_PairBlock", "_PointBlock", "_PointBlock"]
+    assert kinds == ["_BoxBlock", *["_LimitBlock"] * 3, "_PairBlock", "_PointBlock", "_PointBlock"]
     assert len(f.plan._batches) == 1  # one kinematics pass for every frame
 
 

@@ -144,6 +144,11 @@ class _LimitBlock:
         limit = np.array([m.limit for m in maps], dtype=float)
         self.channel = 1 if _forcing(terms[0]) else 0
         self.kernel = (idx, sign, limit, bank)
+        self._maps = maps
+
+    def refresh(self) -> None:
+        """Re-read the maps' limits (runtime inputs: a coordinate target that follows the goal), in place."""
+        self.kernel[2][:] = [m.limit for m in self._maps]
 
     def __call__(self, q, qd, M, f):
         idx, sign, limit, bank = self.kernel
@@ -376,9 +381,9 @@ class Plan:
         self.compile_s = 0.0  # the first evaluation's time (JIT compilation or loading the kernel cache)
 
     def refresh_goal(self) -> None:
-        """After a goal update (``Fabric.set_goal``): the point blocks re-read their terms' parameters."""
+        """After a goal update (``Fabric.set_goal``): the point and limit blocks re-read their parameters."""
         for blk in self._blocks:
-            if isinstance(blk, _PointBlock | _FramePointBlocks):
+            if isinstance(blk, _PointBlock | _FramePointBlocks | _LimitBlock):
                 blk.refresh()
 
     def refresh_world(self) -> None:

@@ -40,6 +40,10 @@ class CoordinateLimit(TaskMap):
     dim: int = 1
     plan_role = "limit"
 
+    def place(self, limit: float) -> None:
+        """Move the limit (a runtime input, e.g. a target that follows the goal)."""
+        self.limit = float(limit)
+
     def __call__(self, y, yd):
         J = np.zeros((1, self.n))
         J[0, self.index] = self.sign

@@ -5,6 +5,7 @@ from fabricctl.terms import (  # noqa: F401  (registration)
     collision,
     cubby,
     default_configuration,
+    goal_bearing,
     limits,
     orientation,
     repulsion,

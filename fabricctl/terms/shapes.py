@@ -160,6 +160,24 @@ class SmoothNorm(Shape):
 
 
 @dataclass(frozen=True)
+class SmoothAbs(Elementwise):
+    """1-D Eq. 15: ``ψ₁ = k (|x| + log(1 + exp(−2 α_ψ |x|)) / α_ψ)``, ``ψ₁' = k tanh(α_ψ x)`` (``SmoothNorm`` on a
+    coordinate)."""
+
+    k: float
+    alpha_psi: float
+
+    def elementwise(self, x):
+        r = np.abs(x)
+        return self.k * (r + np.log1p(np.exp(-2.0 * self.alpha_psi * r)) / self.alpha_psi), self.k * np.tanh(
+            self.alpha_psi * x
+        )
+
+    def compiled(self):
+        return Compiled("1d", codes.SMOOTH_ABS, [self.k, self.alpha_psi, 0.0, 0.0, 0.0])
+
+
+@dataclass(frozen=True)
 class InsideMargin(Elementwise):
     """1-D ``f(x) = c max(−x, 0)^p`` (``p ≥ 2``): zero with all its derivatives up to order ``p − 1`` on
     ``x ≥ 0`` (outside a barrier's margin), growing as ``c|x|^p`` inside it; ``f' = −c p max(−x, 0)^(p−1)``."""
