@@ -1,6 +1,6 @@
 """The ``goal_bearing`` term (layer 1): its target is the goal's bearing in the base joint's frame under any base
-pose, kept inside the joint's limits; its geometry is HD2 with an HD0 metric and does no work in the energized
-fabric; and it turns the stall class of issue 21 — a left↔right crossing from a moved base that leaned over the
+pose, kept inside the joint's limits; its dead-band potential is flat within its width and pulls the base joint
+alone beyond it; and it turns the stall class of issue 21 — a left↔right crossing from a moved base that leaned over the
 robot's own head into joint 2's and joint 6's limits — into a success (``set_goal`` is covered with every term
 by ``tests/test_inputs.py``)."""
 
@@ -16,10 +16,10 @@ from fabricctl.config.load import load_behavior, load_scene
 from fabricctl.experiments.scene_runtime import SceneRuntime
 from fabricctl.experiments.splits import resolve_split
 from fabricctl.experiments.sweep import SweepJob, Worker
-from fabricctl.fabric.execution import EnergizedGeometry
 from fabricctl.fabric.tree import TransformTree
 from fabricctl.robots.description import load_robot
 from fabricctl.terms import REGISTRY
+from fabricctl.terms.shapes import Deadband
 
 ROOT = Path(__file__).resolve().parents[1]
 BASE = (0.12, -0.05, 0.4)
@@ -32,7 +32,7 @@ def _placed(goal, params=None, base=BASE):
     tree.prepare = system.prepare
     ctx = CompileContext(tree, system, np.array(goal, dtype=float), [])
     kind = REGISTRY["goal_bearing"]()
-    placements = kind.place(kind.Params.model_validate(params or {}), ctx, "bearing", "1", "geometry", "geometric")
+    placements = kind.place(kind.Params.model_validate(params or {}), ctx, "bearing", "1", "forcing", "geometric")
     for p in placements:
         tree.add_term(p.space, p.term)
     return robot, tree, placements
@@ -56,24 +56,31 @@ def test_a_goal_behind_the_robot_is_kept_inside_the_limits(angle):
     assert tree.node(placement.space).map.limit == pytest.approx(limit)
 
 
-def test_geometry_is_hd2_metric_hd0_and_does_no_work():
+def test_deadband_is_flat_within_its_width_and_pulls_with_k_beyond():
+    shape = Deadband(10.0, 10.0, 1.0)
+    x = np.linspace(-3.0, 3.0, 601)
+    f, df = shape.elementwise(x)
+    h = 1e-6
+    fd = (shape.elementwise(x + h)[0] - shape.elementwise(x - h)[0]) / (2 * h)
+    np.testing.assert_allclose(df, fd, rtol=1e-6, atol=1e-6)  # the slope is the derivative of the value
+    np.testing.assert_allclose(df, -df[::-1], atol=1e-12)  # odd: a pull toward the band from either side
+    inside = np.abs(x) < 1.0
+    assert np.all(np.abs(df[inside]) <= 10.0 * np.exp(-10.0 * (1.0 - np.abs(x[inside]))) + 1e-12)
+    assert np.all(np.abs(df[np.abs(x) > 1.5]) > 9.9) and np.all(df[x > 0] >= 0)
+
+
+def test_forcing_pulls_only_the_base_joint_toward_the_band():
+    """The root forcing is ``M ψ'(q_1 − θ*) e_1`` (``M = 2λ``, the Finsler energy ``λ ẋ²``): the base joint alone,
+    toward the bearing beyond the band, nothing within it."""
     robot, tree, (placement,) = _placed([0.1, 0.5, 0.6])
-    rng = np.random.default_rng(0)
-    law = EnergizedGeometry()
-    for _ in range(10):
-        q = rng.uniform(robot.lower, robot.upper)
-        qd = rng.normal(size=robot.nq)
-        tree.forward(q, qd)
-        node = tree.node(placement.space)
-        a = placement.term.evaluate(node.x, node.xd).geometry
-        b = placement.term.evaluate(node.x, 2.5 * node.xd).geometry
-        np.testing.assert_allclose(b.M, a.M, rtol=1e-12)
-        np.testing.assert_allclose(b.f, 2.5**2 * a.f, rtol=1e-9, atol=1e-12)
-        assert np.any(a.f != 0.0)
-        # energized: the term bends the path without changing the energy ½ λ ẋ² (zero power)
-        ch = tree.evaluate(q, qd)
-        qdd = law.accel(ch, qd, 1.0)
-        assert qd @ ch.energy.M @ qdd + qd @ ch.energy.f == pytest.approx(0.0, abs=1e-9 * (1 + np.abs(qdd).max()))
+    target = tree.node(placement.space).map.limit
+    for offset, pulled in ((2.5, True), (-1.8, True), (0.3, False)):
+        q = np.array(robot.default_configuration)
+        q[0] = target + offset
+        f = tree.evaluate(q, np.zeros(robot.nq)).forcing.f
+        expected = 2.0 * 1.0 * Deadband(10.0, 10.0, 1.0).elementwise(np.array([offset]))[1][0]
+        assert f[0] == pytest.approx(expected, rel=1e-12) and np.all(f[1:] == 0.0)
+        assert (abs(f[0]) > 19.0) if pulled else (abs(f[0]) < 0.02)
 
 
 def test_turns_a_crossing_that_stalled_over_the_robots_head():

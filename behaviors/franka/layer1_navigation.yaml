@@ -16,10 +16,12 @@ terms:
     params: {lam: 0.1, a1: 0.01, a2: 0.5, a3: 20.0, a4: 0.2, margin: 0.02, escape_k: 1000.0}
   - name: bearing
     type: goal_bearing
-    # λ 1, k 1: the ee_attraction's gains, a priori (not tuned). A geometry term: it bends paths, it never moves
-    # the rest point. Without it a left↔right crossing from a moved base pulls the tool straight across, over
-    # the robot's own column, and stalls there with joint 2 and joint 6 at their limits.
-    params: {joint: 0, lam: 1.0, k: 1.0, alpha_psi: 2.0}
+    # a forcing pull on joint 1 toward the goal's bearing, flat within 1 rad of it. Constants a priori, on no
+    # split: k 10 rad/s² the order of joint 1's rated 15; w 1 rad wider than the 0.8 rad between a side cubby's
+    # bearing and joint 1 in its IK configurations; α 10 (the force is below 5 % of k 0.3 rad inside the band).
+    # Without it a left↔right crossing from a moved base pulls the tool straight across, over the robot's own
+    # column, and stalls there with joint 2 and joint 6 at their limits.
+    params: {joint: 0, lam: 1.0, k: 10.0, alpha: 10.0, width: 1.0}
   - name: posture_front_high
     type: default_configuration
     params: {configuration: [0.0, -0.1, 0.0, -1.8, 0.0, 3.2, 0.78], lambda_dc: 0.05, k: 1.0, alpha_psi: 2.0,

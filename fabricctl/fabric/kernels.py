@@ -24,7 +24,7 @@ JIT = {"cache": True, "fastmath": False, "nogil": True, "error_model": "numpy"}
 INLINE = {**JIT, "inline": "always"}  # helpers of the per-pair loops: inlined into each kernel (no call per pair)
 
 # ------------------------------------------------------------------------------------------- 1-D shapes
-INV_POWER, LIMIT_BARRIER, INSIDE_MARGIN, SMOOTH_ABS = 0, 1, 2, 3
+INV_POWER, LIMIT_BARRIER, INSIDE_MARGIN, DEADBAND = 0, 1, 2, 3
 # bank term row: [mkind, m0..m4, pkind, p0..p4, lagrangian, forcing role, metric gate, policy gate]
 LAG, FORCING, MGATE, PGATE = 12, 13, 14, 15
 BANK_WIDTH = 16
@@ -68,9 +68,11 @@ def _shape1(kind, a0, a1, a2, a3, a4, x):
     if kind == INSIDE_MARGIN:
         z = -x if x < 0.0 else 0.0
         return a0 * z**a1, -a0 * a1 * z ** (a1 - 1.0)
-    if kind == SMOOTH_ABS:
-        r = abs(x)
-        return a0 * (r + math.log1p(math.exp(-2.0 * a1 * r)) / a1), a0 * math.tanh(a1 * x)
+    if kind == DEADBAND:
+        zp, zm = a1 * (x - a2), a1 * (-x - a2)
+        sp = max(zp, 0.0) + math.log1p(math.exp(-abs(zp)))
+        sm = max(zm, 0.0) + math.log1p(math.exp(-abs(zm)))
+        return a0 * (sp + sm) / a1, a0 * (0.5 * math.tanh(0.5 * zp) - 0.5 * math.tanh(0.5 * zm))
     z = -a2 * (x - a3)
     softplus = max(z, 0.0) + math.log1p(math.exp(-abs(z)))
     sigmoid = 0.5 * (1.0 + math.tanh(0.5 * z))

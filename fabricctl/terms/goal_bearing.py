@@ -2,13 +2,16 @@
 
 ``x = q_j − θ*`` on joint ``j`` (a joint revolving about its own z axis at the base: the Panda's joint 1), with
 ``θ* = atan2(g_y, g_x) + offset`` the bearing of the goal ``g`` in that joint's frame at ``q = 0``, kept
-``margin`` inside the joint's limits; metric ``λ`` (constant), potential Eq. 15 on the coordinate
-(``SmoothAbs``). A geometry term by default: its policy ``ẍ = −‖ẋ‖² ∇ψ₁`` is HD2, so it bends the paths the
-forcing terms start and never moves the fabric's rest points. Why: the objective pulls the tool along a straight
-line, and for a goal on the far side of the robot that line runs through or over the robot's own column, where
-the joint limits and the self-collision barrier hold the arm (issue 21: left↔right crossings under moved bases
-stalled with the arm leaning over its own head). ``θ*`` is a runtime input: it follows the goal
-(``Fabric.set_goal``).
+``margin`` inside the joint's limits; metric ``λ`` (constant), potential a dead band (``shapes.Deadband``):
+``ψ' ≈ ±k`` where ``|x| > w``, ``|ψ'| < k e^{−α(w − |x|)}`` within ``w``. A forcing term: the objective pulls
+the tool along a straight line, and for a goal on the far side of the robot that line runs through or over the
+robot's own column, where the joint limits and the self-collision barrier hold the arm (issue 21: left↔right
+crossings under moved bases stalled with the arm leaning over its own head, joints 2 and 6 at their limits);
+this pull turns the base joint around the front first. Within ``w`` of the bearing (``w`` wider than the
+arm's offset between the bearing of a goal and the base joint's angle in the goal's configurations) it is flat,
+so the rest points the objective has there stay where they are. (A geometry term on this 1-D space would only
+bend the base joint's own motion, ``ẍ = −ẋ² ψ'``, and the stalled crossings barely turn it.) ``θ*`` is a
+runtime input: it follows the goal (``Fabric.set_goal``).
 """
 
 from __future__ import annotations
@@ -20,14 +23,15 @@ from pydantic import Field
 from fabricctl.maps.basic import CoordinateLimit
 from fabricctl.terms.base import Params, Placement, TermType, register
 from fabricctl.terms.fabric_term import FabricTerm
-from fabricctl.terms.shapes import InversePower, SmoothAbs
+from fabricctl.terms.shapes import Deadband, InversePower
 
 
 class GoalBearingParams(Params):
     joint: int = Field(0, ge=0, description="index of the base joint (revolving about its own z axis)")
     lam: float = Field(1.0, gt=0, le=1000, description="metric gain λ")
-    k: float = Field(1.0, gt=0, le=10000, description="gradient strength of ψ₁ (Eq. 15)")
-    alpha_psi: float = Field(2.0, gt=0, le=1000, description="transition rate of ∇ψ₁ (Eq. 15, 1/rad)")
+    k: float = Field(10.0, gt=0, le=10000, description="pull beyond the dead band (rad/s² at unit metric)")
+    alpha: float = Field(10.0, gt=0, le=1000, description="sharpness of the dead band's edges (1/rad)")
+    width: float = Field(1.0, ge=0, le=3.15, description="half-width w of the dead band around the bearing (rad)")
     offset: float = Field(0.0, ge=-3.15, le=3.15, description="added to the goal's bearing (rad)")
     margin: float = Field(0.2, ge=0, le=1, description="θ* kept this far inside the joint's limits (rad)")
 
@@ -36,6 +40,7 @@ class GoalBearingParams(Params):
 class GoalBearing(TermType):
     name = "goal_bearing"
     Params = GoalBearingParams
+    role = "forcing"
 
     def place(self, p, ctx, term, layer, role, form):
         if p.joint >= ctx.nq:
@@ -51,7 +56,7 @@ class GoalBearing(TermType):
         ctx.on_goal(lambda goal, R: coordinate.place(target(goal)))
         space = ctx.add_space(f"bearing/{term}", "root", coordinate)
         metric = InversePower(p.lam, 0.0, 1.0)  # λ/x⁰: the constant λ, as a 1-D shape (the plan's limit block)
-        return [Placement(space, FabricTerm(term, layer, metric, SmoothAbs(p.k, p.alpha_psi), role, form))]
+        return [Placement(space, FabricTerm(term, layer, metric, Deadband(p.k, p.alpha, p.width), role, form))]
 
 
 def _bearing_of(model: pin.Model, joint: int):

@@ -160,21 +160,21 @@ class SmoothNorm(Shape):
 
 
 @dataclass(frozen=True)
-class SmoothAbs(Elementwise):
-    """1-D Eq. 15: ``ψ₁ = k (|x| + log(1 + exp(−2 α_ψ |x|)) / α_ψ)``, ``ψ₁' = k tanh(α_ψ x)`` (``SmoothNorm`` on a
-    coordinate)."""
+class Deadband(Elementwise):
+    """1-D ``ψ = (k/α) [log(1 + e^{α(x − w)}) + log(1 + e^{α(−x − w)})]``: flat (``|ψ'| < k e^{−α(w − |x|)}``) within
+    ``w`` of 0, slope ``±k`` beyond it; ``ψ' = k [σ(α(x − w)) − σ(α(−x − w))]``, odd and smooth (σ the logistic)."""
 
     k: float
-    alpha_psi: float
+    alpha: float
+    width: float
 
     def elementwise(self, x):
-        r = np.abs(x)
-        return self.k * (r + np.log1p(np.exp(-2.0 * self.alpha_psi * r)) / self.alpha_psi), self.k * np.tanh(
-            self.alpha_psi * x
-        )
+        zp, zm = self.alpha * (x - self.width), self.alpha * (-x - self.width)
+        soft = np.logaddexp(0.0, zp) + np.logaddexp(0.0, zm)
+        return self.k * soft / self.alpha, self.k * (0.5 * np.tanh(0.5 * zp) - 0.5 * np.tanh(0.5 * zm))
 
     def compiled(self):
-        return Compiled("1d", codes.SMOOTH_ABS, [self.k, self.alpha_psi, 0.0, 0.0, 0.0])
+        return Compiled("1d", codes.DEADBAND, [self.k, self.alpha, self.width, 0.0, 0.0])
 
 
 @dataclass(frozen=True)
