@@ -15,6 +15,7 @@ from fabricctl.compile import CompileContext, RobotSystem
 from fabricctl.config.load import load_behavior, load_scene
 from fabricctl.experiments.scene_runtime import SceneRuntime
 from fabricctl.experiments.splits import resolve_split
+from fabricctl.experiments.start_check import _is_barrier
 from fabricctl.experiments.sweep import SweepJob, Worker
 from fabricctl.fabric.tree import TransformTree
 from fabricctl.robots.description import load_robot
@@ -81,6 +82,7 @@ def test_forcing_pulls_only_the_base_joint_toward_the_band():
         expected = 2.0 * 1.0 * Deadband(10.0, 10.0, 1.0).elementwise(np.array([offset]))[1][0]
         assert f[0] == pytest.approx(expected, rel=1e-12) and np.all(f[1:] == 0.0)
         assert (abs(f[0]) > 19.0) if pulled else (abs(f[0]) < 0.02)
+    assert not _is_barrier(placement.term)  # a start far from the bearing is not reported as inside a margin
 
 
 def test_turns_a_crossing_that_stalled_over_the_robots_head():

@@ -24,7 +24,7 @@ JIT = {"cache": True, "fastmath": False, "nogil": True, "error_model": "numpy"}
 INLINE = {**JIT, "inline": "always"}  # helpers of the per-pair loops: inlined into each kernel (no call per pair)
 
 # ------------------------------------------------------------------------------------------- 1-D shapes
-INV_POWER, LIMIT_BARRIER, INSIDE_MARGIN, DEADBAND = 0, 1, 2, 3
+INV_POWER, LIMIT_BARRIER, INSIDE_MARGIN, DEADBAND, LEVEL = 0, 1, 2, 3, 4
 # bank term row: [mkind, m0..m4, pkind, p0..p4, lagrangian, forcing role, metric gate, policy gate]
 LAG, FORCING, MGATE, PGATE = 12, 13, 14, 15
 BANK_WIDTH = 16
@@ -68,6 +68,8 @@ def _shape1(kind, a0, a1, a2, a3, a4, x):
     if kind == INSIDE_MARGIN:
         z = -x if x < 0.0 else 0.0
         return a0 * z**a1, -a0 * a1 * z ** (a1 - 1.0)
+    if kind == LEVEL:
+        return a0, 0.0
     if kind == DEADBAND:
         zp, zm = a1 * (x - a2), a1 * (-x - a2)
         sp = max(zp, 0.0) + math.log1p(math.exp(-abs(zp)))

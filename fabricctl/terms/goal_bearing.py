@@ -23,7 +23,7 @@ from pydantic import Field
 from fabricctl.maps.basic import CoordinateLimit
 from fabricctl.terms.base import Params, Placement, TermType, register
 from fabricctl.terms.fabric_term import FabricTerm
-from fabricctl.terms.shapes import Deadband, InversePower
+from fabricctl.terms.shapes import Deadband, Level
 
 
 class GoalBearingParams(Params):
@@ -55,8 +55,7 @@ class GoalBearing(TermType):
         coordinate = CoordinateLimit(p.joint, target(ctx.goal()), 1.0, ctx.nq)
         ctx.on_goal(lambda goal, R: coordinate.place(target(goal)))
         space = ctx.add_space(f"bearing/{term}", "root", coordinate)
-        metric = InversePower(p.lam, 0.0, 1.0)  # λ/x⁰: the constant λ, as a 1-D shape (the plan's limit block)
-        return [Placement(space, FabricTerm(term, layer, metric, Deadband(p.k, p.alpha, p.width), role, form))]
+        return [Placement(space, FabricTerm(term, layer, Level(p.lam), Deadband(p.k, p.alpha, p.width), role, form))]
 
 
 def _bearing_of(model: pin.Model, joint: int):

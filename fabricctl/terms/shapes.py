@@ -160,6 +160,19 @@ class SmoothNorm(Shape):
 
 
 @dataclass(frozen=True)
+class Level(Elementwise):
+    """1-D ``f(x) = c`` (a constant metric in a bank of 1-D terms)."""
+
+    c: float
+
+    def elementwise(self, x):
+        return np.full_like(x, self.c, dtype=float), np.zeros_like(x, dtype=float)
+
+    def compiled(self):
+        return Compiled("1d", codes.LEVEL, [self.c, 0.0, 0.0, 0.0, 0.0])
+
+
+@dataclass(frozen=True)
 class Deadband(Elementwise):
     """1-D ``ψ = (k/α) [log(1 + e^{α(x − w)}) + log(1 + e^{α(−x − w)})]``: flat (``|ψ'| < k e^{−α(w − |x|)}``) within
     ``w`` of 0, slope ``±k`` beyond it; ``ψ' = k [σ(α(x − w)) − σ(α(−x − w))]``, odd and smooth (σ the logistic)."""
