@@ -390,6 +390,9 @@ def tune(
     holdout: Annotated[
         str | None, typer.Option("--holdout", help="splits swept with the tuned overlay afterwards: validation,test")
     ] = None,
+    weigh: Annotated[
+        str, typer.Option("--weigh", help="weights in J: problems (each alike) or splits (each tuning split alike)")
+    ] = "problems",
     sampler: Annotated[str, typer.Option("--sampler", help="tpe or cmaes")] = "tpe",
     seed: Annotated[int, typer.Option("--seed", help="the sampler's seed")] = 0,
     overlay: Annotated[
@@ -400,9 +403,9 @@ def tune(
     ] = False,
     json_out: JsonOpt = False,
 ) -> None:
-    """Tune a behaviour's constants on a split with Optuna: J = success rate, ties broken by time to target and
-    clearance. Writes the best constants as an `extends:` overlay; --holdout splits are swept with it afterwards,
-    never during the search."""
+    """Tune a behaviour's constants on a split with Optuna: J = weighted outcome (a divergence or a rated-limit
+    failure counts below a stall), ties broken by time to target and clearance. Writes the best constants as an
+    `extends:` overlay; --holdout splits are swept with it afterwards, never during the search."""
     from fabricctl.experiments.tune import run_tune
     from fabricctl.report.progress import TrialProgress
     from fabricctl.report.tables import console
@@ -410,8 +413,8 @@ def tune(
 
     doc = run_tune(
         scene, behavior, split, param or [], trials, out=out, backend=backend, workers=workers, address=address,
-        storage=storage, study_name=study, holdout=holdout, sampler=sampler, seed=seed, resume=resume,
-        overlay=overlay, progress=TrialProgress, figure=study_figure, runtime=_runtime(scene)[2],
+        storage=storage, study_name=study, holdout=holdout, weigh=weigh, sampler=sampler, seed=seed,
+        resume=resume, overlay=overlay, progress=TrialProgress, figure=study_figure, runtime=_runtime(scene)[2],
     )  # fmt: skip
     if json_out:
         print(json.dumps(doc))

@@ -23,7 +23,7 @@ from fabricctl.config.errors import ConfigError
 from fabricctl.config.load import load_behavior, load_scene
 from fabricctl.experiments.splits import resolve_split
 from fabricctl.experiments.sweep import make_backend
-from fabricctl.experiments.tune import Evaluator, block_params, run_tune, score
+from fabricctl.experiments.tune import Evaluator, block_params, check_holdouts, run_tune, score
 from fabricctl.report.tune_report import study_figure
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -135,6 +135,67 @@ def test_one_more_success_outweighs_any_time_or_clearance_and_ties_prefer_faster
     clearer = score([rec("a", True, 4.0, 0.05), rec("b", True, 4.0, 0.05)], probs, 10.0)["objective"]
     assert faster > slower and clearer > slower
     assert score([rec("a", False), rec("b", False)], probs, 10.0)["objective"] == 0.0
+
+
+def test_a_fragile_failure_counts_below_a_stall_and_splits_can_weigh_alike():
+    class P:
+        def __init__(self, i):
+            self.id = i
+
+    probs = [P("a"), P("b")]
+
+    def failing(reason):
+        return {**rec("b", False), "reason": reason}
+
+    stall = score([rec("a", True, 3.0, 0.02), failing("timeout: stalled 0.3 m short of the target")], probs, 10.0)
+    for reason in ("diverged at t=1.2s (speed 3e+04)", "joint 2 reference acceleration 8.1 > 7.5 rad/s² at t=0.1s",
+                   "joint 4 speed 2.3 > 2.175 rad/s at t=1.0s", "joint limit crossed: joint 2 at -1.77 < -1.76 rad"):
+        worse = score([rec("a", True, 1.0, 0.09), failing(reason)], probs, 10.0)
+        assert worse["fragile"] == 1 and stall["objective"] > worse["objective"], reason
+    assert stall["fragile"] == 0
+    # weigh="splits": split A (one problem) counts as much as split B (three problems)
+    probs = [P(i) for i in "abcd"]
+    w = {"a": 0.5, "b": 1 / 6, "c": 1 / 6, "d": 1 / 6}
+    lose_a = [rec("a", False), *(rec(i, True, 3.0, 0.02) for i in "bcd")]
+    lose_b = [rec("a", True, 3.0, 0.02), rec("b", False), *(rec(i, True, 3.0, 0.02) for i in "cd")]
+    assert score(lose_a, probs, 10.0)["objective"] == pytest.approx(score(lose_b, probs, 10.0)["objective"])
+    assert score(lose_a, probs, 10.0, w)["objective"] < score(lose_b, probs, 10.0, w)["objective"]
+
+
+def _families(tmp_path: Path) -> Path:
+    """The cubby scene with a tuning family and four candidate hold-out families."""
+    d = yaml.safe_load((ROOT / "scenes/franka_cubbies.yaml").read_text())
+    d["behavior"] = str(ROOT / "behaviors/franka/cubbies.yaml")
+    d["system"]["robot"] = str(ROOT / "behaviors/robots/panda.yaml")
+    base = {"variants": 2, "pairs": 2, "size": [0.26, 0.3], "dx": [-0.1, 0.1], "dtheta": [-0.3, 0.3]}
+    d["splits"] = {
+        "tune_worlds": {"family": {**base, "seed": 1}},
+        "same_seed": {"family": {**base, "seed": 1, "size": [0.24, 0.25]}},
+        "same_ranges": {"family": {**base, "seed": 2}},
+        "other_sizes": {"family": {**base, "seed": 3, "size": [0.24, 0.255]}},
+        "other_layouts": {"family": {**base, "seed": 4, "layouts": [[3, 3]]}},
+    }
+    path = tmp_path / "cubbies.yaml"
+    path.write_text(yaml.safe_dump(d, sort_keys=False))
+    return path
+
+
+@pytest.mark.parametrize("held, says", [("same_seed", "same worlds"), ("same_ranges", "every world range")])
+def test_a_holdout_family_drawing_the_tuning_worlds_is_refused(tmp_path, held, says):
+    scene = _families(tmp_path)
+    args = ["tune", str(scene), "--split", "tune_worlds", "--holdout", held, "--trials", "1",
+            "--param", "overrides.goal.k=5:40", "--out", str(tmp_path / "o")]
+    res = CliRunner().invoke(app, args)
+    assert res.exit_code == 2, res.output
+    assert f"--holdout {held}" in res.output and says in res.output and "Traceback" not in res.output
+    assert not (tmp_path / "o" / "study.db").exists()
+
+
+def test_a_holdout_family_of_other_worlds_is_accepted(tmp_path):
+    cfg, _ = load_scene(_families(tmp_path))
+    check_holdouts(cfg, ["tune_worlds"], ["other_sizes"])
+    check_holdouts(cfg, ["tune_worlds"], ["other_layouts"])  # 3 × 3 shelves, the tuning family the scene's 2 × 3
+    check_holdouts(cfg, ["tune_worlds"], ["validation", "test"])  # splits without a family: named, not refused
 
 
 # --------------------------------------------------------------------------------------------- a tiny study

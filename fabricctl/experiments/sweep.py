@@ -35,6 +35,7 @@ import json
 import math
 import multiprocessing as mp
 import os
+import re
 import signal
 import sys
 import threading
@@ -789,6 +790,14 @@ def run_sweep(
 
 NUMERICAL = ("diverged", "stiff")
 """Failure kinds that are numerical, not physical: the fabric or its integration is wrong for that state."""
+
+_FRAGILE = re.compile(r"(diverged|stiff|joint limit crossed|joint \d+ (speed|torque|reference))")
+
+
+def fragile(reason: str | None) -> bool:
+    """Whether a failure is worse than a stall or a contact: numerical (the fabric or its integration is wrong for
+    that state) or over a rated limit (a real robot would refuse the command or fault)."""
+    return bool(reason) and _FRAGILE.match(reason.strip()) is not None
 
 
 def reason_kind(reason: str) -> str:

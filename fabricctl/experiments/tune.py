@@ -5,14 +5,18 @@ Parameters
     ``execution.brake_horizon``), so that the best values can be written as an ``extends:`` overlay. A behaviour may
     declare them in its ``tune: {params: {KEYPATH: {low, high, log}}}`` block; ``--param`` options replace the block.
 
-Objective (maximised) over the ``n`` problems of the tuning split, each judged by MuJoCo::
+Objective (maximised) over the ``n`` problems of the tuning splits, each judged by MuJoCo::
 
-    J = S + (1 − T̄/D + min(c̄/c₀, 1)) / (4n)
+    J = Σᵢ wᵢ sᵢ + w_min (1 − T̄/D + min(c̄/c₀, 1)) / 4
 
-``S`` the success rate, ``T̄`` the mean time to target of the successful problems (s), ``D`` the scene's
-``duration``, ``c̄`` their mean minimum clearance (m), ``c₀ = 0.1 m``; ``J = 0`` without a success. The second
-term lies in ``[0, 1/(2n)]``, below one problem's ``1/n``: ``J`` orders trials by success rate, then, among equal
-rates, by shorter time and larger clearance.
+``sᵢ = 1`` for a success, ``0`` for an ordinary failure (a stall, a contact), ``−1`` for a fragile one (a
+divergence, or a run over a rated limit: ``sweep.fragile``), so a behaviour that stalls once beats one that blows
+up once; weights ``wᵢ = 1/n`` (``weigh="problems"``), or ``1/(k nₛ)`` for a problem of split ``s`` of ``k``
+(``weigh="splits"``: each tuning split, e.g. each family of worlds, counts alike, however many problems it has).
+``T̄`` the mean time to target of the successful problems (s), ``D`` the scene's ``duration``, ``c̄`` their mean
+minimum clearance (m), ``c₀ = 0.1 m``; the last term only where some problem succeeds. It lies in
+``[0, w_min/2]``, below any one problem's weight: ``J`` orders trials by weighted outcome, then, among equal
+outcomes, by shorter time and larger clearance.
 
 Study
     Trials run one after another; a trial's problems run in parallel on a kept sweep backend (``process`` or
@@ -23,7 +27,10 @@ Study
 
 Honesty
     Hold-out splits are resolved (checked) before the search and run only after it, with the written overlay, in
-    ``DIR/holdout/<split>/``; nothing about them reaches the study.
+    ``DIR/holdout/<split>/``; nothing about them reaches the study. A hold-out family must draw other worlds than
+    every tuning family: another seed and at least one of its world ranges (cubby size, shelf distance and height,
+    base offsets, layouts) disjoint from the tuning family's; else it is refused (:func:`check_holdouts`). A
+    hold-out sharing problems with the tuning splits is named with their number in ``tune.json`` and the report.
 """
 
 from __future__ import annotations
@@ -56,6 +63,7 @@ from fabricctl.experiments.sweep import (
     SweepJob,
     config_differences,
     effective_config,
+    fragile,
     interrupt_once,
     make_backend,
     run_sweep,
@@ -176,24 +184,33 @@ def assign(params: Sequence[Param], values: dict[str, float]) -> list[tuple[KeyP
 # --------------------------------------------------------------------------------------------- the objective
 
 
-def score(records: Sequence[Record], problems: Sequence[SplitProblem], duration: float) -> dict[str, Any]:
-    """``J`` (module docstring) and what it is made of; ``digest``: SHA-1 over the problems' trajectory digests in
-    split order (equal digests, bit-equal runs)."""
+def score(
+    records: Sequence[Record],
+    problems: Sequence[SplitProblem],
+    duration: float,
+    weights: dict[str, float] | None = None,
+) -> dict[str, Any]:
+    """``J`` (module docstring) and what it is made of, ``weights`` by problem id (``1/n`` each if omitted);
+    ``digest``: SHA-1 over the problems' trajectory digests in split order (equal digests, bit-equal runs)."""
     by_id = {r["id"]: r for r in records}
     recs = [by_id[p.id] for p in problems]
     n = len(recs)
+    w = [weights[p.id] for p in problems] if weights else [1.0 / n] * n
     ok = [r for r in recs if r["success"]]
+    frail = [r for r in recs if not r["success"] and fragile(r["reason"])]
     mean_t = sum(r["duration_s"] for r in ok) / len(ok) if ok else None
     mean_c = sum(max(0.0, r.get("min_clearance") or 0.0) for r in ok) / len(ok) if ok else None
-    j = len(ok) / n
+    outcome = [1.0 if r["success"] else -1.0 if fragile(r["reason"]) else 0.0 for r in recs]
+    j = sum(wi * si for wi, si in zip(w, outcome, strict=True))
     if ok:
-        j += (1.0 - min(mean_t / duration, 1.0) + min(mean_c / CLEARANCE_SCALE, 1.0)) / (4 * n)
+        j += min(w) * (1.0 - min(mean_t / duration, 1.0) + min(mean_c / CLEARANCE_SCALE, 1.0)) / 4
     h = hashlib.sha1()
     for r in recs:
         h.update(f"{r['id']}:{r.get('trajectory_sha1')};".encode())
     return {
         "objective": j,
         "successes": len(ok),
+        "fragile": len(frail),
         "n": n,
         "mean_time_s": mean_t,
         "mean_clearance_m": mean_c,
@@ -213,6 +230,7 @@ class Evaluator:
     backend: Any
     on_problem: Callable[[Record], None] | None = None
     runs: int = 0
+    weights: dict[str, float] | None = None
 
     def behavior_for(self, params: Sequence[Param], values: dict[str, float]) -> LoadedBehavior:
         return load_behavior(self.behavior, assign(params, values))
@@ -228,7 +246,7 @@ class Evaluator:
                 self.on_problem(rec)
 
         self.backend.run(SweepJob(self.scene, self.base_dir, config), problems, got)
-        return score(records, problems, self.scene.duration)
+        return score(records, problems, self.scene.duration, self.weights)
 
 
 # --------------------------------------------------------------------------------------------- the study
@@ -495,6 +513,43 @@ def _split_names(text: str | Sequence[str] | None) -> list[str]:
     return [x.strip() for x in items if x.strip()]
 
 
+_WORLD_RANGES = ("size", "distance", "height", "dx", "dy", "dtheta")
+
+
+def check_holdouts(cfg, splits: Sequence[str], held: Sequence[str]) -> None:
+    """Refuse a hold-out family that draws the worlds of a tuning family: the same seed, or every world range
+    (``_WORLD_RANGES``, and the layouts) overlapping that family's (module docstring)."""
+    family = {name: sp.family for name, sp in (cfg.splits or {}).items() if sp.family is not None}
+    for h in held:
+        for t in splits:
+            fh, ft = family.get(h), family.get(t)
+            if fh is None or ft is None:
+                continue
+            if fh.seed == ft.seed:
+                raise ValueError(
+                    f"--holdout {h}: family seed {fh.seed} is the seed of the tuning family {t!r}, so it draws the "
+                    f"same worlds; give the hold-out family another seed and other ranges"
+                )
+            apart = [k for k in _WORLD_RANGES if getattr(fh, k)[1] < getattr(ft, k)[0] or getattr(ft, k)[1] <
+                     getattr(fh, k)[0]]  # fmt: skip
+            if not set(_layouts(cfg, fh)) & set(_layouts(cfg, ft)):
+                apart.append("layouts")
+            if not apart:
+                ranges = ", ".join(f"{k} {list(getattr(fh, k))} vs {list(getattr(ft, k))}" for k in _WORLD_RANGES)
+                raise ValueError(
+                    f"--holdout {h}: every world range of the family overlaps the tuning family {t!r}'s ({ranges}); "
+                    f"a hold-out must be other worlds: draw at least one range apart (e.g. size, or dtheta)"
+                )
+
+
+def _layouts(cfg, family) -> list[tuple[int, int]]:
+    """The (rows, cols) a family draws its first cubby set with (the scene's own without ``layouts``)."""
+    if family.layouts:
+        return [tuple(lay) for lay in family.layouts]
+    first = cfg.cubbies.sets[0] if cfg.cubbies is not None else None
+    return [(first.rows, first.cols)] if first is not None else []
+
+
 def run_tune(
     scene: Path,
     behavior: Path | None,
@@ -509,6 +564,7 @@ def run_tune(
     storage: str | None = None,
     study_name: str | None = None,
     holdout: str | Sequence[str] | None = None,
+    weigh: str = "problems",
     sampler: str = "tpe",
     seed: int = 0,
     resume: bool = False,
@@ -520,7 +576,8 @@ def run_tune(
 ) -> dict[str, Any]:
     """The whole command: check everything, search, write the overlay, sweep the hold-outs; returns ``tune.json``.
 
-    ``split`` may name several splits (``train,perturbed``: their problems together). ``backend_obj`` replaces the
+    ``split`` may name several splits (``train,perturbed``: their problems together; ``weigh="splits"`` gives each
+    the same weight in ``J``). ``backend_obj`` replaces the
     backend made from ``backend``/``workers``/``address`` (kept open by the caller). ``figure`` draws the study
     (``report.tune_report.study_figure``: trials, importances, path, title) into ``DIR/tune.png``. ``runtime`` is
     the scene already built (by the preflight), else it is built here."""
@@ -540,12 +597,23 @@ def run_tune(
             raise ValueError(
                 f"--holdout {h}: {h!r} is the split being tuned on; hold out others, e.g. --holdout validation,test"
             )
+    if weigh not in ("problems", "splits"):
+        raise ValueError(f"--weigh {weigh!r}: choose problems (each problem alike) or splits (each split alike)")
+    check_holdouts(cfg, splits, held)
     base_dir = scene.resolve().parent
     cubbies = list((runtime or SceneRuntime.build(cfg, base_dir)).cubbies)
     problems: dict[str, SplitProblem] = {}
+    split_of: dict[str, str] = {}
     for name in splits:
-        problems.update((p.id, p) for p in resolve_split(cfg, name, cubbies, src, str(scene)) if p.id not in problems)
+        for p in resolve_split(cfg, name, cubbies, src, str(scene)):
+            if p.id not in problems:
+                problems[p.id], split_of[p.id] = p, name
     problems = list(problems.values())
+    weights = None
+    if weigh == "splits":
+        sizes = {name: sum(v == name for v in split_of.values()) for name in splits}
+        used = [name for name in splits if sizes[name]]
+        weights = {i: 1.0 / (len(used) * sizes[name]) for i, name in split_of.items()}
     held_problems = {h: resolve_split(cfg, h, cubbies, src, str(scene)) for h in held}  # checked now, run at the end
     split_label = ",".join(splits)
     out = Path(out or Path("runs") / f"tune-{scene.stem}-{split_label.replace(',', '+')}-{bpath.stem}")
@@ -559,7 +627,8 @@ def run_tune(
     definition = {k: eff[k] for k in COMPARED_KEYS if k != "inputs"}
     definition["inputs"] = sorted(eff["inputs"].values())  # contents, not paths: the same study on other machines
     definition["params"] = [p.spec() for p in params]
-    definition["objective"] = f"S + (1 - T/D + min(c/{CLEARANCE_SCALE}, 1)) / (4n)"
+    definition["objective"] = (f"sum w_i s_i (s: 1 success, 0 failure, -1 fragile; w by {weigh}) "
+                               f"+ w_min (1 - T/D + min(c/{CLEARANCE_SCALE}, 1)) / 4")  # fmt: skip
     definition["fabricctl"] = __version__
 
     t0 = time.perf_counter()
@@ -569,7 +638,8 @@ def run_tune(
         requeued = requeue_stale(study, local=storage is None) if resumed else 0
         done = complete_trials(study)
         bar = progress(f"tune · {cfg.name} · {split_label}", trials, len(problems)) if progress else None
-        evaluate = Evaluator(cfg, str(base_dir), bpath, problems, runner, bar.problem if bar else None)
+        evaluate = Evaluator(cfg, str(base_dir), bpath, problems, runner, bar.problem if bar else None,
+                             weights=weights)  # fmt: skip
         try:
             if bar:
                 bar.start(done, max(0, trials - len(done)))
