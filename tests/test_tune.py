@@ -160,6 +160,9 @@ def test_a_fragile_failure_counts_below_a_stall_and_splits_can_weigh_alike():
     lose_b = [rec("a", True, 3.0, 0.02), rec("b", False), *(rec(i, True, 3.0, 0.02) for i in "cd")]
     assert score(lose_a, probs, 10.0)["objective"] == pytest.approx(score(lose_b, probs, 10.0)["objective"])
     assert score(lose_a, probs, 10.0, w)["objective"] < score(lose_b, probs, 10.0, w)["objective"]
+    groups = {"a": "A", "b": "B", "c": "B", "d": "B"}
+    diverged = [{**rec("a", False), "reason": "diverged at t=0.0s"}, *lose_b[1:]]
+    assert score(diverged, probs, 10.0, w, groups)["by_split"] == {"A": [0, 1, 1], "B": [2, 0, 3]}
 
 
 def _families(tmp_path: Path) -> Path:

@@ -189,8 +189,10 @@ def score(
     problems: Sequence[SplitProblem],
     duration: float,
     weights: dict[str, float] | None = None,
+    groups: dict[str, str] | None = None,
 ) -> dict[str, Any]:
     """``J`` (module docstring) and what it is made of, ``weights`` by problem id (``1/n`` each if omitted);
+    ``by_split``: successes, fragile failures and problems per tuning split (``groups``: problem id → split);
     ``digest``: SHA-1 over the problems' trajectory digests in split order (equal digests, bit-equal runs)."""
     by_id = {r["id"]: r for r in records}
     recs = [by_id[p.id] for p in problems]
@@ -212,11 +214,23 @@ def score(
         "successes": len(ok),
         "fragile": len(frail),
         "n": n,
+        "by_split": _by_split(recs, groups or {}),
         "mean_time_s": mean_t,
         "mean_clearance_m": mean_c,
         "failures": [f"{r['id']}: {r['reason']}" for r in recs if not r["success"]][:20],
         "digest": h.hexdigest(),
     }
+
+
+def _by_split(recs: Sequence[Record], groups: dict[str, str]) -> dict[str, list[int]]:
+    """``{split: [successes, fragile failures, problems]}``."""
+    out: dict[str, list[int]] = {}
+    for r in recs:
+        row = out.setdefault(groups.get(r["id"], "-"), [0, 0, 0])
+        row[0] += bool(r["success"])
+        row[1] += not r["success"] and fragile(r["reason"])
+        row[2] += 1
+    return out
 
 
 @dataclass
@@ -231,6 +245,7 @@ class Evaluator:
     on_problem: Callable[[Record], None] | None = None
     runs: int = 0
     weights: dict[str, float] | None = None
+    groups: dict[str, str] | None = None
 
     def behavior_for(self, params: Sequence[Param], values: dict[str, float]) -> LoadedBehavior:
         return load_behavior(self.behavior, assign(params, values))
@@ -246,7 +261,7 @@ class Evaluator:
                 self.on_problem(rec)
 
         self.backend.run(SweepJob(self.scene, self.base_dir, config), problems, got)
-        return score(records, problems, self.scene.duration, self.weights)
+        return score(records, problems, self.scene.duration, self.weights, self.groups)
 
 
 # --------------------------------------------------------------------------------------------- the study
@@ -493,6 +508,8 @@ def trial_row(t) -> dict[str, Any]:
         "trial": t.number,
         "objective": t.value,
         "successes": a.get("successes"),
+        "fragile": a.get("fragile"),
+        "by_split": a.get("by_split"),
         "n": a.get("n"),
         "mean_time_s": a.get("mean_time_s"),
         "mean_clearance_m": a.get("mean_clearance_m"),
@@ -639,7 +656,7 @@ def run_tune(
         done = complete_trials(study)
         bar = progress(f"tune · {cfg.name} · {split_label}", trials, len(problems)) if progress else None
         evaluate = Evaluator(cfg, str(base_dir), bpath, problems, runner, bar.problem if bar else None,
-                             weights=weights)  # fmt: skip
+                             weights=weights, groups=split_of)  # fmt: skip
         try:
             if bar:
                 bar.start(done, max(0, trials - len(done)))

@@ -33,9 +33,12 @@ def best_trials_table(doc: dict, top: int = 5) -> Table:
 
 
 def holdout_table(doc: dict) -> Table:
-    t = Table(title=f"held out (never seen by the optimiser) · {doc['overlay']}", title_justify="left")
+    """The best trial on each tuning split beside each held-out split swept with the overlay."""
+    t = Table(title=f"tuning worlds and held-out worlds · {doc['overlay']}", title_justify="left")
     for col in ("split", "success", "rate", "failures", "shared with tuning split"):
         t.add_column(col, justify="left" if col in ("split", "failures") else "right")
+    for name, (ok, frail, n) in ((doc.get("best") or {}).get("by_split") or {}).items():
+        t.add_row(f"{name} (tuned on)", f"{ok}/{n}", f"{100 * ok / n:.1f} %", f"{frail} fragile", "-")
     for h in doc["holdout"]:
         fails = ", ".join(f"{k} {v}" for k, v in h["failures"].items()) or "none"
         t.add_row(f"{h['split']} (held out)", f"{h['successes']}/{h['n']}", f"{100 * h['success_rate']:.1f} %",
