@@ -141,8 +141,8 @@ def test_franka_cubby_fabric(franka, layers, pair):
 
 
 def test_franka_plan_batches_every_kind(franka):
-    """Layers 1–3 run as: the postures (root), all joint limits as one block (their escape terms as another, the
-    base joint's bearing guide as a third), the tool point, all spheres × walls as one block, all self-collision
+    """Layers 1–3 run as: the postures (root), all joint limits as one block (their escape terms as another, layer
+    2's bearing pull on the base joint as a third), the tool point, all spheres × walls as one block, all self-collision
     pairs as one block — no per-term fallbacks."""
     b = load_behavior(ROOT / "behaviors/franka/cubbies.yaml").config
     problem = franka.cubby_problem("front_top_left", "right_low")

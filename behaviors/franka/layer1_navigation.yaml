@@ -1,7 +1,6 @@
 # yaml-language-server: $schema=../schemas/layer.schema.json
 # Layer 1 (Sec. IX-A1): global cross-body navigation — end-effector attraction, joint-limit avoidance and
-# five default configurations (Fig. 4), each weighted by how close the goal is to the region it serves, and a
-# bearing guide that turns the base joint toward the goal's side around the front (issue 21).
+# five default configurations (Fig. 4), each weighted by how close the goal is to the region it serves.
 name: navigation
 terms:
   - name: ee_attraction
@@ -14,14 +13,6 @@ terms:
     # a4 0.2 (was 0.1): the soft wall of Eq. 12 engages 0.2 rad before the limit, so left↔right crossings over the
     # top no longer drive the wrist (joint 6) into its limit, where the energized λ/x metric stiffens RK4
     params: {lam: 0.1, a1: 0.01, a2: 0.5, a3: 20.0, a4: 0.2, margin: 0.02, escape_k: 1000.0}
-  - name: bearing
-    type: goal_bearing
-    # a forcing pull on joint 1 toward the goal's bearing, flat within 1 rad of it. Constants a priori, on no
-    # split: k 10 rad/s² the order of joint 1's rated 15; w 1 rad wider than the 0.8 rad between a side cubby's
-    # bearing and joint 1 in its IK configurations; α 10 (the force is below 5 % of k 0.3 rad inside the band).
-    # Without it a left↔right crossing from a moved base pulls the tool straight across, over the robot's own
-    # column, and stalls there with joint 2 and joint 6 at their limits.
-    params: {joint: 0, lam: 1.0, k: 10.0, alpha: 10.0, width: 1.0}
   - name: posture_front_high
     type: default_configuration
     params: {configuration: [0.0, -0.1, 0.0, -1.8, 0.0, 3.2, 0.78], lambda_dc: 0.05, k: 1.0, alpha_psi: 2.0,

@@ -1,6 +1,7 @@
 # yaml-language-server: $schema=../schemas/layer.schema.json
 # Layer 2 (Sec. IX-A2): cubby heuristics — extraction (front-plane and centre-line maps, Eq. 13 with the
-# potential of Eq. 12), target-cubby attraction, and way-point attraction 0.15 m ahead of the opening.
+# potential of Eq. 12), target-cubby attraction, way-point attraction 0.15 m ahead of the opening, and a bearing
+# pull that turns the base joint toward the goal cubby around the front (issue 21).
 name: cubbies
 terms:
   - name: extraction
@@ -17,3 +18,12 @@ terms:
   - name: waypoint
     type: waypoint_attraction
     params: {ahead: 0.15, m_high: 2.0, m_low: 0.5, alpha_m: 2.0, switch_alpha: 20.0, r: 0.1, k: 15.0, alpha_psi: 10.0}
+  - name: bearing
+    type: goal_bearing
+    # a forcing pull on joint 1 toward the goal cubby's bearing, flat within 1 rad of it: side cubbies sit beside
+    # and behind the shoulder, so a crossing must turn the base joint around the front. Constants a priori, on no
+    # split: k 10 rad/s² the order of joint 1's rated 15; w 1 rad wider than the 0.8 rad between a side cubby's
+    # bearing and joint 1 in its IK configurations; α 10 (the force is below 5 % of k 0.3 rad inside the band).
+    # Without it a left↔right crossing from a moved base pulls the tool straight across, over the robot's own
+    # column, and stalls there with joint 2 and joint 6 at their limits.
+    params: {joint: 0, lam: 1.0, k: 10.0, alpha: 10.0, width: 1.0}
