@@ -178,47 +178,36 @@ def franka_robust(ctx: Context) -> list[Row]:
                 FRANKA_TUNED + "; the robustness family never tuned on"), _rated_peaks(ctx, ["robust"])]
 
 
-MB_TRAIN = ROOT.parent / "shared" / "data" / "robometrics" / "mb_train.yaml"
-
-
 def public_worlds(ctx: Context) -> list[Row]:
     """Every set of ``mb_train.yaml`` (public MotionBenchMaker and MπNets worlds, read where the data lies) imported
-    with ``fabricctl import robometrics`` and swept with the importer's default, ``behaviors/franka/generic.yaml``."""
+    with ``fabricctl import robometrics`` and swept with the importer's default, ``behaviors/franka/generic.yaml``;
+    one row per part of ``benchmarks/public_worlds.py``'s fixed split (tuning, held out), both rules."""
     import yaml
+    from public_worlds import MB_TRAIN, score, split, sweep_sets
 
     if not MB_TRAIN.is_file():
         print(f"skipping the public worlds: no {MB_TRAIN}", file=sys.stderr)
         return []
-    sets = list(yaml.safe_load(MB_TRAIN.read_text()))
-    scenes = ctx.runs / "mb_train"
-    scenes.mkdir(parents=True, exist_ok=True)
-    docs = {}
-    for name in sets:
-        scene = scenes / f"{name}.yaml"
-        print(f"$ fabricctl import robometrics {MB_TRAIN} --set {name} --out {scene}", file=sys.stderr, flush=True)
-        subprocess.run([_exe(), "import", "robometrics", str(MB_TRAIN), "--set", name, "--out", str(scene)], cwd=ROOT,
-                       check=True, stdout=subprocess.DEVNULL)  # fmt: skip
-        docs[name] = fabricctl("sweep", str(scene), "--split", name, "--workers", str(ctx.workers), "--overwrite",
-                               "--out", str(ctx.runs / "mb_train_runs" / name))  # fmt: skip
+    sets = {name: len(problems) for name, problems in yaml.safe_load(MB_TRAIN.read_text()).items()}
+    docs = sweep_sets(_exe(), ctx.runs / "mb_train", ctx.workers, None, list(sets))
+    scored = score(docs, split(sets))
     problems = [p for d in docs.values() for p in d["problems"]]
-    strict = [p for p in problems if p["success"] and p.get("orientation_error_deg", 180.0) < 15.0]
-    sim = sum(p["duration_s"] for p in problems)
-    wall = sum(p["wall_s"] for p in problems)
-    per_set = "; ".join(f"{n} {_count(d)}" for n, d in docs.items())
-    ctx.measured["public_worlds"] = {
-        "sets": {n: {p["id"]: {k: p.get(k) for k in ("success", "reason", "orientation_error_deg", "wall_s",
-                                                       "duration_s", "trajectory_sha1")} for p in d["problems"]}
-                 for n, d in docs.items()},
-        "wall_per_sim_s": wall / max(sim, 1e-9),
-    }  # fmt: skip
-    divergences = sum(d["divergences"] for d in docs.values())
-    crossed = sum("joint limit crossed" in p["reason"] for p in problems)
-    return [Row(f"public worlds: `mb_train.yaml` ({len(sets)} MotionBenchMaker / MπNets sets, {len(problems)} "
-                "problems), generic behaviour, robometrics rule / also < 15° (MπNets)",
-                f"{sum(p['success'] for p in problems)}/{len(problems)} / {len(strict)}/{len(problems)}; "
-                f"{divergences} divergences, {crossed} joint limits crossed (failures: {_kinds(list(docs.values()))}); "
-                f"{wall / max(sim, 1e-9):.2f} s of wall time per simulated second per worker; per set: {per_set}",
-                "cubby behaviour's constants (train + validation); these worlds never tuned on")]
+    wall_per_sim = sum(p["wall_s"] for p in problems) / max(sum(p["duration_s"] for p in problems), 1e-9)
+    ctx.measured["public_worlds"] = {"parts": scored, "wall_per_sim_s": wall_per_sim}
+    tuned = {"tune": "the approach layer's constants (README: the generic behaviour)", "holdout": "never tuned on"}
+    rows = []
+    for part, s in scored.items():
+        ids = set(s["problems"])
+        fails = [{"problems": [p for p in d["problems"] if p["id"] in ids]} for d in docs.values()]
+        per_set = "; ".join(f"{n} {a}/{m} ({b}/{m})" for n, (m, a, b) in s["sets"].items())
+        rows.append(Row(f"public worlds, {part} part: `mb_train.yaml` ({len(s['sets'])} MotionBenchMaker / MπNets "
+                        f"sets, {s['n']} problems; `benchmarks/public_worlds.py`), generic behaviour, robometrics rule "
+                        "(MπNets rule: also < 15°)",
+                        f"{s['robometrics']}/{s['n']} ({s['mpinets']}/{s['n']}); {s['divergences']} divergences, "
+                        f"{s['joint_limit_crossings']} joint limits crossed (failures: {_kinds(fails)}); "
+                        f"{wall_per_sim:.2f} s of wall time per simulated second per worker (both parts); "
+                        f"per set: {per_set}", tuned[part]))  # fmt: skip
+    return rows
 
 
 def _rated_peaks(ctx: Context, names: list[str]) -> Row:

@@ -40,6 +40,7 @@ CASES = {
 ROBOT_TYPES = {"box_collision", "cubby_extraction", "cubby_attraction", "waypoint_attraction"}  # test_franka.py
 ROBOT_TYPES |= {"orientation_attraction"}  # test_worlds.py (FrameOffsetPoint Jacobians, `check` of generic.yaml)
 ROBOT_TYPES |= {"self_collision"}  # test_self_collision.py
+ROBOT_TYPES |= {"approach_waypoint"}  # test_approach.py (a pose goal in R³)
 
 
 def test_every_registered_type_is_covered():

@@ -1,6 +1,7 @@
 """The term library: every type a behaviour file's ``type:`` may name, registered by name."""
 
 from fabricctl.terms import (  # noqa: F401  (registration)
+    approach,
     attraction,
     collision,
     cubby,

@@ -1,0 +1,118 @@
+"""The public worlds of ``mb_train.yaml``, split into a tuning part and a held-out part, scored by both rules.
+
+    python benchmarks/public_worlds.py [-b behaviors/franka/generic.yaml] [--part tune|holdout|all] [--workers 1]
+
+The split is fixed: number the file's problems 0, 1, 2, … in file order (set by set, each set's problems in their
+order); an even number tunes, an odd one is held out. Each set of two problems gives its first to tuning and its
+second to the hold-out; the one-problem sets alternate, the first of them tuning. Constants may be chosen on the
+tuning part only. A run succeeds by robometrics' rule (hand within 1 cm, no collision, self-collision or
+joint-limit crossing: the importer's scene) and by MπNets' rule when, besides, its hand is within 15° of the goal
+orientation. Prints a per-set table of both rules on each part and one JSON document with ``--json``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+MB_TRAIN = ROOT.parent / "shared" / "data" / "robometrics" / "mb_train.yaml"
+MPINETS_DEG = 15.0
+PARTS = ("tune", "holdout")
+
+
+def split(sets: dict[str, int]) -> dict[str, list[str]]:
+    """``{part: [problem id]}`` for ``{set: number of problems}`` in file order (the rule of the module doc)."""
+    out: dict[str, list[str]] = {p: [] for p in PARTS}
+    k = 0
+    for name, n in sets.items():
+        for i in range(n):
+            out[PARTS[k % 2]].append(f"{name}_{i:04d}")  # the importer's problem ids
+            k += 1
+    return out
+
+
+def strict(p: dict) -> bool:
+    """MπNets' rule: robometrics' success and the hand within 15° of the goal orientation."""
+    return bool(p["success"]) and p.get("orientation_error_deg", 180.0) < MPINETS_DEG
+
+
+def sweep_sets(exe: str, runs: Path, workers: int, behavior: str | None, names: list[str]) -> dict[str, dict]:
+    """Import and sweep every set in ``names``; the sweeps' JSON documents by set."""
+    (runs / "scenes").mkdir(parents=True, exist_ok=True)
+    docs = {}
+    for name in names:
+        scene = runs / "scenes" / f"{name}.yaml"
+        subprocess.run([exe, "import", "robometrics", str(MB_TRAIN), "--set", name, "--out", str(scene)], cwd=ROOT,
+                       check=True, stdout=subprocess.DEVNULL)  # fmt: skip
+        cmd = [exe, "sweep", str(scene), "--split", name, "--workers", str(workers), "--overwrite", "--json",
+               "--out", str(runs / name), *(["-b", behavior] if behavior else [])]  # fmt: skip
+        print(f"$ fabricctl {' '.join(cmd[1:])}", file=sys.stderr, flush=True)
+        docs[name] = json.loads(subprocess.run(cmd, cwd=ROOT, check=True, stdout=subprocess.PIPE, text=True).stdout)
+    return docs
+
+
+def score(docs: dict[str, dict], parts: dict[str, list[str]]) -> dict:
+    """Per part and set: problems, robometrics successes, MπNets successes, and the part's totals."""
+    records = {p["id"]: (name, p) for name, d in docs.items() for p in d["problems"]}
+    out = {}
+    for part, ids in parts.items():
+        rows: dict[str, list[int]] = {}
+        for i in ids:
+            if i not in records:
+                continue
+            name, p = records[i]
+            row = rows.setdefault(name, [0, 0, 0])
+            row[0] += 1
+            row[1] += bool(p["success"])
+            row[2] += strict(p)
+        mine = [records[i][1] for i in ids if i in records]
+        out[part] = {
+            "sets": rows,
+            "n": len(mine),
+            "robometrics": sum(bool(p["success"]) for p in mine),
+            "mpinets": sum(strict(p) for p in mine),
+            "divergences": sum("diverge" in p["reason"] for p in mine),
+            "joint_limit_crossings": sum("joint limit crossed" in p["reason"] for p in mine),
+            "problems": {p["id"]: {k: p.get(k) for k in ("success", "reason", "orientation_error_deg")} for p in mine},
+        }
+    return out
+
+
+def table(scored: dict) -> str:
+    lines = ["| part | set | problems | robometrics | MπNets (< 15°) |", "|---|---|---|---|---|"]
+    for part, s in scored.items():
+        lines += [f"| {part} | {name} | {n} | {a} | {b} |" for name, (n, a, b) in s["sets"].items()]
+        lines.append(f"| {part} | **all** | {s['n']} | **{s['robometrics']}** | **{s['mpinets']}** |")
+    return "\n".join(lines)
+
+
+def main() -> None:
+    import shutil
+
+    import yaml
+
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("-b", "--behavior", help="behaviour file (default: the importer's, generic.yaml)")
+    ap.add_argument("--part", choices=[*PARTS, "all"], default="all")
+    ap.add_argument("--workers", type=int, default=1)
+    ap.add_argument("--runs", type=Path, default=ROOT / "runs/public_worlds")
+    ap.add_argument("--json", action="store_true", help="print the scores as one JSON document")
+    args = ap.parse_args()
+    sets = {name: len(problems) for name, problems in yaml.safe_load(MB_TRAIN.read_text()).items()}
+    parts = {p: ids for p, ids in split(sets).items() if args.part in (p, "all")}
+    names = [n for n in sets if any(i.startswith(f"{n}_") and i[len(n) + 1:].isdigit() for ids in parts.values()
+                                    for i in ids)]  # fmt: skip
+    exe = shutil.which("fabricctl") or sys.exit("fabricctl is not on PATH: pip install -e .")
+    scored = score(sweep_sets(exe, args.runs, args.workers, args.behavior, names), parts)
+    print(json.dumps(scored, indent=1) if args.json else table(scored))
+    for part, s in scored.items():
+        print(f"{part}: {s['divergences']} divergences, {s['joint_limit_crossings']} joint-limit crossings",
+              file=sys.stderr)
+
+
+if __name__ == "__main__":
+    main()
