@@ -1,6 +1,7 @@
-"""The approach term (``terms/approach.py``) on a point in R³ with a pose goal: where it pulls and lets go, HD2,
-energy conservation of its energized geometry; plan = tree and goal updates are covered with ``generic.yaml`` in
-``test_plan.py`` and ``test_inputs.py``."""
+"""The generic pose approach: the approach term (``terms/approach.py``) on a point in R³ with a pose goal (where it
+pulls and lets go, HD2, energy conservation of its energized geometry) and the orientation term's arc potential
+(``shapes.ArcNorm``); plan = tree and goal updates are covered with ``generic.yaml`` in ``test_plan.py`` and
+``test_inputs.py``."""
 
 from __future__ import annotations
 
@@ -12,14 +13,15 @@ from fabricctl.fabric import EnergizedGeometry, TransformTree, rk4
 from fabricctl.fabric.execution import resolve
 from fabricctl.geometry import quat_matrix
 from fabricctl.terms import REGISTRY
+from fabricctl.terms.shapes import ArcNorm, SmoothNorm
 from tests.helpers import fd_jacobian
 
 GOAL = np.array([0.5, 0.1, 0.4])
 R_GOAL = quat_matrix((0.7071068, 0.0, 0.7071068, 0.0))  # z axis along +x: the hand approaches along +x
-PARAMS = {"distance": 0.15, "r": 0.075, "switch_alpha": 40.0}
+PARAMS = {"distance": 0.15, "r": 0.075, "switch_alpha": 40.0, "k": 15.0}
 
 
-def build(form="geometric", role="geometry", **params):
+def build(form="geometric", role="forcing", **params):
     tree = TransformTree(3)
     ctx = CompileContext(tree, PointSystem(3), GOAL, target_rotation=R_GOAL)
     t = REGISTRY["approach_waypoint"]()
@@ -39,18 +41,31 @@ def test_pre_grasp_point_is_behind_the_goal_along_its_axis():
     assert w[0] < GOAL[0]  # behind the goal, against the approach direction
 
 
-def test_metric_pulls_off_the_approach_line_and_lets_go_on_it():
+def test_potential_pulls_off_the_approach_line_and_lets_go_on_it():
     _, (placement,), _ = build()
-    metric = placement.term.metric
+    psi = placement.term.potential
     a = R_GOAL[:, 2]
     w = GOAL - 0.15 * a
     on_line = [GOAL - s * a for s in (0.02, 0.15, 0.3)]
-    off_line = [w + np.array([0.0, 0.2, 0.0]), w + np.array([0.0, 0.0, -0.25])]
-    assert all(metric(x - w)[0] < 1e-2 for x in on_line)
-    assert all(metric(x - w)[0] > 0.4 for x in off_line)  # ≈ the RBF, m̲ = 0.5 at least far away
+    off_line = [w + np.array([0.0, 0.2, 0.0]), GOAL + np.array([0.0, 0.1, -0.25])]
+    assert all(np.linalg.norm(psi(x - w)[1]) < 0.01 * 15.0 for x in on_line)  # let go: 1 − σ ≈ 0.0025
+    for x in off_line:
+        force = -psi(x - w)[1]
+        assert np.linalg.norm(force) > 0.5 * 15.0 and force @ (w - x) > 0  # drawn to the pre-grasp point
     for x in [*on_line, *off_line, GOAL + np.array([0.03, 0.04, -0.01])]:
-        g, dg = metric(x - w)
-        np.testing.assert_allclose(dg, fd_jacobian(lambda z: np.atleast_1d(metric(z)[0]), x - w)[0], atol=1e-5)
+        z = x - w
+        np.testing.assert_allclose(psi(z)[1], fd_jacobian(lambda y: np.atleast_1d(psi(y)[0]), z)[0], atol=1e-5)
+
+
+def test_forcing_is_a_gradient_field():
+    """``∂(∇Ψ)/∂x`` symmetric: the forcing has a potential (``fabricctl check``'s forcing test)."""
+    _, (placement,), _ = build()
+    psi = placement.term.potential
+    rng = np.random.default_rng(4)
+    for _ in range(10):
+        z = rng.normal(scale=0.2, size=3)
+        H = fd_jacobian(lambda y: psi(y)[1], z)
+        np.testing.assert_allclose(H, H.T, atol=1e-4 * (1.0 + np.abs(H).max()))
 
 
 def test_no_term_without_a_goal_orientation():
@@ -65,7 +80,7 @@ def _states(rng, n=10):
 
 
 def test_geometry_is_hd2_and_metric_hd0():
-    tree, (placement,), _ = build()
+    tree, (placement,), _ = build(role="geometry")
     for q, qd in _states(np.random.default_rng(3)):
         tree.forward(q, qd)
         node = tree.node(placement.space)
@@ -82,14 +97,14 @@ def test_geometry_is_hd2_and_metric_hd0():
 
 @pytest.mark.parametrize("form", ["geometric", "lagrangian"])
 def test_energized_unforced_geometry_conserves_energy(form):
-    tree, _, _ = build(form=form)
+    tree, _, _ = build(form=form, role="geometry")
     law = EnergizedGeometry()
 
     def energy(q, qd):
         tree.forward(q, qd)
         return sum(t.energy_value(n.x, n.xd) for n in tree.nodes() for t in n.terms)
 
-    # off the approach line, where the metric is on and the geometry bends the path
+    # off the approach line, where the geometry bends the path
     q, qd = GOAL + np.array([-0.1, 0.25, 0.1]), np.array([0.3, -0.5, 0.2])
     e0 = energy(q, qd)
     assert e0 > 0
@@ -106,4 +121,31 @@ def test_goal_update_moves_the_line_and_the_pre_grasp_point():
     w = goal - 0.15 * R[:, 2]
     tree.forward(w, np.zeros(3))
     np.testing.assert_allclose(tree.node(placement.space).x, 0.0, atol=1e-12)
-    assert placement.term.metric(goal - 0.1 * R[:, 2] - w)[0] < 1e-2  # on the new line: let go
+    assert np.linalg.norm(placement.term.potential(goal - 0.1 * R[:, 2] - w)[1]) < 0.15  # on the new line: let go
+
+
+def _torque(potential, theta: float, a: float = 0.1) -> float:
+    """Torque about z of the potential on a point ``a e_x`` rotated by ``θ`` about z from its goal."""
+    r = a * np.array([np.cos(theta), np.sin(theta), 0.0])
+    x = r - np.array([a, 0.0, 0.0])  # the point's coordinate: its offset from its goal position
+    _, grad = potential(x)
+    return float(np.cross(r, -grad)[2])
+
+
+def test_arc_potential_keeps_the_torque_that_the_chord_potential_loses():
+    k, alpha, a = 10.0, 10.0, 0.1
+    arc, chord = ArcNorm(k, alpha, 2 * a), SmoothNorm(k, alpha)
+    for deg in (60.0, 100.0, 140.0):
+        th = np.radians(deg)
+        assert -_torque(arc, th) == pytest.approx(k * a * np.tanh(alpha * a * th), rel=1e-9)  # restoring, constant
+    th = np.radians(140.0)
+    assert -_torque(chord, th) < 0.4 * -_torque(arc, th)  # the chord's k a tanh(·) cos(θ/2): a third
+
+
+def test_arc_potential_gradient_is_its_derivative():
+    arc = ArcNorm(10.0, 10.0, 0.2, 0.9)
+    rng = np.random.default_rng(5)
+    for r in (0.01, 0.1, 0.17, 0.25, 0.6):  # below and beyond r_c = 0.18 (the linear continuation)
+        x = r * rng.normal(size=3) / np.sqrt(3.0)
+        np.testing.assert_allclose(arc(x)[1], fd_jacobian(lambda z: np.atleast_1d(arc(z)[0]), x)[0], rtol=1e-5,
+                                   atol=1e-6)  # fmt: skip

@@ -17,7 +17,7 @@ LAG, FORCING, MGATE, PGATE = 12, 13, 14, 15
 BANK_WIDTH = 16
 # isotropic metrics (kernels._metric) and potentials (kernels._potential)
 M_CONSTANT, M_RBF, M_TANH, M_EXTRACTION, M_COLUMN, M_COLUMN_RBF = 0, 1, 2, 3, 4, 5
-P_SMOOTHNORM, P_FRONTPLANE = 0, 1
+P_SMOOTHNORM, P_FRONTPLANE, P_ARC, P_LINE = 0, 1, 2, 3
 # isotropic term flags: [mkind, pkind, kind (0 geometry, 1 forcing, 2 Lagrangian), metric gate, policy gate]
 ISO_WIDTH = 24
 # sphere–primitive distances (kernels.prim_distance)

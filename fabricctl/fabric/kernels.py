@@ -328,7 +328,7 @@ def box_block(P, V, J, C, rows, R, cen, half, off, terms, M, f):
 # metric kinds
 M_CONSTANT, M_RBF, M_TANH, M_EXTRACTION, M_COLUMN, M_COLUMN_RBF = 0, 1, 2, 3, 4, 5
 # potential kinds
-P_SMOOTHNORM, P_FRONTPLANE = 0, 1
+P_SMOOTHNORM, P_FRONTPLANE, P_ARC, P_LINE = 0, 1, 2, 3
 # term row: [mkind, pkind, kind (0 geometry, 1 forcing, 2 Lagrangian), metric gate, policy gate]
 ISO_WIDTH = 24
 
@@ -415,6 +415,42 @@ def _potential(kind, pr, z, dp):
         scale = pr[0] * (math.tanh(pr[1] * r) / r if r > 1e-9 else pr[1])
         for i in range(d):
             dp[i] = scale * z[i]
+        return
+    if kind == P_ARC:  # shapes.ArcNorm: pr = [k, α_ψ, chord 2a, u_c]
+        zz = 0.0
+        for i in range(d):
+            zz += z[i] * z[i]
+        r = math.sqrt(zz)
+        u = min(r / pr[2], pr[3])
+        slope = 1.0 / math.sqrt(1.0 - u * u)
+        if r <= pr[2] * pr[3]:
+            s = pr[2] * math.asin(u)
+        else:
+            s = pr[2] * math.asin(pr[3]) + (r - pr[2] * pr[3]) * slope
+        scale = pr[0] * slope * (math.tanh(pr[1] * s) / r if r > 1e-9 else pr[1])
+        for i in range(d):
+            dp[i] = scale * z[i]
+        return
+    if kind == P_LINE:  # approach.LinePotential: pr = [k, α_ψ, origin x_w (3), line point g (3), n (3), α_s, r]
+        zz = 0.0
+        for i in range(3):
+            zz += z[i] * z[i]
+        r = math.sqrt(zz)
+        a = pr[1]
+        psi = pr[0] * (r + math.log1p(math.exp(-2.0 * a * r)) / a)
+        scale = pr[0] * (math.tanh(a * r) / r if r > 1e-9 else a)
+        e0 = z[0] + pr[2] - pr[5]
+        e1 = z[1] + pr[3] - pr[6]
+        e2 = z[2] + pr[4] - pr[7]
+        en = e0 * pr[8] + e1 * pr[9] + e2 * pr[10]
+        e0, e1, e2 = e0 - en * pr[8], e1 - en * pr[9], e2 - en * pr[10]
+        y2 = math.sqrt(e0 * e0 + e1 * e1 + e2 * e2)
+        t = math.tanh(-pr[11] * (y2 - pr[12]))
+        gate = 1.0 - 0.5 * (t + 1.0)
+        dgate = 0.5 * pr[11] * (1.0 - t * t) * psi / y2 if y2 > 1e-12 else 0.0
+        dp[0] = gate * scale * z[0] + dgate * e0
+        dp[1] = gate * scale * z[1] + dgate * e1
+        dp[2] = gate * scale * z[2] + dgate * e2
         return
     y1 = (z[0] - pr[0]) * pr[3] + (z[1] - pr[1]) * pr[4] + (z[2] - pr[2]) * pr[5]
     s = y1 + pr[6]

@@ -1,78 +1,126 @@
-"""Approach along a pose goal's approach axis: the generic counterpart of the cubby way point (``cubby.py``).
+"""Approach along a pose goal's approach axis: the generic counterpart of the cubby layer (``cubby.py``).
 
-The goal pose ``(p*, R*)`` defines the approach line ``{p* + s a}``, ``a = R* e_axis`` the tool axis the hand moves
-along into the goal (``panda_hand``: ``z``). The hand origin ``x`` is attracted to the pre-grasp point
-``x_w = p* − d a`` with the RBF metric of Eq. 14 switched off within the approach column:
+The goal pose ``(p*, R*)`` defines the approach direction ``a = R* e_axis``, the tool axis the hand moves along into
+the goal (``panda_hand``: ``z``), and the pre-grasp pose ``(p* − d a, R*)``. Each point ``o`` fixed in the hand frame
+(its origin and/or ``b e_i``, ``anchors``), ``x = p_f + R_f o``, has the pre-grasp position ``x_w = p* + R* o − d a``
+and the approach line ``{g + s a}``, ``g = p* + R* o``. With ``z = x − x_w`` the term's potential is
 
-``G(x) = ((m̄ − m̲) exp(−α_m ‖x − x_w‖²) + m̲) (1 − s(y₂)) I``, ``s(y₂) = ½(tanh(−α_s (y₂ − r)) + 1)``,
+``Ψ(x) = (1 − σ(y₂)) ψ₁(z)``, ``σ(y₂) = ½(tanh(−α_s (y₂ − r)) + 1)``, ``y₂ = ‖(I − a aᵀ)(x − g)‖``,
 
-``y₂ = ‖(I − a aᵀ)(x − p*)‖`` the hand's distance from the approach line, potential ``ψ₁`` of Eq. 15 on
-``x − x_w``. Away from the line the hand is drawn to the pre-grasp point; once it is on the line (``y₂ < r``) the
-term lets go and the goal attraction pulls it in along ``a``. As a geometry (``π = −‖ẋ‖² ∇ψ₁``) it is HD2 and,
-energized, bends paths without changing the energy. It is the cubby way point's compiled form (``M_COLUMN_RBF``)
-on a line built from the pose, moved in place when the goal changes. No term for a goal without an orientation.
+``ψ₁`` of Eq. 15: off its line (``y₂ > r``) a point is drawn to its pre-grasp position and onto the line; on it
+(``σ → 1``) the term lets go, and the goal attraction pulls the hand in along ``a``. ``∇Ψ = (1 − σ) ∇ψ₁ −
+ψ₁ σ'(y₂) ∇y₂`` is a gradient field, so with the constant metric ``G = m I`` the forcing ``−G⁻¹∇Ψ`` has the
+potential ``Ψ`` (an energy-decreasing forcing term under damping); as a geometry ``π = −‖ẋ‖² ∇Ψ`` it is HD2. The hand
+origin alone lets go on the approach line whatever its orientation; points off the tool axis are on their lines
+only when the hand is also turned to ``R*`` (a roll ``φ`` about ``a`` puts ``b e_x`` ``2b sin(φ/2)`` off its line).
+Compiled as ``P_LINE``; the lines move in place when the goal changes. No term for a goal without an orientation.
 """
 
 from __future__ import annotations
 
+import math
+from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
 from pydantic import Field
 
+from fabricctl.fabric import codes
+from fabricctl.fabric.codes import Compiled
 from fabricctl.maps.basic import Offset
-from fabricctl.maps.cubbies import Cubby
+from fabricctl.maps.frame import FrameOffsetPoint
 from fabricctl.terms.base import Params, Placement, TermType, register
-from fabricctl.terms.cubby import ColumnMetric
 from fabricctl.terms.fabric_term import FabricTerm
-from fabricctl.terms.shapes import RadialBasis, SmoothNorm
+from fabricctl.terms.shapes import Constant, Shape, SmoothNorm
 
 _AXES = {"x": 0, "y": 1, "z": 2}
+
+
+@dataclass(frozen=True)
+class LinePotential(Shape):
+    """``Ψ(z) = (1 − σ(y₂)) ψ₁(z)`` on ``z = x − x_w`` (module doc); ``origin = x_w``, ``point = g``, ``normal = a``
+    (arrays rewritten in place on a goal update)."""
+
+    k: float
+    alpha_psi: float
+    origin: np.ndarray
+    point: np.ndarray
+    normal: np.ndarray
+    switch_alpha: float
+    r: float
+
+    only_3d = True
+
+    def __call__(self, z):
+        psi1, dpsi1 = SmoothNorm(self.k, self.alpha_psi)(z)
+        e = z + self.origin - self.point
+        e = e - (e @ self.normal) * self.normal
+        y2 = float(np.sqrt(e @ e))
+        t = math.tanh(-self.switch_alpha * (y2 - self.r))
+        gate = 0.5 * (1.0 - t)
+        dgate = 0.5 * self.switch_alpha * (1.0 - t * t) * psi1 / y2 if y2 > 1e-12 else 0.0
+        return gate * psi1, gate * dpsi1 + dgate * e
+
+    def compiled(self):
+        pp = [self.k, self.alpha_psi, *self.origin, *self.point, *self.normal, self.switch_alpha, self.r]
+        return Compiled("potential", codes.P_LINE, pp)
 
 
 class ApproachParams(Params):
     axis: Literal["x", "y", "z"] = Field("z", description="the goal frame's approach axis a")
     distance: float = Field(0.15, gt=0, le=10, description="pre-grasp distance d behind the goal along −a (m)")
-    m_high: float = Field(2.0, gt=0, le=1000, description="upper mass m̄ of the RBF (Eq. 14)")
-    m_low: float = Field(0.5, gt=0, le=1000, description="lower mass m̲ of the RBF (Eq. 14)")
-    alpha_m: float = Field(2.0, gt=0, le=1000, description="RBF width α_m (1/m²)")
-    switch_alpha: float = Field(
-        40.0, gt=0, le=1000, description="rate α_s of the column switch (1/m); α_s r ≥ 3 lets go fully"
+    anchors: list[Literal["origin", "x", "y", "z"]] = Field(
+        ["origin"], min_length=1, max_length=4, description="the frame's origin and/or points b e_i on its axes "
+        "(x, y: held until the roll is right)"
     )
-    r: float = Field(0.075, gt=0, le=10, description="radius r of the approach column where the term lets go (m)")
+    spread: float = Field(0.1, gt=0, le=10, description="distance b of the axis points from the origin (m)")
+    m: float = Field(2.0, gt=0, le=1000, description="constant metric m (priority)")
+    switch_alpha: float = Field(
+        40.0, gt=0, le=1000, description="rate α_s of the line switch (1/m); α_s r ≥ 3 lets go fully"
+    )
+    r: float = Field(0.075, gt=0, le=10, description="radius r of the approach line where the term lets go (m)")
     k: float = Field(15.0, gt=0, le=10000, description="gradient strength of ψ₁ (Eq. 15)")
     alpha_psi: float = Field(10.0, gt=0, le=1000, description="transition rate of ∇ψ₁ (Eq. 15)")
     frame: str | None = Field(None, description="robot frame to attract; the pose target's frame if omitted")
 
 
-def _line(p: np.ndarray, R: np.ndarray, axis: int, d: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Origin ``p*``, outward direction ``−a`` and pre-grasp point ``p* − d a`` of the approach line."""
-    n = -np.asarray(R, dtype=float)[:, axis]
-    p = np.asarray(p, dtype=float)
-    return p.copy(), n, p + d * n
+def _line(p, R, o: np.ndarray, axis: int, d: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Goal position ``g = p* + R* o`` of point ``o``, the approach direction ``a`` and ``x_w = g − d a``."""
+    R = np.asarray(R, dtype=float)
+    a = R[:, axis].copy()
+    g = np.asarray(p, dtype=float) + R @ o
+    return g, a, g - d * a
 
 
 @register
 class ApproachWaypoint(TermType):
     name = "approach_waypoint"
     Params = ApproachParams
+    role = "forcing"
 
     def place(self, p, ctx, term, layer, role, form):
         R_goal = ctx.goal_rotation()
         if R_goal is None:
             return []
         axis = _AXES[p.axis]
-        front, normal, w = _line(ctx.goal(), R_goal, axis, p.distance)
-        line = Cubby(term, front, front, normal, 0.0, 0.0)
-        point = ctx.point_space(p.frame or ctx.goal_frame())
-        offset = Offset(w)
-        space = ctx.add_space(f"{point}/{term}", point, offset)
-        metric = ColumnMetric(line, p.switch_alpha, p.r, base=RadialBasis(p.m_high, p.m_low, p.alpha_m), origin=w)
+        frame = p.frame or ctx.goal_frame()
+        placements = []
+        for name in dict.fromkeys(p.anchors):
+            o = np.zeros(3) if name == "origin" else p.spread * np.eye(3)[_AXES[name]]
+            g, a, w = _line(ctx.goal(), R_goal, o, axis, p.distance)
+            if name == "origin":
+                point = ctx.point_space(frame)
+            else:
+                point = ctx.add_space(f"{term}/{name}", "root", FrameOffsetPoint(ctx.kinematics(), frame, o))
+            offset = Offset(w.copy())
+            space = ctx.add_space(f"{point}/{term}", point, offset)
+            psi = LinePotential(p.k, p.alpha_psi, w, g, a, p.switch_alpha, p.r)
 
-        def follow(goal, R):
-            f, n, x_w = _line(goal, R, axis, p.distance)
-            line.front[:], line.normal[:], metric.origin[:] = f, n, x_w
-            offset.place(x_w)
+            def follow(goal, R, o=o, psi=psi, offset=offset):
+                g, a, w = _line(goal, R, o, axis, p.distance)
+                psi.origin[:], psi.point[:], psi.normal[:] = w, g, a
+                offset.place(w)
 
-        ctx.on_goal(follow)
-        return [Placement(space, FabricTerm(term, layer, metric, SmoothNorm(p.k, p.alpha_psi), role, form))]
+            ctx.on_goal(follow)
+            placements.append(Placement(space, FabricTerm(term, layer, Constant(p.m), psi, role, form)))
+        return placements

@@ -160,6 +160,42 @@ class SmoothNorm(Shape):
 
 
 @dataclass(frozen=True)
+class ArcNorm(Shape):
+    """Eq. 15 on the arc length of a chord: ``ψ = ψ₁(s(‖x‖))``, ``s(r) = c asin(r/c)`` up to ``r_c = u_c c``, then
+    continued linearly with slope ``s'(r_c) = 1/√(1 − u_c²)``; ``∇ψ = k tanh(α_ψ s) s'(r) x/r``.
+
+    For a point ``a`` from a frame's origin whose goal is rotated by ``θ`` about an axis normal to it the chord is
+    ``r = 2a sin(θ/2)``: with ``c = 2a``, ``s = aθ`` and the torque is ``k a tanh(α_ψ aθ)`` — not the vanishing
+    ``k a tanh(·) cos(θ/2)`` of ``SmoothNorm`` on the chord — up to ``θ_c = 2 asin(u_c)``."""
+
+    k: float
+    alpha_psi: float
+    chord: float
+    u_c: float = 0.995
+    """``θ_c = 2 asin(u_c) ≈ 168°``, slope cap ``1/√(1 − u_c²) ≈ 10`` (chosen on mb_train.yaml's tuning part)."""
+
+    def arc(self, r: float) -> tuple[float, float]:
+        """``(s(r), s'(r))``."""
+        c, uc = self.chord, self.u_c
+        u = min(r / c, uc)
+        slope = 1.0 / math.sqrt(1.0 - u * u)
+        if r <= c * uc:
+            return c * math.asin(u), slope
+        return c * math.asin(uc) + (r - c * uc) * slope, slope
+
+    def __call__(self, x):
+        r = float(np.sqrt(x @ x))
+        a = self.alpha_psi
+        s, ds = self.arc(r)
+        psi = self.k * (s + math.log1p(math.exp(-2.0 * a * s)) / a)
+        scale = self.k * ds * (math.tanh(a * s) / r if r > 1e-9 else a)
+        return psi, scale * x
+
+    def compiled(self):
+        return Compiled("potential", codes.P_ARC, [self.k, self.alpha_psi, self.chord, self.u_c])
+
+
+@dataclass(frozen=True)
 class InsideMargin(Elementwise):
     """1-D ``f(x) = c max(−x, 0)^p`` (``p ≥ 2``): zero with all its derivatives up to order ``p − 1`` on
     ``x ≥ 0`` (outside a barrier's margin), growing as ``c|x|^p`` inside it; ``f' = −c p max(−x, 0)^(p−1)``."""
