@@ -277,6 +277,22 @@ def test_generic_pose_fabric(franka, others):
         compare(f, q, qd)
 
 
+def test_generic_plan_equals_tree_at_the_approach_switch(franka):
+    """The approach term's line switch (``terms/approach.py``) acts within ``1/α_s`` of ``y₂ = r``: goals placed so
+    the hand is there, where both of ``∇Ψ``'s parts are large, and plan equals tree."""
+    rng = np.random.default_rng(8)
+    f = generic_fabric(franka, *generic_world(rng, 4, 2))
+    R = quat_matrix(GOAL_QUAT)
+    a, u = R[:, 2], R[:, 0]  # approach axis and a direction normal to it
+    kin = franka.system.kinematics
+    for q, qd in _states(f, rng, READY, 4):
+        kin.update(q, np.zeros(7))
+        p = kin.placement("panda_hand").translation
+        for y2 in (0.06, 0.075, 0.09):
+            f.set_goal(p + y2 * u + 0.1 * a, R)
+            compare(f, q, qd)
+
+
 def test_frame_batch_offset_points(franka):
     """Points fixed in a frame (the orientation points) by the frame kernel equal ``FrameOffsetPoint``."""
     from fabricctl.maps.frame import FrameOffsetPoint
