@@ -194,7 +194,9 @@ def public_worlds(ctx: Context) -> list[Row]:
     problems = [p for d in docs.values() for p in d["problems"]]
     wall_per_sim = sum(p["wall_s"] for p in problems) / max(sum(p["duration_s"] for p in problems), 1e-9)
     ctx.measured["public_worlds"] = {"parts": scored, "wall_per_sim_s": wall_per_sim}
-    tuned = {"tune": "the approach layer's constants (README: the generic behaviour)", "holdout": "never tuned on"}
+    rest = "the rest: the cubby behaviour's (train + validation)"
+    tuned = {"tune": f"this part: the approach and arc constants (README § The robometrics benchmark); {rest}",
+             "holdout": f"never tuned on (the approach and arc constants: the tuning part; {rest})"}  # fmt: skip
     rows = []
     for part, s in scored.items():
         ids = set(s["problems"])
