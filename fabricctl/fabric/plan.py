@@ -104,7 +104,8 @@ class _PointBlock:
         for i, (t, origin) in enumerate(self.placed):
             O[i] = origin
             # a shape replaced by a goal update, or one that reads a goal origin of its own: re-encoded
-            if t.metric is not self._shapes[i] or getattr(t.metric, "origin", None) is not None:
+            own = any(getattr(s, "origin", None) is not None for s in (t.metric, t.potential))
+            if t.metric is not self._shapes[i] or own:
                 fl, mp, pp = kernels.encode_iso(t)
                 flags[i] = fl
                 mprm[i, : len(mp)] = mp
