@@ -41,6 +41,7 @@ ROBOT_TYPES = {"box_collision", "cubby_extraction", "cubby_attraction", "waypoin
 ROBOT_TYPES |= {"orientation_attraction"}  # test_worlds.py (FrameOffsetPoint Jacobians, `check` of generic.yaml)
 ROBOT_TYPES |= {"self_collision"}  # test_self_collision.py
 ROBOT_TYPES |= {"goal_bearing"}  # test_goal_bearing.py
+ROBOT_TYPES |= {"approach_waypoint"}  # test_approach.py (a pose goal in R³)
 
 
 def test_every_registered_type_is_covered():
