@@ -224,7 +224,8 @@ STRESS_SELF_CONTACTS = [  # `sweep --split stress` at be2c270 (benchmarks/result
 @pytest.mark.parametrize("self_term", [True, False], ids=["with", "without"])
 def test_stress_self_contacts_are_avoided(self_term):
     """The stress family's self-contacts: the cubby behaviour without its self term reproduces each one
-    (`contact self …`, as before the term existed) and with it each problem succeeds."""
+    (`contact self …`, as before the term existed; without layer 2's bearing pull too, which came later and turns
+    v090's crossing another way) and with it each problem succeeds."""
     from fabricctl.experiments.splits import resolve_split
     from fabricctl.experiments.sweep import SweepJob, Worker
 
@@ -232,7 +233,7 @@ def test_stress_self_contacts_are_avoided(self_term):
     problems = {p.id: p for p in resolve_split(cfg, "stress")}
     b = load_behavior(ROOT / "behaviors/franka/cubbies.yaml").config
     if not self_term:
-        b = b.model_copy(update={"disable": [*b.disable, "self"]})
+        b = load_behavior(ROOT / "behaviors/franka/cubbies.yaml", ["disable=[self, bearing]"]).config
     worker = Worker(SweepJob(cfg, str(ROOT / "scenes"), b))
     for pid in STRESS_SELF_CONTACTS:
         rec = worker.run(problems[pid])
