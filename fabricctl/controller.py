@@ -147,14 +147,21 @@ class Controller:
             self.goal = replace(self.goal, position=position, orientation=kept)
 
     def set_obstacle_pose(self, index: int, center: Sequence[float] | np.ndarray,
-                          orientation: Sequence[float] | None = None) -> None:  # fmt: skip
-        """Move obstacle ``index`` of :attr:`world` to ``center`` (3,), turned to ``orientation`` (quaternion
-        ``wxyz``; ``None`` keeps it)."""
+                          orientation: Sequence[float] | None = None, *, velocity: Sequence[float] | None = None,
+                          acceleration: Sequence[float] | None = None) -> None:  # fmt: skip
+        """Move obstacle ``index`` of :attr:`world` to ``center``, turned to ``orientation`` (quaternion ``wxyz``;
+        ``None`` keeps it), its centre moving at ``velocity`` with ``acceleration`` (m/s, m/s²; ``None``: zero).
+        Call it every control period with what is measured: the barriers see the relative approach speed
+        (``ẏ = J q̇ + ∂d/∂t``), and a :meth:`reference` / :meth:`stream` re-plans its look-ahead from this world
+        at its next step (predicting the obstacle's motion from ``velocity`` and ``acceleration``)."""
         if not 0 <= index < len(self.world):
             raise ValueError(f"index: the world has {len(self.world)} obstacles, not one numbered {index}")
-        c = _vector(center, 3, "center")
+        dim = len(self.world[index].center)
+        c = _vector(center, dim, "center")
+        v = None if velocity is None else _vector(velocity, dim, "velocity")
+        a = None if acceleration is None else _vector(acceleration, dim, "acceleration")
         rotation = None if orientation is None else quat_matrix(_vector(orientation, 4, "orientation"))
-        self.fabric.set_obstacle_pose(_fabric_index(self.world, index), c, rotation)
+        self.fabric.set_obstacle_pose(_fabric_index(self.world, index), c, rotation, v, a)
         quat = None if orientation is None else tuple(float(v) for v in orientation)
         self.world[index] = _moved(self.world[index], c, quat)
 
@@ -189,7 +196,7 @@ class Controller:
         rated = integration.rated
         if tool_speed is None and self.robot is not None and rated is not None and rated.tool_speed is not None:
             tool_speed = _tcp_speed(self.robot)
-        return integration.start(self.fabric.accel, q, tool_speed)
+        return integration.start(self.fabric.accel, q, tool_speed, world=self.fabric)
 
     def stream(self, q0: Sequence[float] | np.ndarray, period: float = 0.001, *,
                time_scaling: bool | None = None) -> ReferenceStream:  # fmt: skip

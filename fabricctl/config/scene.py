@@ -40,7 +40,64 @@ class RobotSystemConfig(StrictModel):
 System = Annotated[PointSystemConfig | RobotSystemConfig, Field(discriminator="type")]
 
 
-class CircleConfig(StrictModel):
+class CirclePathConfig(StrictModel):
+    """A circular path about ``around`` (the axis through it along ``axis``), starting at the obstacle's centre."""
+
+    around: Vec = Field(description="a point on the circle's axis (m)")
+    axis: Vec = Field(default_factory=lambda: [0.0, 0.0, 1.0], description="the axis (3-D; counter-clockwise about it)")
+    speed: FiniteFloat = Field(gt=0, le=100, description="speed along the circle (m/s)")
+
+
+class MotionConfig(StrictModel):
+    """How an obstacle's centre moves during a run (its orientation is kept): exactly one of ``velocity`` (constant),
+    ``waypoints`` (piecewise-linear) or ``circle``, after ``delay`` seconds at rest. MuJoCo moves it (a mocap body)
+    and the fabric sees its pose and velocity every control period."""
+
+    delay: FiniteFloat = Field(0.0, ge=0, le=3600, description="time at rest before the motion starts (s)")
+    velocity: Vec | None = Field(None, description="constant velocity (m/s)")
+    waypoints: list[Vec] | None = Field(
+        None, min_length=1, description="[t, x, y(, z)] rows: positions at times t (s, increasing, > 0) after the "
+        "start, from the centre at t = 0; held after the last"
+    )
+    circle: CirclePathConfig | None = None
+
+    @model_validator(mode="after")
+    def _one_kind(self):
+        given = [k for k in ("velocity", "waypoints", "circle") if getattr(self, k) is not None]
+        if len(given) != 1:
+            raise ValueError("a `motion` needs exactly one of `velocity`, `waypoints` or `circle`"
+                             + (f", not {' and '.join(given)}" if given else ""))  # fmt: skip
+        if self.waypoints is not None:
+            times = [w[0] for w in self.waypoints]
+            if times[0] <= 0 or any(b <= a for a, b in zip(times, times[1:], strict=False)):
+                raise ValueError(f"`waypoints` times (first entries) must be positive and increasing, got {times}")
+        if self.circle is not None and sum(v * v for v in self.circle.axis) == 0:
+            raise ValueError("`circle.axis` must not be zero")
+        return self
+
+    def check_dim(self, dim: int) -> None:
+        """Raises if the motion's vectors do not have the obstacle's ``dim`` coordinates."""
+        rows = {"velocity": self.velocity, **{f"waypoints[{i}]": w[1:] for i, w in enumerate(self.waypoints or [])}}
+        if self.circle is not None:
+            if dim != 3:
+                raise ValueError("a `circle` motion needs a 3-D obstacle")
+            rows |= {"circle.around": self.circle.around, "circle.axis": self.circle.axis}
+        for key, v in rows.items():
+            if v is not None and len(v) != dim:
+                raise ValueError(f"motion.{key}: expected {dim} coordinates (the obstacle's), got {len(v)}")
+
+
+class _Moving(StrictModel):
+    motion: MotionConfig | None = Field(None, description="how the obstacle moves during a run (static if omitted)")
+
+    @model_validator(mode="after")
+    def _motion_dim(self):
+        if self.motion is not None:
+            self.motion.check_dim(len(self.center))
+        return self
+
+
+class CircleConfig(_Moving):
     type: Literal["circle"]
     name: str | None = Field(None, min_length=1, description="name a problem's `obstacles` may list")
     center: Vec
@@ -51,7 +108,7 @@ Quaternion = Annotated[list[FiniteFloat], Field(min_length=4, max_length=4)]
 Rpy = Annotated[list[FiniteFloat], Field(min_length=3, max_length=3)]
 
 
-class _Posed(StrictModel):
+class _Posed(_Moving):
     """A 3-D obstacle at ``center``, oriented by ``orientation`` (unit quaternion ``wxyz``) or ``rpy``
     (roll, pitch, yaw in rad: ``R = R_z R_y R_x``); unrotated if neither is given."""
 
@@ -138,6 +195,15 @@ class PoseTargetConfig(StrictModel):
         return self
 
 
+class GoalChangeConfig(StrictModel):
+    """The goal moved during a run: at ``at`` seconds it starts to move from where it is to ``position``, reaching
+    it ``over`` seconds later (``0``: a switch)."""
+
+    at: FiniteFloat = Field(ge=0, le=3600, description="time of the change (s)")
+    position: Vec = Field(description="the new goal position (of the target's frame)")
+    over: FiniteFloat = Field(0.0, ge=0, le=3600, description="duration of the move (s); 0 switches")
+
+
 class ProblemConfig(StrictModel):
     id: str = Field(min_length=1)
     start: Vec = Field(description="start configuration (at rest)")
@@ -150,6 +216,25 @@ class ProblemConfig(StrictModel):
         description="the scene obstacles present, by index in `obstacles` or by name (all if omitted); "
         "cubby walls are always present",
     )
+    goal_changes: list[GoalChangeConfig] = Field(
+        default_factory=list, description="the goal moved or switched during the run, in time order"
+    )
+    evadable: bool | None = Field(
+        None, description="dynamic problems: whether a collision-free evasion exists by construction (reported "
+        "separately: success where it does, contacts where it may not)"
+    )
+
+    @model_validator(mode="after")
+    def _goal_changes(self):
+        dim = len(self.position())
+        times = [g.at for g in self.goal_changes]
+        if any(b < a + g.over for a, b, g in zip(times, times[1:], self.goal_changes, strict=False)):
+            raise ValueError(f"`goal_changes` must be in time order, each after the previous one ends, got at={times}")
+        for i, g in enumerate(self.goal_changes):
+            if len(g.position) != dim:
+                raise ValueError(f"goal_changes[{i}].position: expected {dim} coordinates (the target's), got "
+                                 f"{len(g.position)}")  # fmt: skip
+        return self
 
     def position(self) -> list[float]:
         """The target position (of the pose's frame for a pose target)."""

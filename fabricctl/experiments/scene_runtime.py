@@ -28,6 +28,7 @@ from fabricctl.maps.boxes import SpheresToBoxes
 from fabricctl.maps.cubbies import Cubby, CubbySet
 from fabricctl.robots import Robot, load_robot
 from fabricctl.robots.ik import solve_ik
+from fabricctl.sim.motion import Track, World
 from fabricctl.sim.robot_model import add_robot
 from fabricctl.sim.runner import RunResult, RunSettings, Simulation, run
 from fabricctl.sim.scene_model import add_obstacles, add_point, new_spec
@@ -95,7 +96,7 @@ class SceneRuntime:
                 )
                 obstacles.extend(cs.walls())
                 cubbies.update({c.name: c for c in cs.cubbies()})
-        geoms = add_obstacles(spec, obstacles)
+        geoms = add_obstacles(spec, obstacles, frozenset(i for i, o in enumerate(config.obstacles) if o.motion))
         names = [g[0] for g in geoms]
         frames = sorted({p.target.frame for p in config.problems if isinstance(p.target, PoseTargetConfig)})
         if frames and isinstance(system, PointSystem):
@@ -357,11 +358,28 @@ class SceneRuntime:
         q0 = np.array(problem.start, dtype=float)
         notes = [n for c, n in self.start_notes.items() if np.array_equal(self._starts[c], q0)]
         notes += tight_start(fabric, q0, [self.obstacle_names[i] for i in world if isinstance(self.obstacles[i], Box)])
-        result = run(problem.id, controller, self.sim, q0, target, settings)
+        moving = self.world_motion(problem, controller.goal.position)
+        if moving is not None:
+            target = moving.final_goal()
+        result = run(problem.id, controller, self.sim, q0, target, settings, moving)
         result.notes = notes
         if pose is not None and pose.orientation is not None:
             self._judge_orientation(result, pose)
         return result
+
+    def world_motion(self, problem: ProblemConfig, goal: np.ndarray) -> World | None:
+        """The moving obstacles ``problem`` sees (by their index in its world) and its goal changes from ``goal``;
+        ``None`` if nothing moves."""
+        tracks = []
+        for j, i in enumerate(self.world_indices(problem)):
+            motion = self.config.obstacles[i].motion if i < len(self.config.obstacles) else None
+            if motion is not None:
+                body = mujoco.mj_name2id(self.sim.model, mujoco.mjtObj.mjOBJ_BODY, self.obstacle_names[i])
+                center = np.array(self.obstacles[i].center, dtype=float)
+                tracks.append((j, int(self.sim.model.body_mocapid[body]), Track(center, motion)))
+        if not tracks and not problem.goal_changes:
+            return None
+        return World(tracks, np.array(goal, dtype=float), list(problem.goal_changes))
 
     @property
     def tcp_site(self) -> int:

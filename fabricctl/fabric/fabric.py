@@ -37,10 +37,26 @@ class Fabric:
         if self.plan is not None:
             self.plan.refresh_goal()
 
-    def set_obstacle_pose(self, index: int, center: np.ndarray, rotation: np.ndarray | None = None) -> None:
+    def set_obstacle_pose(
+        self,
+        index: int,
+        center: np.ndarray,
+        rotation: np.ndarray | None = None,
+        velocity: np.ndarray | None = None,
+        acceleration: np.ndarray | None = None,
+    ) -> None:
         """Move obstacle ``index`` — of the boxes, then the other solids, then the circles, in the order
-        ``compile_fabric`` received them — to ``center`` with ``rotation`` (``None``: unchanged)."""
-        self.inputs.set_pose(index, center, rotation)
+        ``compile_fabric`` received them — to ``center`` with ``rotation`` (``None``: unchanged), its centre
+        moving at ``velocity`` with ``acceleration`` (``None``: zero). The barriers then see the relative
+        motion, ``ẏ = J q̇ + ∂d/∂t`` (``fabric/inputs.py``)."""
+        self.inputs.set_pose(index, center, rotation, velocity, acceleration)
+        if self.plan is not None:
+            self.plan.refresh_world()
+
+    def place_obstacle(self, index: int, center: np.ndarray, velocity: np.ndarray, acceleration: np.ndarray) -> None:
+        """Write a predicted pose of obstacle ``index`` (its rotation kept) without counting it as an update of
+        the world (:attr:`Inputs.version`): the rated-limit clock's look-ahead."""
+        self.inputs.place(index, center, self.inputs.rotations[index], velocity, acceleration)
         if self.plan is not None:
             self.plan.refresh_world()
 

@@ -5,6 +5,13 @@ the fabric: at compile time each term that reads them registers a writer here (a
 ``x₀ = p* + R* o``, a posture's goal-region weight, an obstacle's centre and rotation in a distance map), and
 an update runs those writers, then lets the flat plan copy the changed parameters into its kernels' arrays
 (in place: no new tree, no recompilation).
+
+A moving obstacle also has a velocity ``v`` and an acceleration ``a`` (of its centre; it translates, its rotation
+is a pose input without a rate): a barrier on the distance ``y = d(φ(q), t)`` is then a time-varying map with
+``ẏ = J q̇ + ∂d/∂t`` and ``ÿ = J q̈ + J̇q̇ + 2 ∂J/∂t q̇ + ∂²d/∂t²``. For a translating obstacle ``d(x, t) = d₀(x − c(t))``,
+so every term is the static one of the relative motion: ``ẏ = nᵀ(ṗ − v)`` and the map's curvature term
+``nᵀ(J̇_p q̇ − a) + κ(ṗ − v)`` (``κ`` the static curvature term of a velocity). :attr:`Inputs.version` counts the
+updates, so a plan made before one (the rated-limit clock's look-ahead) knows it is stale.
 """
 
 from __future__ import annotations
@@ -17,8 +24,8 @@ import numpy as np
 
 GoalWriter = Callable[[np.ndarray, np.ndarray | None], None]
 """``(p*, R*)`` → writes the parameters that depend on the goal (``R*`` ``None`` for a position goal)."""
-PoseWriter = Callable[[np.ndarray, np.ndarray], None]
-"""``(centre, rotation)`` → writes one obstacle's pose into one map."""
+PoseWriter = Callable[[np.ndarray, np.ndarray, np.ndarray, np.ndarray], None]
+"""``(centre, rotation, velocity, acceleration)`` → writes one obstacle's pose and motion into one map."""
 
 
 @dataclass
@@ -30,6 +37,10 @@ class Inputs:
     rotation: np.ndarray | None = None
     centers: list[np.ndarray] = field(default_factory=list)
     rotations: list[np.ndarray] = field(default_factory=list)
+    velocities: list[np.ndarray] = field(default_factory=list)
+    accelerations: list[np.ndarray] = field(default_factory=list)
+    version: int = 0
+    """Incremented by every :meth:`set_goal` and :meth:`set_pose`."""
     goal_writers: list[GoalWriter] = field(default_factory=list)
     pose_writers: dict[int, list[PoseWriter]] = field(default_factory=dict)
 
@@ -43,6 +54,8 @@ class Inputs:
         """Registers an obstacle's pose; returns its index."""
         self.centers.append(np.array(center, dtype=float))
         self.rotations.append(np.array(rotation, dtype=float))
+        self.velocities.append(np.zeros_like(self.centers[-1]))
+        self.accelerations.append(np.zeros_like(self.centers[-1]))
         return len(self.centers) - 1
 
     def set_goal(self, position: np.ndarray, rotation: np.ndarray | None) -> None:
@@ -55,19 +68,43 @@ class Inputs:
                 raise ValueError("this fabric was compiled for a position goal: it has no orientation to set")
             R = _rotation(rotation)
         self.position, self.rotation = p, R
+        self.version += 1
         for w in self.goal_writers:
             w(p, R)
 
-    def set_pose(self, index: int, center: np.ndarray, rotation: np.ndarray | None) -> None:
+    def set_pose(self, index: int, center: np.ndarray, rotation: np.ndarray | None,
+                 velocity: np.ndarray | None = None, acceleration: np.ndarray | None = None) -> None:  # fmt: skip
+        """Obstacle ``index`` at ``center`` (``rotation``: ``None`` keeps it), moving at ``velocity`` with
+        ``acceleration`` (``None``: zero, an obstacle at rest)."""
         if not 0 <= index < len(self.centers):
             raise IndexError(f"obstacle index {index} out of range: the fabric has {len(self.centers)} obstacles")
-        c = np.array(center, dtype=float).reshape(-1)
-        if c.shape != self.centers[index].shape or not math.isfinite(float(c.sum())):
-            raise ValueError(f"obstacle centre must be {self.centers[index].shape[0]} finite values, got {center!r}")
+        c, v, a = (self._vector(index, x, what) for x, what in
+                   ((center, "centre"), (velocity, "velocity"), (acceleration, "acceleration")))  # fmt: skip
         R = self.rotations[index] if rotation is None else _rotation(rotation)
+        self.version += 1
+        self.place(index, c, R, v, a)
+
+    def place(self, index: int, c: np.ndarray, R: np.ndarray, v: np.ndarray, a: np.ndarray) -> None:
+        """Write a checked pose and motion (:meth:`set_pose`; the look-ahead's predicted poses do not count as an
+        update)."""
         self.centers[index], self.rotations[index] = c, R
+        self.velocities[index], self.accelerations[index] = v, a
         for w in self.pose_writers.get(index, []):
-            w(c, R)
+            w(c, R, v, a)
+
+    def _vector(self, index: int, x, what: str) -> np.ndarray:
+        n = self.centers[index].shape[0]
+        if x is None:
+            return np.zeros(n)
+        arr = np.array(x, dtype=float).reshape(-1)
+        if arr.shape != (n,) or not math.isfinite(float(arr.sum())):
+            raise ValueError(f"obstacle {what} must be {n} finite values, got {x!r}")
+        return arr
+
+    def moving(self) -> list[int]:
+        """The obstacles with a non-zero velocity or acceleration."""
+        return [i for i, (v, a) in enumerate(zip(self.velocities, self.accelerations, strict=True))
+                if v.any() or a.any()]  # fmt: skip
 
 
 _EYE = np.eye(3)

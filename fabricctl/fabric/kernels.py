@@ -235,11 +235,12 @@ def pairs_block(J, rows, y, xd, Jd, n, terms, M, f):
 
 
 @njit(**JIT)
-def box_block(P, V, J, C, rows, R, cen, half, off, terms, M, f):
+def box_block(P, V, J, C, rows, R, cen, half, vel, acc, off, terms, M, f):
     """Every sphere ``rows[k]`` of the frame batch against every box, with the 1-D bank ``terms``, pulled
     back as ``Σ_k J_kᵀ (Σ_b m n nᵀ) J_k`` and ``Σ_k J_kᵀ Σ_b f n`` (``_BoxBlock``). The pair accumulation and
     pull-back of :func:`accumulate_pair` / :func:`pull_sphere` are written out here: the hot loop of the cubby
-    fabric, 1.4× faster so (the same operations, bit for bit)."""
+    fabric, 1.4× faster so (the same operations, bit for bit). Box ``b`` translating at ``vel[b]`` with ``acc[b]``:
+    the sphere's motion relative to it (``fabric/inputs.py``; zero rows give the static box bit for bit)."""
     K = rows.shape[0]
     B = R.shape[0]
     n = J.shape[2]
@@ -263,8 +264,10 @@ def box_block(P, V, J, C, rows, R, cen, half, off, terms, M, f):
         for b in range(B):
             for j in range(3):
                 u[j] = R[b, 0, j] * (p0 - cen[b, 0]) + R[b, 1, j] * (p1 - cen[b, 1]) + R[b, 2, j] * (p2 - cen[b, 2])
-                v[j] = R[b, 0, j] * V[k, 0] + R[b, 1, j] * V[k, 1] + R[b, 2, j] * V[k, 2]
-                cl[j] = R[b, 0, j] * C[k, 0] + R[b, 1, j] * C[k, 1] + R[b, 2, j] * C[k, 2]
+                v[j] = (R[b, 0, j] * (V[k, 0] - vel[b, 0]) + R[b, 1, j] * (V[k, 1] - vel[b, 1])
+                        + R[b, 2, j] * (V[k, 2] - vel[b, 2]))
+                cl[j] = (R[b, 0, j] * (C[k, 0] - acc[b, 0]) + R[b, 1, j] * (C[k, 1] - acc[b, 1])
+                         + R[b, 2, j] * (C[k, 2] - acc[b, 2]))
             dd = 0.0
             for j in range(3):
                 h = half[b, j]
@@ -568,19 +571,19 @@ def pair_block(P, V, J, C, ra, rb, off, terms, M, f):
 
 # ------------------------------------------------------------------------------------------- sphere distances
 @njit(**JIT)
-def sphere_distance_block(x, xd, J, C, k, frame, centers, radii, terms, M, f):
+def sphere_distance_block(x, xd, J, C, k, frame, centers, radii, vel, acc, terms, M, f):
     """Every ``maps.basic.SphereDistance`` of one base (state ``x, ẋ``; a frame point ``k`` of a batch with ``J``,
     ``C = J̇q̇`` if ``frame``, else the root, ``J = I``) with the 1-D bank ``terms``: per sphere ``y = ‖x − c‖/r − 1``,
     gradient ``n/r``, ``ẏ = n·ẋ/r``, ``J̇q̇ = n·C/r + (‖ẋ‖² − (n·ẋ)²)/(r ‖x − c‖)``, summed in the base and
-    pulled back once."""
+    pulled back once; sphere ``j`` moving at ``vel[j]`` with ``acc[j]``: ``ẋ → ẋ − vel[j]``, ``C → C − acc[j]``."""
     d = x.shape[0]
     A = np.zeros((2, d, d))
     H = np.zeros((3, d))
     g = np.zeros(d)
-    xx = 0.0
-    for i in range(d):
-        xx += xd[i] * xd[i]
     for j in range(centers.shape[0]):
+        xx = 0.0
+        for i in range(d):
+            xx += (xd[i] - vel[j, i]) * (xd[i] - vel[j, i])
         dd = 0.0
         for i in range(d):
             dd += (x[i] - centers[j, i]) ** 2
@@ -590,8 +593,8 @@ def sphere_distance_block(x, xd, J, C, k, frame, centers, radii, terms, M, f):
         nc = 0.0
         for i in range(d):
             ni = (x[i] - centers[j, i]) / dist
-            nx += ni * xd[i]
-            nc += ni * C[i]
+            nx += ni * (xd[i] - vel[j, i])
+            nc += ni * (C[i] - acc[j, i])
             g[i] = ni / r
         Jd = nc / r + (xx - nx * nx) / (r * dist)
         accumulate_leaf(terms, dist / r - 1.0, nx / r, Jd, g, A, H)
@@ -698,19 +701,18 @@ def _prim_local(R, b, c, x0, x1, x2, out):
 
 
 @njit(**JIT)
-def prim_pairs(P, V, C, kinds, cen, R, dims, off, y, xd, Jd, n):
+def prim_pairs(P, V, C, kinds, cen, R, dims, vel, acc, off, y, xd, Jd, n):
     """``y, ẏ, J̇q̇`` ``(S, K)`` and world normals ``n`` ``(3, S, K)`` of spheres ``P, V, C`` ``(K, 3)`` (the tree's
-    map), ``off[k] = r_k + margin``."""
+    map), ``off[k] = r_k + margin``; shape ``s`` translating at ``vel[s]`` with ``acc[s]`` (relative motion)."""
     u = np.zeros(3)
     v = np.zeros(3)
     cl = np.zeros(3)
     nl = np.zeros(3)
-    zero = np.zeros(3)
     for s in range(kinds.shape[0]):
         for k in range(P.shape[0]):
             _prim_local(R, s, cen[s], P[k, 0], P[k, 1], P[k, 2], u)
-            _prim_local(R, s, zero, V[k, 0], V[k, 1], V[k, 2], v)
-            _prim_local(R, s, zero, C[k, 0], C[k, 1], C[k, 2], cl)
+            _prim_local(R, s, vel[s], V[k, 0], V[k, 1], V[k, 2], v)
+            _prim_local(R, s, acc[s], C[k, 0], C[k, 1], C[k, 2], cl)
             delta, yd, jd = prim_distance(kinds[s], dims[s, 0], dims[s, 1], u, v, cl, nl)
             y[s, k] = delta - off[k]
             xd[s, k] = yd
@@ -720,9 +722,10 @@ def prim_pairs(P, V, C, kinds, cen, R, dims, off, y, xd, Jd, n):
 
 
 @njit(**JIT)
-def prim_block(P, V, J, C, rows, kinds, cen, R, dims, rho, off, cull, gated, reach, terms, M, f):
+def prim_block(P, V, J, C, rows, kinds, cen, R, dims, vel, acc, rho, off, cull, gated, reach, terms, M, f):
     """Every sphere ``rows[k]`` of the frame batch against every primitive with the 1-D bank ``terms``,
-    pulled back as the box kernel's; with ``cull`` the pairs that :func:`prim_vanishes` are skipped."""
+    pulled back as the box kernel's; with ``cull`` the pairs that :func:`prim_vanishes` are skipped (judged on
+    the relative velocity of a moving shape, ``vel[s]``)."""
     K = rows.shape[0]
     n = J.shape[2]
     A = np.zeros((2, 3, 3))
@@ -739,15 +742,15 @@ def prim_block(P, V, J, C, rows, kinds, cen, R, dims, rho, off, cull, gated, rea
         A[:] = 0.0
         H[:] = 0.0
         p0, p1, p2 = P[k, 0], P[k, 1], P[k, 2]
-        w0, w1, w2 = V[k, 0], V[k, 1], V[k, 2]
         hit = False
         for s in range(kinds.shape[0]):
+            w0, w1, w2 = V[k, 0] - vel[s, 0], V[k, 1] - vel[s, 1], V[k, 2] - vel[s, 2]
             if cull and prim_vanishes(p0, p1, p2, w0, w1, w2, cen[s], rho[s], off[kk], gated, reach):
                 continue
             hit = True
             _prim_local(R, s, cen[s], p0, p1, p2, u)
             _prim_local(R, s, zero, w0, w1, w2, v)
-            _prim_local(R, s, zero, C[k, 0], C[k, 1], C[k, 2], cl)
+            _prim_local(R, s, acc[s], C[k, 0], C[k, 1], C[k, 2], cl)
             delta, xd, Jd = prim_distance(kinds[s], dims[s, 0], dims[s, 1], u, v, cl, nl)
             for i in range(3):
                 nw[i] = R[s, i, 0] * nl[0] + R[s, i, 1] * nl[1] + R[s, i, 2] * nl[2]

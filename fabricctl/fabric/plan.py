@@ -163,14 +163,18 @@ class _BoxBlock:
             np.array(m.rotations, dtype=float),
             np.array(m.centers, dtype=float),
             np.ascontiguousarray(m.half, dtype=float),
+            np.array(m.velocities, dtype=float),
+            np.array(m.accelerations, dtype=float),
             np.asarray(m.radii, dtype=float) + m.margin,
             bank,
         )
 
     def refresh(self) -> None:
-        """Re-read the boxes' centres and rotations (runtime inputs)."""
+        """Re-read the boxes' centres, rotations, velocities and accelerations (runtime inputs)."""
         self.kernel[1][:] = self.map.rotations
         self.kernel[2][:] = self.map.centers
+        self.kernel[4][:] = self.map.velocities
+        self.kernel[5][:] = self.map.accelerations
 
     def __call__(self, q, qd, M, f):
         b = self.batch
@@ -196,8 +200,8 @@ class _ShapeBlock:
         """Switch the broad phase (on wherever the bank allows it; off evaluates every pair)."""
         m = self.map
         self.cull = on
-        self.kernel = (self.rows, m.kinds, m.prim_centers, m.prim_rotations, m.dims, m.rho, m.off, on, self.gated,
-                       self.reach, self.bank)
+        self.kernel = (self.rows, m.kinds, m.prim_centers, m.prim_rotations, m.dims, m.prim_velocities,
+                       m.prim_accelerations, m.rho, m.off, on, self.gated, self.reach, self.bank)
 
     def __call__(self, q, qd, M, f):
         b, m = self.batch, self.map
@@ -213,7 +217,8 @@ class _ShapeBlock:
         keep, active = list(range(len(m.other))), None
         if self.cull:
             D = P[None] - m.ball_centers[:, None]  # (S, K, 3)
-            rec = np.einsum("ki,ski->sk", V, D) >= m.ball_radius[:, None] * np.sqrt((V * V).sum(axis=1))[None]
+            W = V[None] - m.velocities[m.other][:, None]  # relative to each shape (S, K, 3)
+            rec = np.einsum("ski,ski->sk", W, D) >= m.ball_radius[:, None] * np.sqrt((W * W).sum(axis=2))
             lb = np.sqrt((D * D).sum(axis=2)) - m.ball_radius[:, None] - m.off[None]
             zero = np.ones(rec.shape, dtype=bool)
             for g, r in zip(self.gated.tolist(), self.reach.tolist(), strict=True):
@@ -279,23 +284,29 @@ class _SphereDistanceBlock:
         self.base, self.maps, self._kernel = base, maps, kernels.sphere_distance_block
         self.centers = np.array([m.center for m in maps], dtype=float)
         self.radii = np.array([m.radius for m in maps], dtype=float)
+        self.velocities = np.zeros_like(self.centers)
+        self.accelerations = np.zeros_like(self.centers)
         self.bank = bank[None, :]
         self._J = np.zeros((1, base.dim, n))
         self._C = np.zeros(base.dim)
         self.kernel = True
 
     def refresh(self) -> None:
-        """Re-read the spheres' centres (runtime inputs)."""
+        """Re-read the spheres' centres, velocities and accelerations (runtime inputs)."""
         for j, m in enumerate(self.maps):
             self.centers[j] = m.center
+            self.velocities[j] = m.velocity
+            self.accelerations[j] = m.acceleration
 
     def __call__(self, q, qd, M, f):
         b = self.base
         if b.batch is None:
-            self._kernel(q, qd, self._J, self._C, 0, False, self.centers, self.radii, self.bank, M, f)
+            self._kernel(q, qd, self._J, self._C, 0, False, self.centers, self.radii, self.velocities,
+                         self.accelerations, self.bank, M, f)
         else:
             B, k = b.batch, b.row
-            self._kernel(B.P[k], B.V[k], B.J, B.C[k], k, True, self.centers, self.radii, self.bank, M, f)
+            self._kernel(B.P[k], B.V[k], B.J, B.C[k], k, True, self.centers, self.radii, self.velocities,
+                         self.accelerations, self.bank, M, f)
 
 
 # --------------------------------------------------------------------------------------------- fallback

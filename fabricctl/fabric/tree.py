@@ -37,7 +37,13 @@ class TaskMap(ABC):
 
     @abstractmethod
     def __call__(self, y: np.ndarray, yd: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Return ``x = φ(y)``, ``J = ∂φ/∂y`` and the curvature term ``J̇ẏ``."""
+        """Return ``x = φ(y)``, ``J = ∂φ/∂y`` and the curvature term ``J̇ẏ`` (of a time-varying map
+        ``x = φ(y, t)``: ``ẍ − J ÿ = J̇ẏ + 2 ∂J/∂t ẏ + ∂²φ/∂t²``)."""
+
+    def time_rate(self) -> np.ndarray | None:
+        """``∂φ/∂t`` at the last call (a map of a moving world: ``ẋ = J ẏ + ∂φ/∂t``); ``None``: ``φ`` does not
+        depend on time."""
+        return None
 
 
 @dataclass(frozen=True)
@@ -162,7 +168,8 @@ class TransformTree:
             p = node.parent
             x, J, Jdyd = node.map(p.x, p.xd)
             node.x, node.J, node.Jdyd = x, J, Jdyd
-            node.xd = J @ p.xd
+            rate = node.map.time_rate()
+            node.xd = J @ p.xd if rate is None else J @ p.xd + rate
             stack.extend(node.children)
 
     def backward(self) -> Channels:

@@ -50,7 +50,8 @@ class CoordinateLimit(TaskMap):
 class SphereDistance(TaskMap):
     """Normalised distance to a circle/sphere ``x = ‖y − c‖/r − 1`` (App. A, Sec. VIII).
 
-    ``J = nᵀ/r`` with ``n = (y − c)/‖y − c‖`` and ``J̇ẏ = (‖ẏ‖² − (n·ẏ)²)/(r ‖y − c‖)``.
+    ``J = nᵀ/r`` with ``n = (y − c)/‖y − c‖`` and ``J̇ẏ = (‖ẏ‖² − (n·ẏ)²)/(r ‖y − c‖)``; a sphere moving at
+    ``v`` with ``a``: ``∂x/∂t = −n·v/r`` and the curvature term of the relative motion, ``ẏ → ẏ − v``, minus ``n·a/r``.
     """
 
     center: np.ndarray
@@ -60,18 +61,29 @@ class SphereDistance(TaskMap):
 
     def __post_init__(self):
         self.center = np.array(self.center, dtype=float)
+        self.velocity = np.zeros_like(self.center)
+        self.acceleration = np.zeros_like(self.center)
+        self._rate = np.zeros(1)
 
-    def place(self, center: np.ndarray, rotation: np.ndarray | None = None) -> None:
-        """Move the sphere's centre, in place."""
+    def place(self, center: np.ndarray, rotation: np.ndarray | None = None, velocity: np.ndarray | None = None,
+              acceleration: np.ndarray | None = None) -> None:  # fmt: skip
+        """Move the sphere's centre (and set its velocity and acceleration; ``None``: zero), in place."""
         self.center[:] = center
+        self.velocity[:] = 0.0 if velocity is None else velocity
+        self.acceleration[:] = 0.0 if acceleration is None else acceleration
+
+    def time_rate(self) -> np.ndarray | None:
+        return self._rate
 
     def __call__(self, y, yd):
         d = y - self.center
         dist = float(np.sqrt(d @ d))
         n = d / dist
-        ndot = float(n @ yd)
+        rel = yd - self.velocity
+        ndot = float(n @ rel)
+        self._rate = np.array([-float(n @ self.velocity) / self.radius])
         return (
             np.array([dist / self.radius - 1.0]),
             (n / self.radius)[None, :],
-            np.array([(yd @ yd - ndot * ndot) / (self.radius * dist)]),
+            np.array([(rel @ rel - ndot * ndot) / (self.radius * dist) - float(n @ self.acceleration) / self.radius]),
         )

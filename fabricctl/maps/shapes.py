@@ -74,7 +74,8 @@ def _bounding_ball(shape: Box | Solid) -> tuple[np.ndarray, float]:
 @dataclass
 class SpheresToShapes(TaskMap):
     """Collision spheres ``frames`` (radii ``radii``) × obstacles ``shapes``, ``y = δ − r_k − margin``; the
-    obstacles' poses are parameters (:meth:`set_pose`)."""
+    obstacles' poses and translational motion are parameters (:meth:`set_pose`): a shape moving at ``v`` with
+    ``a`` gives ``∂y/∂t = −nᵀv`` and the curvature term of the relative motion (``fabric/inputs.py``)."""
 
     kinematics: Any
     frames: list[str]
@@ -91,6 +92,8 @@ class SpheresToShapes(TaskMap):
         S = len(self.shapes)
         self.centers = np.array([np.asarray(s.center, dtype=float) for s in self.shapes]).reshape(S, 3)
         self.rotations = np.array([s.rotation() for s in self.shapes]).reshape(S, 3, 3)
+        self.velocities, self.accelerations = np.zeros((S, 3)), np.zeros((S, 3))
+        self._rate = np.zeros(self.dim)
         # primitives: compiled exact distances (maps/primitives.py); the rest through coal
         self.prim = [i for i, s in enumerate(self.shapes) if primitives.is_primitive(s)]
         self.other = [i for i, s in enumerate(self.shapes) if not primitives.is_primitive(s)]
@@ -100,6 +103,8 @@ class SpheresToShapes(TaskMap):
         self.rho = np.array([e[3] for e in enc], dtype=float)
         self.prim_centers = np.ascontiguousarray(self.centers[self.prim])
         self.prim_rotations = np.ascontiguousarray(self.rotations[self.prim])
+        self.prim_velocities = np.zeros((len(self.prim), 3))
+        self.prim_accelerations = np.zeros((len(self.prim), 3))
         self._coal = [coal_geometry(self.shapes[i]) for i in self.other]
         balls = [_bounding_ball(self.shapes[i]) for i in self.other]
         self._ball_local = [c for c, _ in balls]
@@ -124,14 +129,20 @@ class SpheresToShapes(TaskMap):
         self.ball_centers[j] = c + R @ self._ball_local[j]
         self._triangles[j] = _triangles(self.shapes[i], c, R)
 
-    def set_pose(self, index: int, center: np.ndarray, rotation: np.ndarray) -> None:
-        """Place obstacle ``shapes[index]`` at ``center`` with ``rotation`` (world axes of its frame, columns)."""
+    def set_pose(self, index: int, center: np.ndarray, rotation: np.ndarray, velocity: np.ndarray,
+                 acceleration: np.ndarray) -> None:  # fmt: skip
+        """Place obstacle ``shapes[index]`` at ``center`` with ``rotation`` (world axes of its frame, columns),
+        translating at ``velocity`` with ``acceleration``."""
         self.centers[index] = center
         self.rotations[index] = rotation
+        self.velocities[index] = velocity
+        self.accelerations[index] = acceleration
         if index in self.prim:
             r = self.prim.index(index)
             self.prim_centers[r] = center
             self.prim_rotations[r] = rotation
+            self.prim_velocities[r] = velocity
+            self.prim_accelerations[r] = acceleration
         else:
             j = self.other.index(index)
             self._place_other(j)
@@ -160,7 +171,8 @@ class SpheresToShapes(TaskMap):
             yp, xp, jp, np_ = np.empty((Sp, K)), np.empty((Sp, K)), np.empty((Sp, K)), np.empty((3, Sp, K))
             from fabricctl.fabric.kernels import prim_pairs  # numba: the term library loads without it
 
-            shape = (self.kinds, self.prim_centers, self.prim_rotations, self.dims)
+            shape = (self.kinds, self.prim_centers, self.prim_rotations, self.dims, self.prim_velocities,
+                     self.prim_accelerations)
             prim_pairs(P, V, C, *shape, self.off, yp, xp, jp, np_)
             y[self.prim], xd[self.prim], Jd[self.prim], n[:, self.prim] = yp, xp, jp, np_
         if self.other:
@@ -177,14 +189,15 @@ class SpheresToShapes(TaskMap):
         S, K = len(shapes), len(self._spheres)
         y = np.empty((S, K))
         N, Np, Nm = np.empty((S, K, 3)), np.zeros((S, K, 3)), np.zeros((S, K, 3))
-        speed = np.sqrt((V * V).sum(axis=1))
-        moving = (speed > 0.0).tolist()
-        step = (_H / np.where(speed > 0.0, speed, 1.0))[:, None] * V
-        P, Pp, Pm = list(P), list(P + step), list(P - step)
+        W = V[None] - self.velocities[[self.other[s] for s in shapes]][:, None]  # relative to each shape
+        speed = np.sqrt((W * W).sum(axis=2))  # (S, K)
+        step = (_H / np.where(speed > 0.0, speed, 1.0))[..., None] * W
         T2, req, res, distance = self._T, self._req, self._res, coal.distance
         skipped = []
         for r, s in enumerate(shapes):
             geom, T = self._coal[s]
+            P_, Pp, Pm = list(P), list(P + step[r]), list(P - step[r])
+            moving = (speed[r] > 0.0).tolist()
             mesh = self._triangles[s]
             on = None if active is None else active[r].tolist()
             for k, sphere in enumerate(self._spheres):
@@ -193,7 +206,7 @@ class SpheresToShapes(TaskMap):
                     y[r, k] = 1.0 + self.margin
                     N[r, k] = 0.0
                     continue
-                T2.setTranslation(P[k])
+                T2.setTranslation(P_[k])
                 res.clear()
                 y[r, k] = distance(geom, T, sphere, T2, req, res)
                 N[r, k] = res.normal
@@ -207,9 +220,10 @@ class SpheresToShapes(TaskMap):
                     out[r, k] = res.normal
         y -= self.margin
         n = N.transpose(2, 0, 1)
-        xd = np.einsum("isk,ki->sk", n, V)
-        curv = np.einsum("ski,ki->sk", Np - Nm, V) * (speed / (2.0 * _H))
-        Jd = np.einsum("isk,ki->sk", n, C) + curv
+        xd = np.einsum("isk,ski->sk", n, W)
+        curv = np.einsum("ski,ski->sk", Np - Nm, W) * (speed / (2.0 * _H))
+        A = C[None] - self.accelerations[[self.other[s] for s in shapes]][:, None]
+        Jd = np.einsum("isk,ski->sk", n, A) + curv
         for r, k in skipped:
             xd[r, k] = 1.0
         return y, xd, Jd, n
@@ -221,4 +235,8 @@ class SpheresToShapes(TaskMap):
         C = np.array([p[2] for p in pts])
         y, _, Jd, n = self.pairs(P, Jp @ qd, C)
         J = np.einsum("isk,kin->ksn", n, Jp).reshape(self.dim, -1)
+        self._rate = -np.einsum("isk,si->ks", n, self.velocities).reshape(-1)
         return y.T.reshape(-1), J, Jd.T.reshape(-1)
+
+    def time_rate(self) -> np.ndarray | None:
+        return self._rate

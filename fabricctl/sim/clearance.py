@@ -8,7 +8,8 @@ through MuJoCo's contacts only (``Simulation.clearance_now``).
 
 Every pair keeps a lower bound ``L_ab ≤ δ_ab``: its exact distance when last computed, lowered at every step by how
 far the geom ``a`` can have moved, ``‖Δx‖ + ‖R' − R‖₂ r_a = ‖Δx‖ + √(3 − tr(R'ᵀR)) r_a`` (``x``, ``R`` the geom's
-frame, ``r_a`` its bounding radius; scene geoms are fixed). A pair is computed again only when ``L_ab`` falls below
+frame, ``r_a`` its bounding radius), and by as much again for a scene geom that moves (a mocap body: a moving
+obstacle). A pair is computed again only when ``L_ab`` falls below
 the minimum so far ``m``: a state closer than ``m`` has its closest pair computed, so the minimum is exact (by
 induction over the steps), while pairs that are far, or still, cost nothing.
 
@@ -72,6 +73,9 @@ class ClearanceMonitor:
         self.scene = self.scene_all[pairs.any(axis=0)]
         self.lower = np.where(pairs[:, pairs.any(axis=0)], -np.inf, np.inf)  # +inf: a pair MuJoCo never collides
         self.minimum = self.range
+        mocap = self.model.body_mocapid[self.model.geom_bodyid[self.scene]] >= 0
+        self._moving = np.flatnonzero(mocap)  # columns of the scene geoms that move
+        self._moving_pose = None
 
     def _pairs(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
         """``[i, j]``: geoms ``a[i]`` and ``b[j]`` collide, ``(contype_a & conaffinity_b) | (contype_b &
@@ -83,6 +87,8 @@ class ClearanceMonitor:
         """The clearance of the current state (``mj_kinematics`` done) if it is below the minimum so far, else
         that minimum; lowers the minimum."""
         d = self.data
+        if self._moving.size:
+            self._lower_moving()
         n = _advance(d.geom_xpos, d.geom_xmat, self.own, self.radius, self._prev_pos, self._prev_mat, self.lower,
                      self.minimum, self._out)
         best = self.range
@@ -94,3 +100,14 @@ class ClearanceMonitor:
             best = min(best, dist)
         self.minimum = min(self.minimum, best)
         return self.minimum
+
+    def _lower_moving(self) -> None:
+        """Lower the pairs of the moving scene geoms by their own displacement since the last update."""
+        g = self.scene[self._moving]
+        pos, mat = self.data.geom_xpos[g].copy(), self.data.geom_xmat[g].copy()
+        if self._moving_pose is not None:
+            p0, m0 = self._moving_pose
+            tr = np.einsum("gk,gk->g", mat, m0)
+            move = np.linalg.norm(pos - p0, axis=1) + np.sqrt(np.maximum(0.0, 3.0 - tr)) * self.model.geom_rbound[g]
+            self.lower[:, self._moving] -= move[None, :]
+        self._moving_pose = (pos, mat)

@@ -7,6 +7,15 @@ continuous). With rated limits the knots are planned ahead by ``horizon`` and th
 time scaling of ``fabric/time_scaling.py``: on step ``i``, ``σ(t) = σ_i + ½ u_i (t − T_i)`` and
 ``τ(t) = τ_i + σ_i (t − T_i) + ¼ u_i (t − T_i)²``, for a real duration ``D_i = 2Δ_i / (σ_i + σ_{i+1})``.
 Without limits ``σ ≡ 1`` and ``τ = t``.
+
+A moving world (``world``: the fabric whose runtime inputs the knots were integrated on) makes the knots ahead
+stale whenever its inputs change (``Inputs.version``: a goal or an obstacle set). At its next :meth:`Reference.at`
+the reference then re-plans: it keeps the knots up to the end of the step the clock is on (its clock is fixed;
+the reference stays C²), drops the rest and integrates the horizon again from the current world, so the robot
+follows the new world after at most one step (one control period). Over the horizon a moving obstacle is placed
+where its motion predicts: observed at real time ``t₀`` (fabric time ``τ₀``) at ``c₀`` with velocity ``v`` and
+acceleration ``a``, the span starting at ``τ`` sees it at ``c₀ + v s + ½ a s²``, ``s = (τ − τ₀)/σ₀``, moving at
+``(v + a s)/σ₀`` in fabric time (``dc/dτ = ċ/σ``; the prediction assumes the clock keeps its rate ``σ₀``).
 """
 
 from __future__ import annotations
@@ -18,6 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
+from fabricctl.fabric.fabric import Fabric
 from fabricctl.fabric.integrators import INTEGRATORS, ErrorControl
 from fabricctl.fabric.time_scaling import TimeScaling
 from fabricctl.robots.description import RatedLimits
@@ -41,10 +51,12 @@ class Integration:
     rated: RatedLimits | None = None
     time_scaling: bool = True
 
-    def start(self, accel: Accel, q0: np.ndarray, tool_speed: ToolSpeed | None = None) -> Reference:
+    def start(self, accel: Accel, q0: np.ndarray, tool_speed: ToolSpeed | None = None,
+              world: Fabric | None = None) -> Reference:  # fmt: skip
         """The reference of ``accel`` from rest at ``q0`` (integrates its first horizon: may raise
         :class:`Diverged`, ``StepTooSmall`` or a floating-point error). ``tool_speed(q, q̇)`` is needed only if the
-        rated limits bound the tool's speed."""
+        rated limits bound the tool's speed; ``world``: the fabric ``accel`` evaluates, re-planned on when its
+        inputs change (module docstring)."""
         control = None
         if self.method == "rk43":
             control = ErrorControl(self.atol, self.rtol, max_dt=self.dt, min_dt=self.min_dt)
@@ -53,7 +65,7 @@ class Integration:
             scaling = TimeScaling(self.rated.velocity, self.rated.acceleration, self.rated.tool_speed)
         tool = tool_speed if self.rated is not None and self.rated.tool_speed is not None else None
         return Reference(accel, q0, dt=self.dt, method=self.method, control=control, scaling=scaling,
-                         tool_speed=tool, max_speed=self.max_speed)  # fmt: skip
+                         tool_speed=tool, max_speed=self.max_speed, world=world)  # fmt: skip
 
 
 _CHECKS = np.linspace(0.0, 1.0, 5)
@@ -103,8 +115,16 @@ class Reference:
         tool_speed: Callable[[np.ndarray, np.ndarray], float] | None = None,
         max_speed: float = math.inf,
         viable_end: bool = True,
+        world: Fabric | None = None,
     ):
         self.accel, self.dt, self.scaling, self.max_speed = accel, dt, scaling, max_speed
+        self.world = world
+        self.replans = 0
+        self._seen = -1 if world is None else world.inputs.version
+        self._motion: list[tuple[int, np.ndarray, np.ndarray, np.ndarray]] = []
+        self._tau0, self._sigma0 = 0.0, 1.0
+        if world is not None:
+            self._observe()
         self.viable_end = viable_end  # the horizon's terminal condition (``TimeScaling.viable``); off: ``x_v`` only
         self.control = control
         self.integrate = None if control is not None else INTEGRATORS[method]
@@ -124,6 +144,39 @@ class Reference:
         self.x[0] = self._settle_start()
         self.fixed = 0
         self._commit()
+        self._restore()
+
+    # ------------------------------------------------------------------ a moving world
+
+    def _observe(self) -> None:
+        """Snapshot the world's moving obstacles ``(index, c₀, v, a)`` as observed now."""
+        inputs = self.world.inputs
+        self._motion = [(i, inputs.centers[i].copy(), inputs.velocities[i].copy(), inputs.accelerations[i].copy())
+                        for i in inputs.moving()]  # fmt: skip
+        self._seen = inputs.version
+
+    def _predict(self, tau: float) -> None:
+        """Place the moving obstacles where their motion puts them at fabric time ``tau`` (module docstring)."""
+        s, sig = (tau - self._tau0) / self._sigma0, self._sigma0
+        for i, c, v, a in self._motion:
+            self.world.place_obstacle(i, c + v * s + 0.5 * a * s * s, (v + a * s) / sig, a / (sig * sig))
+
+    def _restore(self) -> None:
+        """The observed world back in the fabric (after the look-ahead's predicted poses)."""
+        for i, c, v, a in self._motion:
+            self.world.place_obstacle(i, c, v, a)
+
+    def _replan(self, t: float) -> None:
+        """Drop the knots after the fixed one and re-plan from the world as observed at real time ``t``."""
+        self._observe()
+        i = self.seg
+        s = min(max(t - self.T[i], 0.0), self._duration(i))
+        sig0 = math.sqrt(self.x[i])
+        self._tau0 = min(self.tau[i] + sig0 * s + 0.25 * self.u[i] * s * s, self.tau[i + 1])
+        self._sigma0 = max(math.sqrt(self.x[self.fixed]), self.scaling.sigma_min if self.scaling else 1.0)
+        self.n = self.fixed + 1
+        del self._steps[self.fixed:]
+        self.replans += 1
 
     # ------------------------------------------------------------------ knots
 
@@ -141,9 +194,12 @@ class Reference:
         self.n += 1
 
     def _extend(self) -> None:
-        """Integrate one span ``dt`` of ``τ`` from the last knot; the new knots get their controllable bounds."""
+        """Integrate one span ``dt`` of ``τ`` from the last knot (the moving obstacles where they are predicted
+        to be); the new knots get their controllable bounds."""
         i = self.n - 1
         q, qd, a0, t0 = self.Q[i], self.V[i], self.A[i], self.tau[i]
+        if self._motion:
+            self._predict(t0)
         with np.errstate(over="raise", invalid="raise", divide="raise"):
             if self.control is not None:
                 knots, _, self.h_try, r = self.control.advance(self.accel, q, qd, a0, self.dt, self.h_try)
@@ -213,12 +269,17 @@ class Reference:
         return 2.0 * (self.tau[i + 1] - self.tau[i]) / (math.sqrt(self.x[i]) + math.sqrt(self.x[i + 1]))
 
     def at(self, times: np.ndarray):
-        """The reference ``(q_r, q̇_r, q̈_r)`` and clock ``σ`` at increasing real times (rows)."""
+        """The reference ``(q_r, q̇_r, q̈_r)`` and clock ``σ`` at increasing real times (rows); re-planned first if
+        the world changed since the knots ahead were integrated."""
+        if self.world is not None and self.world.inputs.version != self._seen:
+            self._replan(float(times[0]))
         seg = np.empty(len(times), dtype=int)
         for k, t in enumerate(times):
             while t >= self.T[self.seg] + self._duration(self.seg):
                 self._commit()
             seg[k] = self.seg
+        if self._motion:
+            self._restore()
         s = times - self.T[seg]
         sig0, u = np.sqrt(self.x[seg]), self.u[seg]
         sigma = sig0 + 0.5 * u * s

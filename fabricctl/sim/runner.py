@@ -24,6 +24,7 @@ from fabricctl.fabric.integrators import StepTooSmall
 from fabricctl.robots.description import RatedLimits
 from fabricctl.sim.clearance import ClearanceMonitor
 from fabricctl.sim.judge import Judge
+from fabricctl.sim.motion import World
 from fabricctl.sim.reference import Diverged, Integration, Reference, ToolSpeed
 
 
@@ -80,6 +81,8 @@ class RunResult:
     peaks: dict = field(default_factory=dict)
     """Per joint, the run's peak speed, reference acceleration and jerk, and commanded torque, as shares of the
     rated limits (empty without them)."""
+    replans: int = 0
+    """How often the reference re-planned its look-ahead on a changed world (0 in a static one)."""
     slowest_clock: float = 1.0
     """The smallest time-scaling clock ``σ = dτ/dt`` of the run (1: the fabric ran at its own speed)."""
     trajectory: dict[str, np.ndarray] = field(default_factory=dict, repr=False)
@@ -103,6 +106,8 @@ class RunResult:
             out["min_clearance_t"] = round(self.min_clearance_t, 3)
         if self.notes:
             out["notes"] = list(self.notes)
+        if self.replans:
+            out["replans"] = self.replans
         if self.peaks:
             out["peaks"] = self.peaks
             out["slowest_clock"] = round(self.slowest_clock, 4)
@@ -239,6 +244,7 @@ def run(
     q0: np.ndarray,
     target: np.ndarray,
     settings: RunSettings,
+    world: World | None = None,
 ) -> RunResult:
     """Run one problem to its time limit (or to rest at the target if ``stop_at_rest``).
 
@@ -249,7 +255,12 @@ def run(
     position and acceleration, the commanded torque and the tool point, each row one consistent state; a contact
     in any of them (the final one included) fails the run.
 
-    ``min_clearance`` is the minimum clearance (``sim/clearance.py``) over these states up to the failing one."""
+    ``min_clearance`` is the minimum clearance (``sim/clearance.py``) over these states up to the failing one.
+
+    A moving ``world`` (``sim/motion.py``; ``source`` a controller) places its obstacles' mocap bodies before
+    every MuJoCo step and gives the controller the obstacles' poses, velocities and the goal at the start of every
+    control interval, before the reference is read: the reference re-plans on them (``sim/reference.py``).
+    ``target`` is the final goal."""
     wall0 = time.perf_counter()
     h = settings.dt
     rated = settings.rated
@@ -272,6 +283,8 @@ def run(
     tool = sim.tool_speed if rated is not None and rated.tool_speed is not None else None
     for k in range(n_steps):
         times = k * h + fractions * h
+        if world is not None:
+            world.observe(source, times[0])
         try:
             if reference is None:  # integrates the fabric's first horizon: may diverge too
                 reference = start(q0, tool_speed=tool)
@@ -285,6 +298,8 @@ def run(
         Q, V, P = np.empty((n_sub, nq)), np.empty((n_sub, nq)), np.empty((n_sub, dim))
         U, F, C = np.empty((n_sub, nq)), np.empty((n_sub, nq)), np.empty(n_sub)
         for i in range(n_sub):
+            if world is not None:
+                world.place(sim.data, times[i])
             C[i] = sim.step(Qr[i], Vr[i], Ar[i], settings.kp, settings.kd, Q[i], V[i], P[i], U[i], F[i])
             if failure is not None:
                 continue
@@ -311,6 +326,8 @@ def run(
                 break
         else:
             settled_at = None
+    if world is not None:
+        world.place(sim.data, t)
     mujoco.mj_forward(sim.model, sim.data)  # the final state, consistent
     q_last = reference.at(np.array([t]))[0] if reference is not None and failure is None else q0[None, :]
     c = sim.clearance_now()
@@ -351,6 +368,7 @@ def run(
         path,
         time.perf_counter() - wall0,
         steps=reference.steps if reference is not None else 0,
+        replans=reference.replans if reference is not None else 0,
         rejected_steps=reference.rejected if reference is not None else 0,
         min_clearance=clearance if sim.has_obstacles() else None,
         min_clearance_t=clearance_t if sim.has_obstacles() else None,

@@ -17,25 +17,35 @@ _AXES = "xyz"
 Obstacle = Circle | Box | Solid
 
 
-def add_obstacles(spec: mujoco.MjSpec, obstacles: list[Obstacle]) -> list[list[str]]:
+def add_obstacles(
+    spec: mujoco.MjSpec, obstacles: list[Obstacle], moving: frozenset[int] = frozenset()
+) -> list[list[str]]:
     """Scene geoms: circles as tall cylinders along z, boxes, spheres, cylinders and capsules as themselves,
     meshes as MuJoCo meshes — one per connected part of the mesh (MuJoCo collides with the convex hull of each),
-    or the whole mesh for a ``convex`` one. Returns the geom names of each obstacle."""
+    or the whole mesh for a ``convex`` one. The obstacles ``moving`` sit in mocap bodies of their own (named as
+    the obstacle; the runner moves them, ``sim/motion.py``), the others in the world body. Returns the geom names
+    of each obstacle."""
     names = []
     for i, ob in enumerate(obstacles):
         name = getattr(ob, "name", "") or f"obstacle{i}"
         common = dict(contype=0, conaffinity=SCENE_CONAFFINITY, rgba=[0.8, 0.5, 0.3, 1])
+        parent = spec.worldbody
+        if i in moving:
+            c = np.zeros(3)
+            c[: len(ob.center)] = ob.center
+            parent = spec.worldbody.add_body(name=name, mocap=True, pos=c)
+            ob = _at_origin(ob)
         if isinstance(ob, Circle):
             c = np.zeros(3)
             c[: len(ob.center)] = ob.center
-            spec.worldbody.add_geom(
+            parent.add_geom(
                 name=name, type=mujoco.mjtGeom.mjGEOM_CYLINDER, size=[ob.radius, 1.0, 0], pos=c, **common
             )
             names.append([name])
             continue
         pose = dict(pos=list(map(float, ob.center)), quat=list(ob.quaternion() if isinstance(ob, Box) else ob.quat))
         if isinstance(ob, Box):
-            spec.worldbody.add_geom(
+            parent.add_geom(
                 name=name, type=mujoco.mjtGeom.mjGEOM_BOX, size=list(0.5 * ob.size), **pose, **common
             )
             names.append([name])
@@ -50,7 +60,7 @@ def add_obstacles(spec: mujoco.MjSpec, obstacles: list[Obstacle]) -> list[list[s
                     uservert=ob.vertices[used].reshape(-1).tolist(),
                     userface=faces.reshape(-1).tolist(),
                 )
-                spec.worldbody.add_geom(
+                parent.add_geom(
                     name=gname, type=mujoco.mjtGeom.mjGEOM_MESH, meshname=f"mesh:{gname}", **pose, **common
                 )
                 geoms.append(gname)
@@ -61,7 +71,7 @@ def add_obstacles(spec: mujoco.MjSpec, obstacles: list[Obstacle]) -> list[list[s
                 "cylinder": mujoco.mjtGeom.mjGEOM_CYLINDER,
                 "capsule": mujoco.mjtGeom.mjGEOM_CAPSULE,
             }[ob.kind]
-            spec.worldbody.add_geom(name=name, type=kind, size=[ob.radius, 0.5 * ob.length, 0], **pose, **common)
+            parent.add_geom(name=name, type=kind, size=[ob.radius, 0.5 * ob.length, 0], **pose, **common)
             names.append([name])
     return names
 
@@ -104,3 +114,10 @@ def new_spec(timestep: float, gravity: bool) -> mujoco.MjSpec:
     spec.option.gravity = [0.0, 0.0, -9.81 if gravity else 0.0]
     spec.worldbody.add_light(pos=[0.0, -1.0, 3.0], dir=[0.0, 0.3, -1.0], diffuse=[0.7, 0.7, 0.7])
     return spec
+
+
+def _at_origin(ob: Obstacle) -> Obstacle:
+    """``ob`` centred at its body's origin (a mocap body carries the centre)."""
+    from dataclasses import replace
+
+    return replace(ob, center=np.zeros_like(np.asarray(ob.center, dtype=float)))

@@ -78,7 +78,7 @@ class BoxCollision(TermType):
             shape_map = SpheresToShapes(ctx.kinematics(), names, radii, ctx.solids(), p.margin)
             maps.append(("shapes", shape_map))
             for i in range(len(ctx.solids())):
-                ctx.on_solid_pose(i, lambda c, R, i=i, m=shape_map: m.set_pose(i, c, R))
+                ctx.on_solid_pose(i, lambda c, R, v, a, i=i, m=shape_map: m.set_pose(i, c, R, v, a))
         placements = []
         for suffix, m in maps:
             space = ctx.add_space(f"{term}/{suffix}", "root", m)

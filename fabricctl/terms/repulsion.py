@@ -39,7 +39,7 @@ class CircleRepulsion(TermType):
             for j, (center, radius) in enumerate(ctx.circles()):
                 m = SphereDistance(center, radius)
                 space = ctx.add_space(f"{ps}/circle{j}", ps, m)
-                ctx.on_circle_pose(j, lambda c, R, m=m: m.place(c))
+                ctx.on_circle_pose(j, lambda c, R, v, a, m=m: m.place(c, R, v, a))
                 t = FabricTerm(
                     term,
                     layer,
