@@ -1,0 +1,148 @@
+"""Moving obstacles: a barrier on ``y = d(φ(q), t)`` sees ``ẏ = J q̇ + ∂d/∂t`` and ``ÿ = J q̈ + (curvature of the
+relative motion)``; the plan equals the tree; in the obstacle's frame the barriers are the static ones (so what the
+fabric guarantees for a static world — energy conservation of the energized geometry, the barrier's approach-speed
+decay — holds relative to a constant-velocity obstacle); the reference re-plans on a changed world within one
+control period and a static world is not re-planned (bit-unchanged)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from test_plan import READY, ROOT, _states, fabric_for, generic_fabric, runtime
+
+from fabricctl.config.load import load_behavior
+from fabricctl.geometry import Box, Solid
+from fabricctl.maps.basic import SphereDistance
+from fabricctl.maps.boxes import SpheresToBoxes
+from fabricctl.maps.shapes import SpheresToShapes
+from fabricctl.sim.reference import Integration
+
+
+@pytest.fixture(scope="module")
+def franka():
+    return runtime("franka_cubbies.yaml")
+
+
+def _world():
+    box = Box(np.array([0.45, 0.1, 0.45]), np.array([0.1, 0.2, 0.08]), name="b", quat=(0.9, 0.1, 0.3, 0.2))
+    sphere = Solid("sphere", np.array([0.3, -0.35, 0.6]), radius=0.06)
+    cyl = Solid("cylinder", np.array([0.5, -0.1, 0.3]), (0.8, 0.6, 0.0, 0.0), radius=0.05, length=0.3)
+    return [box], [sphere, cyl]
+
+
+def _maps(rt, boxes, solids):
+    robot = rt.system.robot
+    kin = robot.kinematics()
+    names = [p.name for p in robot.collision_points]
+    radii = np.array([p.radius for p in robot.collision_points])
+    b = SpheresToBoxes(kin, names, radii, np.array([x.center for x in boxes]), np.array([x.rotation() for x in boxes]),
+                       np.array([0.5 * x.size for x in boxes]), 0.02)  # fmt: skip
+    return kin, [(b, b.place_box(0), boxes[0].rotation())] + [
+        (s, lambda c, R, v, a, i=i, s=s: s.set_pose(i, c, R, v, a), x.rotation())
+        for s in [SpheresToShapes(kin, names, radii, solids, 0.02)] for i, x in enumerate(solids)
+    ]  # fmt: skip
+
+
+@pytest.mark.parametrize("which", [0, 1, 2], ids=["box", "sphere", "cylinder"])
+def test_rate_and_curvature_of_a_moving_obstacle_by_finite_differences(franka, which):
+    """Along ``q(t) = q₀ + q̇ t + ½ q̈ t²`` with the obstacle at ``c(t) = c₀ + v t + ½ a t²``, the map's
+    ``ẏ = J q̇ + ∂y/∂t`` and ``ÿ = J q̈ + J̇q̇(relative)`` equal central differences of ``y(t)``; ``J q̇`` alone (the
+    static map's ẏ) does not."""
+    boxes, solids = _world()
+    kin, maps = _maps(franka, boxes, solids)
+    m, place, R = maps[which]
+    c0 = (boxes + solids)[which].center
+    v, a = np.array([0.2, -0.4, 0.3]), np.array([0.5, 0.2, -0.7])
+    rng = np.random.default_rng(7)
+    q0, qd, qdd = READY + rng.normal(scale=0.2, size=7), rng.normal(size=7), rng.normal(size=7)
+
+    def y_at(t):
+        place(c0 + v * t + 0.5 * a * t * t, R, v + a * t, a)
+        q, dq = q0 + qd * t + 0.5 * qdd * t * t, qd + qdd * t
+        kin.update(q, dq)
+        return m(q, dq)
+
+    h = 1e-5
+    y0, J, drift = y_at(0.0)
+    rate = m.time_rate()
+    yp, ym = y_at(h)[0], y_at(-h)[0]
+    near = y0 < 0.3  # pairs far apart: the closest feature may switch within ±h on a face's edge
+    fd_rate = (yp - ym) / (2 * h)
+    assert np.abs(fd_rate - (J @ qd + rate))[near].max() < 1e-5
+    assert np.abs(fd_rate - J @ qd)[near].max() > 1e-2  # the relative speed matters: ∂d/∂t is not small
+    fd_acc = (yp - 2 * y0 + ym) / (h * h)
+    assert np.abs(fd_acc - (J @ qdd + drift))[near].max() < 5e-3 * (1 + np.abs(fd_acc[near]).max())
+
+
+def _moving_fabric(rt, v):
+    boxes, solids = _world()
+    f = generic_fabric(rt, boxes, solids)
+    for i, o in enumerate(boxes + solids):
+        f.set_obstacle_pose(i, o.center, None, v * (i + 1), 0.3 * v)
+    return f
+
+
+def test_plan_equals_tree_with_moving_obstacles(franka):
+    f = _moving_fabric(franka, np.array([0.3, -0.2, 0.1]))
+    for q, qd in _states(f, np.random.default_rng(2), READY, 4):
+        a, b = f.accel(q, qd), f.reference_accel(q, qd)
+        assert np.allclose(a, b, rtol=1e-7, atol=1e-7 * (1 + np.abs(b).max()))
+
+
+def test_barriers_in_the_obstacles_frame_are_the_static_ones():
+    """A particle among circles moving at ``v``: at ``(x, ẋ)`` each circle's barrier (its space's state and its
+    terms' geometry, energy and forcing pulled back to the root) equals the static world's at ``(x, ẋ − v)`` — the
+    state seen from the obstacle. So whatever the fabric guarantees for a static world (the energized geometry's
+    energy conservation, the barrier's approach-speed decay) holds relative to a constant-velocity obstacle. With
+    ``ẏ = J q̇`` alone (no ``∂d/∂t``) it does not."""
+    rt = runtime("particles.yaml")
+    b = load_behavior(ROOT / "behaviors/particles/geometric_gated_vd2.yaml").config
+    problem = rt.problems()[0]
+    moving, static = fabric_for(rt, b, problem), fabric_for(rt, b, problem)
+    v = np.array([0.7, -0.4])
+    for i, (c, _) in enumerate(rt.circles):
+        moving.set_obstacle_pose(i, c, None, v)
+    rng = np.random.default_rng(5)
+    checked = 0
+    for _ in range(20):
+        x, xd = rng.uniform(-3.5, 3.5, 2), rng.normal(scale=2.0, size=2)
+        if not all(np.linalg.norm(x - c) > 1.05 * r for c, r in rt.circles):
+            continue
+        moving.tree.forward(x, xd)
+        static.tree.forward(x, xd - v)
+        for node in moving.tree.nodes():
+            if not isinstance(node.map, SphereDistance):
+                continue
+            ref = static.tree.node(node.name)
+            assert np.allclose(node.xd, ref.xd, atol=1e-12) and np.allclose(node.Jdyd, ref.Jdyd, atol=1e-12)
+            a = moving.tree._collect(node).pull(node.J, node.Jdyd).filled(2)
+            e = static.tree._collect(ref).pull(ref.J, ref.Jdyd).filled(2)
+            for sa, se in zip(a._parts(), e._parts(), strict=True):
+                assert np.allclose(sa.dense(), se.dense(), rtol=1e-10, atol=1e-12)
+                assert np.allclose(sa.f, se.f, rtol=1e-10, atol=1e-12)
+            checked += 1
+    assert checked >= 10
+
+
+def _stream(rt, moving):
+    boxes, solids = _world()
+    f = generic_fabric(rt, boxes, solids)
+    integration = Integration(dt=0.01, rated=rt.system.robot.rated)
+    ref = integration.start(f.accel, READY, world=f)
+    out = []
+    for k in range(12):
+        if moving and k >= 5:
+            f.set_obstacle_pose(0, boxes[0].center + np.array([0.0, 0.0, 0.001]) * (k - 4), None, [0.0, 0.0, 0.1])
+        out.append(ref.at(np.array([0.01 * k + 0.005 * j for j in range(2)])))
+    return ref, out
+
+
+def test_reference_replans_within_one_control_period_and_never_in_a_static_world(franka):
+    static, a = _stream(franka, False)
+    moved, b = _stream(franka, True)
+    assert static.replans == 0
+    assert moved.replans == 7  # every period whose world changed
+    for k in range(5):  # before the change: the same bits
+        assert all(np.array_equal(x, y) for x, y in zip(a[k], b[k], strict=True))
+    # the reference departs from the static one at the latest one period after the first change (k = 5)
+    assert not np.array_equal(a[6][0], b[6][0])
