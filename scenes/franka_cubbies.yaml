@@ -82,3 +82,13 @@ splits:
              layouts: [[2, 3], [3, 3], [2, 4]], posts_probability: 0.5, optional_sets: [left, right],
              keep_probability: 0.8, dx: [-0.15, 0.15], dy: [-0.15, 0.15], dtheta: [-0.6, 0.6], start_clearance: 0.0,
              start_band: [-0.005, 0.025], joint_gap: [0.005, 0.04], joint_probability: 0.3}
+  # The reactive-world family (issue 25; never tuned on): the validation pairs on the scene's own shelf, each
+  # with a box, sphere or cylinder crossing the tool's way or aimed at the arm at 0.1–0.5 m/s (85 %), and/or
+  # the goal moved 5–30 cm mid-run (kept inside its cubby). Each problem states whether an evasion exists by
+  # construction (`evadable`: waiting at the start is safe and the obstacle leaves; experiments/dynamic.py).
+  dynamic:
+    description: 360 reactive-world problems (moving obstacles, moving goals) on the validation pairs
+    family: {seed: 25, variants: 4, pairs: validation, dynamic: {}}
+  dynamic_sample:                     # 2 problems of each of 3 dynamic draws, for CI
+    description: a small sample of the reactive-world family, for CI
+    family: {seed: 25, variants: 1, pairs: train, dynamic: {}}

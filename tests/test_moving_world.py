@@ -141,7 +141,9 @@ def test_reference_replans_within_one_control_period_and_never_in_a_static_world
     static, a = _stream(franka, False)
     moved, b = _stream(franka, True)
     assert static.replans == 0
-    assert moved.replans == 7  # every period whose world changed
+    # planned on the predicted motion: re-planned when the box starts to move, then only where the observation
+    # leaves the prediction (the clock drifting from the rate the prediction assumed), not at each of the 7 updates
+    assert 1 <= moved.replans < 7
     for k in range(5):  # before the change: the same bits
         assert all(np.array_equal(x, y) for x, y in zip(a[k], b[k], strict=True))
     # the reference departs from the static one at the latest one period after the first change (k = 5)

@@ -340,6 +340,28 @@ class OffsetGridConfig(StrictModel):
 Range = tuple[FiniteFloat, FiniteFloat]
 
 
+class DynamicConfig(StrictModel):
+    """A reactive-world family's moving parts (``experiments/dynamic.py``), drawn per problem: an obstacle (a box,
+    sphere or cylinder) crossing the tool's way between the cubbies or aimed at the arm, at constant velocity, and
+    the goal moved within its cubby."""
+
+    kinds: list[Literal["box", "sphere", "cylinder"]] = Field(
+        default_factory=lambda: ["box", "sphere", "cylinder"], min_length=1, description="obstacle shapes drawn from"
+    )
+    speed: Range = Field((0.1, 0.5), description="obstacle speed (m/s)")
+    size: Range = Field((0.03, 0.08), description="obstacle radius / half extent (m)")
+    cross: Range = Field((0.5, 2.0), description="time (s) the obstacle passes its aim point")
+    aim_arm: FiniteFloat = Field(0.5, ge=0, le=1, description="chance it aims at the arm's start pose (else the way)")
+    obstacle_probability: FiniteFloat = Field(0.85, ge=0, le=1, description="chance a problem has a moving obstacle")
+    goal_probability: FiniteFloat = Field(0.4, ge=0, le=1, description="chance its goal moves (always, if no obstacle)")
+    goal_shift: Range = Field((0.05, 0.3), description="goal displacement drawn (m), kept inside the goal cubby")
+    goal_time: Range = Field((0.3, 1.5), description="time of the goal's move (s)")
+    min_dt: FiniteFloat = Field(
+        1e-6, gt=0, le=0.01, description="the runs' integrator.min_dt (s): a collision the fabric cannot evade makes "
+        "its barrier demand accelerations without bound, ended here as stiff"
+    )
+
+
 class FamilyConfig(StrictModel):
     """A stress family: ``variants`` cubby scenes drawn around the scene's own, each value uniform in its range
     (a seeded generator: the same seed, the same problems), with ``pairs`` cubby pairs drawn per variant (or a
@@ -375,6 +397,7 @@ class FamilyConfig(StrictModel):
         None, description="with `joint_probability`, one joint of the start put this far (rad) from its nearer limit"
     )
     joint_probability: FiniteFloat = Field(0.0, ge=0, le=1, description="chance a start gets a `joint_gap`")
+    dynamic: DynamicConfig | None = Field(None, description="a reactive world per problem: moving obstacle, goal")
 
 
 class SplitConfig(StrictModel):

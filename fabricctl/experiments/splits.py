@@ -17,6 +17,7 @@ A scene with no split named ``default`` has an implicit one: its ``cubbies.defau
 from __future__ import annotations
 
 import itertools
+import json
 import math
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass
@@ -47,10 +48,14 @@ class SplitProblem:
     start: tuple[float, ...] | None = None
     """A family's start band: ``(clearance, joint, gap, seed)`` for :meth:`SceneRuntime.banded_start` (``nan``
     clearance, joint ``-1``: not drawn)."""
+    dynamic: str | None = None
+    """A family's moving world: its ``dynamic`` block and the problem's seed, as JSON (``experiments/dynamic.py``)."""
 
     def as_dict(self) -> dict:
         d = asdict(self)
         d["base_offset"] = list(self.base_offset)
+        if d["dynamic"] is None:
+            del d["dynamic"]
         if d["start"] is None:
             del d["start"]
         else:
@@ -248,7 +253,11 @@ class _Resolver:
             for i, (a, b) in enumerate(chosen):
                 start = _start_band(f, np.random.default_rng([f.seed, v, 1 + i]))
                 pid = problem_id(f"v{v:03d}:{a}->{b}", offset)
-                out.append(SplitProblem(pid, offset, a, b, world=world, start=start))
+                dynamic = None
+                if f.dynamic is not None:  # a seed of its own: a family with dynamics keeps its shelves and starts
+                    seed = int(np.random.default_rng([f.seed, v, 1 + i, 7]).integers(2**31))
+                    dynamic = json.dumps({"config": f.dynamic.model_dump(), "seed": seed})
+                out.append(SplitProblem(pid, offset, a, b, world=world, start=start, dynamic=dynamic))
         return out
 
     def resolve(self, name: str) -> list[SplitProblem]:

@@ -51,6 +51,7 @@ from fabricctl._version import __version__
 from fabricctl.config.behavior import BehaviorConfig
 from fabricctl.config.load import input_files
 from fabricctl.config.scene import CubbiesConfig, SceneConfig
+from fabricctl.experiments.dynamic import moving_problem
 from fabricctl.experiments.scene_runtime import NoStart, build_with_base_offset
 from fabricctl.experiments.splits import Offset, SplitProblem
 
@@ -151,9 +152,12 @@ class Worker:
 
     def run(self, sp: SplitProblem) -> Record:
         t0 = time.perf_counter()
+        dynamic = None
         try:
             rt = self.runtime(sp.base_offset, sp.world)
             problem = self.problem(rt, sp)
+            if sp.dynamic is not None:
+                rt, problem, dynamic = moving_problem(rt, problem, sp.start_cubby, sp.dynamic)
         except Exception as exc:
             return failure_record(sp, f"setup: {_describe(exc)}", time.perf_counter() - t0)
         try:
@@ -162,6 +166,8 @@ class Worker:
             return failure_record(sp, f"error: {type(exc).__name__}: {_describe(exc)}", time.perf_counter() - t0)
         summary = result.summary()
         summary["trajectory_sha1"] = trajectory_digest(result.trajectory)
+        if dynamic is not None:
+            summary["evadable"], summary["dynamic"] = problem.evadable, dynamic
         return _record(sp, summary)
 
 
@@ -814,6 +820,29 @@ def reason_kind(reason: str) -> str:
     return r.split(":", 1)[0].strip() or "unknown"
 
 
+def dynamic_summary(records: Sequence[Record]) -> dict:
+    """A reactive-world sweep (``experiments/dynamic.py``): success where an evasion exists by construction, and
+    where it may not (``evadable`` false) how the runs ended — contacts, numerical failures, rated limits, other —
+    each group with its minimum-clearance quantiles (m; 0 %, 5 %, 50 %)."""
+    out = {}
+    for name, want in (("evadable", True), ("others", False)):
+        rs = [r for r in records if r.get("evadable") is want]
+        ends: dict[str, int] = {}
+        for r in rs:
+            k = "success" if r["success"] else reason_kind(r["reason"])
+            k = "contact" if k.startswith("contact") else k
+            ends[k] = ends.get(k, 0) + 1
+        c = sorted(r["min_clearance"] for r in rs if r.get("min_clearance") is not None)
+        out[name] = {
+            "n": len(rs),
+            "success_rate": round(sum(bool(r["success"]) for r in rs) / len(rs), 4) if rs else None,
+            "contact_rate": round(ends.get("contact", 0) / len(rs), 4) if rs else None,
+            "ends": dict(sorted(ends.items(), key=lambda kv: -kv[1])),
+            "min_clearance_q": [round(float(c[int(q * (len(c) - 1))]), 4) for q in (0.0, 0.05, 0.5)] if c else None,
+        }
+    return out
+
+
 def comparable(records: Sequence[Record]) -> dict[str, Record]:
     """Results by id without the machine-dependent fields: equal for equal inputs."""
     return {r["id"]: {k: v for k, v in r.items() if k not in DETERMINISTIC_EXCLUDE} for r in records}
@@ -848,4 +877,5 @@ def sweep_document(
         "workers": workers,
         "failures": dict(sorted(kinds.items(), key=lambda kv: -kv[1])),
         "divergences": sum(kinds.get(k, 0) for k in NUMERICAL),
+        **({"dynamic": dynamic_summary(recs)} if any("evadable" in r for r in recs) else {}),
     }

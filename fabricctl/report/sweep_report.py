@@ -27,6 +27,16 @@ def summary_tables(doc: dict, title: str | None = None, slowest: int = 5) -> lis
         d = doc["divergences"]
         head.add_row("divergences", "0" if not d else f"[red]{d}[/] (each a bug: README § Divergences)")
     tables = [head]
+    if "dynamic" in doc:
+        t = Table(title="reactive worlds (evadable: an evasion exists by construction)", title_justify="left")
+        for col in ("problems", "n", "success", "contacts", "how they ended", "min clearance 0/5/50 % (m)"):
+            t.add_column(col)
+        for name, g in doc["dynamic"].items():
+            pct = lambda v: "-" if v is None else f"{100 * v:.1f} %"  # noqa: E731
+            ends = ", ".join(f"{k} {v}" for k, v in g["ends"].items())
+            t.add_row(name, str(g["n"]), pct(g["success_rate"]), pct(g["contact_rate"]), ends,
+                      " / ".join(map(str, g["min_clearance_q"] or [])))  # fmt: skip
+        tables.append(t)
 
     groups: dict[str, list[dict]] = {}
     for r in recs:

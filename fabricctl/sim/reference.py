@@ -8,14 +8,17 @@ time scaling of ``fabric/time_scaling.py``: on step ``i``, ``σ(t) = σ_i + ½ u
 ``τ(t) = τ_i + σ_i (t − T_i) + ¼ u_i (t − T_i)²``, for a real duration ``D_i = 2Δ_i / (σ_i + σ_{i+1})``.
 Without limits ``σ ≡ 1`` and ``τ = t``.
 
-A moving world (``world``: the fabric whose runtime inputs the knots were integrated on) makes the knots ahead
-stale whenever its inputs change (``Inputs.version``: a goal or an obstacle set). At its next :meth:`Reference.at`
-the reference then re-plans: it keeps the knots up to the end of the step the clock is on (its clock is fixed;
-the reference stays C²), drops the rest and integrates the horizon again from the current world, so the robot
-follows the new world after at most one step (one control period). Over the horizon a moving obstacle is placed
-where its motion predicts: observed at real time ``t₀`` (fabric time ``τ₀``) at ``c₀`` with velocity ``v`` and
-acceleration ``a``, the span starting at ``τ`` sees it at ``c₀ + v s + ½ a s²``, ``s = (τ − τ₀)/σ₀``, moving at
-``(v + a s)/σ₀`` in fabric time (``dc/dτ = ċ/σ``; the prediction assumes the clock keeps its rate ``σ₀``).
+A moving world (``world``: the fabric whose runtime inputs the knots were integrated on) is planned on its
+predicted motion: observed at fabric time ``τ₀`` at ``c₀`` with velocity ``v`` and acceleration ``a``, a moving
+obstacle is placed, for the span starting at ``τ``, at ``c₀ + v s + ½ a s²``, ``s = (τ − τ₀)/σ₀``, moving at
+``(v + a s)/σ₀`` in fabric time (``dc/dτ = ċ/σ``; the prediction assumes the clock keeps its rate ``σ₀``). When the
+world's inputs change (``Inputs.version``) the next :meth:`Reference.at` compares them with what the plan assumed
+at the current fabric time: a goal, a static obstacle's pose, or the set of moving obstacles that differ, or a
+moving obstacle more than ``STALE_M`` (position) or ``STALE_MPS`` (velocity) off its prediction (its path turned,
+or the clock drifted from ``σ₀``), make the knots ahead stale, and the reference re-plans: it keeps the knots up to
+the end of the step the clock is on (its clock is fixed; the reference stays C²), drops the rest and integrates
+the horizon again from the world as observed, so the robot follows the new world after at most one step (one
+control period). Nothing follows a plan whose world is off by more than these tolerances.
 """
 
 from __future__ import annotations
@@ -67,6 +70,9 @@ class Integration:
         return Reference(accel, q0, dt=self.dt, method=self.method, control=control, scaling=scaling,
                          tool_speed=tool, max_speed=self.max_speed, world=world)  # fmt: skip
 
+
+STALE_M, STALE_MPS = 0.002, 0.02
+"""A moving obstacle this far (m) or this much faster or slower (m/s) than the plan predicted makes it stale."""
 
 _CHECKS = np.linspace(0.0, 1.0, 5)
 """Where on each step the rated accelerations are kept: the interpolant's acceleration is a cubic in ``f``."""
@@ -149,11 +155,42 @@ class Reference:
     # ------------------------------------------------------------------ a moving world
 
     def _observe(self) -> None:
-        """Snapshot the world's moving obstacles ``(index, c₀, v, a)`` as observed now."""
+        """Snapshot the world as observed now: the goal, every pose, the moving obstacles ``(index, c₀, v, a)``."""
         inputs = self.world.inputs
         self._motion = [(i, inputs.centers[i].copy(), inputs.velocities[i].copy(), inputs.accelerations[i].copy())
                         for i in inputs.moving()]  # fmt: skip
+        self._fixed_world = self._static_world()
         self._seen = inputs.version
+
+    def _static_world(self) -> list:
+        """The goal, the rotations and the poses of the obstacles that do not move (what a plan takes as fixed)."""
+        inputs = self.world.inputs
+        moving = {i for i, *_ in self._motion}
+        return [inputs.position, inputs.rotation, *inputs.rotations,
+                *[c for i, c in enumerate(inputs.centers) if i not in moving]]  # fmt: skip
+
+    def _stale(self, tau: float) -> bool:
+        """Whether the world now differs from what the plan assumed at fabric time ``tau`` (module docstring)."""
+        inputs = self.world.inputs
+        if [i for i, *_ in self._motion] != inputs.moving():
+            return True
+        now = self._static_world()
+        if any((a is None) != (b is None) or (a is not None and not np.array_equal(a, b))
+               for a, b in zip(now, self._fixed_world, strict=True)):  # fmt: skip
+            return True
+        s = (tau - self._tau0) / self._sigma0
+        for i, c, v, a in self._motion:
+            if (np.linalg.norm(inputs.centers[i] - (c + v * s + 0.5 * a * s * s)) > STALE_M
+                    or np.linalg.norm(inputs.velocities[i] - (v + a * s)) > STALE_MPS
+                    or not np.array_equal(inputs.accelerations[i], a)):  # fmt: skip
+                return True
+        return False
+
+    def _now(self, t: float) -> float:
+        """The fabric time ``τ(t)`` of real time ``t`` on the step the clock is on."""
+        i = self.seg
+        s = min(max(t - self.T[i], 0.0), self._duration(i))
+        return min(self.tau[i] + math.sqrt(self.x[i]) * s + 0.25 * self.u[i] * s * s, self.tau[i + 1])
 
     def _predict(self, tau: float) -> None:
         """Place the moving obstacles where their motion puts them at fabric time ``tau`` (module docstring)."""
@@ -169,10 +206,7 @@ class Reference:
     def _replan(self, t: float) -> None:
         """Drop the knots after the fixed one and re-plan from the world as observed at real time ``t``."""
         self._observe()
-        i = self.seg
-        s = min(max(t - self.T[i], 0.0), self._duration(i))
-        sig0 = math.sqrt(self.x[i])
-        self._tau0 = min(self.tau[i] + sig0 * s + 0.25 * self.u[i] * s * s, self.tau[i + 1])
+        self._tau0 = self._now(t)
         self._sigma0 = max(math.sqrt(self.x[self.fixed]), self.scaling.sigma_min if self.scaling else 1.0)
         self.n = self.fixed + 1
         del self._steps[self.fixed:]
@@ -272,7 +306,9 @@ class Reference:
         """The reference ``(q_r, q̇_r, q̈_r)`` and clock ``σ`` at increasing real times (rows); re-planned first if
         the world changed since the knots ahead were integrated."""
         if self.world is not None and self.world.inputs.version != self._seen:
-            self._replan(float(times[0]))
+            if self._stale(self._now(float(times[0]))):
+                self._replan(float(times[0]))
+            self._seen = self.world.inputs.version
         seg = np.empty(len(times), dtype=int)
         for k, t in enumerate(times):
             while t >= self.T[self.seg] + self._duration(self.seg):
