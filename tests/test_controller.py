@@ -156,7 +156,7 @@ def test_the_scene_controller_runs_the_bits_of_the_cli_on_validation_problems(tm
 # ---------------------------------------------------------------------------------- the examples
 
 
-@pytest.mark.parametrize("example", ["mujoco_loop.py", "reference_generator.py"])
+@pytest.mark.parametrize("example", ["mujoco_loop.py", "reference_generator.py", "moving_obstacle.py"])
 def test_the_examples_run(example):
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
     out = subprocess.run([sys.executable, str(ROOT / "examples" / example), "--seconds", "0.05"], cwd=ROOT, env=env,

@@ -172,6 +172,14 @@ CASES: dict[str, tuple[list[str], list[tuple[str, int | None, str | None, str]]]
         ["validate", b("scene_unknown_obstacle_type.yaml")],
         [("scene_unknown_obstacle_type.yaml", 5, "obstacles[0]", "valid type values: box, capsule, circle, cylinder")],
     ),
+    "scene_bad_motion": (
+        ["validate", b("scene_bad_motion.yaml")],
+        [
+            ("scene_bad_motion.yaml", 5, "obstacles[0].motion", "exactly one of `velocity`, `waypoints` or `circle`"),
+            ("scene_bad_motion.yaml", 6, "obstacles[1]", "motion.waypoints[0]: expected 2 coordinates"),
+            ("scene_bad_motion.yaml", 9, "problems[0]", "goal_changes[0].position: expected 2 coordinates"),
+        ],
+    ),
     "scene_dt_out_of_range": (
         ["validate", b("scene_dt_out_of_range.yaml")],
         [

@@ -277,6 +277,7 @@ def run(
     nq, dim = q0.shape[0], sim.point_dim
     sim.reset(q0)
     blocks: list[tuple[np.ndarray, ...]] = []
+    seen: list[np.ndarray] = []  # a moving world: the mocap bodies and the goal at every step
     settled_at, failure, reference = None, None, None
     clearance, clearance_t = sim.clearance_range, 0.0
     t, slowest = 0.0, 1.0
@@ -297,9 +298,12 @@ def run(
             break
         Q, V, P = np.empty((n_sub, nq)), np.empty((n_sub, nq)), np.empty((n_sub, dim))
         U, F, C = np.empty((n_sub, nq)), np.empty((n_sub, nq)), np.empty(n_sub)
+        if world is not None:
+            W = np.empty((n_sub, sim.model.nmocap * 3 + len(target)))
         for i in range(n_sub):
             if world is not None:
                 world.place(sim.data, times[i])
+                W[i] = np.concatenate([sim.data.mocap_pos.reshape(-1), world.goal(times[i])])
             C[i] = sim.step(Qr[i], Vr[i], Ar[i], settings.kp, settings.kd, Q[i], V[i], P[i], U[i], F[i])
             if failure is not None:
                 continue
@@ -314,6 +318,8 @@ def run(
         if c < clearance:
             clearance, clearance_t = float(c), float(times[int(np.argmax(C <= c))])
         blocks.append((times, Q, V, Qr, Ar, U, F, P))
+        if world is not None:
+            seen.append(W)
         t = (k + 1) * h
         slowest = min(slowest, float(sigma.min()))
         if failure:
@@ -344,6 +350,11 @@ def run(
     ts, qs, qds, qrs, qdd_r, taus, applied, pts = (np.concatenate(p) for p in zip(*blocks, last, strict=True))
     traj = {"t": ts, "q": qs, "qd": qds, "q_ref": qrs, "qdd_ref": qdd_r, "tau": taus, "tau_applied": applied,
             "point": pts}
+    if world is not None:  # where the moving obstacles (mocap bodies, in order) and the goal were at each state
+        last_w = np.concatenate([sim.data.mocap_pos.reshape(-1), world.goal(t)])[None]
+        W = np.concatenate([*seen, last_w])
+        traj["mocap"] = W[:, : sim.model.nmocap * 3].reshape(len(W), -1, 3)
+        traj["goal"] = W[:, sim.model.nmocap * 3 :]
     peaks, over_acc, over_jerk = judge.reference(ts[:-1], qdd_r[:-1])
     if over_acc or over_jerk:
         peaks["over"] = [o for o in (over_acc, over_jerk) if o]

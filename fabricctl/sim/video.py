@@ -42,7 +42,8 @@ def _camera(points: np.ndarray) -> mujoco.MjvCamera:
 
 def render_video(model: mujoco.MjModel, trajectory: dict[str, np.ndarray], target: np.ndarray, out: Path, *,
                  fps: int = 30, width: int = 800, height: int = 600) -> Path:
-    """Replay ``trajectory`` (MuJoCo states ``t``, ``q`` and the tool point ``point``) into ``out``."""
+    """Replay ``trajectory`` (MuJoCo states ``t``, ``q`` and the tool point ``point``; in a moving world the
+    obstacles' ``mocap`` positions and the ``goal`` at each state) into ``out``."""
     import imageio.v2 as imageio
 
     model = copy.copy(model)  # visual settings only
@@ -64,6 +65,9 @@ def render_video(model: mujoco.MjModel, trajectory: dict[str, np.ndarray], targe
     with imageio.get_writer(out, fps=fps, codec="libx264", macro_block_size=8) as writer:
         for k in np.minimum(np.searchsorted(t, np.arange(t[0], t[-1] + 1e-9, 1.0 / fps)), len(t) - 1):
             data.qpos[: q.shape[1]] = q[k]
+            if "mocap" in trajectory:  # the moving obstacles where they were, the goal where it was
+                data.mocap_pos[:] = trajectory["mocap"][k]
+                goal[: len(target)] = trajectory["goal"][k]
             mujoco.mj_kinematics(model, data)
             renderer.update_scene(data, cam)
             scene = renderer.scene
