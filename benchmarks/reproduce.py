@@ -275,6 +275,17 @@ def evaluation_cost(ctx: Context) -> list[Row]:
                 "-")]
 
 
+def franka_dynamic(ctx: Context) -> list[Row]:
+    doc = _sweep(ctx, "dynamic", "dynamic")
+    g = doc["dynamic"]
+    ev, ot = g["evadable"], g["others"]
+    pct = lambda v: "-" if v is None else f"{100 * v:.1f} %"  # noqa: E731
+    return [Row("Franka reactive worlds (validation pairs × 4 draws: obstacles at 0.1–0.5 m/s, goals moved)",
+                f"evadable by construction: {pct(ev['success_rate'])} of {ev['n']} succeed; others ({ot['n']}): "
+                f"{pct(ot['contact_rate'])} contacts, {pct(ot['success_rate'])} succeed; {doc['divergences']} "
+                f"divergences (failures: {_kinds([doc])})", FRANKA_TUNED + "; never tuned on moving worlds")]
+
+
 EXPERIMENTS: list[tuple[Callable[[Context], list[Row]], bool]] = [  # (experiment, in --quick)
     (particles_paths, False),
     (particles_paper_gain, False),
@@ -284,6 +295,7 @@ EXPERIMENTS: list[tuple[Callable[[Context], list[Row]], bool]] = [  # (experimen
     (franka_splits, False),
     (franka_stress, False),
     (franka_robust, False),
+    (franka_dynamic, False),
     (public_worlds, False),
     (franka_train, True),
     (table_one, False),

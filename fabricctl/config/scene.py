@@ -356,6 +356,7 @@ class DynamicConfig(StrictModel):
     goal_probability: FiniteFloat = Field(0.4, ge=0, le=1, description="chance its goal moves (always, if no obstacle)")
     goal_shift: Range = Field((0.05, 0.3), description="goal displacement drawn (m), kept inside the goal cubby")
     goal_time: Range = Field((0.3, 1.5), description="time of the goal's move (s)")
+    goal_over: Range = Field((0.2, 0.5), description="duration of the goal's move (s; 0: a switch)")
     min_dt: FiniteFloat = Field(
         1e-6, gt=0, le=0.01, description="the runs' integrator.min_dt (s): a collision the fabric cannot evade makes "
         "its barrier demand accelerations without bound, ended here as stiff"

@@ -7,7 +7,9 @@ collision sphere of the arm at its start (outside the shelves); its direction is
 a shelf (the obstacles do not collide with each other) and its start is set back until it is 15 cm clear of the
 arm. With
 ``goal_probability`` (always, if there is no obstacle) the goal moves at ``goal_time`` by ``goal_shift`` in a random
-direction, clipped to stay 9 cm inside the goal cubby's walls (the tool's reach in a cubby).
+direction, clipped to stay 9 cm inside the goal cubby's walls (the tool's reach in a cubby), over ``goal_over``
+seconds (a switch, ``0``, steps the attractor's force: the clock, fixed one step ahead, cannot brake for it within
+the rated accelerations).
 
 **Whether an evasion exists, by construction** (``evadable``): the robot may wait at rest at its start until the
 obstacle has left the workspace, then solve the static problem. Waiting is collision-free if the obstacle's whole
@@ -54,8 +56,8 @@ def moving_problem(rt, problem: ProblemConfig, start_cubby: str, spec: str):
     changes = []
     if has_goal:
         goal, shift = _moved_goal(cfg, rng, goal_cubby, np.array(problem.position()))
-        at = float(rng.uniform(*cfg.goal_time))
-        changes = [{"at": at, "position": goal.tolist()}]
+        at, over = float(rng.uniform(*cfg.goal_time)), float(rng.uniform(*cfg.goal_over))
+        changes = [{"at": at, "position": goal.tolist(), "over": over}]
         info |= {"goal_shift": round(shift, 4), "goal_at": round(at, 3)}
     duration = rt.config.duration + t_gone
     integrator = rt.config.integrator.model_copy(update={"min_dt": cfg.min_dt})
