@@ -46,6 +46,8 @@ class Panel:
     circles: list[tuple[np.ndarray, float]] = field(default_factory=list)
     boxes: list[Box] = field(default_factory=list)
     targets: list[tuple[str, np.ndarray]] = field(default_factory=list)
+    tracks: list[tuple[np.ndarray, np.ndarray]] = field(default_factory=list)
+    """Moving obstacles: each one's centre ``(T, 3)`` over a run, with the tool point ``(T, 3)`` at the same times."""
 
 
 def _box_outline(b: Box, i: int, j: int) -> np.ndarray:
@@ -61,7 +63,8 @@ def _box_outline(b: Box, i: int, j: int) -> np.ndarray:
 
 def paths_figure(panels: Sequence[Panel], out: Path, *, views: Sequence[View] = (TOP,), unit: str = "m") -> Path:
     """Rows are views, columns panels. Walls light grey under the paths; ``o`` marks a path's start, ``x`` its
-    end (a red ``X`` and the kind of failure if it failed), a green star each target."""
+    end (a red ``X`` and the kind of failure if it failed), a green star each target; a moving obstacle's centre
+    as a dotted purple track, joined every 0.5 s by a thin line to where the tool was at that moment."""
     rows, cols = len(views), len(panels)
     fig, axes = plt.subplots(rows, cols, figsize=(4.8 * cols, 4.4 * rows), squeeze=False)
     for c, panel in enumerate(panels):
@@ -82,6 +85,12 @@ def paths_figure(panels: Sequence[Panel], out: Path, *, views: Sequence[View] = 
                         ax.plot(p[-1, i], p[-1, j], "X", color="red", mec="darkred", ms=9, zorder=5)
                         ax.annotate(g.failures[n], (p[-1, i], p[-1, j]), xytext=(5, -10), textcoords="offset points",
                                     fontsize=7, color="darkred", zorder=6)
+            for track, tool in panel.tracks:
+                ax.plot(track[:, i], track[:, j], ":", color="purple", lw=1.4, zorder=2)
+                ax.plot(track[0, i], track[0, j], "s", color="purple", ms=4, zorder=2)
+                for k in range(0, len(track), 500):  # MuJoCo steps of 1 ms
+                    ax.plot([track[k, i], tool[k, i]], [track[k, j], tool[k, j]], "-", color="purple", lw=0.4,
+                            alpha=0.5, zorder=2)
             for name, t in panel.targets:
                 ax.plot(t[i], t[j], "*", color="green", mec="darkgreen", ms=13, zorder=5)
                 if name:

@@ -57,7 +57,9 @@ def group(label: str, results: Sequence[RunResult]) -> PathGroup:
 
 
 def _panel(runtime: SceneRuntime, title: str, groups: list[PathGroup], results: Sequence[RunResult]) -> Panel:
-    return Panel(title, groups, runtime.circles, runtime.boxes, targets(runtime, results))
+    tracks = [(r.trajectory["mocap"][:, j, :], r.trajectory["point"]) for r in results if "mocap" in r.trajectory
+              for j in range(r.trajectory["mocap"].shape[1])]  # fmt: skip
+    return Panel(title, groups, runtime.circles, runtime.boxes, targets(runtime, results), tracks)
 
 
 def speed_series(result: RunResult, label: str, v_d: float | None, execution: Execution) -> SpeedSeries:

@@ -23,8 +23,8 @@ def add_obstacles(
     """Scene geoms: circles as tall cylinders along z, boxes, spheres, cylinders and capsules as themselves,
     meshes as MuJoCo meshes — one per connected part of the mesh (MuJoCo collides with the convex hull of each),
     or the whole mesh for a ``convex`` one. The obstacles ``moving`` sit in mocap bodies of their own (named as
-    the obstacle; the runner moves them, ``sim/motion.py``), the others in the world body. Returns the geom names
-    of each obstacle."""
+    the obstacle; the runner moves them, ``sim/motion.py``; drawn blue), the others in the world body. Returns the
+    geom names of each obstacle."""
     names = []
     for i, ob in enumerate(obstacles):
         name = getattr(ob, "name", "") or f"obstacle{i}"
@@ -35,6 +35,7 @@ def add_obstacles(
             c[: len(ob.center)] = ob.center
             parent = spec.worldbody.add_body(name=name, mocap=True, pos=c)
             ob = _at_origin(ob)
+            common["rgba"] = [0.35, 0.3, 0.85, 1]  # moving obstacles in blue
         if isinstance(ob, Circle):
             c = np.zeros(3)
             c[: len(ob.center)] = ob.center
