@@ -132,7 +132,7 @@ class Controller:
     def set_goal(self, goal: Sequence[float] | np.ndarray, orientation: Sequence[float] | None = None) -> None:
         """Move the goal to ``goal`` (3,) of the compiled goal frame, and for a pose goal to ``orientation``
         (quaternion ``wxyz``; ``None`` keeps it). The frame and the kind of goal are fixed at compile time."""
-        position = _vector(goal, 3, "goal")
+        position = _vector(goal, 3 if self.goal is None else len(self.goal.position), "goal")
         rotation = quat = None
         if orientation is not None:
             if self.goal is not None and self.goal.orientation is None:

@@ -6,15 +6,20 @@ control period and a static world is not re-planned (bit-unchanged)."""
 
 from __future__ import annotations
 
+import mujoco
 import numpy as np
 import pytest
+import yaml
 from test_plan import READY, ROOT, _states, fabric_for, generic_fabric, runtime
 
 from fabricctl.config.load import load_behavior
+from fabricctl.config.scene import MotionConfig, ProblemConfig, SceneConfig
+from fabricctl.experiments.scene_runtime import SceneRuntime
 from fabricctl.geometry import Box, Solid
 from fabricctl.maps.basic import SphereDistance
 from fabricctl.maps.boxes import SpheresToBoxes
 from fabricctl.maps.shapes import SpheresToShapes
+from fabricctl.sim.motion import Track
 from fabricctl.sim.reference import Integration
 
 
@@ -148,3 +153,52 @@ def test_reference_replans_within_one_control_period_and_never_in_a_static_world
         assert all(np.array_equal(x, y) for x, y in zip(a[k], b[k], strict=True))
     # the reference departs from the static one at the latest one period after the first change (k = 5)
     assert not np.array_equal(a[6][0], b[6][0])
+
+
+def test_tracks_constant_velocity_waypoints_and_circle():
+    """Each motion's ``(c, ċ, c̈)``: ``ċ`` the derivative of ``c`` (central differences), the waypoints reached at
+    their times, the circle at its radius and speed; at rest before the delay."""
+    c0 = np.array([0.5, 0.0, 0.4])
+    motions = [
+        MotionConfig(delay=0.2, velocity=[0.1, -0.2, 0.3]),
+        MotionConfig(waypoints=[[0.5, 0.6, 0.1, 0.4], [1.5, 0.6, 0.1, 0.8]]),
+        MotionConfig(delay=0.1, circle={"around": [0.3, 0.0, 0.0], "axis": [0.0, 1.0, 1.0], "speed": 0.25}),
+    ]
+    for m in motions:
+        track, h = Track(c0, m), 1e-6
+        if m.delay > 0.05:
+            assert np.array_equal(track.at(0.05)[0], c0) and not track.at(0.05)[1].any()
+        for t in (0.33, 0.71, 1.2):
+            c, v, a = track.at(t)
+            assert np.allclose((track.at(t + h)[0] - track.at(t - h)[0]) / (2 * h), v, atol=1e-6)
+            assert np.allclose((track.at(t + h)[1] - track.at(t - h)[1]) / (2 * h), a, atol=1e-4)
+    wp = Track(c0, motions[1])
+    assert np.allclose(wp.at(0.5)[0], [0.6, 0.1, 0.4]) and np.allclose(wp.at(9.0)[0], [0.6, 0.1, 0.8])
+    circle = Track(c0, motions[2])
+    n = np.array([0.0, 1.0, 1.0]) / np.sqrt(2)
+    radius = lambda c: np.linalg.norm((c - [0.3, 0, 0]) - ((c - [0.3, 0, 0]) @ n) * n)  # noqa: E731
+    for t in (0.4, 2.0, 7.0):
+        c, v, _ = circle.at(t)
+        assert np.isclose(radius(c), radius(c0)) and np.isclose(np.linalg.norm(v), 0.25)
+
+
+def test_mujoco_moves_the_obstacle_where_its_motion_says(tmp_path):
+    """A particle scene with a moving circle and a moving goal: the run records the mocap body on its track at
+    every step, and MuJoCo's geom sits there (contacts and clearance judged where it really is)."""
+    text = (ROOT / "scenes/particles.yaml").read_text().replace("../behaviors", str(ROOT / "behaviors"))
+    cfg = SceneConfig.model_validate(yaml.safe_load(text))
+    moving = cfg.obstacles[0].model_copy(update={"motion": MotionConfig(delay=0.05, velocity=[0.4, -0.3])})
+    problem = ProblemConfig.model_validate(
+        {**cfg.problems[0].model_dump(), "goal_changes": [{"at": 0.1, "position": [0.0, 2.5], "over": 0.1}]}
+    )
+    cfg = cfg.model_copy(update={"obstacles": [moving, *cfg.obstacles[1:]], "problems": [problem], "duration": 0.3})
+    rt = SceneRuntime.build(cfg, ROOT / "scenes")
+    result = rt.run_problem(load_behavior(ROOT / "scenes" / cfg.behavior).config, rt.problems()[0])
+    traj, track = result.trajectory, Track(np.array(moving.center), moving.motion)
+    expected = np.array([track.at(t)[0] for t in traj["t"]])
+    assert np.allclose(traj["mocap"][:, 0, :2], expected)
+    assert np.allclose(traj["goal"][-1], [0.0, 2.5]) and not np.allclose(traj["goal"][0], [0.0, 2.5])
+    geom = rt.obstacle_geoms[0][0]
+    gid = mujoco.mj_name2id(rt.sim.model, mujoco.mjtObj.mjOBJ_GEOM, geom)
+    assert np.allclose(rt.sim.data.geom_xpos[gid][:2], expected[-1])
+    assert result.replans >= 1

@@ -83,7 +83,8 @@ class World:
     def place(self, data, t: float) -> None:
         """The mocap bodies at time ``t`` (before the MuJoCo step from it)."""
         for _, mocap, track in self.obstacles:
-            data.mocap_pos[mocap] = track.at(t)[0]
+            c = track.at(t)[0]
+            data.mocap_pos[mocap, : len(c)] = c
 
     def observe(self, controller, t: float) -> None:
         """Give ``controller`` the world at time ``t``: each moving obstacle's pose, velocity and acceleration and
