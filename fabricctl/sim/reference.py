@@ -154,9 +154,13 @@ class Reference:
 
     # ------------------------------------------------------------------ a moving world
 
+    def _world(self) -> Fabric:
+        assert self.world is not None  # the methods of a moving world run only with one
+        return self.world
+
     def _observe(self) -> None:
         """Snapshot the world as observed now: the goal, every pose, the moving obstacles ``(index, c₀, v, a)``."""
-        inputs = self.world.inputs
+        inputs = self._world().inputs
         self._motion = [(i, inputs.centers[i].copy(), inputs.velocities[i].copy(), inputs.accelerations[i].copy())
                         for i in inputs.moving()]  # fmt: skip
         self._fixed_world = self._static_world()
@@ -164,14 +168,14 @@ class Reference:
 
     def _static_world(self) -> list:
         """The goal, the rotations and the poses of the obstacles that do not move (what a plan takes as fixed)."""
-        inputs = self.world.inputs
+        inputs = self._world().inputs
         moving = {i for i, *_ in self._motion}
         return [inputs.position, inputs.rotation, *inputs.rotations,
                 *[c for i, c in enumerate(inputs.centers) if i not in moving]]  # fmt: skip
 
     def _stale(self, tau: float) -> bool:
         """Whether the world now differs from what the plan assumed at fabric time ``tau`` (module docstring)."""
-        inputs = self.world.inputs
+        inputs = self._world().inputs
         if [i for i, *_ in self._motion] != inputs.moving():
             return True
         now = self._static_world()
@@ -196,12 +200,12 @@ class Reference:
         """Place the moving obstacles where their motion puts them at fabric time ``tau`` (module docstring)."""
         s, sig = (tau - self._tau0) / self._sigma0, self._sigma0
         for i, c, v, a in self._motion:
-            self.world.place_obstacle(i, c + v * s + 0.5 * a * s * s, (v + a * s) / sig, a / (sig * sig))
+            self._world().place_obstacle(i, c + v * s + 0.5 * a * s * s, (v + a * s) / sig, a / (sig * sig))
 
     def _restore(self) -> None:
         """The observed world back in the fabric (after the look-ahead's predicted poses)."""
         for i, c, v, a in self._motion:
-            self.world.place_obstacle(i, c, v, a)
+            self._world().place_obstacle(i, c, v, a)
 
     def _replan(self, t: float) -> None:
         """Drop the knots after the fixed one and re-plan from the world as observed at real time ``t``."""
