@@ -200,3 +200,25 @@ def test_a_layout_out_of_range_is_a_located_error(tmp_path):
     path.write_text(text)
     with pytest.raises(ConfigError, match=r"scene.yaml:\d+:\d+: splits.robust.family.layouts\[1\]\[0\]: 5 is out"):
         load_scene(path)
+
+
+def test_dynamic_sample_states_evadable_and_succeeds_where_it_is(tmp_path):
+    """The CI sample of the reactive-world family through `fabricctl sweep`: every problem states whether an evasion
+    exists, the summary reports the two groups, and those with one succeed (the full family: README § Reactive
+    worlds)."""
+    import subprocess
+    import sys
+
+    out = tmp_path / "dynamic"
+    proc = subprocess.run(
+        [sys.executable, "-m", "fabricctl", "sweep", str(SCENE), "--split", "dynamic_sample", "--workers", "1",
+         "--out", str(out)],
+        capture_output=True, text=True, timeout=900,
+    )  # fmt: skip
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    doc = json.loads((out / "results.json").read_text())
+    assert doc["n"] == 6 and all(isinstance(p["evadable"], bool) for p in doc["problems"])
+    groups = doc["dynamic"]
+    assert groups["evadable"]["n"] + groups["others"]["n"] == 6 and groups["evadable"]["n"] >= 1
+    assert groups["evadable"]["success_rate"] == 1.0, [p["reason"] for p in doc["problems"] if p["evadable"]]
+    assert any(p["replans"] for p in doc["problems"] if "kind" in p["dynamic"])  # the world moved, the plan followed
