@@ -2,8 +2,8 @@
 
     PYTHONPATH=. python benchmarks/bench_dynamic.py [--periods 300]
 
-For the first problems of the ``dynamic`` family that have a moving obstacle (their shelf and start, the obstacle
-added), it times
+For the first problems of the ``dynamic`` family that have a moving obstacle and whose reference integrates over
+the periods timed (their shelf and start, the obstacle added, the goal kept), it times
 
 - ``accel``: one fabric evaluation at the start, with the world static and with the obstacle's pose and velocity
   set before it (``Controller.set_obstacle_pose`` + ``Controller.accel``: a library user's tick);
@@ -29,6 +29,7 @@ from fabricctl.experiments.checks import load_scene_runtime
 from fabricctl.experiments.dynamic import moving_problem
 from fabricctl.experiments.scene_runtime import SceneRuntime
 from fabricctl.experiments.splits import resolve_split
+from fabricctl.fabric.integrators import StepTooSmall
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -84,8 +85,11 @@ def main() -> None:
             ctl.set_obstacle_pose(0, c + 1e-4 * k, velocity=[0.3, 0.0, 0.0])
             ctl.accel(q0, qd)
         moving_accel = (time.perf_counter() - t0) / reps
-        tick_moving, replans = _ticks(rt, behaviour, moved, args.periods)
-        tick_still, _ = _ticks(still, behaviour, moved, args.periods)
+        try:
+            tick_moving, replans = _ticks(rt, behaviour, moved, args.periods)
+            tick_still, _ = _ticks(still, behaviour, moved, args.periods)
+        except StepTooSmall:  # a collision the fabric does not evade within the periods: not a tick's cost
+            continue
         rows.append((static_accel, moving_accel, tick_still, tick_moving, replans))
         if len(rows) == args.problems:
             break

@@ -830,7 +830,7 @@ def dynamic_summary(records: Sequence[Record]) -> dict:
         ends: dict[str, int] = {}
         for r in rs:
             k = "success" if r["success"] else reason_kind(r["reason"])
-            k = "contact" if k.startswith("contact") else k
+            k = "contact" if k.startswith("contact") else "rated acceleration" if "reference acceleration" in k else k
             ends[k] = ends.get(k, 0) + 1
         c = sorted(r["min_clearance"] for r in rs if r.get("min_clearance") is not None)
         out[name] = {
