@@ -7,6 +7,18 @@ continuous). With rated limits the knots are planned ahead by ``horizon`` and th
 time scaling of ``fabric/time_scaling.py``: on step ``i``, ``σ(t) = σ_i + ½ u_i (t − T_i)`` and
 ``τ(t) = τ_i + σ_i (t − T_i) + ¼ u_i (t − T_i)²``, for a real duration ``D_i = 2Δ_i / (σ_i + σ_{i+1})``.
 Without limits ``σ ≡ 1`` and ``τ = t``.
+
+A moving world (``world``: the fabric whose runtime inputs the knots were integrated on) is planned on its
+predicted motion: observed at fabric time ``τ₀`` at ``c₀`` with velocity ``v`` and acceleration ``a``, a moving
+obstacle is placed, for the span starting at ``τ``, at ``c₀ + v s + ½ a s²``, ``s = (τ − τ₀)/σ₀``, moving at
+``(v + a s)/σ₀`` in fabric time (``dc/dτ = ċ/σ``; the prediction assumes the clock keeps its rate ``σ₀``). When the
+world's inputs change (``Inputs.version``) the next :meth:`Reference.at` compares them with what the plan assumed
+at the current fabric time: a goal, a static obstacle's pose, or the set of moving obstacles that differ, or a
+moving obstacle more than ``STALE_M`` (position) or ``STALE_MPS`` (velocity) off its prediction (its path turned,
+or the clock drifted from ``σ₀``), make the knots ahead stale, and the reference re-plans: it keeps the knots up to
+the end of the step the clock is on (its clock is fixed; the reference stays C²), drops the rest and integrates
+the horizon again from the world as observed, so the robot follows the new world after at most one step (one
+control period). Nothing follows a plan whose world is off by more than these tolerances.
 """
 
 from __future__ import annotations
@@ -18,6 +30,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
+from fabricctl.fabric.fabric import Fabric
 from fabricctl.fabric.integrators import INTEGRATORS, ErrorControl
 from fabricctl.fabric.time_scaling import TimeScaling
 from fabricctl.robots.description import RatedLimits
@@ -41,10 +54,12 @@ class Integration:
     rated: RatedLimits | None = None
     time_scaling: bool = True
 
-    def start(self, accel: Accel, q0: np.ndarray, tool_speed: ToolSpeed | None = None) -> Reference:
+    def start(self, accel: Accel, q0: np.ndarray, tool_speed: ToolSpeed | None = None,
+              world: Fabric | None = None) -> Reference:  # fmt: skip
         """The reference of ``accel`` from rest at ``q0`` (integrates its first horizon: may raise
         :class:`Diverged`, ``StepTooSmall`` or a floating-point error). ``tool_speed(q, q̇)`` is needed only if the
-        rated limits bound the tool's speed."""
+        rated limits bound the tool's speed; ``world``: the fabric ``accel`` evaluates, re-planned on when its
+        inputs change (module docstring)."""
         control = None
         if self.method == "rk43":
             control = ErrorControl(self.atol, self.rtol, max_dt=self.dt, min_dt=self.min_dt)
@@ -53,8 +68,11 @@ class Integration:
             scaling = TimeScaling(self.rated.velocity, self.rated.acceleration, self.rated.tool_speed)
         tool = tool_speed if self.rated is not None and self.rated.tool_speed is not None else None
         return Reference(accel, q0, dt=self.dt, method=self.method, control=control, scaling=scaling,
-                         tool_speed=tool, max_speed=self.max_speed)  # fmt: skip
+                         tool_speed=tool, max_speed=self.max_speed, world=world)  # fmt: skip
 
+
+STALE_M, STALE_MPS = 0.002, 0.02
+"""A moving obstacle this far (m) or this much faster or slower (m/s) than the plan predicted makes it stale."""
 
 _CHECKS = np.linspace(0.0, 1.0, 5)
 """Where on each step the rated accelerations are kept: the interpolant's acceleration is a cubic in ``f``."""
@@ -103,8 +121,16 @@ class Reference:
         tool_speed: Callable[[np.ndarray, np.ndarray], float] | None = None,
         max_speed: float = math.inf,
         viable_end: bool = True,
+        world: Fabric | None = None,
     ):
         self.accel, self.dt, self.scaling, self.max_speed = accel, dt, scaling, max_speed
+        self.world = world
+        self.replans = 0
+        self._seen = -1 if world is None else world.inputs.version
+        self._motion: list[tuple[int, np.ndarray, np.ndarray, np.ndarray]] = []
+        self._tau0, self._sigma0 = 0.0, 1.0
+        if world is not None:
+            self._observe()
         self.viable_end = viable_end  # the horizon's terminal condition (``TimeScaling.viable``); off: ``x_v`` only
         self.control = control
         self.integrate = None if control is not None else INTEGRATORS[method]
@@ -124,6 +150,71 @@ class Reference:
         self.x[0] = self._settle_start()
         self.fixed = 0
         self._commit()
+        self._restore()
+
+    # ------------------------------------------------------------------ a moving world
+
+    def _world(self) -> Fabric:
+        assert self.world is not None  # the methods of a moving world run only with one
+        return self.world
+
+    def _observe(self) -> None:
+        """Snapshot the world as observed now: the goal, every pose, the moving obstacles ``(index, c₀, v, a)``."""
+        inputs = self._world().inputs
+        self._motion = [(i, inputs.centers[i].copy(), inputs.velocities[i].copy(), inputs.accelerations[i].copy())
+                        for i in inputs.moving()]  # fmt: skip
+        self._fixed_world = self._static_world()
+        self._seen = inputs.version
+
+    def _static_world(self) -> list:
+        """The goal, the rotations and the poses of the obstacles that do not move (what a plan takes as fixed)."""
+        inputs = self._world().inputs
+        moving = {i for i, *_ in self._motion}
+        return [inputs.position, inputs.rotation, *inputs.rotations,
+                *[c for i, c in enumerate(inputs.centers) if i not in moving]]  # fmt: skip
+
+    def _stale(self, tau: float) -> bool:
+        """Whether the world now differs from what the plan assumed at fabric time ``tau`` (module docstring)."""
+        inputs = self._world().inputs
+        if [i for i, *_ in self._motion] != inputs.moving():
+            return True
+        now = self._static_world()
+        if any((a is None) != (b is None) or (a is not None and not np.array_equal(a, b))
+               for a, b in zip(now, self._fixed_world, strict=True)):  # fmt: skip
+            return True
+        s = (tau - self._tau0) / self._sigma0
+        for i, c, v, a in self._motion:
+            if (np.linalg.norm(inputs.centers[i] - (c + v * s + 0.5 * a * s * s)) > STALE_M
+                    or np.linalg.norm(inputs.velocities[i] - (v + a * s)) > STALE_MPS
+                    or not np.array_equal(inputs.accelerations[i], a)):  # fmt: skip
+                return True
+        return False
+
+    def _now(self, t: float) -> float:
+        """The fabric time ``τ(t)`` of real time ``t`` on the step the clock is on."""
+        i = self.seg
+        s = min(max(t - self.T[i], 0.0), self._duration(i))
+        return min(self.tau[i] + math.sqrt(self.x[i]) * s + 0.25 * self.u[i] * s * s, self.tau[i + 1])
+
+    def _predict(self, tau: float) -> None:
+        """Place the moving obstacles where their motion puts them at fabric time ``tau`` (module docstring)."""
+        s, sig = (tau - self._tau0) / self._sigma0, self._sigma0
+        for i, c, v, a in self._motion:
+            self._world().place_obstacle(i, c + v * s + 0.5 * a * s * s, (v + a * s) / sig, a / (sig * sig))
+
+    def _restore(self) -> None:
+        """The observed world back in the fabric (after the look-ahead's predicted poses)."""
+        for i, c, v, a in self._motion:
+            self._world().place_obstacle(i, c, v, a)
+
+    def _replan(self, t: float) -> None:
+        """Drop the knots after the fixed one and re-plan from the world as observed at real time ``t``."""
+        self._observe()
+        self._tau0 = self._now(t)
+        self._sigma0 = max(math.sqrt(self.x[self.fixed]), self.scaling.sigma_min if self.scaling else 1.0)
+        self.n = self.fixed + 1
+        del self._steps[self.fixed:]
+        self.replans += 1
 
     # ------------------------------------------------------------------ knots
 
@@ -141,9 +232,12 @@ class Reference:
         self.n += 1
 
     def _extend(self) -> None:
-        """Integrate one span ``dt`` of ``τ`` from the last knot; the new knots get their controllable bounds."""
+        """Integrate one span ``dt`` of ``τ`` from the last knot (the moving obstacles where they are predicted
+        to be); the new knots get their controllable bounds."""
         i = self.n - 1
         q, qd, a0, t0 = self.Q[i], self.V[i], self.A[i], self.tau[i]
+        if self._motion:
+            self._predict(t0)
         with np.errstate(over="raise", invalid="raise", divide="raise"):
             if self.control is not None:
                 knots, _, self.h_try, r = self.control.advance(self.accel, q, qd, a0, self.dt, self.h_try)
@@ -213,12 +307,19 @@ class Reference:
         return 2.0 * (self.tau[i + 1] - self.tau[i]) / (math.sqrt(self.x[i]) + math.sqrt(self.x[i + 1]))
 
     def at(self, times: np.ndarray):
-        """The reference ``(q_r, q̇_r, q̈_r)`` and clock ``σ`` at increasing real times (rows)."""
+        """The reference ``(q_r, q̇_r, q̈_r)`` and clock ``σ`` at increasing real times (rows); re-planned first if
+        the world changed since the knots ahead were integrated."""
+        if self.world is not None and self.world.inputs.version != self._seen:
+            if self._stale(self._now(float(times[0]))):
+                self._replan(float(times[0]))
+            self._seen = self.world.inputs.version
         seg = np.empty(len(times), dtype=int)
         for k, t in enumerate(times):
             while t >= self.T[self.seg] + self._duration(self.seg):
                 self._commit()
             seg[k] = self.seg
+        if self._motion:
+            self._restore()
         s = times - self.T[seg]
         sig0, u = np.sqrt(self.x[seg]), self.u[seg]
         sigma = sig0 + 0.5 * u * s

@@ -24,6 +24,7 @@ from fabricctl.fabric.integrators import StepTooSmall
 from fabricctl.robots.description import RatedLimits
 from fabricctl.sim.clearance import ClearanceMonitor
 from fabricctl.sim.judge import Judge
+from fabricctl.sim.motion import World
 from fabricctl.sim.reference import Diverged, Integration, Reference, ToolSpeed
 
 
@@ -80,6 +81,8 @@ class RunResult:
     peaks: dict = field(default_factory=dict)
     """Per joint, the run's peak speed, reference acceleration and jerk, and commanded torque, as shares of the
     rated limits (empty without them)."""
+    replans: int = 0
+    """How often the reference re-planned its look-ahead on a changed world (0 in a static one)."""
     slowest_clock: float = 1.0
     """The smallest time-scaling clock ``σ = dτ/dt`` of the run (1: the fabric ran at its own speed)."""
     trajectory: dict[str, np.ndarray] = field(default_factory=dict, repr=False)
@@ -103,6 +106,8 @@ class RunResult:
             out["min_clearance_t"] = round(self.min_clearance_t, 3)
         if self.notes:
             out["notes"] = list(self.notes)
+        if self.replans:
+            out["replans"] = self.replans
         if self.peaks:
             out["peaks"] = self.peaks
             out["slowest_clock"] = round(self.slowest_clock, 4)
@@ -239,6 +244,7 @@ def run(
     q0: np.ndarray,
     target: np.ndarray,
     settings: RunSettings,
+    world: World | None = None,
 ) -> RunResult:
     """Run one problem to its time limit (or to rest at the target if ``stop_at_rest``).
 
@@ -249,7 +255,12 @@ def run(
     position and acceleration, the commanded torque and the tool point, each row one consistent state; a contact
     in any of them (the final one included) fails the run.
 
-    ``min_clearance`` is the minimum clearance (``sim/clearance.py``) over these states up to the failing one."""
+    ``min_clearance`` is the minimum clearance (``sim/clearance.py``) over these states up to the failing one.
+
+    A moving ``world`` (``sim/motion.py``; ``source`` a controller) places its obstacles' mocap bodies before
+    every MuJoCo step and gives the controller the obstacles' poses, velocities and the goal at the start of every
+    control interval, before the reference is read: the reference re-plans on them (``sim/reference.py``).
+    ``target`` is the final goal."""
     wall0 = time.perf_counter()
     h = settings.dt
     rated = settings.rated
@@ -266,12 +277,15 @@ def run(
     nq, dim = q0.shape[0], sim.point_dim
     sim.reset(q0)
     blocks: list[tuple[np.ndarray, ...]] = []
+    seen: list[np.ndarray] = []  # a moving world: the mocap bodies and the goal at every step
     settled_at, failure, reference = None, None, None
     clearance, clearance_t = sim.clearance_range, 0.0
     t, slowest = 0.0, 1.0
     tool = sim.tool_speed if rated is not None and rated.tool_speed is not None else None
     for k in range(n_steps):
         times = k * h + fractions * h
+        if world is not None:
+            world.observe(source, times[0])
         try:
             if reference is None:  # integrates the fabric's first horizon: may diverge too
                 reference = start(q0, tool_speed=tool)
@@ -284,7 +298,12 @@ def run(
             break
         Q, V, P = np.empty((n_sub, nq)), np.empty((n_sub, nq)), np.empty((n_sub, dim))
         U, F, C = np.empty((n_sub, nq)), np.empty((n_sub, nq)), np.empty(n_sub)
+        if world is not None:
+            W = np.empty((n_sub, sim.model.nmocap * 3 + len(target)))
         for i in range(n_sub):
+            if world is not None:
+                world.place(sim.data, times[i])
+                W[i] = np.concatenate([sim.data.mocap_pos.reshape(-1), world.goal(times[i])])
             C[i] = sim.step(Qr[i], Vr[i], Ar[i], settings.kp, settings.kd, Q[i], V[i], P[i], U[i], F[i])
             if failure is not None:
                 continue
@@ -299,6 +318,8 @@ def run(
         if c < clearance:
             clearance, clearance_t = float(c), float(times[int(np.argmax(C <= c))])
         blocks.append((times, Q, V, Qr, Ar, U, F, P))
+        if world is not None:
+            seen.append(W)
         t = (k + 1) * h
         slowest = min(slowest, float(sigma.min()))
         if failure:
@@ -311,6 +332,8 @@ def run(
                 break
         else:
             settled_at = None
+    if world is not None:
+        world.place(sim.data, t)
     mujoco.mj_forward(sim.model, sim.data)  # the final state, consistent
     q_last = reference.at(np.array([t]))[0] if reference is not None and failure is None else q0[None, :]
     c = sim.clearance_now()
@@ -327,6 +350,11 @@ def run(
     ts, qs, qds, qrs, qdd_r, taus, applied, pts = (np.concatenate(p) for p in zip(*blocks, last, strict=True))
     traj = {"t": ts, "q": qs, "qd": qds, "q_ref": qrs, "qdd_ref": qdd_r, "tau": taus, "tau_applied": applied,
             "point": pts}
+    if world is not None:  # where the moving obstacles (mocap bodies, in order) and the goal were at each state
+        last_w = np.concatenate([sim.data.mocap_pos.reshape(-1), world.goal(t)])[None]
+        W = np.concatenate([*seen, last_w])
+        traj["mocap"] = W[:, : sim.model.nmocap * 3].reshape(len(W), -1, 3)
+        traj["goal"] = W[:, sim.model.nmocap * 3 :]
     peaks, over_acc, over_jerk = judge.reference(ts[:-1], qdd_r[:-1])
     if over_acc or over_jerk:
         peaks["over"] = [o for o in (over_acc, over_jerk) if o]
@@ -351,6 +379,7 @@ def run(
         path,
         time.perf_counter() - wall0,
         steps=reference.steps if reference is not None else 0,
+        replans=reference.replans if reference is not None else 0,
         rejected_steps=reference.rejected if reference is not None else 0,
         min_clearance=clearance if sim.has_obstacles() else None,
         min_clearance_t=clearance_t if sim.has_obstacles() else None,
