@@ -167,6 +167,8 @@ class CompileContext:
         return [tuple(pr) for pr in self.system.robot.description.self_collision_pairs]
 
     def kinematics(self) -> Any:
+        if not isinstance(self.system, RobotSystem):
+            raise ValueError("this term needs a robot system (its kinematics); the scene's system is a point")
         return self.system.kinematics
 
 

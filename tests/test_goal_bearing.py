@@ -85,6 +85,15 @@ def test_forcing_pulls_only_the_base_joint_toward_the_band():
     assert not _is_barrier(placement.term)  # a start far from the bearing is not reported as inside a margin
 
 
+def test_a_point_system_is_a_clear_error():
+    from fabricctl.compile import PointSystem
+
+    ctx = CompileContext(TransformTree(2), PointSystem(2), np.array([1.0, 0.0]), [])
+    kind = REGISTRY["goal_bearing"]()
+    with pytest.raises(ValueError, match="needs a robot system"):
+        kind.place(kind.Params(), ctx, "bearing", "1", "forcing", "geometric")
+
+
 def test_turns_a_crossing_that_stalled_over_the_robots_head():
     """Robust family v001 (base moved 12 cm forward): from inside ``right_high`` to ``left_high``, the side cubbies
     just behind the shoulder. Without the term the straight pull carries the tool over the robot's head, where
