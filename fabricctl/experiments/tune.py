@@ -199,10 +199,9 @@ def score(
     n = len(recs)
     w = [weights[p.id] for p in problems] if weights else [1.0 / n] * n
     ok = [r for r in recs if r["success"]]
-    frail = [r for r in recs if not r["success"] and fragile(r["reason"])]
     mean_t = sum(r["duration_s"] for r in ok) / len(ok) if ok else None
     mean_c = sum(max(0.0, r.get("min_clearance") or 0.0) for r in ok) / len(ok) if ok else None
-    outcome = [1.0 if r["success"] else -1.0 if fragile(r["reason"]) else 0.0 for r in recs]
+    outcome = [1 if r["success"] else -1 if fragile(r["reason"]) else 0 for r in recs]
     j = sum(wi * si for wi, si in zip(w, outcome, strict=True))
     if ok:
         j += min(w) * (1.0 - min(mean_t / duration, 1.0) + min(mean_c / CLEARANCE_SCALE, 1.0)) / 4
@@ -212,9 +211,9 @@ def score(
     return {
         "objective": j,
         "successes": len(ok),
-        "fragile": len(frail),
+        "fragile": outcome.count(-1),
         "n": n,
-        "by_split": _by_split(recs, groups or {}),
+        "by_split": _by_split(recs, outcome, groups or {}),
         "mean_time_s": mean_t,
         "mean_clearance_m": mean_c,
         "failures": [f"{r['id']}: {r['reason']}" for r in recs if not r["success"]][:20],
@@ -222,13 +221,13 @@ def score(
     }
 
 
-def _by_split(recs: Sequence[Record], groups: dict[str, str]) -> dict[str, list[int]]:
-    """``{split: [successes, fragile failures, problems]}``."""
+def _by_split(recs: Sequence[Record], outcome: Sequence[int], groups: dict[str, str]) -> dict[str, list[int]]:
+    """``{split: [successes, fragile failures, problems]}`` from each problem's outcome (1, 0, −1)."""
     out: dict[str, list[int]] = {}
-    for r in recs:
+    for r, s in zip(recs, outcome, strict=True):
         row = out.setdefault(groups.get(r["id"], "-"), [0, 0, 0])
-        row[0] += bool(r["success"])
-        row[1] += not r["success"] and fragile(r["reason"])
+        row[0] += s == 1
+        row[1] += s == -1
         row[2] += 1
     return out
 
