@@ -76,6 +76,14 @@ splits:
              layouts: [[2, 3], [3, 3], [2, 4]], posts_probability: 0.5, optional_sets: [left, right],
              keep_probability: 0.8, dx: [-0.15, 0.15], dy: [-0.15, 0.15], dtheta: [-0.6, 0.6], start_clearance: 0.0,
              start_band: [-0.005, 0.025], joint_gap: [0.005, 0.04], joint_probability: 0.3}
+  # The tuning part of the robustness family: its ranges with a seed of its own (121), 8 shelves, every pair —
+  # the split the cubby layer's constants since issue 21's wrist-alignment term were chosen on (`robust` never).
+  robust_tune:
+    description: every pair on 8 drawn shelves like `robust`'s (its ranges, another seed), for tuning
+    family: {seed: 121, variants: 8, pairs: all, size: [0.24, 0.3], distance: [-0.05, 0.03], height: [-0.1, 0.05],
+             layouts: [[2, 3], [3, 3], [2, 4]], posts_probability: 0.5, optional_sets: [left, right],
+             keep_probability: 0.8, dx: [-0.15, 0.15], dy: [-0.15, 0.15], dtheta: [-0.6, 0.6], start_clearance: 0.0,
+             start_band: [-0.005, 0.025], joint_gap: [0.005, 0.04], joint_probability: 0.3}
   robust_sample:                      # the first 2 shelves of `robust`, 4 random pairs each, for CI
     description: a small sample of the robustness family, for CI
     family: {seed: 21, variants: 2, pairs: 4, size: [0.24, 0.3], distance: [-0.05, 0.03], height: [-0.1, 0.05],

@@ -7,7 +7,10 @@ Front-plane distance ``y₁`` and centre-line distance ``y₂`` of a cubby; swit
   ((m̄ − m̲) s⁺(y₂ᵗ) + m̲) I`` (Eq. 13; ``t`` the target cubby), potential Eq. 12 on ``y₁ᶜ``: out of any cubby
   unless aligned with the target's centre line.
 - ``cubby_attraction``: attraction to the target with ``G = step(y₁ᵗ < d_f) ((m̄ − m̲) s⁻(y₂ᵗ) + m̲) I``:
-  priority only in the cylinder aligned with the target cubby, potential Eq. 15.
+  priority only in the cylinder aligned with the target cubby, potential Eq. 15. With ``behind = b > 0`` the
+  attracted point is ``x = p_f − b R_f e_z`` on the tool axis behind the frame (the wrist) and its target
+  ``x* + b n``: both minima hold at once exactly when the tool is at the target pointing into the cubby
+  (``R_f e_z = −n``), so the term turns the tool onto the cubby's axis without moving the common minimum.
 - ``waypoint_attraction``: attraction to ``x_w = x_f + d_w n`` with the RBF metric (Eq. 14) switched off
   within the target's column, ``(1 − s⁻(y₂ᵗ))``.
 """
@@ -24,6 +27,7 @@ from fabricctl.fabric import codes
 from fabricctl.fabric.codes import Compiled
 from fabricctl.maps.basic import Offset
 from fabricctl.maps.cubbies import Cubby
+from fabricctl.maps.frame import FrameOffsetPoint
 from fabricctl.terms.base import Params, Placement, TermType, register
 from fabricctl.terms.fabric_term import FabricTerm
 from fabricctl.terms.shapes import LimitBarrier, RadialBasis, Shape, SmoothNorm
@@ -184,6 +188,10 @@ class CubbyAttractionParams(Params):
     front_range: float = Field(0.1, gt=0, le=10)
     k: float = Field(2.0, gt=0, le=10000)
     alpha_psi: float = Field(10.0, gt=0, le=1000)
+    behind: float = Field(
+        0.0, ge=0, le=1, description="attract the point this far behind the frame on its z axis to as far in front "
+        "of the target along the cubby's normal (m): the tool turned onto the cubby's axis; 0: the frame's origin"
+    )
     frame: str | None = None
 
 
@@ -194,14 +202,22 @@ class CubbyAttraction(TermType):
 
     def place(self, p, ctx, term, layer, role, form):
         target = ctx.goal_cubby()
-        point = ctx.point_space(p.frame)
-        offset = Offset(ctx.goal())
+        ahead = p.behind * target.normal
+        if p.behind > 0.0:
+            kin = ctx.kinematics()  # a robot's: raises for a point system
+            tool = FrameOffsetPoint(kin, p.frame or ctx.system.default_frame, np.array([0.0, 0.0, -p.behind]))
+            point = ctx.add_space(f"{term}/point", "root", tool)
+        else:
+            point = ctx.point_space(p.frame)
+        offset = Offset(ctx.goal() + ahead)
         space = ctx.add_space(f"{point}/{term}", point, offset)
-        metric = ColumnMetric(target, p.alpha_m, p.r, p.m_high, p.m_low, p.front_range, origin=np.array(ctx.goal()))
+        metric = ColumnMetric(
+            target, p.alpha_m, p.r, p.m_high, p.m_low, p.front_range, origin=np.array(ctx.goal() + ahead)
+        )
 
         def follow(goal, R):  # the target cubby stays the compiled one
-            offset.place(goal)
-            metric.origin[:] = goal
+            offset.place(goal + ahead)
+            metric.origin[:] = goal + ahead
 
         ctx.on_goal(follow)
         return [Placement(space, FabricTerm(term, layer, metric, SmoothNorm(p.k, p.alpha_psi), role, form))]
