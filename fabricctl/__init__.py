@@ -8,6 +8,9 @@ The library (README § Use it in your own loop)::
                                           goal=[0.5, 0.1, 0.4])
     qdd = ctl.accel(q, qd)                       # one control tick
 
+    scene = fabricctl.load_scene("scenes/franka_cubbies.yaml")   # a scene file's problems, as the CLI runs them
+    record = fabricctl.run_problem(scene, scene.problems("validation")[0])
+
 The names below are imported on first use (``import fabricctl`` stays light for the command line).
 """
 
@@ -24,6 +27,7 @@ if TYPE_CHECKING:
     from fabricctl.controller import Controller, Goal, ReferenceStream
     from fabricctl.fabric import Fabric
     from fabricctl.robots import Robot
+    from fabricctl.scenes import Problem, Scene, load_scene, run_problem
     from fabricctl.sim.reference import Diverged, Integration, Reference
 
 _PUBLIC = {
@@ -34,11 +38,15 @@ _PUBLIC = {
     "Goal": "fabricctl.controller",
     "Integration": "fabricctl.sim.reference",
     "LoadedBehavior": "fabricctl.config.load",
+    "Problem": "fabricctl.scenes",
     "Reference": "fabricctl.sim.reference",
     "ReferenceStream": "fabricctl.controller",
     "Robot": "fabricctl.robots",
+    "Scene": "fabricctl.scenes",
     "load_behavior": "fabricctl.config.load",
     "load_robot_file": "fabricctl.config.load",
+    "load_scene": "fabricctl.scenes",
+    "run_problem": "fabricctl.scenes",
 }
 
 __all__ = [
@@ -49,12 +57,16 @@ __all__ = [
     "Goal",
     "Integration",
     "LoadedBehavior",
+    "Problem",
     "Reference",
     "ReferenceStream",
     "Robot",
+    "Scene",
     "__version__",
     "load_behavior",
     "load_robot_file",
+    "load_scene",
+    "run_problem",
 ]
 
 

@@ -93,7 +93,7 @@ class Controller:
         ``sets`` are ``--set`` overrides of a behaviour file; ``joint_limits`` (lower, upper) replace the robot's
         for the ``joint_limits`` term. File errors are :class:`~fabricctl.config.ConfigError` (``FILE:LINE:COL``);
         bad arguments, unknown frames and what the compiler refuses are ``ValueError``."""
-        config = _behavior(behavior, sets)
+        config = behavior_config(behavior, sets)
         rob: Robot = robot if isinstance(robot, Robot) else load_robot_file(robot, base_pose=base_pose)
         position = _vector(goal, 3, "goal")
         quat = None
@@ -245,7 +245,8 @@ def _vector(value: Any, n: int, what: str) -> np.ndarray:
     return arr
 
 
-def _behavior(behavior: BehaviorLike, sets: Sequence[str]) -> BehaviorConfig:
+def behavior_config(behavior: BehaviorLike, sets: Sequence[str] = ()) -> BehaviorConfig:
+    """``behavior`` as a validated model (a file with its ``--set`` overrides ``sets``)."""
     if isinstance(behavior, str | Path):
         return load_behavior(behavior, sets).config
     if sets:

@@ -141,16 +141,37 @@ def test_a_controller_built_from_files_runs_the_bits_of_the_cli(tmp_path):
     assert trajectory_digest(_library_run(runtime, ctl, problem).trajectory) == cli["reach"]
 
 
-@pytest.mark.parametrize(("start", "goal"), [("front_top_left", "right_low"), ("left_high", "front_bottom_middle")])
-def test_the_scene_controller_runs_the_bits_of_the_cli_on_validation_problems(tmp_path, start, goal):
-    scene = ROOT / "scenes/franka_cubbies.yaml"
-    cli = _cli_digests(tmp_path, str(scene), "--from", start, "--to", goal)
-    cfg, _, runtime = load_scene_runtime(scene)
-    behaviour = load_behavior(scene.parent / cfg.behavior).config
-    problem = runtime.problem(f"{start}->{goal}")
-    controller = runtime.controller(behaviour, problem)
-    assert isinstance(controller, fabricctl.Controller)
-    assert trajectory_digest(_library_run(runtime, controller, problem).trajectory) == cli[f"{start}->{goal}"]
+def test_a_scene_run_through_the_library_is_the_cli_sweep_record(tmp_path):
+    """``fabricctl.load_scene`` → ``Scene.problems`` → ``fabricctl.run_problem`` gives ``fabricctl sweep``'s records
+    (every field but ``wall_s``) on two cubby pairs, with the base at the scene's pose and moved."""
+    data = yaml.safe_load((ROOT / "scenes/franka_cubbies.yaml").read_text())
+    data["system"]["robot"], data["behavior"] = str(PANDA), str(ROOT / "behaviors/franka/cubbies.yaml")
+    data["splits"] = {"few": {"pairs": [["front_top_left", "right_low"], ["left_high", "front_bottom_middle"]],
+                              "base_offsets": {"dx": [0.0, -0.1], "dy": [0.0], "dtheta": [0.0]}}}  # fmt: skip
+    path = tmp_path / "scene.yaml"
+    path.write_text(yaml.safe_dump(data, sort_keys=False))
+    out = tmp_path / "sweep"
+    r = CliRunner().invoke(app, ["sweep", str(path), "--split", "few", "--workers", "1", "--out", str(out), "--json"])
+    assert r.exit_code == 0, r.output
+    cli = {rec["id"]: rec for rec in map(json.loads, (out / "results.jsonl").read_text().splitlines())}
+    scene = fabricctl.load_scene(path)
+    problems = scene.problems("few")
+    assert [p.id for p in problems] == list(cli) and len(problems) == 4
+    for problem in problems:
+        record = fabricctl.run_problem(scene, problem)
+        assert record["trajectory_sha1"] == cli[problem.id]["trajectory_sha1"] is not None
+        assert {k: v for k, v in record.items() if k != "wall_s"} == {
+            k: v for k, v in cli[problem.id].items() if k != "wall_s"
+        }
+    ctl = scene.controller(problems[0])
+    assert isinstance(ctl, fabricctl.Controller)
+    np.testing.assert_array_equal(ctl.goal.position, scene._worker.runtime((0.0, 0.0, 0.0)).cubbies["right_low"].target)
+    q0 = scene.start(problems[0])
+    assert np.isfinite(ctl.accel(q0, np.zeros(7))).all()
+    with pytest.raises(KeyError, match="no problem 'nowhere'"):
+        scene.problem("nowhere")
+    with pytest.raises(ValueError, match="no split named 'vlidation'"):
+        scene.problems("vlidation")
 
 
 # ---------------------------------------------------------------------------------- the examples

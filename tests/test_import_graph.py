@@ -26,13 +26,14 @@ RANK = {
     "sim": 5,
     "controller": 6,
     "experiments": 7,
-    "report": 8,
-    "cli": 9,
-    "fabricctl": 10,  # the package itself: the public API
-    "__main__": 11,
+    "scenes": 8,
+    "report": 9,
+    "cli": 10,
+    "fabricctl": 11,  # the package itself: the public API
+    "__main__": 12,
 }
-"""``fabric ← maps ← terms ← compile ← config ← sim ← controller ← experiments ← report ← cli``: a part may import
-the parts of lower rank only."""
+"""``fabric ← maps ← terms ← compile ← config ← sim ← controller ← experiments ← scenes ← report ← cli``: a part may
+import the parts of lower rank only."""
 
 PENDING: set[str] = set()
 """Modules allowed to import against the ranks for now (none: ``fabric/plan.py`` and ``kernels.py`` stopped importing

@@ -136,6 +136,18 @@ class Worker:
             raise rt
         return rt
 
+    def keep(self, offset: Offset, runtime: Any) -> None:
+        """Use ``runtime`` (already built) for the scene's own cubbies at base ``offset``."""
+        self._runtimes[(offset, None)] = runtime
+
+    def setup(self, sp: SplitProblem) -> tuple[Any, Any, dict | None]:
+        """``sp``'s runtime, problem and (a moving world) the description of its draw."""
+        rt = self.runtime(sp.base_offset, sp.world)
+        problem = self.problem(rt, sp)
+        if sp.dynamic is not None:
+            return moving_problem(rt, problem, sp.start_cubby, sp.dynamic)
+        return rt, problem, None
+
     def problem(self, rt, sp: SplitProblem):
         if sp.problem is not None:
             by_id = {p.id: p for p in self.job.scene.problems}
@@ -153,12 +165,8 @@ class Worker:
 
     def run(self, sp: SplitProblem) -> Record:
         t0 = time.perf_counter()
-        dynamic = None
         try:
-            rt = self.runtime(sp.base_offset, sp.world)
-            problem = self.problem(rt, sp)
-            if sp.dynamic is not None:
-                rt, problem, dynamic = moving_problem(rt, problem, sp.start_cubby, sp.dynamic)
+            rt, problem, dynamic = self.setup(sp)
         except Exception as exc:
             return failure_record(sp, f"setup: {_describe(exc)}", time.perf_counter() - t0)
         try:
