@@ -127,16 +127,28 @@ def _progress(title: str, total: int):
     return ProblemProgress(title, total)
 
 
-def _runtime(scene: Path):
-    """``(config, source, runtime)`` of the scene: the preflight's, else loaded and built here."""
+def _checked(scene: Path):
+    """The scene's :class:`~fabricctl.experiments.checks.Preflight`: the preflight's, else checked and built here."""
     checked = _CHECKED.pop(scene, None)
-    if checked is not None:
-        return checked.config, checked.source, checked.runtime
-    from fabricctl.config.load import load_scene
-    from fabricctl.experiments.scene_runtime import SceneRuntime
+    if checked is None:
+        from fabricctl.experiments.checks import Preflight, build_scene
 
-    cfg, src = load_scene(scene)
-    return cfg, src, SceneRuntime.build(cfg, scene.resolve().parent)
+        checked = Preflight(*build_scene(scene), {})
+    return checked
+
+
+def _runtime(scene: Path):
+    """``(config, source, runtime)`` of the scene (:func:`_checked`)."""
+    checked = _checked(scene)
+    return checked.config, checked.source, checked.runtime
+
+
+def _behavior(checked, path: Path, sets: list[str] | None, layers: list[int] | None):
+    """The behaviour file ``path`` with ``sets`` and ``layers``: as the preflight loaded it, else loaded here."""
+    from fabricctl.config.load import load_behavior, real_path
+
+    loaded = checked.behaviors.get(real_path(path))
+    return loaded if loaded is not None else load_behavior(path, sets or [], layers=layers)
 
 
 @app.command()
@@ -155,7 +167,6 @@ def run(
     fail_under: FailUnderOpt = None,
 ) -> None:
     """Run a scene's problems with a behaviour in MuJoCo and report success, time, error and path length."""
-    from fabricctl.config.load import load_behavior
     from fabricctl.experiments.runs import default_behavior_path, run_goal_sequence, run_problems
     from fabricctl.report.results import run_document, write_run
     from fabricctl.report.run_figures import run_figures, target_of
@@ -165,10 +176,11 @@ def run(
         raise ValueError("--video needs --out DIR")
     if bool(from_) != bool(to):
         raise ValueError("--from and --to go together (cubby names)")
-    cfg, _, runtime = _runtime(scene)
+    checked = _checked(scene)
+    cfg, runtime = checked.config, checked.runtime
     bpath = behavior or default_behavior_path(cfg, scene)
     keep = [int(k) for k in layers.split(",")] if layers else None
-    b = load_behavior(bpath, set_ or [], layers=keep)
+    b = _behavior(checked, bpath, set_, keep)
     name = b.config.name or bpath.stem
     total = len(to.split(",")) if to else len(problem or runtime.problems())
     with _progress(f"{cfg.name} · {name}", total) as progress:
@@ -304,7 +316,7 @@ def sweep(
     """Run every problem of a split in parallel: a progress bar, each result appended to DIR/results.jsonl as it
     ends, a summary (success rate, failures by reason, slowest problems) and DIR/success_matrix.png. Ctrl-C keeps
     the finished results; --resume continues."""
-    from fabricctl.config.load import load_behavior
+    from fabricctl.config.load import input_files
     from fabricctl.experiments.runs import default_behavior_path
     from fabricctl.experiments.splits import resolve_split
     from fabricctl.experiments.sweep import (
@@ -321,13 +333,14 @@ def sweep(
 
     if resume and overwrite:
         raise ValueError("--resume and --overwrite exclude each other")
-    cfg, src, runtime = _runtime(scene)  # the scene builds; its cubbies, in order
+    checked = _checked(scene)  # the scene builds; its cubbies, in order
+    cfg, src, runtime = checked.config, checked.source, checked.runtime
     bpath = behavior or default_behavior_path(cfg, scene)
     try:
         keep = [int(k) for k in layers.split(",")] if layers else None
     except ValueError:
         raise ValueError(f"--layers takes layer numbers like 1,2,3, not {layers!r}") from None
-    b = load_behavior(bpath, set_ or [], layers=keep)
+    b = _behavior(checked, bpath, set_, keep)
     base_dir = scene.resolve().parent
     problems = resolve_split(cfg, split, list(runtime.cubbies), src, str(scene))
     runner = make_backend(backend, workers, address)
@@ -335,7 +348,7 @@ def sweep(
     job = SweepJob(cfg, str(base_dir), b.config)
     effective = effective_config(
         scene_path=scene, scene=cfg, behavior_path=bpath, behavior=b.config, sets=set_ or [], layers=keep,
-        split=split, problems=problems,
+        split=split, problems=problems, inputs=input_files(checked.scene, b),
     )  # fmt: skip
     numbers = keep or range(1, len(b.config.layers) + 1)
     names = ", ".join(layer.name for layer in b.config.layers)

@@ -316,7 +316,7 @@ def test_resume_refuses_after_a_robot_file_edit(tmp_path):
 
 
 def test_the_fingerprint_lists_every_file_a_run_reads(tmp_path):
-    from fabricctl.config.load import input_files
+    from fabricctl.config.load import check_scene, input_files, load_behavior
 
     write(tmp_path / "base.yaml", GATED.read_text().replace("[obstacle_gated.yaml]", "[layer.yaml]"))
     write(tmp_path / "layer.yaml", (GATED.parent / "obstacle_gated.yaml").read_text())
@@ -325,8 +325,9 @@ def test_the_fingerprint_lists_every_file_a_run_reads(tmp_path):
     data = yaml.safe_load(scene.read_text())
     data["obstacles"].append({"type": "mesh", "file": "rock.stl", "center": [2.0, 2.0, 0.0]})
     write(scene, yaml.safe_dump(data, sort_keys=False))
-    write(tmp_path / "rock.stl", "solid rock\nendsolid rock\n")
-    names = [p.name for p in input_files(scene, behaviour)]
+    write(tmp_path / "rock.stl", "solid rock\nfacet normal 0 0 1\nouter loop\nvertex 0 0 0\nvertex 0.1 0 0\n"
+          "vertex 0 0.1 0\nendloop\nendfacet\nendsolid rock\n")  # a scene's mesh is read: one triangle
+    names = [p.name for p in input_files(check_scene(scene), load_behavior(behaviour))]
     assert names[0] == scene.name and len(names) == len(set(names))
     assert {"rock.stl", "b.yaml", "base.yaml", "layer.yaml", "planar_arm.yaml", "planar_arm.urdf"} <= set(names)
 

@@ -16,7 +16,7 @@ import pytest
 import yaml
 
 from fabricctl.config.errors import ConfigError
-from fabricctl.config.load import load_behavior, load_scene
+from fabricctl.config.load import check_scene, input_files, load_behavior, load_scene
 from fabricctl.experiments.scene_runtime import SceneRuntime
 from fabricctl.experiments.splits import SplitProblem, problem_id, resolve_split
 from fabricctl.experiments.sweep import (
@@ -73,6 +73,7 @@ def setup(scene_path: Path, split: str, sets=()):
         layers=None,
         split=split,
         problems=problems,
+        inputs=input_files(check_scene(scene_path), b),
     )
     return job, problems, eff
 

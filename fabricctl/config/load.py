@@ -18,7 +18,7 @@ from __future__ import annotations
 import os
 import re
 from collections.abc import Iterable, Iterator, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -148,6 +148,8 @@ class LoadedBehavior:
     """Term name -> (file, key path of the term's mapping) where the term is written (objective included)."""
     override_keys: dict[str, frozenset[str]] = field(default_factory=dict, repr=False, compare=False)
     """Term name -> the params set by the behaviour's ``overrides`` entry for it."""
+    files: tuple[Path, ...] = field(default=(), repr=False, compare=False)
+    """Every file read (real paths): the behaviour, its ``extends`` chain, its layer files."""
 
     def terms(self) -> Iterator[tuple[str, TermConfig]]:
         """``(layer name, term)`` for every enabled term, the objective last (layer ``objective``)."""
@@ -193,10 +195,12 @@ def load_behavior(path: str | Path, sets: Sequence[str] = (), layers: Iterable[i
         _raw_term_checks(src, issues)  # report the terms' problems too, not only the schema's
         raise ConfigError(dedupe(issues.issues)) from None
     resolved: list[tuple[LayerConfig, Source, KeyPath]] = []
+    files = [real_path(s.path) for s in (src, *src.owners.values())]
     for i, entry in enumerate(cfg.layers):
         if isinstance(entry, str):
             lf, lsrc = _load_layer_file(src, i, entry, issues)
             if lf is not None:
+                files.append(real_path(lsrc.path))
                 resolved.append((LayerConfig(name=lf.name, description=lf.description, terms=lf.terms), lsrc, ()))
         else:
             resolved.append((entry, src, ("layers", i)))
@@ -289,7 +293,7 @@ def load_behavior(path: str | Path, sets: Sequence[str] = (), layers: Iterable[i
     raise_all(issues)
     out = cfg.model_copy(update={"layers": layers_out, "objective": objective, "disable": [], "overrides": {}})
     over_keys = {name: frozenset(v) for name, v in cfg.overrides.items()}
-    return LoadedBehavior(out, path, layer_names, src, names, over_keys)
+    return LoadedBehavior(out, path, layer_names, src, names, over_keys, tuple(dict.fromkeys(files)))
 
 
 def _load_layer_file(src: MergedSource, i: int, entry: str, issues: IssueCollector) -> tuple[Any, Source | None]:
@@ -406,6 +410,13 @@ def load_robot_file(
     Returns a :class:`fabricctl.robots.Robot`. ``referenced_from`` is where a scene names the file (for a
     missing file and for errors of the scene's ``joint_limits``).
     """
+    return _robot_file(path, base_pose, joint_limits, referenced_from)[0]
+
+
+def _robot_file(
+    path: str | Path, base_pose: Sequence[float], joint_limits: Any, referenced_from: tuple[Source, KeyPath] | None
+) -> tuple[Any, list[Path]]:
+    """:func:`load_robot_file` and the files it read: the robot file, its URDF, the URDF's collision meshes."""
     import pinocchio as pin
 
     path = _shown(Path(path))
@@ -428,7 +439,7 @@ def load_robot_file(
         full = pin.buildModelFromUrdf(str(urdf))
     except Exception as exc:  # noqa: BLE001 - a broken URDF is the user's file
         raise ConfigError.at(src, ("urdf",), f"cannot read the URDF {urdf}: {exc}") from None
-    _check_meshes(src, urdf)
+    meshes = _check_meshes(src, urdf)
     issues = IssueCollector()
     joints = [full.names[j] for j in range(1, full.njoints)]
     frames = [f.name for f in full.frames if f.name != "universe"]
@@ -472,13 +483,16 @@ def load_robot_file(
             f"expected {nq} values (one per joint), found {len(desc.joint_limits.lower)}",
         )
     raise_all(issues)
-    try:
-        return load_robot(path, base_pose=tuple(base_pose), joint_limits=joint_limits)
+    try:  # from the validated description: the file is not read again
+        robot = load_robot(desc.model_copy(update={"urdf": str(urdf)}), base_pose=tuple(base_pose),
+                           joint_limits=joint_limits)  # fmt: skip
+        robot = replace(robot, source_path=Path(path).expanduser().resolve())
     except (ValueError, KeyError, FileNotFoundError) as exc:
         msg = exc.args[0] if isinstance(exc, KeyError) and exc.args else str(exc)
         if referenced_from is not None and str(msg).startswith("joint_limits"):
             raise ConfigError.at(*referenced_from, str(msg)) from None
         raise ConfigError.at(src, (), f"cannot build the robot: {msg}") from None
+    return robot, [real_path(path), real_path(urdf), *meshes]
 
 
 def _collision_meshes(urdf: Path) -> list[tuple[str, str, Path | None]]:
@@ -496,36 +510,26 @@ def _collision_meshes(urdf: Path) -> list[tuple[str, str, Path | None]]:
     return out
 
 
-def _check_meshes(src: Source, urdf: Path) -> None:
-    """Every collision mesh of the URDF resolves to a regular file (what MuJoCo loads for a run)."""
+def _check_meshes(src: Source, urdf: Path) -> list[Path]:
+    """Every collision mesh of the URDF resolves to a regular file (what MuJoCo loads for a run): their paths."""
     issues = IssueCollector()
-    for link, uri, path in _collision_meshes(urdf):
+    meshes = _collision_meshes(urdf)
+    for link, uri, path in meshes:
         problem = file_problem(path) if path is not None else ("not found", _MESH_HINT)
         if problem is not None and not problem[0].startswith("file is"):  # meshes may be larger than YAML
             issues.at(src, ("urdf",), f"collision mesh {uri!r} of link {link!r}: {problem[0]}", problem[1])
     raise_all(issues)
+    return [real_path(path) for _, _, path in meshes if path is not None]
 
 
 _MESH_HINT = "package://PKG/... is looked up in the installed packages; other paths are relative to the URDF"
 
 
-def input_files(scene: str | Path, behavior: str | Path) -> list[Path]:
-    """Every file a run of ``behavior`` on ``scene`` reads (real paths, no repeats): the scene, its mesh obstacles,
-    the behaviour with its ``extends`` chain and layer files, and for a robot its robot file, URDF and collision
-    meshes."""
-    files = [real_path(scene)]
-    bsrc = load_behavior_source(Path(behavior))
-    files += [real_path(s.path) for s in (bsrc, *bsrc.owners.values())]
-    for i, entry in enumerate(bsrc.data.get("layers") or []):
-        if isinstance(entry, str):
-            files.append(real_path(real_path(bsrc.owner(("layers", i)).path).parent / entry))
-    cfg, _ = load_scene(scene)
-    files += [real_path(files[0].parent / o.file) for o in cfg.obstacles if o.type == "mesh"]
-    if not isinstance(cfg.system, PointSystemConfig):
-        robot = real_path(files[0].parent / cfg.system.robot)
-        urdf = resolve_uri(validate(load_source(robot), RobotFile).urdf, robot.parent)
-        files += [robot, urdf] + [path for _, _, path in _collision_meshes(urdf) if path is not None]
-    return list(dict.fromkeys(files))
+def input_files(scene: CheckedScene, behavior: LoadedBehavior) -> list[Path]:
+    """Every file a run of ``behavior`` on ``scene`` reads (real paths, no repeats), as they were loaded: the scene,
+    its mesh obstacles, its robot file, URDF and collision meshes, the behaviour with its ``extends`` chain and
+    layer files."""
+    return list(dict.fromkeys((*scene.files, *behavior.files)))
 
 
 # ============================================================================================ scenes
@@ -566,6 +570,8 @@ class CheckedScene:
     source: Source
     base_dir: Path
     robot: Any = None
+    files: tuple[Path, ...] = ()
+    """Every file read (real paths): the scene, its mesh obstacles, its robot file, URDF and collision meshes."""
 
 
 def check_scene(path: str | Path, sets: Sequence[str] = ()) -> CheckedScene:
@@ -581,15 +587,15 @@ def check_scene(path: str | Path, sets: Sequence[str] = ()) -> CheckedScene:
     issues = IssueCollector()
     sysc = cfg.system
     nq: int | None = None
+    files = [real_path(path)]
     if isinstance(sysc, PointSystemConfig):
         nq, dim = sysc.dim, sysc.dim
     else:
         dim = 3
         robot = None
         with issues.catch():
-            robot = load_robot_file(
-                base / sysc.robot, base_pose=sysc.base_pose, referenced_from=(src, ("system", "robot"))
-            )
+            robot, read = _robot_file(base / sysc.robot, sysc.base_pose, None, (src, ("system", "robot")))
+            files += read
         if robot is not None:
             nq = robot.nq
             if sysc.joint_limits is not None:
@@ -615,6 +621,7 @@ def check_scene(path: str | Path, sets: Sequence[str] = ()) -> CheckedScene:
                     src, ("obstacles", k, "file"), real_path(base / o.file), "mesh file", "relative to the scene file"
                 )
                 _check_mesh(src, ("obstacles", k, "file"), real_path(base / o.file), o.scale)
+            files.append(real_path(base / o.file))
     flag_duplicates(issues, src, ("problems",), [p.id for p in cfg.problems], "id", "problem id")
     for i, p in enumerate(cfg.problems):
         if nq is not None and len(p.start) != nq:
@@ -677,7 +684,8 @@ def check_scene(path: str | Path, sets: Sequence[str] = ()) -> CheckedScene:
                 "the default behaviour is relative to the scene file",
             )
     raise_all(issues)
-    return CheckedScene(cfg, src, base, robot if not isinstance(sysc, PointSystemConfig) else None)
+    robot = robot if not isinstance(sysc, PointSystemConfig) else None
+    return CheckedScene(cfg, src, base, robot, tuple(dict.fromkeys(files)))
 
 
 def _check_limits(src: Source, kp: KeyPath, limits: Any, nq: int, issues: IssueCollector) -> None:

@@ -16,6 +16,7 @@ from fabricctl.compile import PointSystem, RobotSystem
 from fabricctl.config.behavior import BehaviorConfig, LayerConfig, LayerFile, SpeedControlConfig, TermConfig
 from fabricctl.config.errors import ConfigError, IssueCollector, KeyPath, unknown_name_hint
 from fabricctl.config.load import (
+    CheckedScene,
     LoadedBehavior,
     check_layer_terms,
     check_scene,
@@ -33,6 +34,12 @@ from fabricctl.experiments.scene_runtime import SceneRuntime
 
 
 def load_scene_runtime(path: str | Path, sets: Sequence[str] = ()) -> tuple[SceneConfig, Source, SceneRuntime]:
+    """``(config, source, runtime)`` of :func:`build_scene`."""
+    checked, runtime = build_scene(path, sets)
+    return checked.config, checked.source, runtime
+
+
+def build_scene(path: str | Path, sets: Sequence[str] = ()) -> tuple[CheckedScene, SceneRuntime]:
     """:func:`~fabricctl.config.load.check_scene`, then the scene built into its runtime (its robot loaded once)
     and the names that need it (cubbies) checked."""
     checked = check_scene(path, sets)
@@ -74,7 +81,7 @@ def load_scene_runtime(path: str | Path, sets: Sequence[str] = ()) -> tuple[Scen
                     "remove goal_cubby or add `cubbies:`",
                 )
     raise_all(issues)
-    return cfg, src, runtime
+    return checked, runtime
 
 
 
@@ -301,11 +308,19 @@ def validate_file(path: str | Path, *, sets: Sequence[str] = (), scene: str | Pa
 
 @dataclass(frozen=True)
 class Preflight:
-    """The scene a :func:`preflight` checked and built."""
+    """The scene a :func:`preflight` checked and built, and the behaviours it loaded (by real path)."""
 
-    config: SceneConfig
-    source: Source
+    scene: CheckedScene
     runtime: SceneRuntime
+    behaviors: dict[Path, LoadedBehavior]
+
+    @property
+    def config(self) -> SceneConfig:
+        return self.scene.config
+
+    @property
+    def source(self) -> Source:
+        return self.scene.source
 
 
 def preflight(
@@ -321,16 +336,18 @@ def preflight(
     ``--problem`` ids. Raises one :class:`ConfigError` with every problem; returns the scene it built (for the
     command to run on, not to build again), ``None`` without a scene."""
     issues = IssueCollector()
-    cfg = src = runtime = None
+    checked = cfg = src = runtime = None
     if scene is not None:
         with issues.catch():
-            cfg, src, runtime = load_scene_runtime(scene)
+            checked, runtime = build_scene(scene)
+            cfg, src = checked.config, checked.source
     paths = [Path(b) for b in behaviors]
     if not paths and cfg is not None and cfg.behavior is not None:
         paths = [real_path(Path(scene).parent / cfg.behavior)]
+    loaded: dict[Path, LoadedBehavior] = {}
     for b in paths:
         with issues.catch():
-            lb = load_behavior(b, sets, layers)
+            lb = loaded[real_path(b)] = load_behavior(b, sets, layers)
             if runtime is not None:
                 check_against_scene(lb, runtime)
     if runtime is not None:
@@ -349,4 +366,4 @@ def preflight(
                 )
     if issues:
         raise ConfigError(dedupe(issues.issues))
-    return None if runtime is None else Preflight(cfg, src, runtime)
+    return None if runtime is None else Preflight(checked, runtime, loaded)

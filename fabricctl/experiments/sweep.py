@@ -50,7 +50,6 @@ from typing import Any
 
 from fabricctl._version import __version__
 from fabricctl.config.behavior import BehaviorConfig
-from fabricctl.config.load import input_files
 from fabricctl.config.scene import CubbiesConfig, SceneConfig
 from fabricctl.experiments.dynamic import moving_problem
 from fabricctl.experiments.scene_runtime import NoStart, build_with_base_offset
@@ -570,9 +569,10 @@ def effective_config(
     layers: Sequence[int] | None,
     split: str,
     problems: Sequence[SplitProblem],
+    inputs: Sequence[Path],
 ) -> dict:
     """Everything the sweep's results depend on (and how it was asked for), as plain JSON; ``inputs`` holds the
-    SHA-256 of every file the run reads."""
+    SHA-256 of every file the run reads (:func:`~fabricctl.config.load.input_files`)."""
     scene_d = scene.model_dump(mode="json", exclude=set(_SCENE_NOT_COMPARED))
     if scene_d.get("cubbies"):
         scene_d["cubbies"].pop("default", None)
@@ -593,7 +593,7 @@ def effective_config(
         "scene": scene_d,
         "behavior": behavior.model_dump(mode="json"),
         "problems": probs,
-        "inputs": {str(p): _sha256(p) for p in input_files(scene_path, behavior_path)},
+        "inputs": {str(p): _sha256(p) for p in inputs},
     }
     return json.loads(json.dumps(doc))
 

@@ -53,7 +53,7 @@ import yaml
 
 from fabricctl._version import __version__
 from fabricctl.config.errors import ConfigError, Issue, KeyPath, KeyPathSyntaxError, as_keypath, format_keypath
-from fabricctl.config.load import LoadedBehavior, load_behavior, load_scene
+from fabricctl.config.load import LoadedBehavior, check_scene, input_files, load_behavior
 from fabricctl.experiments.runs import default_behavior_path
 from fabricctl.experiments.scene_runtime import SceneRuntime
 from fabricctl.experiments.splits import SplitProblem, resolve_split
@@ -598,7 +598,8 @@ def run_tune(
     (``report.tune_report.study_figure``: trials, importances, path, title) into ``DIR/tune.png``. ``runtime`` is
     the scene already built (by the preflight), else it is built here."""
 
-    cfg, src = load_scene(scene)
+    checked = check_scene(scene)
+    cfg, src = checked.config, checked.source
     bpath = Path(behavior or default_behavior_path(cfg, scene))
     loaded = load_behavior(bpath)
     params = [parse_param(t, i) for i, t in enumerate(param_texts, start=1)] or block_params(loaded)
@@ -639,7 +640,8 @@ def run_tune(
     url = storage_url(out, storage)
 
     eff = effective_config(scene_path=scene, scene=cfg, behavior_path=bpath, behavior=loaded.config, sets=[],
-                           layers=None, split=split_label, problems=problems)  # fmt: skip
+                           layers=None, split=split_label, problems=problems,
+                           inputs=input_files(checked, loaded))  # fmt: skip
     definition = {k: eff[k] for k in COMPARED_KEYS if k != "inputs"}
     definition["inputs"] = sorted(eff["inputs"].values())  # contents, not paths: the same study on other machines
     definition["params"] = [p.spec() for p in params]
@@ -693,7 +695,8 @@ def run_tune(
             for h, hp in held_problems.items():
                 hdir = out / "holdout" / h
                 heff = effective_config(scene_path=scene, scene=cfg, behavior_path=overlay, behavior=tuned.config,
-                                        sets=[], layers=None, split=h, problems=hp)  # fmt: skip
+                                        sets=[], layers=None, split=h, problems=hp,
+                                        inputs=input_files(checked, tuned))  # fmt: skip
                 outcome = run_sweep(SweepJob(cfg, str(base_dir), tuned.config), hp, hdir, backend=runner,
                                     effective=heff, overwrite=True)  # fmt: skip
                 hdoc = sweep_document(str(scene), str(overlay), h, outcome, runner.name, runner.used_workers)
