@@ -74,8 +74,8 @@ print(json.dumps({"imports_s": t1 - t0, "preflight_s": t2 - t1, "first_eval_s": 
 
 def make_scenes(out: Path) -> list[Path]:
     """The largest importable scene (``big.yaml``) and it padded to 2 MB (``big_2mb.yaml``)."""
-    from fabricctl.config.robometrics import _nodes, convert, write_scene
     from fabricctl.config.source import MAX_NODES
+    from fabricctl.experiments.robometrics import _nodes, convert, write_scene
 
     data = yaml.load(DATA.read_text(), Loader=getattr(yaml, "CSafeLoader", yaml.SafeLoader))
     every = [p for problems in data.values() for p in problems]

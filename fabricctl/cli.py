@@ -570,7 +570,7 @@ def import_robometrics_cmd(
 ) -> None:
     """A robometrics set as one scene: per-problem obstacles, pose goals of panda_hand, robometrics' success rule
     (hand within 1 cm, no collision, no joint limit crossed) and a split named after the set."""
-    from fabricctl.config.robometrics import convert, write_scene
+    from fabricctl.experiments.robometrics import convert, write_scene
 
     shipped = Path(__file__).resolve().parents[1] / "behaviors"
     behavior = behavior or shipped / "franka/generic.yaml"

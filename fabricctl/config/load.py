@@ -101,9 +101,9 @@ MAX_EXTENDS = 32
 """Longest ``extends`` chain."""
 
 
-def load_behavior_source(path: Path, _chain: tuple[Path, ...] = ()) -> MergedSource:
-    """The behaviour file with its ``extends`` chain merged."""
-    src = load_source(path)
+def load_behavior_source(path: Path, _chain: tuple[Path, ...] = (), source: Source | None = None) -> MergedSource:
+    """The behaviour file (``source`` if already read) with its ``extends`` chain merged."""
+    src = source or load_source(path)
     here = real_path(path)
     owners: dict[KeyPath, Source] = {(): src}
     data = src.data
@@ -178,13 +178,16 @@ def _terms(cfg: BehaviorConfig) -> Iterator[tuple[str, TermConfig]]:
         yield "objective", cfg.objective
 
 
-def load_behavior(path: str | Path, sets: Sequence[str] = (), layers: Iterable[int] | None = None) -> LoadedBehavior:
-    """Load, merge, override and validate a behaviour file; ``layers`` keeps only those (1-based) layers.
+def load_behavior(
+    path: str | Path, sets: Sequence[str] = (), layers: Iterable[int] | None = None, *, source: Source | None = None
+) -> LoadedBehavior:
+    """Load (``source``: the file, if already read), merge, override and validate a behaviour file; ``layers``
+    keeps only those (1-based) layers.
 
     Every problem found is collected and raised together in one :class:`ConfigError`.
     """
     path = Path(path)
-    src = load_behavior_source(path)
+    src = load_behavior_source(path, source=source)
     if sets:
         src = with_overrides(src, sets)
     issues = IssueCollector()
@@ -193,7 +196,7 @@ def load_behavior(path: str | Path, sets: Sequence[str] = (), layers: Iterable[i
     except ConfigError as err:
         issues.extend(err)
         _raw_term_checks(src, issues)  # report the terms' problems too, not only the schema's
-        raise ConfigError(dedupe(issues.issues)) from None
+        raise_all(issues)
     resolved: list[tuple[LayerConfig, Source, KeyPath]] = []
     files = [real_path(s.path) for s in (src, *src.owners.values())]
     for i, entry in enumerate(cfg.layers):
@@ -215,33 +218,18 @@ def load_behavior(path: str | Path, sets: Sequence[str] = (), layers: Iterable[i
             )
     names: dict[str, tuple[Source, KeyPath]] = {}
     layer_names = [layer.name for layer, _, _ in resolved]
-    for layer, lsrc, lkp in resolved:
-        for j, t in enumerate(layer.terms):
-            kp = (*lkp, "terms", j, "name")
-            if t.name in names:
-                first, fkp = names[t.name]
-                fline = first.locate((*fkp, "name"))
-                issues.at(
-                    lsrc,
-                    kp,
-                    f"duplicate term name {t.name!r}",
-                    f"term names must be unique in a behaviour; {t.name!r} is also defined at "
-                    f"{fline[0]}:{fline[1]}:{fline[2]}",
-                )
-                continue
-            names[t.name] = (lsrc, (*lkp, "terms", j))
+    written = [(t, lsrc, (*lkp, "terms", j)) for layer, lsrc, lkp in resolved for j, t in enumerate(layer.terms)]
     if cfg.objective is not None:
-        if cfg.objective.name in names:
-            first, fkp = names[cfg.objective.name]
-            fline = first.locate((*fkp, "name"))
-            issues.at(
-                src,
-                ("objective", "name"),
-                f"duplicate term name {cfg.objective.name!r}",
-                f"the objective's name is also a term's, at {fline[0]}:{fline[1]}:{fline[2]}",
-            )
-        else:
-            names[cfg.objective.name] = (src, ("objective",))
+        written.append((cfg.objective, src, ("objective",)))
+    for t, tsrc, tkp in written:
+        if t.name not in names:
+            names[t.name] = (tsrc, tkp)
+            continue
+        first, fkp = names[t.name]
+        at = ":".join(map(str, first.locate((*fkp, "name"))))
+        hint = (f"the objective's name is also a term's, at {at}" if tkp == ("objective",) else
+                f"term names must be unique in a behaviour; {t.name!r} is also defined at {at}")  # fmt: skip
+        issues.at(tsrc, (*tkp, "name"), f"duplicate term name {t.name!r}", hint)
     for k, name in enumerate(cfg.disable):
         if name not in names and name not in layer_names:
             issues.at(
@@ -263,19 +251,9 @@ def load_behavior(path: str | Path, sets: Sequence[str] = (), layers: Iterable[i
     disabled = set(cfg.disable)
 
     def term(t: TermConfig, tsrc: Source, tkp: KeyPath) -> TermConfig:
-        if t.type not in REGISTRY:
-            issues.at(
-                tsrc,
-                (*tkp, "type"),
-                f"unknown term type {t.type!r}",
-                unknown_name_hint(t.type, sorted(REGISTRY), what="term types"),
-            )
-            return t
         over = cfg.overrides.get(t.name, {})
         params = {**t.params, **over}
-        kind = REGISTRY[t.type]
-        with issues.catch():
-            _validate_params(kind.Params, params, tsrc, (*tkp, "params"), src, ("overrides", t.name), over)
+        _check_term(tsrc, tkp, t.type, params, issues, (src, ("overrides", t.name), over))
         return t.model_copy(update={"params": params})
 
     layers_out = []
@@ -342,18 +320,21 @@ def check_layer_terms(src: Source, kp: KeyPath, layer: Any, issues: IssueCollect
 
 def _raw_term(src: Source, kp: KeyPath, t: dict, issues: IssueCollector) -> None:
     ttype, params = t.get("type"), t.get("params", {})
-    if not isinstance(ttype, str):
-        return
+    if isinstance(ttype, str):
+        _check_term(src, kp, ttype, params, issues)
+
+
+def _check_term(src: Source, kp: KeyPath, ttype: str, params: Any, issues: IssueCollector,
+                overrides: tuple[Source, KeyPath, dict] | None = None) -> None:  # fmt: skip
+    """The term at ``kp``: a known type, its ``params`` valid for it (``overrides``: where the behaviour's
+    ``overrides`` entry for it is written, and what it sets)."""
     if ttype not in REGISTRY:
-        issues.at(
-            src,
-            (*kp, "type"),
-            f"unknown term type {ttype!r}",
-            unknown_name_hint(ttype, sorted(REGISTRY), what="term types"),
-        )
+        hint = unknown_name_hint(ttype, sorted(REGISTRY), what="term types")
+        issues.at(src, (*kp, "type"), f"unknown term type {ttype!r}", hint)
     elif isinstance(params, dict):
+        osrc, okp, over = overrides or (src, (*kp, "params"), {})
         with issues.catch():
-            _validate_params(REGISTRY[ttype].Params, params, src, (*kp, "params"), src, (*kp, "params"), {})
+            _validate_params(REGISTRY[ttype].Params, params, src, (*kp, "params"), osrc, okp, over)
 
 
 def dedupe(issues: Iterable[Issue]) -> list[Issue]:
@@ -388,8 +369,9 @@ def _validate_params(model, params: dict, tsrc: Source, tkp: KeyPath, osrc: Sour
         raise ConfigError(issues_from_validation_error(src, model, exc, keypath_prefix=kp, data=data)) from None
 
 
-def load_scene(path: str | Path, sets: Sequence[str] = ()) -> tuple[SceneConfig, Source]:
-    src = load_source(path)
+def load_scene(path: str | Path, sets: Sequence[str] = (), source: Source | None = None) -> tuple[SceneConfig, Source]:
+    """The scene file (``source``, if already read) with ``sets`` applied, validated by the schema."""
+    src = source or load_source(path)
     if sets:
         src = with_overrides(src, sets)
     return validate(src, SceneConfig), src
@@ -404,17 +386,19 @@ def load_robot_file(
     base_pose: Sequence[float] = (0.0, 0.0, 0.0),
     joint_limits: Any = None,
     referenced_from: tuple[Source, KeyPath] | None = None,
+    source: Source | None = None,
 ) -> Any:
     """Validate a robot file with positions (schema, URDF, joint and frame names, sizes), then load it.
 
     Returns a :class:`fabricctl.robots.Robot`. ``referenced_from`` is where a scene names the file (for a
-    missing file and for errors of the scene's ``joint_limits``).
+    missing file and for errors of the scene's ``joint_limits``); ``source``, the file if already read.
     """
-    return _robot_file(path, base_pose, joint_limits, referenced_from)[0]
+    return _robot_file(path, base_pose, joint_limits, referenced_from, source)[0]
 
 
 def _robot_file(
-    path: str | Path, base_pose: Sequence[float], joint_limits: Any, referenced_from: tuple[Source, KeyPath] | None
+    path: str | Path, base_pose: Sequence[float], joint_limits: Any, referenced_from: tuple[Source, KeyPath] | None,
+    source: Source | None = None,
 ) -> tuple[Any, list[Path]]:
     """:func:`load_robot_file` and the files it read: the robot file, its URDF, the URDF's collision meshes."""
     import pinocchio as pin
@@ -422,7 +406,7 @@ def _robot_file(
     path = _shown(Path(path))
     if referenced_from is not None:
         _check_named(*referenced_from, path, "robot file", "the robot file is relative to the scene")
-    src = load_source(path)
+    src = source or load_source(path)
     desc = validate(src, RobotFile)
     try:
         urdf = resolve_uri(desc.urdf, real_path(path).parent)
@@ -574,15 +558,16 @@ class CheckedScene:
     """Every file read (real paths): the scene, its mesh obstacles, its robot file, URDF and collision meshes."""
 
 
-def check_scene(path: str | Path, sets: Sequence[str] = ()) -> CheckedScene:
+def check_scene(path: str | Path, sets: Sequence[str] = (), source: Source | None = None) -> CheckedScene:
     """Load and check a scene file and its robot file, every problem at its ``FILE:LINE:COL``.
 
     Beyond the schema: problem sizes against the system, obstacle indices and names, mesh files, pose-goal
     frames, joint limits, the default behaviour's file, the robot file (errors at their line in the robot file).
-    What needs the built scene (cubby names) is checked by ``experiments.checks.load_scene_runtime``.
+    What needs the built scene (cubby names) is checked by ``experiments.checks.build_scene``. ``source``: the
+    file, if already read.
     """
     path = Path(path)
-    cfg, src = load_scene(path, sets)
+    cfg, src = load_scene(path, sets, source)
     base = real_path(path).parent
     issues = IssueCollector()
     sysc = cfg.system

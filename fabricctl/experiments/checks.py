@@ -20,7 +20,6 @@ from fabricctl.config.load import (
     LoadedBehavior,
     check_layer_terms,
     check_scene,
-    dedupe,
     detect_kind,
     flag_duplicates,
     load_behavior,
@@ -39,10 +38,12 @@ def load_scene_runtime(path: str | Path, sets: Sequence[str] = ()) -> tuple[Scen
     return checked.config, checked.source, runtime
 
 
-def build_scene(path: str | Path, sets: Sequence[str] = ()) -> tuple[CheckedScene, SceneRuntime]:
-    """:func:`~fabricctl.config.load.check_scene`, then the scene built into its runtime (its robot loaded once)
-    and the names that need it (cubbies) checked."""
-    checked = check_scene(path, sets)
+def build_scene(
+    path: str | Path, sets: Sequence[str] = (), source: Source | None = None
+) -> tuple[CheckedScene, SceneRuntime]:
+    """:func:`~fabricctl.config.load.check_scene` (``source``: the file, if already read), then the scene built
+    into its runtime (its robot loaded once) and the names that need it (cubbies) checked."""
+    checked = check_scene(path, sets, source)
     cfg, src, base = checked.config, checked.source, checked.base_dir
     issues = IssueCollector()
     try:
@@ -266,7 +267,7 @@ def validate_file(path: str | Path, *, sets: Sequence[str] = (), scene: str | Pa
             where="key",
         )
     if kind == "robot":
-        robot = load_robot_file(path)
+        robot = load_robot_file(path, source=src)
         return f"robot {robot.name!r}: {robot.nq} joints, {len(robot.collision_points)} collision points"
     if kind == "layer":
         issues = IssueCollector()
@@ -277,13 +278,14 @@ def validate_file(path: str | Path, *, sets: Sequence[str] = (), scene: str | Pa
         if layer is not None:
             flag_duplicates(issues, src, ("terms",), [t.name for t in layer.terms], "name", "term name")
         if issues:
-            raise ConfigError(dedupe(issues.issues))
+            raise_all(issues)
         return f"layer {layer.name!r}: {len(layer.terms)} terms"
     if kind == "scene":
         issues = IssueCollector()
         cfg = runtime = None
         with issues.catch():
-            cfg, _, runtime = load_scene_runtime(path)
+            checked, runtime = build_scene(path, source=src)
+            cfg = checked.config
         if cfg is None:
             cfg = validate(src, SceneConfig)  # schema passed: the problem is in the robot/semantics (raised above)
         n = len(cfg.problems) or (len(cfg.cubbies.default) if cfg.cubbies is not None else 0)
@@ -295,9 +297,9 @@ def validate_file(path: str | Path, *, sets: Sequence[str] = (), scene: str | Pa
                     check_against_scene(lb, runtime)
                 summary += f", default behaviour {cfg.behavior} ok"
         if issues:
-            raise ConfigError(dedupe(issues.issues))
+            raise_all(issues)
         return summary
-    lb = load_behavior(path, sets)
+    lb = load_behavior(path, sets, source=src)
     n = sum(1 for _ in lb.terms())
     if scene is not None:
         _, _, runtime = load_scene_runtime(scene)
@@ -365,5 +367,5 @@ def preflight(
                     where="key",
                 )
     if issues:
-        raise ConfigError(dedupe(issues.issues))
+        raise_all(issues)
     return None if runtime is None else Preflight(checked, runtime, loaded)
