@@ -124,16 +124,8 @@ def load_behavior_source(path: Path, _chain: tuple[Path, ...] = (), source: Sour
         owners = dict(base.owners)
         child = {k: v for k, v in data.items() if k != "extends"}
         data = _overlay(base.data, child, (), owners, src)
-    return MergedSource(
-        src.path,
-        data,
-        src.text,
-        src.key_positions,
-        src.value_positions,
-        src.collection_paths,
-        dict(src.overridden),
-        owners,
-    )
+    fields = {f: getattr(src, f) for f in Source.__dataclass_fields__}
+    return MergedSource(**{**fields, "data": data, "overridden": dict(src.overridden)}, owners=owners)
 
 
 @dataclass(frozen=True)
