@@ -28,7 +28,15 @@ from fabricctl.config.behavior import BehaviorConfig, LayerConfig, LayerFile, Te
 from fabricctl.config.errors import ConfigError, Issue, IssueCollector, KeyPath, format_keypath, unknown_name_hint
 from fabricctl.config.overrides import with_overrides
 from fabricctl.config.scene import PointSystemConfig, PoseTargetConfig, SceneConfig
-from fabricctl.config.source import Source, file_problem, issues_from_validation_error, load_source, validate
+from fabricctl.config.source import (
+    Named,
+    Source,
+    file_problem,
+    issues_from_validation_error,
+    load_source,
+    named_file_error,
+    validate,
+)
 from fabricctl.geometry import load_mesh
 from fabricctl.robots import RobotFile, load_robot, resolve_uri
 from fabricctl.terms import REGISTRY
@@ -69,14 +77,12 @@ def _shown(path: Path) -> Path:
         return path
 
 
-def _check_named(src: Source, kp: KeyPath, path: Path, what: str, hint: str) -> None:
-    """A file named at ``kp`` of ``src`` (``extends``, a layer, the robot, the behaviour) that cannot be read:
-    reported there, before anything opens it."""
+def _check_named(named: Named, path: Path) -> None:
+    """A file that is not YAML (a URDF, a mesh) or is read later (the scene's behaviour), named where ``named``
+    says, that cannot be read: reported there, before anything opens it."""
     problem = file_problem(path)
     if problem is not None:
-        msg, why = problem
-        text = f"{what} not found: {path}" if msg == "file not found" else f"{what} {path}: {msg}"
-        raise ConfigError.at(src, kp, text, hint if msg == "file not found" else why)
+        raise named_file_error(named, path, problem)
 
 
 def _kind(d: dict) -> Any:
@@ -101,9 +107,12 @@ MAX_EXTENDS = 32
 """Longest ``extends`` chain."""
 
 
-def load_behavior_source(path: Path, _chain: tuple[Path, ...] = (), source: Source | None = None) -> MergedSource:
-    """The behaviour file (``source`` if already read) with its ``extends`` chain merged."""
-    src = source or load_source(path)
+def load_behavior_source(
+    path: Path, _chain: tuple[Path, ...] = (), source: Source | None = None, named: Named | None = None
+) -> MergedSource:
+    """The behaviour file (``source`` if already read; ``named``: where a child names it) with its ``extends``
+    chain merged."""
+    src = source or load_source(path, named)
     here = real_path(path)
     owners: dict[KeyPath, Source] = {(): src}
     data = src.data
@@ -119,8 +128,8 @@ def load_behavior_source(path: Path, _chain: tuple[Path, ...] = (), source: Sour
             raise ConfigError.at(
                 src, ("extends",), f"extends chain longer than {MAX_EXTENDS} files", "merge some of the files"
             )
-        _check_named(src, ("extends",), base_path, "file", "paths are relative to this file")
-        base = load_behavior_source(_shown(base_path), (*_chain, here))
+        named = (src, ("extends",), "file", "paths are relative to this file")
+        base = load_behavior_source(_shown(base_path), (*_chain, here), named=named)
         owners = dict(base.owners)
         child = {k: v for k, v in data.items() if k != "extends"}
         data = _overlay(base.data, child, (), owners, src)
@@ -270,8 +279,8 @@ def _load_layer_file(src: MergedSource, i: int, entry: str, issues: IssueCollect
     owner = src.owner(("layers", i))
     lpath = real_path(owner.path).parent / entry
     with issues.catch():
-        _check_named(src, ("layers", i), lpath, "layer file", "layer paths are relative to the file that lists them")
-        lsrc = load_source(_shown(lpath))
+        lsrc = load_source(_shown(lpath), (src, ("layers", i), "layer file", "layer paths are relative to the file "
+                                                                              "that lists them"))
         if isinstance(lsrc.data, dict) and "layers" in lsrc.data and "terms" not in lsrc.data:
             raise ConfigError.at(
                 src,
@@ -396,9 +405,8 @@ def _robot_file(
     import pinocchio as pin
 
     path = _shown(Path(path))
-    if referenced_from is not None:
-        _check_named(*referenced_from, path, "robot file", "the robot file is relative to the scene")
-    src = source or load_source(path)
+    hint = "the robot file is relative to the scene"
+    src = source or load_source(path, referenced_from and (*referenced_from, "robot file", hint))
     desc = validate(src, RobotFile)
     try:
         urdf = resolve_uri(desc.urdf, real_path(path).parent)
@@ -410,7 +418,7 @@ def _robot_file(
             "package://PKG/... is looked up in the installed packages (example-robot-data, fabricctl); "
             "other paths are relative to the robot file",
         ) from None
-    _check_named(src, ("urdf",), urdf, "URDF", "")
+    _check_named((src, ("urdf",), "URDF", ""), urdf)
     try:
         full = pin.buildModelFromUrdf(str(urdf))
     except Exception as exc:  # noqa: BLE001 - a broken URDF is the user's file
@@ -593,12 +601,11 @@ def check_scene(path: str | Path, sets: Sequence[str] = (), source: Source | Non
                 src, ("obstacles", k, "type"), f"a {o.type} needs a robot scene", "point scenes take `circle` obstacles"
             )
         if o.type == "mesh":
+            mesh, kp = real_path(base / o.file), ("obstacles", k, "file")
             with issues.catch():
-                _check_named(
-                    src, ("obstacles", k, "file"), real_path(base / o.file), "mesh file", "relative to the scene file"
-                )
-                _check_mesh(src, ("obstacles", k, "file"), real_path(base / o.file), o.scale)
-            files.append(real_path(base / o.file))
+                _check_named((src, kp, "mesh file", "relative to the scene file"), mesh)
+                _check_mesh(src, kp, mesh, o.scale)
+            files.append(mesh)
     flag_duplicates(issues, src, ("problems",), [p.id for p in cfg.problems], "id", "problem id")
     for i, p in enumerate(cfg.problems):
         if nq is not None and len(p.start) != nq:
@@ -653,13 +660,8 @@ def check_scene(path: str | Path, sets: Sequence[str] = (), source: Source | Non
                 )
     if cfg.behavior is not None:
         with issues.catch():
-            _check_named(
-                src,
-                ("behavior",),
-                real_path(base / cfg.behavior),
-                "behaviour file",
-                "the default behaviour is relative to the scene file",
-            )
+            hint = "the default behaviour is relative to the scene file"
+            _check_named((src, ("behavior",), "behaviour file", hint), real_path(base / cfg.behavior))
     raise_all(issues)
     robot = robot if not isinstance(sysc, PointSystemConfig) else None
     return CheckedScene(cfg, src, base, robot, tuple(dict.fromkeys(files)))

@@ -415,15 +415,28 @@ class Source:
 # ------------------------------------------------------------------------------------------ file loading
 
 
-def load_source(path: str | os.PathLike[str]) -> Source:
-    """Read and parse the YAML file at ``path``.
+Named = tuple[Source, KeyPath, str, str]
+"""Where a file is named: the file naming it, the key, what the file is (``"layer file"``), a hint if it is missing."""
+
+
+def named_file_error(named: Named, path: str | os.PathLike[str], problem: tuple[str, str | None]) -> ConfigError:
+    """``problem`` (:func:`file_problem`) of the file ``path``, reported where ``named`` names it."""
+    src, kp, what, hint = named
+    msg, why = problem
+    text = f"{what} not found: {path}" if msg == "file not found" else f"{what} {path}: {msg}"
+    return ConfigError.at(src, kp, text, hint if msg == "file not found" else why)
+
+
+def load_source(path: str | os.PathLike[str], named: Named | None = None) -> Source:
+    """Read and parse the YAML file at ``path`` (``named``: where another file names it, for a file that cannot
+    be read).
 
     Raises :class:`ConfigError` for: a file that is missing, not a regular file, a symlink loop, larger than
     :func:`max_file_mb` or unreadable; YAML syntax errors (position from the parser), duplicate keys (at the
     second occurrence), documents over :data:`MAX_NODES` / :data:`MAX_DEPTH`, an empty file, a top level that
     is not a mapping.
     """
-    return Source.from_string(read_text(path), Path(path))
+    return Source.from_string(read_text(path, named), Path(path))
 
 
 _KINDS = {stat.S_IFIFO: "a FIFO (named pipe)", stat.S_IFCHR: "a character device", stat.S_IFBLK: "a block device"}
@@ -452,13 +465,13 @@ def file_problem(path: str | os.PathLike[str]) -> tuple[str, str | None] | None:
     return None
 
 
-def read_text(path: str | os.PathLike[str]) -> str:
-    """The UTF-8 text of a configuration file, after :func:`file_problem`'s checks (raised as ConfigError);
-    at most :func:`max_file_mb` are read, whatever the file does meanwhile."""
+def read_text(path: str | os.PathLike[str], named: Named | None = None) -> str:
+    """The UTF-8 text of a configuration file, after :func:`file_problem`'s checks (raised as ConfigError, where
+    ``named`` names the file if given); at most :func:`max_file_mb` are read, whatever the file does meanwhile."""
     name = str(path)
     problem = file_problem(path)
     if problem is not None:
-        raise ConfigError(Issue(name, 0, 0, "", *problem))
+        raise named_file_error(named, path, problem) if named else ConfigError(Issue(name, 0, 0, "", *problem))
     limit = int(max_file_mb() * 2**20)
     try:
         fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK | getattr(os, "O_NOCTTY", 0))
@@ -949,9 +962,7 @@ def _convert_error(
         message = f"expected a string of {word} {bound} character{'' if bound == 1 else 's'}, found {_short(inp)}"
     elif etype == "string_pattern_mismatch":
         message = f"{_short(inp)} does not match the required pattern {ctx.get('pattern')}"
-    elif etype in ("value_error", "assertion_error"):
-        message = _strip_msg(err["msg"])
-    else:
+    else:  # value_error, assertion_error (a validator's message) and the rest
         message = _strip_msg(err["msg"])
 
     path, line, col = source.locate(loc_kp, where=where)
