@@ -31,10 +31,10 @@ from fabricctl.config.scene import PointSystemConfig, PoseTargetConfig, SceneCon
 from fabricctl.config.source import (
     Named,
     Source,
+    check_file,
     file_problem,
     issues_from_validation_error,
     load_source,
-    named_file_error,
     validate,
 )
 from fabricctl.geometry import load_mesh
@@ -75,14 +75,6 @@ def _shown(path: Path) -> Path:
         return real_path(path).relative_to(Path.cwd())
     except ValueError:
         return path
-
-
-def _check_named(named: Named, path: Path) -> None:
-    """A file that is not YAML (a URDF, a mesh) or is read later (the scene's behaviour), named where ``named``
-    says, that cannot be read: reported there, before anything opens it."""
-    problem = file_problem(path)
-    if problem is not None:
-        raise named_file_error(named, path, problem)
 
 
 def _kind(d: dict) -> Any:
@@ -418,7 +410,7 @@ def _robot_file(
             "package://PKG/... is looked up in the installed packages (example-robot-data, fabricctl); "
             "other paths are relative to the robot file",
         ) from None
-    _check_named((src, ("urdf",), "URDF", ""), urdf)
+    check_file(urdf, (src, ("urdf",), "URDF", ""))
     try:
         full = pin.buildModelFromUrdf(str(urdf))
     except Exception as exc:  # noqa: BLE001 - a broken URDF is the user's file
@@ -603,7 +595,7 @@ def check_scene(path: str | Path, sets: Sequence[str] = (), source: Source | Non
         if o.type == "mesh":
             mesh, kp = real_path(base / o.file), ("obstacles", k, "file")
             with issues.catch():
-                _check_named((src, kp, "mesh file", "relative to the scene file"), mesh)
+                check_file(mesh, (src, kp, "mesh file", "relative to the scene file"))
                 _check_mesh(src, kp, mesh, o.scale)
             files.append(mesh)
     flag_duplicates(issues, src, ("problems",), [p.id for p in cfg.problems], "id", "problem id")
@@ -661,7 +653,7 @@ def check_scene(path: str | Path, sets: Sequence[str] = (), source: Source | Non
     if cfg.behavior is not None:
         with issues.catch():
             hint = "the default behaviour is relative to the scene file"
-            _check_named((src, ("behavior",), "behaviour file", hint), real_path(base / cfg.behavior))
+            check_file(real_path(base / cfg.behavior), (src, ("behavior",), "behaviour file", hint))
     raise_all(issues)
     robot = robot if not isinstance(sysc, PointSystemConfig) else None
     return CheckedScene(cfg, src, base, robot, tuple(dict.fromkeys(files)))

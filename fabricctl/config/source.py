@@ -419,12 +419,18 @@ Named = tuple[Source, KeyPath, str, str]
 """Where a file is named: the file naming it, the key, what the file is (``"layer file"``), a hint if it is missing."""
 
 
-def named_file_error(named: Named, path: str | os.PathLike[str], problem: tuple[str, str | None]) -> ConfigError:
-    """``problem`` (:func:`file_problem`) of the file ``path``, reported where ``named`` names it."""
+def check_file(path: str | os.PathLike[str], named: Named | None = None) -> None:
+    """:func:`file_problem` of ``path`` raised as a :class:`ConfigError`: where ``named`` names the file (a
+    URDF, a mesh, a layer file …), else at the file."""
+    problem = file_problem(path)
+    if problem is None:
+        return
+    if named is None:
+        raise ConfigError(Issue(str(path), 0, 0, "", *problem))
     src, kp, what, hint = named
     msg, why = problem
     text = f"{what} not found: {path}" if msg == "file not found" else f"{what} {path}: {msg}"
-    return ConfigError.at(src, kp, text, hint if msg == "file not found" else why)
+    raise ConfigError.at(src, kp, text, hint if msg == "file not found" else why)
 
 
 def load_source(path: str | os.PathLike[str], named: Named | None = None) -> Source:
@@ -469,9 +475,7 @@ def read_text(path: str | os.PathLike[str], named: Named | None = None) -> str:
     """The UTF-8 text of a configuration file, after :func:`file_problem`'s checks (raised as ConfigError, where
     ``named`` names the file if given); at most :func:`max_file_mb` are read, whatever the file does meanwhile."""
     name = str(path)
-    problem = file_problem(path)
-    if problem is not None:
-        raise named_file_error(named, path, problem) if named else ConfigError(Issue(name, 0, 0, "", *problem))
+    check_file(path, named)
     limit = int(max_file_mb() * 2**20)
     try:
         fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK | getattr(os, "O_NOCTTY", 0))
