@@ -18,7 +18,7 @@ from __future__ import annotations
 import os
 import re
 from collections.abc import Iterable, Iterator, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -28,7 +28,15 @@ from fabricctl.config.behavior import BehaviorConfig, LayerConfig, LayerFile, Te
 from fabricctl.config.errors import ConfigError, Issue, IssueCollector, KeyPath, format_keypath, unknown_name_hint
 from fabricctl.config.overrides import with_overrides
 from fabricctl.config.scene import PointSystemConfig, PoseTargetConfig, SceneConfig
-from fabricctl.config.source import Source, file_problem, issues_from_validation_error, load_source, validate
+from fabricctl.config.source import (
+    Named,
+    Source,
+    check_file,
+    file_problem,
+    issues_from_validation_error,
+    load_source,
+    validate,
+)
 from fabricctl.geometry import load_mesh
 from fabricctl.robots import RobotFile, load_robot, resolve_uri
 from fabricctl.terms import REGISTRY
@@ -69,16 +77,6 @@ def _shown(path: Path) -> Path:
         return path
 
 
-def _check_named(src: Source, kp: KeyPath, path: Path, what: str, hint: str) -> None:
-    """A file named at ``kp`` of ``src`` (``extends``, a layer, the robot, the behaviour) that cannot be read:
-    reported there, before anything opens it."""
-    problem = file_problem(path)
-    if problem is not None:
-        msg, why = problem
-        text = f"{what} not found: {path}" if msg == "file not found" else f"{what} {path}: {msg}"
-        raise ConfigError.at(src, kp, text, hint if msg == "file not found" else why)
-
-
 def _kind(d: dict) -> Any:
     return d.get("law", d.get("type"))
 
@@ -101,9 +99,12 @@ MAX_EXTENDS = 32
 """Longest ``extends`` chain."""
 
 
-def load_behavior_source(path: Path, _chain: tuple[Path, ...] = ()) -> MergedSource:
-    """The behaviour file with its ``extends`` chain merged."""
-    src = load_source(path)
+def load_behavior_source(
+    path: Path, _chain: tuple[Path, ...] = (), source: Source | None = None, named: Named | None = None
+) -> MergedSource:
+    """The behaviour file (``source`` if already read; ``named``: where a child names it) with its ``extends``
+    chain merged."""
+    src = source or load_source(path, named)
     here = real_path(path)
     owners: dict[KeyPath, Source] = {(): src}
     data = src.data
@@ -119,21 +120,13 @@ def load_behavior_source(path: Path, _chain: tuple[Path, ...] = ()) -> MergedSou
             raise ConfigError.at(
                 src, ("extends",), f"extends chain longer than {MAX_EXTENDS} files", "merge some of the files"
             )
-        _check_named(src, ("extends",), base_path, "file", "paths are relative to this file")
-        base = load_behavior_source(_shown(base_path), (*_chain, here))
+        named = (src, ("extends",), "file", "paths are relative to this file")
+        base = load_behavior_source(_shown(base_path), (*_chain, here), named=named)
         owners = dict(base.owners)
         child = {k: v for k, v in data.items() if k != "extends"}
         data = _overlay(base.data, child, (), owners, src)
-    return MergedSource(
-        src.path,
-        data,
-        src.text,
-        src.key_positions,
-        src.value_positions,
-        src.collection_paths,
-        dict(src.overridden),
-        owners,
-    )
+    fields = {f: getattr(src, f) for f in Source.__dataclass_fields__}
+    return MergedSource(**{**fields, "data": data, "overridden": dict(src.overridden)}, owners=owners)
 
 
 @dataclass(frozen=True)
@@ -148,6 +141,8 @@ class LoadedBehavior:
     """Term name -> (file, key path of the term's mapping) where the term is written (objective included)."""
     override_keys: dict[str, frozenset[str]] = field(default_factory=dict, repr=False, compare=False)
     """Term name -> the params set by the behaviour's ``overrides`` entry for it."""
+    files: tuple[Path, ...] = field(default=(), repr=False, compare=False)
+    """Every file read (real paths): the behaviour, its ``extends`` chain, its layer files."""
 
     def terms(self) -> Iterator[tuple[str, TermConfig]]:
         """``(layer name, term)`` for every enabled term, the objective last (layer ``objective``)."""
@@ -176,13 +171,16 @@ def _terms(cfg: BehaviorConfig) -> Iterator[tuple[str, TermConfig]]:
         yield "objective", cfg.objective
 
 
-def load_behavior(path: str | Path, sets: Sequence[str] = (), layers: Iterable[int] | None = None) -> LoadedBehavior:
-    """Load, merge, override and validate a behaviour file; ``layers`` keeps only those (1-based) layers.
+def load_behavior(
+    path: str | Path, sets: Sequence[str] = (), layers: Iterable[int] | None = None, *, source: Source | None = None
+) -> LoadedBehavior:
+    """Load (``source``: the file, if already read), merge, override and validate a behaviour file; ``layers``
+    keeps only those (1-based) layers.
 
     Every problem found is collected and raised together in one :class:`ConfigError`.
     """
     path = Path(path)
-    src = load_behavior_source(path)
+    src = load_behavior_source(path, source=source)
     if sets:
         src = with_overrides(src, sets)
     issues = IssueCollector()
@@ -191,12 +189,14 @@ def load_behavior(path: str | Path, sets: Sequence[str] = (), layers: Iterable[i
     except ConfigError as err:
         issues.extend(err)
         _raw_term_checks(src, issues)  # report the terms' problems too, not only the schema's
-        raise ConfigError(dedupe(issues.issues)) from None
+        raise_all(issues)
     resolved: list[tuple[LayerConfig, Source, KeyPath]] = []
+    files = [real_path(s.path) for s in (src, *src.owners.values())]
     for i, entry in enumerate(cfg.layers):
         if isinstance(entry, str):
             lf, lsrc = _load_layer_file(src, i, entry, issues)
             if lf is not None:
+                files.append(real_path(lsrc.path))
                 resolved.append((LayerConfig(name=lf.name, description=lf.description, terms=lf.terms), lsrc, ()))
         else:
             resolved.append((entry, src, ("layers", i)))
@@ -211,33 +211,18 @@ def load_behavior(path: str | Path, sets: Sequence[str] = (), layers: Iterable[i
             )
     names: dict[str, tuple[Source, KeyPath]] = {}
     layer_names = [layer.name for layer, _, _ in resolved]
-    for layer, lsrc, lkp in resolved:
-        for j, t in enumerate(layer.terms):
-            kp = (*lkp, "terms", j, "name")
-            if t.name in names:
-                first, fkp = names[t.name]
-                fline = first.locate((*fkp, "name"))
-                issues.at(
-                    lsrc,
-                    kp,
-                    f"duplicate term name {t.name!r}",
-                    f"term names must be unique in a behaviour; {t.name!r} is also defined at "
-                    f"{fline[0]}:{fline[1]}:{fline[2]}",
-                )
-                continue
-            names[t.name] = (lsrc, (*lkp, "terms", j))
+    written = [(t, lsrc, (*lkp, "terms", j)) for layer, lsrc, lkp in resolved for j, t in enumerate(layer.terms)]
     if cfg.objective is not None:
-        if cfg.objective.name in names:
-            first, fkp = names[cfg.objective.name]
-            fline = first.locate((*fkp, "name"))
-            issues.at(
-                src,
-                ("objective", "name"),
-                f"duplicate term name {cfg.objective.name!r}",
-                f"the objective's name is also a term's, at {fline[0]}:{fline[1]}:{fline[2]}",
-            )
-        else:
-            names[cfg.objective.name] = (src, ("objective",))
+        written.append((cfg.objective, src, ("objective",)))
+    for t, tsrc, tkp in written:
+        if t.name not in names:
+            names[t.name] = (tsrc, tkp)
+            continue
+        first, fkp = names[t.name]
+        at = ":".join(map(str, first.locate((*fkp, "name"))))
+        hint = (f"the objective's name is also a term's, at {at}" if tkp == ("objective",) else
+                f"term names must be unique in a behaviour; {t.name!r} is also defined at {at}")  # fmt: skip
+        issues.at(tsrc, (*tkp, "name"), f"duplicate term name {t.name!r}", hint)
     for k, name in enumerate(cfg.disable):
         if name not in names and name not in layer_names:
             issues.at(
@@ -259,19 +244,9 @@ def load_behavior(path: str | Path, sets: Sequence[str] = (), layers: Iterable[i
     disabled = set(cfg.disable)
 
     def term(t: TermConfig, tsrc: Source, tkp: KeyPath) -> TermConfig:
-        if t.type not in REGISTRY:
-            issues.at(
-                tsrc,
-                (*tkp, "type"),
-                f"unknown term type {t.type!r}",
-                unknown_name_hint(t.type, sorted(REGISTRY), what="term types"),
-            )
-            return t
         over = cfg.overrides.get(t.name, {})
         params = {**t.params, **over}
-        kind = REGISTRY[t.type]
-        with issues.catch():
-            _validate_params(kind.Params, params, tsrc, (*tkp, "params"), src, ("overrides", t.name), over)
+        _check_term(tsrc, tkp, t.type, params, issues, (src, ("overrides", t.name), over))
         return t.model_copy(update={"params": params})
 
     layers_out = []
@@ -289,15 +264,15 @@ def load_behavior(path: str | Path, sets: Sequence[str] = (), layers: Iterable[i
     raise_all(issues)
     out = cfg.model_copy(update={"layers": layers_out, "objective": objective, "disable": [], "overrides": {}})
     over_keys = {name: frozenset(v) for name, v in cfg.overrides.items()}
-    return LoadedBehavior(out, path, layer_names, src, names, over_keys)
+    return LoadedBehavior(out, path, layer_names, src, names, over_keys, tuple(dict.fromkeys(files)))
 
 
 def _load_layer_file(src: MergedSource, i: int, entry: str, issues: IssueCollector) -> tuple[Any, Source | None]:
     owner = src.owner(("layers", i))
     lpath = real_path(owner.path).parent / entry
     with issues.catch():
-        _check_named(src, ("layers", i), lpath, "layer file", "layer paths are relative to the file that lists them")
-        lsrc = load_source(_shown(lpath))
+        lsrc = load_source(_shown(lpath), (src, ("layers", i), "layer file", "layer paths are relative to the file "
+                                                                              "that lists them"))
         if isinstance(lsrc.data, dict) and "layers" in lsrc.data and "terms" not in lsrc.data:
             raise ConfigError.at(
                 src,
@@ -338,18 +313,21 @@ def check_layer_terms(src: Source, kp: KeyPath, layer: Any, issues: IssueCollect
 
 def _raw_term(src: Source, kp: KeyPath, t: dict, issues: IssueCollector) -> None:
     ttype, params = t.get("type"), t.get("params", {})
-    if not isinstance(ttype, str):
-        return
+    if isinstance(ttype, str):
+        _check_term(src, kp, ttype, params, issues)
+
+
+def _check_term(src: Source, kp: KeyPath, ttype: str, params: Any, issues: IssueCollector,
+                overrides: tuple[Source, KeyPath, dict] | None = None) -> None:  # fmt: skip
+    """The term at ``kp``: a known type, its ``params`` valid for it (``overrides``: where the behaviour's
+    ``overrides`` entry for it is written, and what it sets)."""
     if ttype not in REGISTRY:
-        issues.at(
-            src,
-            (*kp, "type"),
-            f"unknown term type {ttype!r}",
-            unknown_name_hint(ttype, sorted(REGISTRY), what="term types"),
-        )
+        hint = unknown_name_hint(ttype, sorted(REGISTRY), what="term types")
+        issues.at(src, (*kp, "type"), f"unknown term type {ttype!r}", hint)
     elif isinstance(params, dict):
+        osrc, okp, over = overrides or (src, (*kp, "params"), {})
         with issues.catch():
-            _validate_params(REGISTRY[ttype].Params, params, src, (*kp, "params"), src, (*kp, "params"), {})
+            _validate_params(REGISTRY[ttype].Params, params, src, (*kp, "params"), osrc, okp, over)
 
 
 def dedupe(issues: Iterable[Issue]) -> list[Issue]:
@@ -384,8 +362,9 @@ def _validate_params(model, params: dict, tsrc: Source, tkp: KeyPath, osrc: Sour
         raise ConfigError(issues_from_validation_error(src, model, exc, keypath_prefix=kp, data=data)) from None
 
 
-def load_scene(path: str | Path, sets: Sequence[str] = ()) -> tuple[SceneConfig, Source]:
-    src = load_source(path)
+def load_scene(path: str | Path, sets: Sequence[str] = (), source: Source | None = None) -> tuple[SceneConfig, Source]:
+    """The scene file (``source``, if already read) with ``sets`` applied, validated by the schema."""
+    src = source or load_source(path)
     if sets:
         src = with_overrides(src, sets)
     return validate(src, SceneConfig), src
@@ -400,18 +379,26 @@ def load_robot_file(
     base_pose: Sequence[float] = (0.0, 0.0, 0.0),
     joint_limits: Any = None,
     referenced_from: tuple[Source, KeyPath] | None = None,
+    source: Source | None = None,
 ) -> Any:
     """Validate a robot file with positions (schema, URDF, joint and frame names, sizes), then load it.
 
     Returns a :class:`fabricctl.robots.Robot`. ``referenced_from`` is where a scene names the file (for a
-    missing file and for errors of the scene's ``joint_limits``).
+    missing file and for errors of the scene's ``joint_limits``); ``source``, the file if already read.
     """
+    return _robot_file(path, base_pose, joint_limits, referenced_from, source)[0]
+
+
+def _robot_file(
+    path: str | Path, base_pose: Sequence[float], joint_limits: Any, referenced_from: tuple[Source, KeyPath] | None,
+    source: Source | None = None,
+) -> tuple[Any, list[Path]]:
+    """:func:`load_robot_file` and the files it read: the robot file, its URDF, the URDF's collision meshes."""
     import pinocchio as pin
 
     path = _shown(Path(path))
-    if referenced_from is not None:
-        _check_named(*referenced_from, path, "robot file", "the robot file is relative to the scene")
-    src = load_source(path)
+    hint = "the robot file is relative to the scene"
+    src = source or load_source(path, referenced_from and (*referenced_from, "robot file", hint))
     desc = validate(src, RobotFile)
     try:
         urdf = resolve_uri(desc.urdf, real_path(path).parent)
@@ -423,12 +410,12 @@ def load_robot_file(
             "package://PKG/... is looked up in the installed packages (example-robot-data, fabricctl); "
             "other paths are relative to the robot file",
         ) from None
-    _check_named(src, ("urdf",), urdf, "URDF", "")
+    check_file(urdf, (src, ("urdf",), "URDF", ""))
     try:
         full = pin.buildModelFromUrdf(str(urdf))
     except Exception as exc:  # noqa: BLE001 - a broken URDF is the user's file
         raise ConfigError.at(src, ("urdf",), f"cannot read the URDF {urdf}: {exc}") from None
-    _check_meshes(src, urdf)
+    meshes = _check_meshes(src, urdf)
     issues = IssueCollector()
     joints = [full.names[j] for j in range(1, full.njoints)]
     frames = [f.name for f in full.frames if f.name != "universe"]
@@ -472,13 +459,16 @@ def load_robot_file(
             f"expected {nq} values (one per joint), found {len(desc.joint_limits.lower)}",
         )
     raise_all(issues)
-    try:
-        return load_robot(path, base_pose=tuple(base_pose), joint_limits=joint_limits)
+    try:  # from the validated description: the file is not read again
+        robot = load_robot(desc.model_copy(update={"urdf": str(urdf)}), base_pose=tuple(base_pose),
+                           joint_limits=joint_limits)  # fmt: skip
+        robot = replace(robot, source_path=Path(path).expanduser().resolve())
     except (ValueError, KeyError, FileNotFoundError) as exc:
         msg = exc.args[0] if isinstance(exc, KeyError) and exc.args else str(exc)
         if referenced_from is not None and str(msg).startswith("joint_limits"):
             raise ConfigError.at(*referenced_from, str(msg)) from None
         raise ConfigError.at(src, (), f"cannot build the robot: {msg}") from None
+    return robot, [real_path(path), real_path(urdf), *meshes]
 
 
 def _collision_meshes(urdf: Path) -> list[tuple[str, str, Path | None]]:
@@ -496,36 +486,26 @@ def _collision_meshes(urdf: Path) -> list[tuple[str, str, Path | None]]:
     return out
 
 
-def _check_meshes(src: Source, urdf: Path) -> None:
-    """Every collision mesh of the URDF resolves to a regular file (what MuJoCo loads for a run)."""
+def _check_meshes(src: Source, urdf: Path) -> list[Path]:
+    """Every collision mesh of the URDF resolves to a regular file (what MuJoCo loads for a run): their paths."""
     issues = IssueCollector()
-    for link, uri, path in _collision_meshes(urdf):
+    meshes = _collision_meshes(urdf)
+    for link, uri, path in meshes:
         problem = file_problem(path) if path is not None else ("not found", _MESH_HINT)
         if problem is not None and not problem[0].startswith("file is"):  # meshes may be larger than YAML
             issues.at(src, ("urdf",), f"collision mesh {uri!r} of link {link!r}: {problem[0]}", problem[1])
     raise_all(issues)
+    return [real_path(path) for _, _, path in meshes if path is not None]
 
 
 _MESH_HINT = "package://PKG/... is looked up in the installed packages; other paths are relative to the URDF"
 
 
-def input_files(scene: str | Path, behavior: str | Path) -> list[Path]:
-    """Every file a run of ``behavior`` on ``scene`` reads (real paths, no repeats): the scene, its mesh obstacles,
-    the behaviour with its ``extends`` chain and layer files, and for a robot its robot file, URDF and collision
-    meshes."""
-    files = [real_path(scene)]
-    bsrc = load_behavior_source(Path(behavior))
-    files += [real_path(s.path) for s in (bsrc, *bsrc.owners.values())]
-    for i, entry in enumerate(bsrc.data.get("layers") or []):
-        if isinstance(entry, str):
-            files.append(real_path(real_path(bsrc.owner(("layers", i)).path).parent / entry))
-    cfg, _ = load_scene(scene)
-    files += [real_path(files[0].parent / o.file) for o in cfg.obstacles if o.type == "mesh"]
-    if not isinstance(cfg.system, PointSystemConfig):
-        robot = real_path(files[0].parent / cfg.system.robot)
-        urdf = resolve_uri(validate(load_source(robot), RobotFile).urdf, robot.parent)
-        files += [robot, urdf] + [path for _, _, path in _collision_meshes(urdf) if path is not None]
-    return list(dict.fromkeys(files))
+def input_files(scene: CheckedScene, behavior: LoadedBehavior) -> list[Path]:
+    """Every file a run of ``behavior`` on ``scene`` reads (real paths, no repeats), as they were loaded: the scene,
+    its mesh obstacles, its robot file, URDF and collision meshes, the behaviour with its ``extends`` chain and
+    layer files."""
+    return list(dict.fromkeys((*scene.files, *behavior.files)))
 
 
 # ============================================================================================ scenes
@@ -566,30 +546,33 @@ class CheckedScene:
     source: Source
     base_dir: Path
     robot: Any = None
+    files: tuple[Path, ...] = ()
+    """Every file read (real paths): the scene, its mesh obstacles, its robot file, URDF and collision meshes."""
 
 
-def check_scene(path: str | Path, sets: Sequence[str] = ()) -> CheckedScene:
+def check_scene(path: str | Path, sets: Sequence[str] = (), source: Source | None = None) -> CheckedScene:
     """Load and check a scene file and its robot file, every problem at its ``FILE:LINE:COL``.
 
     Beyond the schema: problem sizes against the system, obstacle indices and names, mesh files, pose-goal
     frames, joint limits, the default behaviour's file, the robot file (errors at their line in the robot file).
-    What needs the built scene (cubby names) is checked by ``experiments.checks.load_scene_runtime``.
+    What needs the built scene (cubby names) is checked by ``experiments.checks.build_scene``. ``source``: the
+    file, if already read.
     """
     path = Path(path)
-    cfg, src = load_scene(path, sets)
+    cfg, src = load_scene(path, sets, source)
     base = real_path(path).parent
     issues = IssueCollector()
     sysc = cfg.system
     nq: int | None = None
+    files = [real_path(path)]
     if isinstance(sysc, PointSystemConfig):
         nq, dim = sysc.dim, sysc.dim
     else:
         dim = 3
         robot = None
         with issues.catch():
-            robot = load_robot_file(
-                base / sysc.robot, base_pose=sysc.base_pose, referenced_from=(src, ("system", "robot"))
-            )
+            robot, read = _robot_file(base / sysc.robot, sysc.base_pose, None, (src, ("system", "robot")))
+            files += read
         if robot is not None:
             nq = robot.nq
             if sysc.joint_limits is not None:
@@ -610,11 +593,11 @@ def check_scene(path: str | Path, sets: Sequence[str] = ()) -> CheckedScene:
                 src, ("obstacles", k, "type"), f"a {o.type} needs a robot scene", "point scenes take `circle` obstacles"
             )
         if o.type == "mesh":
+            mesh, kp = real_path(base / o.file), ("obstacles", k, "file")
             with issues.catch():
-                _check_named(
-                    src, ("obstacles", k, "file"), real_path(base / o.file), "mesh file", "relative to the scene file"
-                )
-                _check_mesh(src, ("obstacles", k, "file"), real_path(base / o.file), o.scale)
+                check_file(mesh, (src, kp, "mesh file", "relative to the scene file"))
+                _check_mesh(src, kp, mesh, o.scale)
+            files.append(mesh)
     flag_duplicates(issues, src, ("problems",), [p.id for p in cfg.problems], "id", "problem id")
     for i, p in enumerate(cfg.problems):
         if nq is not None and len(p.start) != nq:
@@ -669,15 +652,11 @@ def check_scene(path: str | Path, sets: Sequence[str] = ()) -> CheckedScene:
                 )
     if cfg.behavior is not None:
         with issues.catch():
-            _check_named(
-                src,
-                ("behavior",),
-                real_path(base / cfg.behavior),
-                "behaviour file",
-                "the default behaviour is relative to the scene file",
-            )
+            hint = "the default behaviour is relative to the scene file"
+            check_file(real_path(base / cfg.behavior), (src, ("behavior",), "behaviour file", hint))
     raise_all(issues)
-    return CheckedScene(cfg, src, base, robot if not isinstance(sysc, PointSystemConfig) else None)
+    robot = robot if not isinstance(sysc, PointSystemConfig) else None
+    return CheckedScene(cfg, src, base, robot, tuple(dict.fromkeys(files)))
 
 
 def _check_limits(src: Source, kp: KeyPath, limits: Any, nq: int, issues: IssueCollector) -> None:

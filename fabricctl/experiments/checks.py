@@ -16,10 +16,10 @@ from fabricctl.compile import PointSystem, RobotSystem
 from fabricctl.config.behavior import BehaviorConfig, LayerConfig, LayerFile, SpeedControlConfig, TermConfig
 from fabricctl.config.errors import ConfigError, IssueCollector, KeyPath, unknown_name_hint
 from fabricctl.config.load import (
+    CheckedScene,
     LoadedBehavior,
     check_layer_terms,
     check_scene,
-    dedupe,
     detect_kind,
     flag_duplicates,
     load_behavior,
@@ -33,9 +33,17 @@ from fabricctl.experiments.scene_runtime import SceneRuntime
 
 
 def load_scene_runtime(path: str | Path, sets: Sequence[str] = ()) -> tuple[SceneConfig, Source, SceneRuntime]:
-    """:func:`~fabricctl.config.load.check_scene`, then the scene built into its runtime (its robot loaded once)
-    and the names that need it (cubbies) checked."""
-    checked = check_scene(path, sets)
+    """``(config, source, runtime)`` of :func:`build_scene`."""
+    checked, runtime = build_scene(path, sets)
+    return checked.config, checked.source, runtime
+
+
+def build_scene(
+    path: str | Path, sets: Sequence[str] = (), source: Source | None = None
+) -> tuple[CheckedScene, SceneRuntime]:
+    """:func:`~fabricctl.config.load.check_scene` (``source``: the file, if already read), then the scene built
+    into its runtime (its robot loaded once) and the names that need it (cubbies) checked."""
+    checked = check_scene(path, sets, source)
     cfg, src, base = checked.config, checked.source, checked.base_dir
     issues = IssueCollector()
     try:
@@ -74,7 +82,7 @@ def load_scene_runtime(path: str | Path, sets: Sequence[str] = ()) -> tuple[Scen
                     "remove goal_cubby or add `cubbies:`",
                 )
     raise_all(issues)
-    return cfg, src, runtime
+    return checked, runtime
 
 
 
@@ -259,7 +267,7 @@ def validate_file(path: str | Path, *, sets: Sequence[str] = (), scene: str | Pa
             where="key",
         )
     if kind == "robot":
-        robot = load_robot_file(path)
+        robot = load_robot_file(path, source=src)
         return f"robot {robot.name!r}: {robot.nq} joints, {len(robot.collision_points)} collision points"
     if kind == "layer":
         issues = IssueCollector()
@@ -270,13 +278,14 @@ def validate_file(path: str | Path, *, sets: Sequence[str] = (), scene: str | Pa
         if layer is not None:
             flag_duplicates(issues, src, ("terms",), [t.name for t in layer.terms], "name", "term name")
         if issues:
-            raise ConfigError(dedupe(issues.issues))
+            raise_all(issues)
         return f"layer {layer.name!r}: {len(layer.terms)} terms"
     if kind == "scene":
         issues = IssueCollector()
         cfg = runtime = None
         with issues.catch():
-            cfg, _, runtime = load_scene_runtime(path)
+            checked, runtime = build_scene(path, source=src)
+            cfg = checked.config
         if cfg is None:
             cfg = validate(src, SceneConfig)  # schema passed: the problem is in the robot/semantics (raised above)
         n = len(cfg.problems) or (len(cfg.cubbies.default) if cfg.cubbies is not None else 0)
@@ -288,9 +297,9 @@ def validate_file(path: str | Path, *, sets: Sequence[str] = (), scene: str | Pa
                     check_against_scene(lb, runtime)
                 summary += f", default behaviour {cfg.behavior} ok"
         if issues:
-            raise ConfigError(dedupe(issues.issues))
+            raise_all(issues)
         return summary
-    lb = load_behavior(path, sets)
+    lb = load_behavior(path, sets, source=src)
     n = sum(1 for _ in lb.terms())
     if scene is not None:
         _, _, runtime = load_scene_runtime(scene)
@@ -301,11 +310,19 @@ def validate_file(path: str | Path, *, sets: Sequence[str] = (), scene: str | Pa
 
 @dataclass(frozen=True)
 class Preflight:
-    """The scene a :func:`preflight` checked and built."""
+    """The scene a :func:`preflight` checked and built, and the behaviours it loaded (by real path)."""
 
-    config: SceneConfig
-    source: Source
+    scene: CheckedScene
     runtime: SceneRuntime
+    behaviors: dict[Path, LoadedBehavior]
+
+    @property
+    def config(self) -> SceneConfig:
+        return self.scene.config
+
+    @property
+    def source(self) -> Source:
+        return self.scene.source
 
 
 def preflight(
@@ -321,16 +338,18 @@ def preflight(
     ``--problem`` ids. Raises one :class:`ConfigError` with every problem; returns the scene it built (for the
     command to run on, not to build again), ``None`` without a scene."""
     issues = IssueCollector()
-    cfg = src = runtime = None
+    checked = cfg = src = runtime = None
     if scene is not None:
         with issues.catch():
-            cfg, src, runtime = load_scene_runtime(scene)
+            checked, runtime = build_scene(scene)
+            cfg, src = checked.config, checked.source
     paths = [Path(b) for b in behaviors]
     if not paths and cfg is not None and cfg.behavior is not None:
         paths = [real_path(Path(scene).parent / cfg.behavior)]
+    loaded: dict[Path, LoadedBehavior] = {}
     for b in paths:
         with issues.catch():
-            lb = load_behavior(b, sets, layers)
+            lb = loaded[real_path(b)] = load_behavior(b, sets, layers)
             if runtime is not None:
                 check_against_scene(lb, runtime)
     if runtime is not None:
@@ -348,5 +367,5 @@ def preflight(
                     where="key",
                 )
     if issues:
-        raise ConfigError(dedupe(issues.issues))
-    return None if runtime is None else Preflight(cfg, src, runtime)
+        raise_all(issues)
+    return None if runtime is None else Preflight(checked, runtime, loaded)

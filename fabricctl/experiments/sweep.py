@@ -50,7 +50,6 @@ from typing import Any
 
 from fabricctl._version import __version__
 from fabricctl.config.behavior import BehaviorConfig
-from fabricctl.config.load import input_files
 from fabricctl.config.scene import CubbiesConfig, SceneConfig
 from fabricctl.experiments.dynamic import moving_problem
 from fabricctl.experiments.scene_runtime import NoStart, build_with_base_offset
@@ -136,6 +135,18 @@ class Worker:
             raise rt
         return rt
 
+    def keep(self, offset: Offset, runtime: Any) -> None:
+        """Use ``runtime`` (already built) for the scene's own cubbies at base ``offset``."""
+        self._runtimes[(offset, None)] = runtime
+
+    def setup(self, sp: SplitProblem) -> tuple[Any, Any, dict | None]:
+        """``sp``'s runtime, problem and (a moving world) the description of its draw."""
+        rt = self.runtime(sp.base_offset, sp.world)
+        problem = self.problem(rt, sp)
+        if sp.dynamic is not None:
+            return moving_problem(rt, problem, sp.start_cubby, sp.dynamic)
+        return rt, problem, None
+
     def problem(self, rt, sp: SplitProblem):
         if sp.problem is not None:
             by_id = {p.id: p for p in self.job.scene.problems}
@@ -153,12 +164,8 @@ class Worker:
 
     def run(self, sp: SplitProblem) -> Record:
         t0 = time.perf_counter()
-        dynamic = None
         try:
-            rt = self.runtime(sp.base_offset, sp.world)
-            problem = self.problem(rt, sp)
-            if sp.dynamic is not None:
-                rt, problem, dynamic = moving_problem(rt, problem, sp.start_cubby, sp.dynamic)
+            rt, problem, dynamic = self.setup(sp)
         except Exception as exc:
             return failure_record(sp, f"setup: {_describe(exc)}", time.perf_counter() - t0)
         try:
@@ -562,9 +569,10 @@ def effective_config(
     layers: Sequence[int] | None,
     split: str,
     problems: Sequence[SplitProblem],
+    inputs: Sequence[Path],
 ) -> dict:
     """Everything the sweep's results depend on (and how it was asked for), as plain JSON; ``inputs`` holds the
-    SHA-256 of every file the run reads."""
+    SHA-256 of every file the run reads (:func:`~fabricctl.config.load.input_files`)."""
     scene_d = scene.model_dump(mode="json", exclude=set(_SCENE_NOT_COMPARED))
     if scene_d.get("cubbies"):
         scene_d["cubbies"].pop("default", None)
@@ -585,7 +593,7 @@ def effective_config(
         "scene": scene_d,
         "behavior": behavior.model_dump(mode="json"),
         "problems": probs,
-        "inputs": {str(p): _sha256(p) for p in input_files(scene_path, behavior_path)},
+        "inputs": {str(p): _sha256(p) for p in inputs},
     }
     return json.loads(json.dumps(doc))
 
