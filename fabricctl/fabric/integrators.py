@@ -14,6 +14,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 Accel = Callable[[np.ndarray, np.ndarray], np.ndarray]
 
@@ -30,17 +31,48 @@ def rk4(a: Accel, q: np.ndarray, qd: np.ndarray, dt: float) -> tuple[np.ndarray,
 
 
 def _rk4(a: Accel, q, qd, dt, k1v):
-    """RK4 from ``k₁ = (q̇, k1v)``; also returns ``k₃``'s velocity and ``k₄``'s acceleration."""
-    k1q = qd
-    k2q, k2v = qd + 0.5 * dt * k1v, a(q + 0.5 * dt * k1q, qd + 0.5 * dt * k1v)
-    k3q, k3v = qd + 0.5 * dt * k2v, a(q + 0.5 * dt * k2q, qd + 0.5 * dt * k2v)
-    k4q, k4v = qd + dt * k3v, a(q + dt * k3q, qd + dt * k3v)
-    return (
-        q + dt / 6.0 * (k1q + 2 * k2q + 2 * k3q + k4q),
-        qd + dt / 6.0 * (k1v + 2 * k2v + 2 * k3v + k4v),
-        k4q,
-        k4v,
-    )
+    """RK4 from ``k₁ = (q̇, k1v)``; also returns ``k₃``'s velocity and ``k₄``'s acceleration. A stage's velocity
+    ``q̇ + c k_v`` is the next stage's ``k_q``."""
+    x, k2q = _kernel(_stage, q, qd, qd, k1v, 0.5 * dt)
+    k2v = a(x, k2q)
+    x, k3q = _kernel(_stage, q, k2q, qd, k2v, 0.5 * dt)
+    k3v = a(x, k3q)
+    x, k4q = _kernel(_stage, q, k3q, qd, k3v, dt)
+    k4v = a(x, k4q)
+    q1, qd1 = _kernel(_combine, q, qd, dt / 6.0, qd, k2q, k3q, k4q, k1v, k2v, k3v, k4v)
+    return q1, qd1, k4q, k4v
+
+
+def _kernel(fn, *args):
+    """``fn``'s compiled form; where a result is not finite, its NumPy form again (``fn.py_func``), so that an
+    overflow or invalid operation raises or warns as ``np.errstate`` says (the two agree bit for bit)."""
+    *out, finite = fn(*args)
+    if not finite:
+        *out, _ = fn.py_func(*args)
+    return out
+
+
+@njit(cache=True, nogil=True)
+def _stage(q, kq, qd, kv, c):
+    """A stage's state ``(q + c k_q, q̇ + c k_v)`` and whether it is finite."""
+    x, v = q + c * kq, qd + c * kv
+    return x, v, np.isfinite(x).all() and np.isfinite(v).all()
+
+
+@njit(cache=True, nogil=True)
+def _combine(q, qd, c, k1q, k2q, k3q, k4q, k1v, k2v, k3v, k4v):
+    """RK4's ``(q + c (k₁ + 2k₂ + 2k₃ + k₄), q̇ + c (…))`` with ``c = dt/6``, and whether it is finite."""
+    q1, qd1 = q + c * (k1q + 2 * k2q + 2 * k3q + k4q), qd + c * (k1v + 2 * k2v + 2 * k3v + k4v)
+    return q1, qd1, np.isfinite(q1).all() and np.isfinite(qd1).all()
+
+
+@njit(cache=True, nogil=True)
+def _errors(h, k4q, qd1, k4v, a1, q, qd, atol, rtol):
+    """``rk43``'s largest scaled errors of ``q`` and ``q̇`` (:class:`ErrorControl`), and whether they are finite."""
+    eq = (h / 6.0) * np.abs(k4q - qd1) / (atol + rtol * np.abs(q))
+    ev = (h / 6.0) * np.abs(k4v - a1) / (atol + rtol * np.abs(qd))
+    e = np.array([eq.max(), ev.max()])
+    return e, np.isfinite(eq).all() and np.isfinite(ev).all()
 
 
 INTEGRATORS: dict[str, Callable[..., tuple[np.ndarray, np.ndarray]]] = {"euler": euler, "rk4": rk4}
@@ -97,9 +129,8 @@ class ErrorControl:
             with np.errstate(over="raise", invalid="raise", divide="raise"):
                 q1, qd1, k4q, k4v = _rk4(a, q, qd, h, a0)
                 a1 = a(q1, qd1)
-                eq = (h / 6.0) * np.abs(k4q - qd1) / (self.atol + self.rtol * np.abs(q))
-                ev = (h / 6.0) * np.abs(k4v - a1) / (self.atol + self.rtol * np.abs(qd))
-                e = max(float(eq.max()), float(ev.max()))
+                (eq, ev), = _kernel(_errors, h, k4q, qd1, k4v, a1, q, qd, self.atol, self.rtol)
+                e = max(float(eq), float(ev))
         except (FloatingPointError, OverflowError, ZeroDivisionError, np.linalg.LinAlgError):
             return np.inf, None
         if not np.isfinite(e):

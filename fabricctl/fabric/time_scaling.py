@@ -55,9 +55,9 @@ class TimeScaling:
     def speed_bound(self, qd: np.ndarray, tool_speed: float | None = None) -> float:
         """``x_v = min(1, (c v_j/|q'_j|)², (c v_tool/‖ẋ'_tool‖)²)`` at the fabric velocity ``q'``."""
         c, bound = self.share, 1.0
-        vq = np.abs(qd)
-        if vq.max() > 0.0:
-            bound = min(bound, float(np.min(c * self.velocity / np.maximum(vq, 1e-300))) ** 2)
+        ratio = _speed_ratio(c, self.velocity, qd)
+        if ratio < math.inf:  # some joint moves
+            bound = min(bound, ratio**2)
         if self.tool_speed is not None and tool_speed is not None and tool_speed > 0.0:
             bound = min(bound, (c * self.tool_speed / tool_speed) ** 2)
         return bound
@@ -65,25 +65,14 @@ class TimeScaling:
     def viable(self, qd: np.ndarray, qdd: np.ndarray) -> float:
         """``x_b``: the largest clock level from which braking to ``σ_min²`` within one horizon keeps the
         acceleration limits at the fabric state ``(q', q'')`` (module docstring)."""
-        w = np.abs(qd) / (2.0 * self.horizon)
-        x_min = self.sigma_min**2
-        return float(np.min((self.share * self.acceleration + x_min * w) / np.maximum(w + np.abs(qdd), 1e-300)))
+        return _viable(self.share, self.acceleration, self.sigma_min**2, 2.0 * self.horizon, qd, qdd)
 
     def step(self, dtau: float, points) -> Step:
         """A step's acceleration limits at its ``points`` ``(f, q', q'')`` (at ``τ_i + f Δ``, where
-        ``x = x_i + f Δ u``): ``|x q'' + (f Δ q'' + ½ q') u| ≤ c a``, as bounds on ``u`` linear in ``x``."""
-        lim = self.share * self.acceleration
-        alpha = np.concatenate([a for _, _, a in points])
-        beta = np.concatenate([f * dtau * a + 0.5 * v for f, v, a in points])
-        alpha, beta = np.concatenate([alpha, -alpha]), np.concatenate([beta, -beta])
-        gamma = np.tile(lim, 2 * len(points))
-        up, lo = beta > _TINY, beta < -_TINY
-        flat = ~(up | lo) & (alpha > _TINY)
-        return Step(
-            dtau,
-            gamma[up] / beta[up], alpha[up] / beta[up], gamma[lo] / beta[lo], alpha[lo] / beta[lo],
-            float(np.min(gamma[flat] / alpha[flat])) if flat.any() else math.inf,
-        )  # fmt: skip
+        ``x = x_i + f Δ u``): ``|x q'' + (f Δ q'' + ½ q') u| ≤ c a``, as bounds on ``u`` linear in ``x``
+        (:func:`step_lines`)."""
+        f, v, a = (np.array(c, dtype=float) for c in zip(*points, strict=True))
+        return Step(dtau, *step_lines(dtau, f, v, a, self.share * self.acceleration))
 
     def _reach(self, step: Step, x_next: float) -> tuple[float, float, float]:
         """The reach ``x + uΔ ∈ [x_min, x_next]`` as ``u ≤ c_u − d x`` and ``u ≥ c_l − d x``: ``(c_u, c_l, d)``."""
@@ -108,6 +97,51 @@ class TimeScaling:
         if low <= hi + 1e-9 * (1.0 + abs(hi)):  # x on its bound X: low = hi up to rounding
             return max(hi, low)
         return min(max(0.5 * (hi_a + low_a), cl - d * x), cu - d * x)
+
+
+@njit(cache=True, nogil=True)
+def _speed_ratio(c, velocity, qd):
+    """``min_j c v_j / |q'_j|`` over the joints (``|q'_j|`` at least 1e-300); ``inf`` if no joint moves."""
+    if np.abs(qd).max() <= 0.0:
+        return math.inf
+    best = math.inf
+    for j in range(qd.size):
+        best = min(best, c * velocity[j] / max(abs(qd[j]), 1e-300))
+    return best
+
+
+@njit(cache=True, nogil=True)
+def _viable(c, acceleration, x_min, two_h, qd, qdd):
+    """``x_b = min_j (c a_j + x_min w_j) / (w_j + |q''_j|)``, ``w_j = |q'_j| / 2H`` (:meth:`TimeScaling.viable`)."""
+    best = math.inf
+    for j in range(qd.size):
+        w = abs(qd[j]) / two_h
+        best = min(best, (c * acceleration[j] + x_min * w) / max(w + abs(qdd[j]), 1e-300))
+    return best
+
+
+@njit(cache=True, nogil=True)
+def step_lines(dtau, f, v, a, lim):
+    """``(c_q, d_q, c_p, d_p, x_flat)`` of :class:`Step` for the rows ``α = ±q''``, ``β = ±(f Δ q'' + ½ q')``,
+    ``γ = lim``: ``u ≤ γ/β − (α/β) x`` where ``β > 0``, ``u ≥`` the same where ``β < 0``, ``x ≤ γ/α`` where
+    ``β = 0 < α`` (``|β|`` below 1e-9 counts as 0)."""
+    k, n = v.shape
+    cq, dq, cp, dp = np.empty(2 * k * n), np.empty(2 * k * n), np.empty(2 * k * n), np.empty(2 * k * n)
+    nq, npl, flat = 0, 0, math.inf
+    for sign in (1.0, -1.0):
+        for i in range(k):
+            for j in range(n):
+                alpha = sign * a[i, j]
+                beta = sign * (f[i] * dtau * a[i, j] + 0.5 * v[i, j])
+                if beta > _TINY:
+                    cq[nq], dq[nq] = lim[j] / beta, alpha / beta
+                    nq += 1
+                elif beta < -_TINY:
+                    cp[npl], dp[npl] = lim[j] / beta, alpha / beta
+                    npl += 1
+                elif alpha > _TINY:
+                    flat = min(flat, lim[j] / alpha)
+    return cq[:nq].copy(), dq[:nq].copy(), cp[:npl].copy(), dp[:npl].copy(), flat
 
 
 @njit(cache=True, nogil=True)

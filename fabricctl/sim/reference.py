@@ -32,7 +32,7 @@ from numba import njit
 
 from fabricctl.fabric.fabric import Fabric
 from fabricctl.fabric.integrators import INTEGRATORS, ErrorControl
-from fabricctl.fabric.time_scaling import TimeScaling
+from fabricctl.fabric.time_scaling import Step, TimeScaling, step_lines
 from fabricctl.robots.description import RatedLimits
 
 Accel = Callable[[np.ndarray, np.ndarray], np.ndarray]
@@ -105,6 +105,16 @@ def quintic(q0, v0, a0, q1, v1, a1, r, h):
     return p, v, a
 
 
+@njit(cache=True, nogil=True)
+def _step_bounds(Q, V, A, k, r, h, lim):
+    """The fields of step ``k``'s :class:`~fabricctl.fabric.time_scaling.Step` after ``Δ = h``: its limits at the
+    fractions ``r`` of :func:`quintic` between the knots ``k`` and ``k + 1`` (rows of ``Q``, ``V``, ``A``)."""
+    m = r.size
+    rows, ends = np.full(m, k), np.full(m, k + 1)
+    _, v, a = quintic(Q[rows], V[rows], A[rows], Q[ends], V[ends], A[ends], r, np.full(m, h))
+    return step_lines(h, r, v, a, lim)
+
+
 class Reference:
     """The fabric's knots ahead of the robot and the clock that runs them; :meth:`at` gives the reference. The
     fabric is integrated by ``control`` (``rk43``'s error control) if given, else by the fixed-step ``method``."""
@@ -124,6 +134,7 @@ class Reference:
         world: Fabric | None = None,
     ):
         self.accel, self.dt, self.scaling, self.max_speed = accel, dt, scaling, max_speed
+        self._limits = None if scaling is None else scaling.share * scaling.acceleration
         self.world = world
         self.replans = 0
         self._seen = -1 if world is None else world.inputs.version
@@ -263,9 +274,7 @@ class Reference:
         while len(self._steps) <= i:
             k = len(self._steps)
             h = self.tau[k + 1] - self.tau[k]
-            s, e, hs = np.full(_CHECKS.size, k), np.full(_CHECKS.size, k + 1), np.full(_CHECKS.size, h)
-            _, v, a = quintic(self.Q[s], self.V[s], self.A[s], self.Q[e], self.V[e], self.A[e], _CHECKS, hs)
-            self._steps.append(self.scaling.step(h, tuple(zip(_CHECKS, v, a, strict=True))))
+            self._steps.append(Step(h, *_step_bounds(self.Q, self.V, self.A, k, _CHECKS, h, self._limits)))
         return self._steps[i]
 
     def _backward(self, old: int) -> None:
