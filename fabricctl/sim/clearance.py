@@ -71,6 +71,7 @@ class ClearanceMonitor:
         :meth:`update`."""
         pairs = self._pairs(self.own, self.scene_all)
         self.scene = self.scene_all[pairs.any(axis=0)]
+        self._own_ids, self._scene_ids = self.own.tolist(), self.scene.tolist()
         self.lower = np.where(pairs[:, pairs.any(axis=0)], -np.inf, np.inf)  # +inf: a pair MuJoCo never collides
         self.minimum = self.range
         mocap = self.model.body_mocapid[self.model.geom_bodyid[self.scene]] >= 0
@@ -91,14 +92,15 @@ class ClearanceMonitor:
             self._lower_moving()
         n = _advance(d.geom_xpos, d.geom_xmat, self.own, self.radius, self._prev_pos, self._prev_mat, self.lower,
                      self.minimum, self._out)
-        best = self.range
-        cols = self.lower.shape[1]
-        for k in self._out[:n]:
-            i, j = divmod(int(k), cols)
-            dist = mujoco.mj_geomDistance(self.model, d, int(self.own[i]), int(self.scene[j]), self.range, None)
-            self.lower[i, j] = dist
-            best = min(best, dist)
-        self.minimum = min(self.minimum, best)
+        if n:
+            best, cols, lower, distance = self.range, self.lower.shape[1], self.lower, mujoco.mj_geomDistance
+            own, scene = self._own_ids, self._scene_ids
+            for k in self._out[:n].tolist():
+                i, j = divmod(k, cols)
+                dist = distance(self.model, d, own[i], scene[j], self.range, None)
+                lower[i, j] = dist
+                best = min(best, dist)
+            self.minimum = min(self.minimum, best)
         return self.minimum
 
     def _lower_moving(self) -> None:

@@ -14,6 +14,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
+from numba import njit
 
 from fabricctl.robots.description import RatedLimits
 
@@ -40,32 +41,24 @@ class Judge:
         """Judge consecutive MuJoCo states ``(q, q̇)`` at times ``t`` and the torques ``tau`` commanded from them
         (rows): the first violating row and its reason, or ``None``."""
         found: list[tuple[int, str]] = []
-        if self.lower is not None:
-            rows, joints = np.nonzero((q < self.lower) | (q > self.upper))
-            if rows.size:
-                i, j = int(rows[0]), int(joints[0])
-                side, lim = ("<", self.lower[j]) if q[i, j] < self.lower[j] else (">", self.upper[j])
-                found.append((i, f"joint limit crossed: joint {j + 1} at {q[i, j]:.4g} {side} {lim:.4g} rad "
-                                 f"at t={t[i]:.3f}s"))
         r = self.rated
-        if r is not None:
-            speed = np.abs(qd) / r.velocity
-            torque = np.abs(tau) / r.effort
-            np.maximum(self.peak_speed, speed.max(axis=0), out=self.peak_speed)
-            np.maximum(self.peak_torque, torque.max(axis=0), out=self.peak_torque)
-            rows, joints = np.nonzero(speed > 1.0 + self.tolerance)
-            if rows.size:
-                i, j = int(rows[0]), int(joints[0])
-                found.append((i, f"joint {j + 1} speed {abs(qd[i, j]):.4g} > {r.velocity[j]:.4g} rad/s "
-                                 f"at t={t[i]:.3f}s"))
-            for i, clipped in enumerate(torque > 1.0):
-                self._clipped = np.where(clipped, self._clipped + 1, 0)
-                long = np.flatnonzero(self._clipped > self.clip_steps)
-                if long.size:
-                    j = int(long[0])
-                    found.append((i, f"joint {j + 1} torque {abs(tau[i, j]):.4g} clipped to {r.effort[j]:.4g} N·m "
-                                     f"for longer than one control period at t={t[i]:.3f}s"))
-                    break
+        limits = self.lower is not None
+        lower, upper = (self.lower, self.upper) if limits else (_NONE, _NONE)
+        velocity, effort = (r.velocity, r.effort) if r is not None else (_NONE, _NONE)
+        rows = _block(q, qd, tau, limits, lower, upper, r is not None, velocity, effort, 1.0 + self.tolerance,
+                      self.clip_steps, self.peak_speed if r is not None else _NONE,
+                      self.peak_torque if r is not None else _NONE, self._clipped if r is not None else _NO_COUNT)
+        (li, lj), (si, sj), (ti, tj) = rows.tolist()
+        if li >= 0:
+            side, lim = ("<", self.lower[lj]) if q[li, lj] < self.lower[lj] else (">", self.upper[lj])
+            found.append((li, f"joint limit crossed: joint {lj + 1} at {q[li, lj]:.4g} {side} {lim:.4g} rad "
+                              f"at t={t[li]:.3f}s"))
+        if si >= 0:
+            found.append((si, f"joint {sj + 1} speed {abs(qd[si, sj]):.4g} > {r.velocity[sj]:.4g} rad/s "
+                              f"at t={t[si]:.3f}s"))
+        if ti >= 0:
+            found.append((ti, f"joint {tj + 1} torque {abs(tau[ti, tj]):.4g} clipped to {r.effort[tj]:.4g} N·m "
+                              f"for longer than one control period at t={t[ti]:.3f}s"))
         return min(found, key=lambda f: f[0]) if found else None
 
     def reference(self, t: np.ndarray, qdd: np.ndarray) -> tuple[dict, str | None, str | None]:
@@ -94,3 +87,38 @@ class Judge:
                 if over else None
             )  # fmt: skip
         return peaks, overs[0], overs[1]
+
+
+_NONE, _NO_COUNT = np.zeros(0), np.zeros(0, dtype=np.int64)
+
+
+@njit(cache=True, nogil=True)
+def _block(q, qd, tau, limits, lower, upper, rated, velocity, effort, over, clip_steps, peak_speed, peak_torque,
+           clipped):  # fmt: skip
+    """:meth:`Judge.block`'s first violations as rows ``(row, joint)`` (``-1`` where none): a joint outside
+    ``[lower, upper]``, a speed over ``over`` × its rating, a torque over its rating for more than ``clip_steps``
+    steps in a row (``clipped``: the run's counts, updated up to that row); updates the peaks."""
+    out = np.full((3, 2), -1, dtype=np.int64)
+    rows, n = q.shape
+    if limits:
+        for i in range(rows):
+            for j in range(n):
+                if out[0, 0] < 0 and (q[i, j] < lower[j] or q[i, j] > upper[j]):
+                    out[0, 0], out[0, 1] = i, j
+    if not rated:
+        return out
+    for i in range(rows):
+        for j in range(n):
+            speed, torque = np.abs(qd[i, j]) / velocity[j], np.abs(tau[i, j]) / effort[j]
+            peak_speed[j] = max(peak_speed[j], speed)
+            peak_torque[j] = max(peak_torque[j], torque)
+            if out[1, 0] < 0 and speed > over:
+                out[1, 0], out[1, 1] = i, j
+    for i in range(rows):
+        for j in range(n):
+            clipped[j] = clipped[j] + 1 if np.abs(tau[i, j]) / effort[j] > 1.0 else 0
+        for j in range(n):
+            if clipped[j] > clip_steps:
+                out[2, 0], out[2, 1] = i, j
+                return out
+    return out

@@ -19,6 +19,7 @@ from typing import Protocol
 
 import mujoco
 import numpy as np
+from numba import njit
 
 from fabricctl.fabric.integrators import StepTooSmall
 from fabricctl.robots.description import RatedLimits
@@ -126,7 +127,9 @@ class Simulation:
         self.nq = model.nu
         self.site = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, "tcp")
         self.scene_geoms = {mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, g) for g in scene_geoms}
-        self._Ma = np.zeros(model.nv)
+        self._Ma, self._e = np.zeros(model.nv), np.zeros(model.nv)
+        self._warnings = self.data.warning.number  # a view: MuJoCo's warning counts
+        self.warned = False
         self._scratch = mujoco.MjData(model)
         self._jac = np.zeros((3, model.nv))
         self._conaffinity = model.geom_conaffinity.copy()
@@ -141,6 +144,7 @@ class Simulation:
 
     def reset(self, q: np.ndarray) -> None:
         mujoco.mj_resetData(self.model, self.data)
+        self.warned = False
         self.clearance.start()
         self.data.qpos[: self.nq] = q
         mujoco.mj_forward(self.model, self.data)
@@ -153,16 +157,15 @@ class Simulation:
         """One MuJoCo step tracking the reference; writes the state it started from (positions, velocities
         and the tool point, all consistent: ``mj_step1`` has just computed them), the torque commanded from it
         and the torque MuJoCo applied (clipped to the actuators' control range) into the ``*_out`` rows. Returns
-        the minimum clearance up to that state (:meth:`clearance_now`)."""
+        the minimum clearance up to that state (:meth:`clearance_now`); :attr:`warned`: whether MuJoCo has
+        raised a warning since the last reset (it then resets the state)."""
         m, d = self.model, self.data
         mujoco.mj_step1(m, d)
-        q, qd = d.qpos[: self.nq], d.qvel[: self.nq]
-        q_out[:], qd_out[:], point_out[:] = q, qd, d.site_xpos[self.site, : self.point_dim]
-        mujoco.mj_mulM(m, d, self._Ma, a_r + kp * (q_r - q) + kd * (qd_r - qd))
-        tau_out[:] = self._Ma + d.qfrc_bias
-        d.ctrl[:] = tau_out
+        _track(d.qpos, d.qvel, d.site_xpos, self.site, q_r, qd_r, a_r, kp, kd, q_out, qd_out, point_out, self._e)
+        mujoco.mj_mulM(m, d, self._Ma, self._e)
+        _command(self._Ma, d.qfrc_bias, tau_out, d.ctrl)
         mujoco.mj_step2(m, d)
-        applied_out[:] = d.actuator_force[: self.nq]
+        self.warned = _applied(d.actuator_force, applied_out, self._warnings)
         return self.clearance_now()
 
     def clearance_now(self) -> float:
@@ -206,6 +209,33 @@ class Simulation:
                         f"/{mujoco.mj_id2name(self.model, mujoco.mjtObj.mjOBJ_GEOM, other) or other}"
                     )
         return None
+
+
+@njit(cache=True, nogil=True)
+def _track(qpos, qvel, site_xpos, site, q_r, qd_r, a_r, kp, kd, q_out, qd_out, point_out, e_out):
+    """Copy the state ``mj_step1`` computed (joints, site point) into the rows ``*_out``; ``e_out`` the tracking
+    acceleration ``q̈_r + k_p (q_r − q) + k_d (q̇_r − q̇)``."""
+    for j in range(q_out.size):
+        q_out[j], qd_out[j] = qpos[j], qvel[j]
+        e_out[j] = a_r[j] + kp * (q_r[j] - qpos[j]) + kd * (qd_r[j] - qvel[j])
+    for k in range(point_out.size):
+        point_out[k] = site_xpos[site, k]
+
+
+@njit(cache=True, nogil=True)
+def _command(Ma, bias, tau_out, ctrl):
+    """``τ = M a + c`` into the row ``tau_out`` and MuJoCo's controls."""
+    for j in range(tau_out.size):
+        tau_out[j] = Ma[j] + bias[j]
+        ctrl[j] = tau_out[j]
+
+
+@njit(cache=True, nogil=True)
+def _applied(force, applied_out, warnings):
+    """Copy the actuator forces MuJoCo applied into ``applied_out``; whether any warning count is positive."""
+    for j in range(applied_out.size):
+        applied_out[j] = force[j]
+    return (warnings > 0).any()
 
 
 Accel = Callable[[np.ndarray, np.ndarray], np.ndarray]
@@ -307,7 +337,7 @@ def run(
             C[i] = sim.step(Qr[i], Vr[i], Ar[i], settings.kp, settings.kd, Q[i], V[i], P[i], U[i], F[i])
             if failure is not None:
                 continue
-            if sim.data.warning.number.any():  # MuJoCo reset the state: the run ends here
+            if sim.warned:  # MuJoCo reset the state: the run ends here
                 failure, at = f"{mujoco_warning(sim.data)} at t={times[i]:.3f}s", i
             elif sim.data.ncon and (hit := sim.contact()) is not None:
                 failure, at = f"contact {hit} at t={times[i]:.3f}s", i
