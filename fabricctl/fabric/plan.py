@@ -388,6 +388,7 @@ class Plan:
         self._f = self._W[:4]
         self._x = None
         self._fast_law = isinstance(law, SpeedControl | BasicDamping | EnergizedGeometry)
+        self._energized, self._damped = isinstance(law, EnergizedGeometry), isinstance(law, BasicDamping)
         self._X = np.zeros((n, 2))
         self._S = np.zeros(8)
         self.compile_s = 0.0  # the first evaluation's time (JIT compilation or loading the kernel cache)
@@ -431,7 +432,7 @@ class Plan:
 
     def goal_distance(self) -> float:
         x = self._x
-        return math.sqrt(float(x @ x))
+        return math.sqrt(float(x.dot(x)))
 
     def accel(self, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
         """The execution law on the plan's channels: ``π₀ = −M⁻¹f_g``, ``π_f = −M⁻¹(f_g + f_f)`` by one
@@ -470,9 +471,9 @@ class Plan:
     def _finish(self, law, qd, X, s_fe, s_fx, qMq, qMxq, x0M, x0Mx, x1M, x1Mx):
         # π₀ = −X[:, 0], π_f = −X[:, 1]; α = −q̇ᵀ(Me a + fe)/(q̇ᵀ Me q̇) (fabric.energy.energization)
         a_le = 0.0 if qMq <= _TINY else -(-x0M + s_fe) / qMq
-        if isinstance(law, EnergizedGeometry):
+        if self._energized:
             return a_le * qd - X[:, 0]
-        if isinstance(law, BasicDamping):
+        if self._damped:
             return (a_le - law.beta) * qd - X[:, 1]
         a_ex0 = 0.0 if qMxq <= _TINY else -(-x0Mx + s_fx) / qMxq
         a_exf = 0.0 if qMxq <= _TINY else -(-x1Mx + s_fx) / qMxq

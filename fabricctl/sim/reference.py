@@ -115,6 +115,32 @@ def _step_bounds(Q, V, A, k, r, h, lim):
     return step_lines(h, r, v, a, lim)
 
 
+@njit(cache=True, nogil=True)
+def _sample(times, seg, T, x, u, tau, Q, V, A):
+    """``(q_r, q̇_r, q̈_r, σ)`` at real ``times`` on the steps ``seg`` (the clock's ``T``, ``x``, ``u``; the knots
+    ``tau``, ``Q``, ``V``, ``A``): ``q̇_r = σ q'``, ``q̈_r = σ² q'' + ½ u q'`` on the quintic at
+    ``r = (σ_i s + ¼ u_i s²)/Δ_i``, ``s = t − T_i``."""
+    s = times - T[seg]
+    sig0, us = np.sqrt(x[seg]), u[seg]
+    sigma = sig0 + 0.5 * us * s
+    h = tau[seg + 1] - tau[seg]
+    r = np.clip((sig0 * s + 0.25 * us * s * s) / h, 0.0, 1.0)
+    j = seg + 1
+    q, v, a = quintic(Q[seg], V[seg], A[seg], Q[j], V[j], A[j], r, h)
+    qd, qdd = np.empty_like(v), np.empty_like(a)
+    for i in range(v.shape[0]):
+        for k in range(v.shape[1]):
+            qd[i, k] = sigma[i] * v[i, k]
+            qdd[i, k] = sigma[i] * sigma[i] * a[i, k] + 0.5 * us[i] * v[i, k]
+    return q, qd, qdd, sigma
+
+
+@njit(cache=True, nogil=True)
+def _finite(q, qd, qdd):
+    """Whether every entry of the state ``(q, q̇, q̈)`` is finite."""
+    return np.isfinite(q).all() and np.isfinite(qd).all() and np.isfinite(qdd).all()
+
+
 class Reference:
     """The fabric's knots ahead of the robot and the clock that runs them; :meth:`at` gives the reference. The
     fabric is integrated by ``control`` (``rk43``'s error control) if given, else by the fixed-step ``method``."""
@@ -259,7 +285,7 @@ class Reference:
                 knots = [(0.0, q, qd, a0), (self.dt, q1, qd1, self.accel(q1, qd1))]
         old = self.n
         for t, q1, qd1, a1 in knots[1:]:
-            if not (np.all(np.isfinite(q1)) and np.all(np.isfinite(qd1)) and np.all(np.isfinite(a1))):
+            if not _finite(q1, qd1, a1):
                 raise Diverged("non-finite state")
             speed = float(np.linalg.norm(qd1))
             if speed > self.max_speed:
@@ -329,12 +355,4 @@ class Reference:
             seg[k] = self.seg
         if self._motion:
             self._restore()
-        s = times - self.T[seg]
-        sig0, u = np.sqrt(self.x[seg]), self.u[seg]
-        sigma = sig0 + 0.5 * u * s
-        h = self.tau[seg + 1] - self.tau[seg]
-        r = np.clip((sig0 * s + 0.25 * u * s * s) / h, 0.0, 1.0)
-        j = seg + 1
-        q, v, a = quintic(self.Q[seg], self.V[seg], self.A[seg], self.Q[j], self.V[j], self.A[j], r, h)
-        col = sigma[:, None]
-        return q, col * v, col * col * a + 0.5 * u[:, None] * v, sigma
+        return _sample(times, seg, self.T, self.x, self.u, self.tau, self.Q, self.V, self.A)
