@@ -8,6 +8,13 @@ second to the hold-out; the one-problem sets alternate, the first of them tuning
 tuning part only. A run succeeds by robometrics' rule (hand within 1 cm, no collision, self-collision or
 joint-limit crossing: the importer's scene) and by MπNets' rule when, besides, its hand is within 15° of the goal
 orientation. Prints a per-set table of both rules on each part and one JSON document with ``--json``.
+
+Timing (``timing`` in the JSON, one line on stderr), two costs kept apart: **per problem**, wall time per
+simulated second of all a worker spends on a problem (compile, start checks, simulation; the records'
+``problem_s``); **per sweep**, the one-off start-up of each ``fabricctl sweep`` process (imports, the preflight,
+spawning workers, building the world, numba loading its kernels, writing the report): the process's wall time
+less its problems' ``problem_s``. ``startup_in_workers_s`` is the part of it the workers paid (the records'
+``startup_s``: world builds and numba).
 """
 
 from __future__ import annotations
@@ -16,6 +23,7 @@ import argparse
 import json
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -51,8 +59,37 @@ def sweep_sets(exe: str, runs: Path, workers: int, behavior: str | None, names: 
         cmd = [exe, "sweep", str(scene), "--split", name, "--workers", str(workers), "--overwrite", "--json",
                "--out", str(runs / name), *(["-b", behavior] if behavior else [])]  # fmt: skip
         print(f"$ fabricctl {' '.join(cmd[1:])}", file=sys.stderr, flush=True)
+        t0 = time.perf_counter()
         docs[name] = json.loads(subprocess.run(cmd, cwd=ROOT, check=True, stdout=subprocess.PIPE, text=True).stdout)
+        docs[name]["process_s"] = round(time.perf_counter() - t0, 3)  # the whole `fabricctl sweep` process
     return docs
+
+
+def timing(docs: dict[str, dict]) -> dict:
+    """Per-problem and per-sweep costs of the sweeps ``docs`` (module docstring), totals over them."""
+    problems = [p for d in docs.values() for p in d["problems"]]
+    sim = sum(p["duration_s"] or 0.0 for p in problems)
+    per_problem = sum(p.get("problem_s", p["wall_s"]) for p in problems)
+    process = sum(d["process_s"] for d in docs.values())
+    n = max(len(docs), 1)
+    return {
+        "problems": len(problems),
+        "simulated_s": round(sim, 3),
+        "problem_s": round(per_problem, 3),
+        "wall_per_sim_s": round(per_problem / max(sim, 1e-9), 4),
+        "simulation_wall_per_sim_s": round(sum(p["wall_s"] for p in problems) / max(sim, 1e-9), 4),
+        "sweeps": len(docs),
+        "startup_per_sweep_s": round((process - per_problem) / n, 3),
+        "startup_in_workers_per_sweep_s": round(sum(p.get("startup_s", 0.0) for p in problems) / n, 3),
+        "end_to_end_wall_per_sim_s": round(process / max(sim, 1e-9), 4),
+    }
+
+
+def timing_line(t: dict) -> str:
+    return (f"per problem: {t['wall_per_sim_s']:.3f} s of wall time per simulated second per worker "
+            f"({t['problems']} problems, {t['simulated_s']:.0f} simulated s); per sweep: "
+            f"{t['startup_per_sweep_s']:.2f} s of start-up ({t['startup_in_workers_per_sweep_s']:.2f} s of it in "
+            f"the workers: world build, numba), {t['sweeps']} sweeps; end to end {t['end_to_end_wall_per_sim_s']:.3f}")
 
 
 def score(docs: dict[str, dict], parts: dict[str, list[str]]) -> dict:
@@ -107,8 +144,11 @@ def main() -> None:
     names = [n for n in sets if any(i.startswith(f"{n}_") and i[len(n) + 1:].isdigit() for ids in parts.values()
                                     for i in ids)]  # fmt: skip
     exe = shutil.which("fabricctl") or sys.exit("fabricctl is not on PATH: pip install -e .")
-    scored = score(sweep_sets(exe, args.runs, args.workers, args.behavior, names), parts)
-    print(json.dumps(scored, indent=1) if args.json else table(scored))
+    docs = sweep_sets(exe, args.runs, args.workers, args.behavior, names)
+    scored = score(docs, parts)
+    timed = timing(docs)
+    print(json.dumps({**scored, "timing": timed}, indent=1) if args.json else table(scored))
+    print(timing_line(timed), file=sys.stderr)
     for part, s in scored.items():
         print(f"{part}: {s['divergences']} divergences, {s['joint_limit_crossings']} joint-limit crossings",
               file=sys.stderr)

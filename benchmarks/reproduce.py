@@ -183,7 +183,7 @@ def public_worlds(ctx: Context) -> list[Row]:
     with ``fabricctl import robometrics`` and swept with the importer's default, ``behaviors/franka/generic.yaml``;
     one row per part of ``benchmarks/public_worlds.py``'s fixed split (tuning, held out), both rules."""
     import yaml
-    from public_worlds import MB_TRAIN, score, split, sweep_sets
+    from public_worlds import MB_TRAIN, score, split, sweep_sets, timing
 
     if not MB_TRAIN.is_file():
         print(f"skipping the public worlds: no {MB_TRAIN}", file=sys.stderr)
@@ -191,9 +191,8 @@ def public_worlds(ctx: Context) -> list[Row]:
     sets = {name: len(problems) for name, problems in yaml.safe_load(MB_TRAIN.read_text()).items()}
     docs = sweep_sets(_exe(), ctx.runs / "mb_train", ctx.workers, None, list(sets))
     scored = score(docs, split(sets))
-    problems = [p for d in docs.values() for p in d["problems"]]
-    wall_per_sim = sum(p["wall_s"] for p in problems) / max(sum(p["duration_s"] for p in problems), 1e-9)
-    ctx.measured["public_worlds"] = {"parts": scored, "wall_per_sim_s": wall_per_sim}
+    timed = timing(docs)
+    ctx.measured["public_worlds"] = {"parts": scored, "timing": timed}
     rest = "the rest: the cubby behaviour's (train + validation)"
     tuned = {"tune": f"this part: the approach and arc constants (README § The robometrics benchmark); {rest}",
              "holdout": f"never tuned on (the approach and arc constants: the tuning part; {rest})"}  # fmt: skip
@@ -207,7 +206,9 @@ def public_worlds(ctx: Context) -> list[Row]:
                         "(MπNets rule: also < 15°)",
                         f"{s['robometrics']}/{s['n']} ({s['mpinets']}/{s['n']}); {s['divergences']} divergences, "
                         f"{s['joint_limit_crossings']} joint limits crossed (failures: {_kinds(fails)}); "
-                        f"{wall_per_sim:.2f} s of wall time per simulated second per worker (both parts); "
+                        f"{timed['wall_per_sim_s']:.2f} s of wall time per simulated second per worker (both "
+                        f"parts), besides {timed['startup_per_sweep_s']:.1f} s of start-up per sweep "
+                        f"({timed['sweeps']} sweeps); "
                         f"per set: {per_set}", tuned[part]))  # fmt: skip
     return rows
 

@@ -58,8 +58,10 @@ from fabricctl.experiments.splits import Offset, SplitProblem
 
 Record = dict[str, Any]
 OnResult = Callable[[Record], None]
-DETERMINISTIC_EXCLUDE = ("wall_s",)
-"""Fields of a result that measure the machine, not the problem: left out when comparing runs."""
+DETERMINISTIC_EXCLUDE = ("wall_s", "problem_s", "startup_s")
+"""Fields of a result that measure the machine, not the problem: left out when comparing runs (``wall_s``: the
+simulation, ``problem_s``: all the worker spent on the problem but one-off costs, ``startup_s``: those one-off
+costs, :meth:`Worker.run`)."""
 
 
 # --------------------------------------------------------------------------------------------- workers
@@ -111,6 +113,8 @@ class Worker:
     def __init__(self, job: SweepJob):
         self.job = job
         self._runtimes: dict[tuple[Offset, str | None], Any] = {}
+        self._built = 0.0  # seconds building runtimes since the last problem ended
+        self._jit: list[float] = []  # numba's seconds in the problem running (numba.core.event's timer)
 
     def use(self, job: SweepJob) -> None:
         """Run ``job`` from now on; the built runtimes are kept if its scene is the same (they do not depend on
@@ -122,6 +126,7 @@ class Worker:
     def runtime(self, offset: Offset, world: str | None = None):
         key = (offset, world)
         if key not in self._runtimes:
+            t0 = time.perf_counter()
             scene = self.job.scene
             if world is not None:
                 scene = scene.model_copy(update={"cubbies": CubbiesConfig.model_validate_json(world)})
@@ -131,6 +136,7 @@ class Worker:
                 self._runtimes[key] = exc
             while len(self._runtimes) > self.KEEP:
                 self._runtimes.pop(next(iter(self._runtimes)))
+            self._built += time.perf_counter() - t0
         rt = self._runtimes[key]
         if isinstance(rt, Exception):
             raise rt
@@ -152,6 +158,23 @@ class Worker:
         return problem
 
     def run(self, sp: SplitProblem) -> Record:
+        """Run one problem. Besides the simulation's ``wall_s`` the record has ``startup_s``, what this problem
+        paid once for the worker (building its world's runtime, numba loading or compiling kernels: the first
+        problems of a worker pay them), and ``problem_s``, the rest of the worker's time on it (setup, compile,
+        simulation, digest): the per-problem cost a longer sweep pays for every problem."""
+        from numba.core import event
+
+        t0 = time.perf_counter()
+        with event.install_timer("numba:compiler_lock", self._jit.append):
+            rec = self._run(sp)
+        built = self._built
+        self._built = 0.0
+        startup = built + (self._jit.pop() if self._jit else 0.0)
+        rec["startup_s"] = round(startup, 3)
+        rec["problem_s"] = round(time.perf_counter() - t0 - startup, 3)
+        return rec
+
+    def _run(self, sp: SplitProblem) -> Record:
         t0 = time.perf_counter()
         dynamic = None
         try:
