@@ -11,16 +11,17 @@ orientation. Prints a per-set table of both rules on each part and one JSON docu
 
 Timing (``timing`` in the JSON, one line on stderr), two costs kept apart: **per problem**, wall time per
 simulated second of all a worker spends on a problem (compile, start checks, simulation; the records'
-``problem_s``); **per sweep**, the one-off start-up of each ``fabricctl sweep`` process (imports, the preflight,
-spawning workers, building the world, numba loading its kernels, writing the report): the process's wall time
-less its problems' ``problem_s``. ``startup_in_workers_s`` is the part of it the workers paid (the records'
-``startup_s``: world builds and numba).
+``problem_s``; ``cpu_per_sim_s`` the same in CPU time, which a busy machine inflates less); **per sweep**, the
+one-off start-up of each ``fabricctl sweep`` process (imports, the preflight, spawning workers, building the
+world, numba loading its kernels, writing the report): the process's wall time less its problems' ``problem_s``.
+``startup_in_workers_s`` is the part of it the workers paid (the records' ``startup_s``: world builds and numba).
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import math
 import subprocess
 import sys
 import time
@@ -77,6 +78,7 @@ def timing(docs: dict[str, dict]) -> dict:
         "simulated_s": round(sim, 3),
         "problem_s": round(per_problem, 3),
         "wall_per_sim_s": round(per_problem / max(sim, 1e-9), 4),
+        "cpu_per_sim_s": round(sum(p.get("problem_cpu_s", math.nan) for p in problems) / max(sim, 1e-9), 4),
         "simulation_wall_per_sim_s": round(sum(p["wall_s"] for p in problems) / max(sim, 1e-9), 4),
         "sweeps": len(docs),
         "startup_per_sweep_s": round((process - per_problem) / n, 3),
@@ -87,7 +89,8 @@ def timing(docs: dict[str, dict]) -> dict:
 
 def timing_line(t: dict) -> str:
     return (f"per problem: {t['wall_per_sim_s']:.3f} s of wall time per simulated second per worker "
-            f"({t['problems']} problems, {t['simulated_s']:.0f} simulated s); per sweep: "
+            f"({t['cpu_per_sim_s']:.3f} s of CPU time; {t['problems']} problems, {t['simulated_s']:.0f} simulated s); "
+            "per sweep: "
             f"{t['startup_per_sweep_s']:.2f} s of start-up ({t['startup_in_workers_per_sweep_s']:.2f} s of it in "
             f"the workers: world build, numba), {t['sweeps']} sweeps; end to end {t['end_to_end_wall_per_sim_s']:.3f}")
 

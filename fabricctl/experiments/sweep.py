@@ -48,6 +48,8 @@ from multiprocessing.connection import wait
 from pathlib import Path
 from typing import Any
 
+from numba.core import event
+
 from fabricctl._version import __version__
 from fabricctl.config.behavior import BehaviorConfig
 from fabricctl.config.load import input_files
@@ -58,10 +60,10 @@ from fabricctl.experiments.splits import Offset, SplitProblem
 
 Record = dict[str, Any]
 OnResult = Callable[[Record], None]
-DETERMINISTIC_EXCLUDE = ("wall_s", "problem_s", "startup_s")
+DETERMINISTIC_EXCLUDE = ("wall_s", "problem_s", "problem_cpu_s", "startup_s")
 """Fields of a result that measure the machine, not the problem: left out when comparing runs (``wall_s``: the
 simulation, ``problem_s``: all the worker spent on the problem but one-off costs, ``startup_s``: those one-off
-costs, :meth:`Worker.run`)."""
+costs, ``problem_cpu_s``: ``problem_s`` in CPU time; :meth:`Worker.run`)."""
 
 
 # --------------------------------------------------------------------------------------------- workers
@@ -105,6 +107,26 @@ def failure_record(sp: SplitProblem, reason: str, wall_s: float = 0.0) -> Record
     return _record(sp, summary)
 
 
+class _Clock(event.Listener):
+    """Wall and CPU seconds spent between starts and ends (a numba event's, or marked by hand); nested spans
+    count once."""
+
+    def __init__(self):
+        self.wall = self.cpu = 0.0
+        self._depth, self._since = 0, (0.0, 0.0)
+
+    def on_start(self, event=None):
+        if self._depth == 0:
+            self._since = (time.perf_counter(), time.process_time())
+        self._depth += 1
+
+    def on_end(self, event=None):
+        self._depth -= 1
+        if self._depth == 0:
+            self.wall += time.perf_counter() - self._since[0]
+            self.cpu += time.process_time() - self._since[1]
+
+
 class Worker:
     """Runs split problems; keeps the runtimes of the last few worlds (base offset, family variant) it met."""
 
@@ -113,8 +135,7 @@ class Worker:
     def __init__(self, job: SweepJob):
         self.job = job
         self._runtimes: dict[tuple[Offset, str | None], Any] = {}
-        self._built = 0.0  # seconds building runtimes since the last problem ended
-        self._jit: list[float] = []  # numba's seconds in the problem running (numba.core.event's timer)
+        self._once = _Clock()  # one-off costs of the problem running: world builds, numba loading or compiling
 
     def use(self, job: SweepJob) -> None:
         """Run ``job`` from now on; the built runtimes are kept if its scene is the same (they do not depend on
@@ -126,7 +147,7 @@ class Worker:
     def runtime(self, offset: Offset, world: str | None = None):
         key = (offset, world)
         if key not in self._runtimes:
-            t0 = time.perf_counter()
+            self._once.on_start()
             scene = self.job.scene
             if world is not None:
                 scene = scene.model_copy(update={"cubbies": CubbiesConfig.model_validate_json(world)})
@@ -136,7 +157,7 @@ class Worker:
                 self._runtimes[key] = exc
             while len(self._runtimes) > self.KEEP:
                 self._runtimes.pop(next(iter(self._runtimes)))
-            self._built += time.perf_counter() - t0
+            self._once.on_end()
         rt = self._runtimes[key]
         if isinstance(rt, Exception):
             raise rt
@@ -161,17 +182,15 @@ class Worker:
         """Run one problem. Besides the simulation's ``wall_s`` the record has ``startup_s``, what this problem
         paid once for the worker (building its world's runtime, numba loading or compiling kernels: the first
         problems of a worker pay them), and ``problem_s``, the rest of the worker's time on it (setup, compile,
-        simulation, digest): the per-problem cost a longer sweep pays for every problem."""
-        from numba.core import event
-
-        t0 = time.perf_counter()
-        with event.install_timer("numba:compiler_lock", self._jit.append):
+        simulation, digest): the per-problem cost a longer sweep pays for every problem; ``problem_cpu_s`` is
+        the same in the process's CPU time (what a busy machine does not inflate)."""
+        t0, c0 = time.perf_counter(), time.process_time()
+        with event.install_listener("numba:compiler_lock", self._once):
             rec = self._run(sp)
-        built = self._built
-        self._built = 0.0
-        startup = built + (self._jit.pop() if self._jit else 0.0)
-        rec["startup_s"] = round(startup, 3)
-        rec["problem_s"] = round(time.perf_counter() - t0 - startup, 3)
+        rec["startup_s"] = round(self._once.wall, 3)
+        rec["problem_s"] = round(time.perf_counter() - t0 - self._once.wall, 3)
+        rec["problem_cpu_s"] = round(time.process_time() - c0 - self._once.cpu, 3)
+        self._once = _Clock()
         return rec
 
     def _run(self, sp: SplitProblem) -> Record:
