@@ -315,7 +315,6 @@ def sweep(
         run_sweep,
         sweep_document,
     )
-    from fabricctl.report.heatmap import success_matrix_figure
     from fabricctl.report.sweep_report import summary_tables
     from fabricctl.report.tables import console
 
@@ -353,6 +352,8 @@ def sweep(
         (out / "results.json").write_text(json.dumps(doc, indent=2) + "\n")
         matrix = any(p.start_cubby for p in problems) and bool(outcome.records)
         if matrix:
+            from fabricctl.report.heatmap import success_matrix_figure  # matplotlib: only for a matrix
+
             success_matrix_figure(outcome.records, list(runtime.cubbies), out / "success_matrix.png", title)
         _log(f"results: {out}/results.jsonl, results.json" + (", success_matrix.png" if matrix else ""))
         if json_out:

@@ -18,7 +18,6 @@ from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
-from scipy.integrate import quad
 
 from fabricctl.fabric.energy import isotropic_energy
 from fabricctl.fabric.spec import Spec
@@ -78,5 +77,7 @@ class FabricTerm(Term):
         def integrand(t: float) -> float:
             z = x0 + t * d
             return 2.0 * self.metric(z)[0] * float(self.potential(z)[1] @ d)
+
+        from scipy.integrate import quad  # here: scipy.integrate costs a second to import, and only this needs it
 
         return quad(integrand, 0.0, 1.0, limit=200, epsabs=1e-12, epsrel=1e-10)[0]

@@ -10,7 +10,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.integrate import quad
 
 from fabricctl.fabric.spec import Spec
 from fabricctl.fabric.tree import Channels, Term
@@ -61,5 +60,7 @@ class SeparableTerm(Term):
         def dpsi(z: float) -> float:
             zz = np.array([z])
             return float(2.0 * self.metric.elementwise(zz)[0][0] * self.potential.elementwise(zz)[1][0])
+
+        from scipy.integrate import quad  # here: scipy.integrate costs a second to import, and only this needs it
 
         return float(sum(quad(dpsi, 1.0, float(xi), limit=200)[0] for xi in x))
