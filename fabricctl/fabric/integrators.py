@@ -46,10 +46,8 @@ def _rk4(a: Accel, q, qd, dt, k1v):
 def _kernel(fn, *args):
     """``fn``'s compiled form; where a result is not finite, its NumPy form again (``fn.py_func``), so that an
     overflow or invalid operation raises or warns as ``np.errstate`` says (the two agree bit for bit)."""
-    *out, finite = fn(*args)
-    if not finite:
-        *out, _ = fn.py_func(*args)
-    return out
+    out = fn(*args)
+    return out[:-1] if out[-1] else fn.py_func(*args)[:-1]
 
 
 @njit(cache=True, nogil=True)

@@ -97,6 +97,8 @@ class _PointBlock:
         self.refresh()
         self._eye = np.eye(n)
         self._zero = np.zeros(n)
+        B = base.batch  # its point's rows of the batch's arrays (views: each update overwrites them in place)
+        self._rows = None if B is None else (B.P[base.row], B.V[base.row], B.J[base.row], B.C[base.row])
 
     def refresh(self) -> None:
         """Read the terms' origins and shape parameters (runtime inputs) into the kernel's arrays, in place."""
@@ -113,13 +115,10 @@ class _PointBlock:
                 self._shapes[i] = t.metric
 
     def __call__(self, q, qd, M, f):
-        b = self.base
-        flags, O, mprm, pprm, ex = self.kernel
-        if b.batch is None:
-            kernels.iso_block(q, qd, self._eye, self._zero, False, flags, O, mprm, pprm, ex, M, f)
+        if self.base.batch is None:
+            kernels.iso_block(q, qd, self._eye, self._zero, False, *self.kernel, M, f)
         else:
-            B, k = b.batch, b.row
-            kernels.iso_block(B.P[k], B.V[k], B.J[k], B.C[k], True, flags, O, mprm, pprm, ex, M, f)
+            kernels.iso_block(*self._rows, True, *self.kernel, M, f)
 
 
 def _forcing(t) -> bool:

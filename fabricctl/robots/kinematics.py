@@ -166,10 +166,11 @@ class FrameBatch:
         self._rows = np.arange(K, dtype=np.int64)
         self._Pw = np.zeros((K, 3))  # placements gathered here where the SE3 vector is not strided
         self._Rw = np.zeros((K, 3, 3))
+        from fabricctl.fabric.kernels import frame_points  # numba: loaded when a batch is made, not on import
+
+        self._frame_points = frame_points
 
     def update(self, q: np.ndarray, qd: np.ndarray) -> None:
-        from fabricctl.fabric.kernels import frame_points
-
         model, data = self.model, self.data
         pin.computeJointJacobiansTimeVariation(model, data, q, qd)
         pin.updateFramePlacements(model, data)
@@ -180,7 +181,7 @@ class FrameBatch:
                 self._Pw[k] = data.oMf[fid].translation
                 self._Rw[k] = data.oMf[fid].rotation
             T, R, ids = self._Pw, self._Rw, self._rows
-        frame_points(
+        self._frame_points(
             T, R, self.offsets, self._has_offsets, ids, self._Jview, self._dJview, self._mask, qd,
             self.P, self.V, self.J, self.C,
         )
