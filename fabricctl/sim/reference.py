@@ -32,7 +32,7 @@ from numba import njit
 
 from fabricctl.fabric.fabric import Fabric
 from fabricctl.fabric.integrators import INTEGRATORS, ErrorControl
-from fabricctl.fabric.time_scaling import TimeScaling
+from fabricctl.fabric.time_scaling import Step, TimeScaling, step_lines
 from fabricctl.robots.description import RatedLimits
 
 Accel = Callable[[np.ndarray, np.ndarray], np.ndarray]
@@ -105,6 +105,42 @@ def quintic(q0, v0, a0, q1, v1, a1, r, h):
     return p, v, a
 
 
+@njit(cache=True, nogil=True)
+def _step_bounds(Q, V, A, k, r, h, lim):
+    """The fields of step ``k``'s :class:`~fabricctl.fabric.time_scaling.Step` after ``Δ = h``: its limits at the
+    fractions ``r`` of :func:`quintic` between the knots ``k`` and ``k + 1`` (rows of ``Q``, ``V``, ``A``)."""
+    m = r.size
+    rows, ends = np.full(m, k), np.full(m, k + 1)
+    _, v, a = quintic(Q[rows], V[rows], A[rows], Q[ends], V[ends], A[ends], r, np.full(m, h))
+    return step_lines(h, r, v, a, lim)
+
+
+@njit(cache=True, nogil=True)
+def _sample(times, seg, T, x, u, tau, Q, V, A):
+    """``(q_r, q̇_r, q̈_r, σ)`` at real ``times`` on the steps ``seg`` (the clock's ``T``, ``x``, ``u``; the knots
+    ``tau``, ``Q``, ``V``, ``A``): ``q̇_r = σ q'``, ``q̈_r = σ² q'' + ½ u q'`` on the quintic at
+    ``r = (σ_i s + ¼ u_i s²)/Δ_i``, ``s = t − T_i``."""
+    s = times - T[seg]
+    sig0, us = np.sqrt(x[seg]), u[seg]
+    sigma = sig0 + 0.5 * us * s
+    h = tau[seg + 1] - tau[seg]
+    r = np.clip((sig0 * s + 0.25 * us * s * s) / h, 0.0, 1.0)
+    j = seg + 1
+    q, v, a = quintic(Q[seg], V[seg], A[seg], Q[j], V[j], A[j], r, h)
+    qd, qdd = np.empty_like(v), np.empty_like(a)
+    for i in range(v.shape[0]):
+        for k in range(v.shape[1]):
+            qd[i, k] = sigma[i] * v[i, k]
+            qdd[i, k] = sigma[i] * sigma[i] * a[i, k] + 0.5 * us[i] * v[i, k]
+    return q, qd, qdd, sigma
+
+
+@njit(cache=True, nogil=True)
+def _finite(q, qd, qdd):
+    """Whether every entry of the state ``(q, q̇, q̈)`` is finite."""
+    return np.isfinite(q).all() and np.isfinite(qd).all() and np.isfinite(qdd).all()
+
+
 class Reference:
     """The fabric's knots ahead of the robot and the clock that runs them; :meth:`at` gives the reference. The
     fabric is integrated by ``control`` (``rk43``'s error control) if given, else by the fixed-step ``method``."""
@@ -124,6 +160,7 @@ class Reference:
         world: Fabric | None = None,
     ):
         self.accel, self.dt, self.scaling, self.max_speed = accel, dt, scaling, max_speed
+        self._limits = None if scaling is None else scaling.share * scaling.acceleration
         self.world = world
         self.replans = 0
         self._seen = -1 if world is None else world.inputs.version
@@ -248,7 +285,7 @@ class Reference:
                 knots = [(0.0, q, qd, a0), (self.dt, q1, qd1, self.accel(q1, qd1))]
         old = self.n
         for t, q1, qd1, a1 in knots[1:]:
-            if not (np.all(np.isfinite(q1)) and np.all(np.isfinite(qd1)) and np.all(np.isfinite(a1))):
+            if not _finite(q1, qd1, a1):
                 raise Diverged("non-finite state")
             speed = float(np.linalg.norm(qd1))
             if speed > self.max_speed:
@@ -263,9 +300,7 @@ class Reference:
         while len(self._steps) <= i:
             k = len(self._steps)
             h = self.tau[k + 1] - self.tau[k]
-            s, e, hs = np.full(_CHECKS.size, k), np.full(_CHECKS.size, k + 1), np.full(_CHECKS.size, h)
-            _, v, a = quintic(self.Q[s], self.V[s], self.A[s], self.Q[e], self.V[e], self.A[e], _CHECKS, hs)
-            self._steps.append(self.scaling.step(h, tuple(zip(_CHECKS, v, a, strict=True))))
+            self._steps.append(Step(h, *_step_bounds(self.Q, self.V, self.A, k, _CHECKS, h, self._limits)))
         return self._steps[i]
 
     def _backward(self, old: int) -> None:
@@ -320,12 +355,4 @@ class Reference:
             seg[k] = self.seg
         if self._motion:
             self._restore()
-        s = times - self.T[seg]
-        sig0, u = np.sqrt(self.x[seg]), self.u[seg]
-        sigma = sig0 + 0.5 * u * s
-        h = self.tau[seg + 1] - self.tau[seg]
-        r = np.clip((sig0 * s + 0.25 * u * s * s) / h, 0.0, 1.0)
-        j = seg + 1
-        q, v, a = quintic(self.Q[seg], self.V[seg], self.A[seg], self.Q[j], self.V[j], self.A[j], r, h)
-        col = sigma[:, None]
-        return q, col * v, col * col * a + 0.5 * u[:, None] * v, sigma
+        return _sample(times, seg, self.T, self.x, self.u, self.tau, self.Q, self.V, self.A)
