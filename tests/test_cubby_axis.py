@@ -2,7 +2,8 @@
 target is met exactly when the tool is at the cubby's target pointing into it (so the objective's minimum stays a
 minimum of the term), a roll about the tool axis leaves it unchanged, a tilt moves it by ``2b sin(θ/2)``; and it
 turns the stall class of issue 21 — the tool entering a cubby 30–45° off its axis, the wrist caught on the
-opening 2–3 cm short of the target — into a success."""
+opening 2–3 cm short of the target — into a success (``behaviors/franka/cubbies_axis.yaml``; not in the default
+cubby behaviour, README § Where the method departs)."""
 
 from __future__ import annotations
 
@@ -25,7 +26,7 @@ SCENE = ROOT / "scenes/franka_cubbies.yaml"
 def placed():
     cfg, _ = load_scene(SCENE)
     rt = SceneRuntime.build(cfg, SCENE.parent)
-    behavior = load_behavior(ROOT / "behaviors/franka/cubbies.yaml").config
+    behavior = load_behavior(ROOT / "behaviors/franka/cubbies_axis.yaml").config
     problem = rt.cubby_problem("front_top_left", "front_bottom_right")
     fabric = rt.compile(behavior, problem, fast=False)
     (node,) = [n for n in fabric.tree.nodes() if n.name.endswith("/target_axis") and n.terms]
@@ -88,10 +89,24 @@ def test_turns_a_tool_caught_on_the_opening_into_a_success():
     pid = "v000:front_top_left->front_bottom_right@dx=0.1442,dy=-0.023,dth=-0.4651"
     (sp,) = [p for p in resolve_split(cfg, "robust", cubbies) if p.id == pid]
     outcome = {}
-    for name, sets in (("with", []), ("without", ["disable=[target_axis]"])):
-        behavior = load_behavior(ROOT / "behaviors/franka/cubbies.yaml", sets).config
+    for name, file in (("with", "cubbies_axis.yaml"), ("without", "cubbies.yaml")):
+        behavior = load_behavior(ROOT / "behaviors/franka" / file).config
         short = cfg.model_copy(update={"duration": 9.0})
         record = Worker(SweepJob(short, str(SCENE.parent), behavior)).run(sp)
         outcome[name] = (record["success"], record["reason"])
     assert outcome["without"][0] is False and "stalled" in outcome["without"][1]
     assert outcome["with"] == (True, "reached")
+
+
+def test_the_plan_equals_the_tree(placed):
+    """The wrist point runs on the compiled plan (no tree fall-back) and its q̈ equals the tree's."""
+    rt, _, _, cubby = placed
+    behavior = load_behavior(ROOT / "behaviors/franka/cubbies_axis.yaml").config
+    fabric = rt.compile(behavior, rt.cubby_problem("front_top_left", cubby.name), fast=True)
+    assert not {type(b).__name__ for b in fabric.plan._blocks} & {"_Fallback", "_BaseTerms"}
+    rng = np.random.default_rng(3)
+    q0 = _pointing_in(rt, cubby)
+    for scale in (0.02, 0.1, 0.3):  # in the cubby's column, at its edge, outside
+        q, qd = q0 + rng.normal(scale=scale, size=7), rng.normal(size=7)
+        a, b = fabric.accel(q, qd), fabric.reference_accel(q, qd)
+        np.testing.assert_allclose(a, b, rtol=1e-9, atol=1e-9 * (1 + np.abs(b).max()))

@@ -15,10 +15,6 @@ terms:
   - name: target_cubby
     type: cubby_attraction
     params: {m_high: 2.0, m_low: 0.0, alpha_m: 20.0, r: 0.1, front_range: 0.1, k: 15.0, alpha_psi: 10.0}
-  - name: target_axis
-    type: cubby_attraction
-    role: forcing
-    params: {m_high: 2.0, m_low: 0.0, alpha_m: 20.0, r: 0.1, front_range: 0.1, k: 15.0, alpha_psi: 10.0, behind: 0.15}
   - name: waypoint
     type: waypoint_attraction
     params: {ahead: 0.15, m_high: 2.0, m_low: 0.5, alpha_m: 2.0, switch_alpha: 20.0, r: 0.1, k: 15.0, alpha_psi: 10.0}
