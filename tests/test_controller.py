@@ -18,7 +18,7 @@ import fabricctl
 from fabricctl.cli import app
 from fabricctl.config.load import load_behavior
 from fabricctl.experiments.checks import load_scene_runtime
-from fabricctl.experiments.sweep import trajectory_digest
+from fabricctl.experiments.sweep import DETERMINISTIC_EXCLUDE, trajectory_digest
 from fabricctl.sim.runner import run
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -160,8 +160,8 @@ def test_a_scene_run_through_the_library_is_the_cli_sweep_record(tmp_path):
     for problem in problems:
         record = fabricctl.run_problem(scene, problem)
         assert record["trajectory_sha1"] == cli[problem.id]["trajectory_sha1"] is not None
-        assert {k: v for k, v in record.items() if k != "wall_s"} == {
-            k: v for k, v in cli[problem.id].items() if k != "wall_s"
+        assert {k: v for k, v in record.items() if k not in DETERMINISTIC_EXCLUDE} == {
+            k: v for k, v in cli[problem.id].items() if k not in DETERMINISTIC_EXCLUDE
         }
     ctl = scene.controller(problems[0])
     assert isinstance(ctl, fabricctl.Controller)
