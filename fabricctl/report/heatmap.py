@@ -35,8 +35,7 @@ def success_matrix_figure(records: Sequence[dict], cubbies: Sequence[str], path:
         rate = np.where(n > 0, ok / np.maximum(n, 1), np.nan)
     size = 1.6 + 0.55 * len(cubbies)
     fig, ax = plt.subplots(figsize=(size + 1.2, size), dpi=110)
-    cmap = matplotlib.colormaps["RdYlGn"].copy()
-    cmap.set_bad("#d9d9d9")
+    cmap = matplotlib.colormaps["RdYlGn"].with_extremes(bad="#d9d9d9")
     im = ax.imshow(np.ma.masked_invalid(rate), cmap=cmap, vmin=0.0, vmax=1.0)
     many = n.max(initial=0) > 1
     for i in range(len(cubbies)):
