@@ -48,6 +48,9 @@ PAIR = ("front_top_left", "right_low")
 LAYERS = {"layer1": [1], "layers12": [1, 2], "layers123": [1, 2, 3]}
 
 
+CULL_AB = False  # --box-cull
+
+
 def _log(msg: str) -> None:
     print(msg, file=sys.stderr, flush=True)
 
@@ -139,6 +142,27 @@ def _breakdown(f, states, reps: int) -> dict:
     return {k: round(float(np.median(v)), 2) for k, v in parts.items()}
 
 
+def _cull_ab(f, states, reps: int) -> dict | None:
+    """The plan's evaluation with the box broad phase off and on (``_BoxBlock.set_cull``), interleaved in rounds
+    of 1,000 calls at the same states (so a busy machine's drift falls on both), in µs; ``None`` without boxes."""
+    from fabricctl.fabric.plan import _BoxBlock
+
+    blocks = [b for b in f.plan._blocks if isinstance(b, _BoxBlock)]
+    if not blocks or not all(b.cull for b in blocks):
+        return None
+    runs: dict[str, list[np.ndarray]] = {"off": [], "on": []}
+    for i in range(max(1, reps // 1000)):
+        for key in ("off", "on") if i % 2 == 0 else ("on", "off"):
+            for b in blocks:
+                b.set_cull(key == "on")
+            runs[key].append(_time_calls(f.accel, states[(i * 1000) % len(states) :], 1000))
+    for b in blocks:
+        b.set_cull(True)
+    out = {k: _stats(np.concatenate(v)) for k, v in runs.items()}
+    out["speedup"] = round(out["off"]["median"] / out["on"]["median"], 2)
+    return out
+
+
 def _first_call_s(cache_dir: str | None) -> float:
     """Seconds of the first evaluation of every plan (layers 1, 1–2, 1–3) in a fresh process: loading the
     kernels from numba's cache, or with ``cache_dir`` an empty cache, compiling them (``Plan.compile_s``)."""
@@ -172,6 +196,9 @@ def bench_eval(reps: int, first_call: bool = True) -> dict:
         _log(f"{key}: plan {out['eval_us'][key]}  tree {out['eval_us_reference'][key]}  ×{out['ratio'][key]}")
         if key == "layers123":
             out["breakdown_us"] = _breakdown(f, states, max(500, reps // 4))
+            if CULL_AB:
+                out["box_cull_us"] = {"cubby": _cull_ab(f, states, reps)}
+                _log(f"box broad phase off/on, cubby: {out['box_cull_us']['cubby']}")
     return out
 
 
@@ -320,6 +347,9 @@ def bench_generic(reps: int) -> dict:
         out["generic_eval_us_reference"][key] = _stats(ref)
         out["generic_ratio"][key] = round(float(np.median(ref) / np.median(plan)), 1)
         _log(f"generic {key}: plan {out['generic_eval_us'][key]}  tree {out['generic_eval_us_reference'][key]}")
+        if CULL_AB:
+            out.setdefault("generic_box_cull_us", {})[key] = _cull_ab(f, seen, reps)
+            _log(f"box broad phase off/on, {key}: {out['generic_box_cull_us'][key]}")
     f = fabrics["boxes20_cylinders20"]
     if hasattr(f, "set_obstacle_pose"):
         out["update_us"] = _bench_updates(f, np.array(pose.position), quat_matrix(pose.orientation), reps // 10)
@@ -354,7 +384,10 @@ def main() -> None:
     ap.add_argument("--quick", action="store_true", help="skip the sweeps")
     ap.add_argument("--reps", type=int, default=20000, help="timed plan evaluations per layer set")
     ap.add_argument("--only", choices=["eval", "generic"], help="only the cubby evaluations, or only the generic ones")
+    ap.add_argument("--box-cull", action="store_true", help="also time each fabric with the box broad phase off and on")
     args = ap.parse_args()
+    global CULL_AB
+    CULL_AB = args.box_cull
     doc: dict = {"machine": {"cpus": os.cpu_count(), "loadavg_start": list(os.getloadavg())}}
     if args.only is not None:
         doc.update(bench_eval(args.reps, first_call=False) if args.only == "eval" else bench_generic(args.reps))

@@ -16,6 +16,7 @@ import pytest
 from fabricctl.compile import compile_fabric
 from fabricctl.config.load import load_behavior, load_scene
 from fabricctl.experiments.scene_runtime import SceneRuntime
+from fabricctl.fabric import kernels
 from fabricctl.fabric.plan import Plan
 from fabricctl.geometry import Box, Solid, quat_matrix
 from fabricctl.sim.runner import run
@@ -354,6 +355,58 @@ def test_broad_phase_changes_nothing(franka):
         for a, b in zip(culled._parts(), full._parts(), strict=True):
             assert np.array_equal(a.dense(), b.dense()) and np.array_equal(a.f, b.f)
     assert sum(seen) > 0
+
+
+def _box_certified(blk, P, V) -> int:
+    """How many sphere–box pairs the box broad phase certifies as exactly zero (numpy, the kernel's test for the
+    gated barrier + ungated escape bank: receding from the bounding ball and outside it by radius and margin)."""
+    rows, _, cen, _, vel, _, off, rho = blk.kernel[:8]
+    D = P[rows][:, None] - cen[None]  # (K, B, 3)
+    W = V[rows][:, None] - vel[None]
+    rec = np.einsum("kbi,kbi->kb", D, W) >= rho[None] * np.sqrt((W * W).sum(axis=2))
+    out = np.sqrt((D * D).sum(axis=2)) - rho[None] - off[:, None] >= 0.0
+    return int((rec & out).sum())
+
+
+@pytest.mark.parametrize("moving", [False, True], ids=["static", "moving"])
+def test_box_broad_phase_changes_nothing(franka, moving):
+    """The box kernel's broad phase (a sphere–box pair skipped where it recedes from the box's bounding ball, for
+    the gated barrier, and lies outside it by its radius and margin, for the escape term) leaves every channel bit
+    for bit as evaluating all pairs, on static boxes and on boxes that translate (relative velocity); it does
+    skip pairs (certified ones exist, and a ball too small to hold the box, ρ = 0, changes the result); a bank with
+    an ungated barrier is never culled."""
+    from fabricctl.fabric.plan import _BoxBlock
+
+    rng = np.random.default_rng(31)
+    boxes, _ = generic_world(rng, 8, 0)
+    f = generic_fabric(franka, boxes, [])
+    (blk,) = [b for b in f.plan._blocks if isinstance(b, _BoxBlock)]
+    assert blk.cull
+    if moving:
+        blk.map.velocities[:] = rng.normal(scale=0.3, size=blk.map.velocities.shape)
+        blk.map.accelerations[:] = rng.normal(scale=0.3, size=blk.map.accelerations.shape)
+        f.plan.refresh_world()
+    rho = blk.kernel[7].copy()
+    certified = broken = 0
+    for q, qd in _states(f, rng, READY, 8):
+        culled = f.plan.channels(q, qd)
+        batch = blk.batch
+        certified += _box_certified(blk, batch.P, batch.V)
+        blk.set_cull(False)
+        full = f.plan.channels(q, qd)
+        blk.set_cull(True)
+        for a, b in zip(culled._parts(), full._parts(), strict=True):
+            assert np.array_equal(a.dense(), b.dense()) and np.array_equal(a.f, b.f)
+            assert np.array_equal(np.signbit(a.dense()), np.signbit(b.dense()))
+        blk.kernel[7][:] = 0.0  # a ball that does not hold its box: its certificate is wrong
+        bad = f.plan.channels(q, qd)
+        blk.kernel[7][:] = rho
+        broken += not all(np.array_equal(a.f, b.f) for a, b in zip(bad._parts(), full._parts(), strict=True))
+    assert certified > 0 and broken > 0
+    ungated = blk.kernel[9].copy()
+    ungated[:, kernels.MGATE] = 0.0
+    assert kernels.box_cull_mode(ungated) == 0
+    assert kernels.box_cull_mode(blk.kernel[9]) != 0
 
 
 # ------------------------------------------------------------------------------------------------ every type

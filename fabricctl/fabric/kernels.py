@@ -242,16 +242,40 @@ def pairs_block(J, rows, y, xd, Jd, n, terms, M, f):
 
 
 @njit(**JIT)
-def box_block(P, V, J, C, rows, R, cen, half, vel, acc, off, terms, M, f):
+def box_cull_mode(terms):
+    """How the box broad phase may skip a pair for the bank ``terms`` (the terms :func:`zero_term` zeroes): 0
+    never (a term neither metric-gated nor of compact support: an ungated barrier), else a bit set — 1: needs
+    ``ẏ ≥ 0`` (a gated term that is not ``INSIDE_MARGIN``), 2: needs ``y ≥ 0`` (an ``INSIDE_MARGIN`` term that
+    is not gated), 4: needs either (gated and ``INSIDE_MARGIN``)."""
+    mode = 0
+    for t in range(terms.shape[0]):
+        g = terms[t, LAG] == 0.0 and terms[t, MGATE] != 0.0
+        im = int(terms[t, 0]) == INSIDE_MARGIN
+        if not g and not im:
+            return 0
+        mode |= 4 if (g and im) else (1 if g else 2)
+    return mode
+
+
+@njit(**JIT)
+def box_block(P, V, J, C, rows, R, cen, half, vel, acc, off, rho, cull, terms, M, f):
     """Every sphere ``rows[k]`` of the frame batch against every box, with the 1-D bank ``terms``, pulled
     back as ``Σ_k J_kᵀ (Σ_b m n nᵀ) J_k`` and ``Σ_k J_kᵀ Σ_b f n`` (``_BoxBlock``). The pair accumulation and
     pull-back of :func:`accumulate_pair` / :func:`pull_sphere` are written out here: the hot loop of the cubby
     fabric, 1.4× faster so (the same operations, bit for bit). Box ``b`` translating at ``vel[b]`` with ``acc[b]``:
-    the sphere's motion relative to it (``fabric/inputs.py``; zero rows give the static box bit for bit)."""
+    the sphere's motion relative to it (``fabric/inputs.py``; zero rows give the static box bit for bit).
+
+    Broad phase (``cull``): a pair is skipped where :func:`zero_term` would skip every term of the bank, certified
+    by the box's bounding ball ``(c_b, ρ_b)`` (``ρ_b = ‖h_b‖`` + 1 µm, ``_BoxBlock``): ``ẏ ≥ 0`` where the sphere
+    recedes from the whole ball, ``(p − c)·w ≥ ρ‖w‖`` with ``w = ṗ − v_b`` (``n·w ≥ 0`` for every point of the
+    ball, with 1 µm to spare over the rounding of ``ẏ``; a ``w`` whose ``‖w‖²`` underflows is never certified),
+    and ``y ≥ 0`` where ``‖p − c‖ − ρ − off ≥ 0``. A skipped pair adds nothing, as the skipped terms did; a
+    sphere whose every pair is skipped is not pulled back (its ``A``, ``H`` are zero: it would add ``+0``)."""
     K = rows.shape[0]
     B = R.shape[0]
     n = J.shape[2]
     T = terms.shape[0]
+    mode = box_cull_mode(terms) if cull else 0
     A = np.zeros((2, 3, 3))
     H = np.zeros((3, 3))
     AJ = np.zeros((3, n))
@@ -268,7 +292,24 @@ def box_block(P, V, J, C, rows, R, cen, half, vel, acc, off, terms, M, f):
         A[:] = 0.0
         H[:] = 0.0
         p0, p1, p2 = P[k, 0], P[k, 1], P[k, 2]
+        hit = False
         for b in range(B):
+            if mode != 0:
+                d0, d1, d2 = p0 - cen[b, 0], p1 - cen[b, 1], p2 - cen[b, 2]
+                w0, w1, w2 = V[k, 0] - vel[b, 0], V[k, 1] - vel[b, 1], V[k, 2] - vel[b, 2]
+                ww = w0 * w0 + w1 * w1 + w2 * w2
+                rec = (ww > 1e-280 or (w0 == 0.0 and w1 == 0.0 and w2 == 0.0)) and (
+                    d0 * w0 + d1 * w1 + d2 * w2 >= rho[b] * math.sqrt(ww))
+                skip = rec if mode & 1 else True  # every gated term needs ẏ ≥ 0
+                if skip and mode & 6:
+                    out = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2) - rho[b] - off[kk] >= 0.0
+                    if mode & 2:  # every INSIDE_MARGIN term needs y ≥ 0
+                        skip = out
+                    if mode & 4:  # a gated INSIDE_MARGIN term either
+                        skip = skip and (rec or out)
+                if skip:
+                    continue
+            hit = True
             for j in range(3):
                 u[j] = R[b, 0, j] * (p0 - cen[b, 0]) + R[b, 1, j] * (p1 - cen[b, 1]) + R[b, 2, j] * (p2 - cen[b, 2])
                 v[j] = (R[b, 0, j] * (V[k, 0] - vel[b, 0]) + R[b, 1, j] * (V[k, 1] - vel[b, 1])
@@ -319,6 +360,8 @@ def box_block(P, V, J, C, rows, R, cen, half, vel, acc, off, terms, M, f):
                     H[0, i] += g0 * nw[i]
                     H[1, i] += g1 * nw[i]
                     H[2, i] += g2 * nw[i]
+        if not hit:
+            continue
         for ch in range(2):
             if not used[ch]:
                 continue

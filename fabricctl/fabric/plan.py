@@ -45,6 +45,7 @@ from fabricctl.fabric import kernels
 from fabricctl.fabric.execution import BasicDamping, EnergizedGeometry, ExecutionEnergy, ExecutionLaw, SpeedControl
 from fabricctl.fabric.spec import Spec, solve
 from fabricctl.fabric.tree import Channels, Node, TransformTree, plan_term
+from fabricctl.maps.primitives import SLACK
 
 _TINY = 1e-12  # as fabric.energy
 
@@ -159,20 +160,32 @@ class _LimitBlock:
 class _BoxBlock:
     """Every collision sphere × every box (``SpheresToBoxes``) with its 1-D term bank(s), pulled back through
     the sphere Jacobians: ``Σ_kb m Jᵀ J = Σ_k J_kᵀ (Σ_b m n nᵀ) J_k``, ``Σ_kb Jᵀ f = Σ_k J_kᵀ Σ_b f n``
-    (``kernels.box_block``)."""
+    (``kernels.box_block``). A broad phase skips the pairs whose contribution is exactly zero, certified by each
+    box's bounding ball ``(c_b, ‖h_b‖ + SLACK)``: receding from it for the metric-gated terms, outside it by the
+    sphere's radius and margin for ``INSIDE_MARGIN`` (the escape term); never for a bank with an ungated barrier
+    (``kernels.box_cull_mode``)."""
 
     def __init__(self, m, batch, rows, bank):
         self.map, self.batch = m, batch
+        half = np.ascontiguousarray(m.half, dtype=float)
         self.kernel = (
             np.asarray(rows, dtype=np.int64),
             np.array(m.rotations, dtype=float),
             np.array(m.centers, dtype=float),
-            np.ascontiguousarray(m.half, dtype=float),
+            half,
             np.array(m.velocities, dtype=float),
             np.array(m.accelerations, dtype=float),
             np.asarray(m.radii, dtype=float) + m.margin,
+            np.sqrt((half * half).sum(axis=1)) + SLACK,  # bounding radii (the ball's centre: the box's)
+            True,
             bank,
         )
+        self.cull = bool(kernels.box_cull_mode(bank))
+
+    def set_cull(self, on: bool) -> None:
+        """Switch the broad phase (on wherever the bank allows it; off evaluates every pair)."""
+        self.kernel = (*self.kernel[:8], bool(on), self.kernel[9])
+        self.cull = bool(on) and bool(kernels.box_cull_mode(self.kernel[9]))
 
     def refresh(self) -> None:
         """Re-read the boxes' centres, rotations, velocities and accelerations (runtime inputs)."""
