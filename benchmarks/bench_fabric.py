@@ -144,22 +144,35 @@ def _breakdown(f, states, reps: int) -> dict:
 
 def _cull_ab(f, states, reps: int) -> dict | None:
     """The plan's evaluation with the box broad phase off and on (``_BoxBlock.set_cull``), interleaved in rounds
-    of 1,000 calls at the same states (so a busy machine's drift falls on both), in µs; ``None`` without boxes."""
+    of 1,000 calls at the same states (so a busy machine's drift falls on both), in µs; ``block_*`` the frame
+    batches' update and the box blocks alone; ``None`` without boxes."""
     from fabricctl.fabric.plan import _BoxBlock
 
     blocks = [b for b in f.plan._blocks if isinstance(b, _BoxBlock)]
     if not blocks or not all(b.cull for b in blocks):
         return None
-    runs: dict[str, list[np.ndarray]] = {"off": [], "on": []}
+    plan = f.plan
+    M, W = np.zeros_like(plan._M), np.zeros_like(plan._f)
+
+    def boxes(q, qd):  # the frame batches (the same on both sides) and the box blocks
+        for b in plan._batches:
+            b.update(q, qd)
+        for b in blocks:
+            b(q, qd, M, W)
+
+    runs: dict[str, list[np.ndarray]] = {"off": [], "on": [], "block_off": [], "block_on": []}
     for i in range(max(1, reps // 1000)):
         for key in ("off", "on") if i % 2 == 0 else ("on", "off"):
             for b in blocks:
                 b.set_cull(key == "on")
-            runs[key].append(_time_calls(f.accel, states[(i * 1000) % len(states) :], 1000))
+            at = states[(i * 1000) % len(states) :]
+            runs[key].append(_time_calls(f.accel, at, 1000))
+            runs[f"block_{key}"].append(_time_calls(boxes, at, 1000))
     for b in blocks:
         b.set_cull(True)
     out = {k: _stats(np.concatenate(v)) for k, v in runs.items()}
     out["speedup"] = round(out["off"]["median"] / out["on"]["median"], 2)
+    out["block_speedup"] = round(out["block_off"]["median"] / out["block_on"]["median"], 2)
     return out
 
 

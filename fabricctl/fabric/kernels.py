@@ -269,8 +269,10 @@ def box_block(P, V, J, C, rows, R, cen, half, vel, acc, off, rho, cull, terms, M
     by the box's bounding ball ``(c_b, ρ_b)`` (``ρ_b = ‖h_b‖`` + 1 µm, ``_BoxBlock``): ``ẏ ≥ 0`` where the sphere
     recedes from the whole ball, ``(p − c)·w ≥ ρ‖w‖`` with ``w = ṗ − v_b`` (``n·w ≥ 0`` for every point of the
     ball, with 1 µm to spare over the rounding of ``ẏ``; a ``w`` whose ``‖w‖²`` underflows is never certified),
-    and ``y ≥ 0`` where ``‖p − c‖ − ρ − off ≥ 0``. A skipped pair adds nothing, as the skipped terms did; a
-    sphere whose every pair is skipped is not pulled back (its ``A``, ``H`` are zero: it would add ``+0``)."""
+    and ``y ≥ 0`` where ``‖p − c‖ − ρ − off ≥ 0``. A pair the ball does not certify has its ``(y, ẏ)`` computed
+    first (the same operations as below) and is skipped where :func:`zero_term` holds for every term (before its
+    ``J̇q̇``, normal and terms). A skipped pair adds nothing, as the skipped terms did; a channel no pair of a sphere
+    added to is not pulled back (its ``A[ch]`` is zero: it would add ``+0``, and ``M``, ``f`` hold no ``−0``)."""
     K = rows.shape[0]
     B = R.shape[0]
     n = J.shape[2]
@@ -285,6 +287,7 @@ def box_block(P, V, J, C, rows, R, cen, half, vel, acc, off, rho, cull, terms, M
     nl = np.zeros(3)
     nw = np.zeros(3)
     used = np.zeros(2, dtype=np.bool_)
+    hit = np.zeros(2, dtype=np.bool_)  # with cull: a term added to A[ch] (else A[ch] = 0, its pull-back adds +0)
     for t in range(T):
         used[1 if (terms[t, LAG] == 0.0 and terms[t, FORCING] != 0.0) else 0] = True
     for kk in range(K):
@@ -292,7 +295,7 @@ def box_block(P, V, J, C, rows, R, cen, half, vel, acc, off, rho, cull, terms, M
         A[:] = 0.0
         H[:] = 0.0
         p0, p1, p2 = P[k, 0], P[k, 1], P[k, 2]
-        hit = False
+        hit[:] = False
         for b in range(B):
             if mode != 0:
                 d0, d1, d2 = p0 - cen[b, 0], p1 - cen[b, 1], p2 - cen[b, 2]
@@ -309,13 +312,10 @@ def box_block(P, V, J, C, rows, R, cen, half, vel, acc, off, rho, cull, terms, M
                         skip = skip and (rec or out)
                 if skip:
                     continue
-            hit = True
             for j in range(3):
                 u[j] = R[b, 0, j] * (p0 - cen[b, 0]) + R[b, 1, j] * (p1 - cen[b, 1]) + R[b, 2, j] * (p2 - cen[b, 2])
                 v[j] = (R[b, 0, j] * (V[k, 0] - vel[b, 0]) + R[b, 1, j] * (V[k, 1] - vel[b, 1])
                         + R[b, 2, j] * (V[k, 2] - vel[b, 2]))
-                cl[j] = (R[b, 0, j] * (C[k, 0] - acc[b, 0]) + R[b, 1, j] * (C[k, 1] - acc[b, 1])
-                         + R[b, 2, j] * (C[k, 2] - acc[b, 2]))
             dd = 0.0
             for j in range(3):
                 h = half[b, j]
@@ -325,17 +325,29 @@ def box_block(P, V, J, C, rows, R, cen, half, vel, acc, off, rho, cull, terms, M
                 dd += nl[j] * nl[j]
             dist = math.sqrt(dd)
             dist = dist if dist > 1e-12 else 1e-12
+            y = dist - off[kk]
             xd = 0.0
-            vv = 0.0
-            ncl = 0.0
             for j in range(3):
                 nl[j] = nl[j] / dist
                 xd += nl[j] * v[j]
+            if cull:  # narrow phase: the pair's own (y, ẏ), the values below; every term zero → nothing to add
+                live = False
+                for t in range(T):
+                    if not zero_term(terms[t], y, xd):
+                        live = True
+                        break
+                if not live:
+                    continue
+            for j in range(3):
+                cl[j] = (R[b, 0, j] * (C[k, 0] - acc[b, 0]) + R[b, 1, j] * (C[k, 1] - acc[b, 1])
+                         + R[b, 2, j] * (C[k, 2] - acc[b, 2]))
+            vv = 0.0
+            ncl = 0.0
+            for j in range(3):
                 ncl += nl[j] * cl[j]
                 if abs(u[j]) >= half[b, j]:
                     vv += v[j] * v[j]
             Jd = ncl + (vv - xd * xd) / dist
-            y = dist - off[kk]
             for i in range(3):
                 nw[i] = R[b, i, 0] * nl[0] + R[b, i, 1] * nl[1] + R[b, i, 2] * nl[2]
             for t in range(T):
@@ -353,6 +365,7 @@ def box_block(P, V, J, C, rows, R, cen, half, vel, acc, off, rho, cull, terms, M
                     g0 = fg + mJd
                     g1 = ff
                 g2 = fe + mJd
+                hit[ch] = True
                 for i in range(3):
                     mi = Me * nw[i]
                     for j in range(3):
@@ -360,10 +373,10 @@ def box_block(P, V, J, C, rows, R, cen, half, vel, acc, off, rho, cull, terms, M
                     H[0, i] += g0 * nw[i]
                     H[1, i] += g1 * nw[i]
                     H[2, i] += g2 * nw[i]
-        if not hit:
+        if cull and not (hit[0] or hit[1]):
             continue
         for ch in range(2):
-            if not used[ch]:
+            if not (hit[ch] if cull else used[ch]):
                 continue
             for i in range(3):
                 for c in range(n):
