@@ -26,6 +26,8 @@ class Box:
     yaw: float = 0.0
     name: str = ""
     quat: tuple[float, float, float, float] | None = None
+    moving: bool = False
+    """Declared with a ``motion`` (its barriers are those of a moving obstacle, ``terms/collision.py``)."""
 
     def rotation(self) -> np.ndarray:
         if self.quat is not None:
@@ -55,6 +57,8 @@ class Solid:
     faces: np.ndarray | None = None
     convex: bool = False
     name: str = ""
+    moving: bool = False
+    """Declared with a ``motion`` (its barriers are those of a moving obstacle, ``terms/collision.py``)."""
 
     def rotation(self) -> np.ndarray:
         return quat_matrix(self.quat)

@@ -455,13 +455,15 @@ def obstacle_geometry(o: CircleConfig | BoxConfig | SphereConfig | CylinderConfi
                       index: int, base_dir: Path) -> Circle | Box | Solid:
     """The geometry of a scene's ``obstacles[index]`` (a mesh file read relative to ``base_dir``)."""
     name = o.name or f"obstacle{index}"
+    moving = o.motion is not None
     if isinstance(o, CircleConfig):
         return Circle(np.array(o.center, dtype=float), o.radius, name)
     if isinstance(o, BoxConfig):
         quat = None if o.orientation is None and o.rpy is None else o.quat()
-        return Box(np.array(o.center, dtype=float), np.array(o.size, dtype=float), o.yaw, name, quat)
+        return Box(np.array(o.center, dtype=float), np.array(o.size, dtype=float), o.yaw, name, quat, moving)
     center = np.array(o.center, dtype=float)
     if isinstance(o, MeshConfig):
         V, F = load_mesh(base_dir / o.file, o.scale)
-        return Solid("mesh", center, o.quat(), vertices=V, faces=F, convex=o.convex, name=name)
-    return Solid(o.type, center, o.quat(), o.radius, getattr(o, "height", getattr(o, "length", 0.0)), name=name)
+        return Solid("mesh", center, o.quat(), vertices=V, faces=F, convex=o.convex, name=name, moving=moving)
+    return Solid(o.type, center, o.quat(), o.radius, getattr(o, "height", getattr(o, "length", 0.0)), name=name,
+                 moving=moving)  # fmt: skip

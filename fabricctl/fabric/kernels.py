@@ -62,8 +62,22 @@ def continued_power(c, p, y0, x):
 
 
 @njit(**JIT)
+def continued_linear(c, p, y0, x):
+    """``(f, f')`` of ``c/x^p`` above ``y₀``, its first-order Taylor polynomial at ``y₀`` below
+    (``shapes.continued_power``, ``order=1``): ``|f'| ≤ p c/y₀^(p+1)`` on the whole line."""
+    s = x if x > y0 else y0
+    f = c / _pow(s, p)
+    df = -p * f / s
+    if x >= y0:
+        return f, df
+    return f + (x - y0) * df, df
+
+
+@njit(**JIT)
 def _shape1(kind, a0, a1, a2, a3, a4, x):
     if kind == INV_POWER:
+        if a3 != 0.0:
+            return continued_linear(a0, a1, a2, x)
         return continued_power(a0, a1, a2, x)
     if kind == INSIDE_MARGIN:
         z = -x if x < 0.0 else 0.0

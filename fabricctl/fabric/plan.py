@@ -334,7 +334,8 @@ class _Fallback:
 def _collect_from(node: Node, py: np.ndarray, pyd: np.ndarray) -> Channels:
     """The tree's forward and backward pass for one subtree whose parent state is ``(py, ẏ)``."""
     x, J, Jd = node.map(py, pyd)
-    xd = J @ pyd
+    rate = node.map.time_rate()
+    xd = J @ pyd if rate is None else J @ pyd + rate
     total = Channels()
     for t in node.terms:
         total = total + t.evaluate(x, xd)

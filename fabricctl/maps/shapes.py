@@ -240,3 +240,33 @@ class SpheresToShapes(TaskMap):
 
     def time_rate(self) -> np.ndarray | None:
         return self._rate
+
+
+class SpheresToMovingShapes(SpheresToShapes):
+    """:class:`SpheresToShapes` of moving obstacles, also splitting the curvature term of the relative motion
+    into the robot's share and the obstacle's: ``J̇q̇ = c_r + c_o`` with ``c_r`` the term of the same state with
+    the obstacles at rest (HD2 in ``q̇``) and ``c_o`` (:attr:`obstacle_curvature`) the rest (``−nᵀa`` and what
+    ``κ(ṗ − v) − κ(ṗ)`` adds: zero at ``v = a = 0``). The tree's code evaluates it (no plan role)."""
+
+    plan_role = None
+
+    def __call__(self, q, qd):
+        pts = [self.kinematics.point(i) for i in self._ids]
+        P = np.array([p[0] for p in pts])
+        Jp = np.array([p[1] for p in pts])
+        C = np.array([p[2] for p in pts])
+        V = Jp @ qd
+        y, _, Jd, n = self.pairs(P, V, C)
+        moving = (self.velocities, self.accelerations, self.prim_velocities, self.prim_accelerations)
+        saved = [a.copy() for a in moving]
+        for a in moving:
+            a[:] = 0.0
+        try:
+            _, _, Jr, _ = self.pairs(P, V, C)
+        finally:
+            for a, s in zip(moving, saved, strict=True):
+                a[:] = s
+        J = np.einsum("isk,kin->ksn", n, Jp).reshape(self.dim, -1)
+        self._rate = -np.einsum("isk,si->ks", n, self.velocities).reshape(-1)
+        self.obstacle_curvature = (Jd - Jr).T.reshape(-1)
+        return y.T.reshape(-1), J, Jd.T.reshape(-1)

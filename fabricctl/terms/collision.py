@@ -10,7 +10,20 @@ barrier. With ``escape_k > 0`` a forcing term on the same distances, metric ``c 
 margin out of it with the acceleration ``k |y|``: the gated barrier only stops approach, so without it the links'
 real geometry (up to 1.5 cm outside their spheres) can turn into a wall the spheres already overlap. An approach
 never reaches ``y₀`` from outside: along the HD2 geometry ``ÿ = −ẏ² ψ₁'(y)`` the approach
-speed obeys ``|ẏ(y)| = |ẏ(y_s)| exp(−(ψ₁(y) − ψ₁(y_s)))``, and ``ψ₁(y₀) ≫ 1``."""
+speed obeys ``|ẏ(y)| = |ẏ(y_s)| exp(−(ψ₁(y) − ψ₁(y_s)))``, and ``ψ₁(y₀) ≫ 1``.
+
+A moving obstacle (declared with a ``motion``) gets its own map (``…/moving``, coal) and a bounded barrier. Its
+distance is a time-varying map, ``ẏ = J q̇ − nᵀv``: the approach is the obstacle's as much as the robot's, and
+when the robot cannot get out of the way (no evasion within its reach, or pinned against a wall) the unbounded
+barrier asks ever larger accelerations (``ẏ² |ψ₁'(y)|`` with ``ẏ ≈ −nᵀv`` as ``y → 0``) — a stiff system no
+finite step follows. Here ``ψ₁`` and ``G_b`` continue linearly below ``y_c = (p α_b / c)^(1/(p+1))``, so
+``|ψ₁'| ≤ c`` (``moving_curvature``) and the geometry's demand is bounded, ``|ÿ| ≤ c ẏ²``, by the relative
+speed alone; the metric's ``ẏ² G_b'/(2 G_b) ≤ ẏ²/y_c``. What still holds, in the obstacle's frame (where the map
+is the static one of ``y``): the geometry is HD2 in ``ẏ``, and followed it brakes the relative approach as
+``|ẏ(y)| = |ẏ(y_s)| exp(−(ψ₁(y) − ψ₁(y_s)))`` — below ``y_c`` by ``e^(−c Δy)`` over a depth ``Δy`` instead of
+stopping it. A contact that cannot be evaded is then a finite state MuJoCo judges, not a divergence. ``c = 400``
+(a priori: a passive arm met at 0.5 m/s, the family's top speed, is asked at most 100 m/s² of its spheres;
+``y_c ≈ 1.4 cm`` for the cubby behaviour's ``α_b = 10⁻¹⁵``, ``p = 8``)."""
 
 from __future__ import annotations
 
@@ -18,9 +31,10 @@ import numpy as np
 from pydantic import Field
 
 from fabricctl.maps.boxes import SpheresToBoxes
-from fabricctl.maps.shapes import SpheresToShapes
+from fabricctl.maps.shapes import SpheresToMovingShapes, SpheresToShapes
 from fabricctl.terms import shapes
 from fabricctl.terms.base import EscapeParams, Placement, TermType, register
+from fabricctl.terms.moving_barrier import MovingBarrier
 from fabricctl.terms.separable import SeparableTerm
 from fabricctl.terms.shapes import barrier
 
@@ -45,6 +59,20 @@ class BoxCollisionParams(EscapeParams):
         1e6, gt=0, le=1e9, description="escape metric c min(y, 0)² (1/m²): its priority deep inside the margin"
     )
     points: list[str] | None = Field(None, description="collision points; all if omitted")
+    moving_curvature: float = Field(
+        400.0,
+        gt=0,
+        le=1e12,
+        description="a moving obstacle's barrier: the bound c (1/m) on the slope |ψ₁'| of its potential (and the "
+        "metric's continuation point y_c where |ψ₁'(y_c)| = c), so its geometry's demand is |ÿ| ≤ c ṙ²",
+    )
+    moving_damping: float = Field(
+        40.0, gt=0, le=1e4, description="a moving obstacle's approach damper: its gain β_max (1/s), ÿ = −β ẏ"
+    )
+    moving_reach: float = Field(0.08, gt=0, le=1, description="a moving obstacle's approach damper: its reach R (m)")
+    moving_depth: float = Field(
+        0.03, gt=0, le=1, description="a moving obstacle's barrier fades out between y = 0 and y = −depth (m)"
+    )
 
 
 @register
@@ -60,28 +88,35 @@ class BoxCollision(TermType):
             raise ValueError(f"unknown collision points {unknown}; known: {', '.join(points)}")
         radii = p.radius_scale * np.array([points[n] for n in names])
         maps = []
-        boxes = ctx.boxes()
+        boxes = [(i, b) for i, b in enumerate(ctx.boxes()) if not b.moving]
         if boxes:
-            R = np.array([b.rotation() for b in boxes])
-            half = np.array([0.5 * b.size for b in boxes])
-            maps.append(
-                (
-                    "distances",
-                    SpheresToBoxes(
-                        ctx.kinematics(), names, radii, np.array([b.center for b in boxes]), R, half, p.margin
-                    ),
-                )
-            )
-            for i in range(len(boxes)):
-                ctx.on_box_pose(i, maps[-1][1].place_box(i))
-        if ctx.solids():
-            shape_map = SpheresToShapes(ctx.kinematics(), names, radii, ctx.solids(), p.margin)
-            maps.append(("shapes", shape_map))
-            for i in range(len(ctx.solids())):
-                ctx.on_solid_pose(i, lambda c, R, v, a, i=i, m=shape_map: m.set_pose(i, c, R, v, a))
+            R = np.array([b.rotation() for _, b in boxes])
+            half = np.array([0.5 * b.size for _, b in boxes])
+            centers = np.array([b.center for _, b in boxes])
+            m = SpheresToBoxes(ctx.kinematics(), names, radii, centers, R, half, p.margin)
+            maps.append(("distances", m, False))
+            for j, (i, _) in enumerate(boxes):
+                ctx.on_box_pose(i, m.place_box(j))
+        solids = [(ctx.on_solid_pose, i, s) for i, s in enumerate(ctx.solids()) if not s.moving]
+        moving = [(ctx.on_box_pose, i, b) for i, b in enumerate(ctx.boxes()) if b.moving]
+        moving += [(ctx.on_solid_pose, i, s) for i, s in enumerate(ctx.solids()) if s.moving]
+        for suffix, group, bounded in (("shapes", solids, False), ("moving", moving, True)):
+            if group:
+                kind = SpheresToMovingShapes if bounded else SpheresToShapes
+                m = kind(ctx.kinematics(), names, radii, [s for *_, s in group], p.margin)
+                maps.append((suffix, m, bounded))
+                for j, (on_pose, i, _) in enumerate(group):
+                    on_pose(i, lambda c, R, v, a, j=j, m=m: m.set_pose(j, c, R, v, a))
         placements = []
-        for suffix, m in maps:
+        for suffix, m, bounded in maps:
             space = ctx.add_space(f"{term}/{suffix}", "root", m)
+            if bounded:
+                y_c = moving_y0(p.alpha_b, p.power, p.moving_curvature)
+                metric, potential = barrier(p.k_b, p.alpha_b, p.power, y_c, linear=True)
+                t = MovingBarrier(term, layer, metric, potential, m, p.moving_damping, p.moving_reach,
+                                  p.moving_depth)  # fmt: skip
+                placements.append(Placement(space, t))
+                continue
             t = SeparableTerm(
                 term,
                 layer,
@@ -96,3 +131,8 @@ class BoxCollision(TermType):
                 escape = SeparableTerm(term, layer, *shapes.escape(p.escape_k, p.escape_metric), "forcing", form)
                 placements.append(Placement(space, escape))
         return placements
+
+
+def moving_y0(alpha_b: float, power: float, curvature: float) -> float:
+    """``y_c = (p α_b / c)^(1/(p+1))``: where the barrier's slope ``|ψ₁'| = p α_b / y^(p+1)`` reaches ``c``."""
+    return (power * alpha_b / curvature) ** (1.0 / (power + 1.0))

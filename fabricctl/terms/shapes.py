@@ -105,15 +105,18 @@ class Elementwise(Shape):
         return float(f[0]), df
 
 
-def continued_power(c: float, p: float, y0: float, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """``f(x) = c/x^p`` for ``x ≥ y₀``, its second-order Taylor polynomial at ``y₀`` below:
-    ``f(y₀) + f'(y₀) d + ½ f''(y₀) d²``, ``d = x − y₀ < 0``. Finite for every ``x``, C², and (for ``c > 0``)
-    positive and strictly decreasing on the whole line: ``f' = f'(y₀) + f''(y₀) d < f'(y₀) < 0``.
+def continued_power(c: float, p: float, y0: float, x: np.ndarray, order: int = 2) -> tuple[np.ndarray, np.ndarray]:
+    """``f(x) = c/x^p`` for ``x ≥ y₀``, its Taylor polynomial at ``y₀`` below, ``d = x − y₀ < 0``: of second
+    order ``f(y₀) + f'(y₀) d + ½ f''(y₀) d²`` (C², and for ``c > 0`` positive and strictly decreasing on the whole
+    line: ``f' = f'(y₀) + f''(y₀) d < f'(y₀) < 0``), or of first order (``order=1``) ``f(y₀) + f'(y₀) d`` (C¹,
+    decreasing with the bounded slope ``f' = f'(y₀)`` below ``y₀``: ``|f'| ≤ p c/y₀^(p+1)`` everywhere).
     Returns ``(f, f')``."""
     s = np.maximum(x, y0)
     f = c / s**p
     df = -p * f / s
     d = np.minimum(x - y0, 0.0)
+    if order == 1:
+        return f + d * df, df + 0.0 * d
     d2f = (p + 1.0) * (-df) / s
     return f + d * (df + 0.5 * d2f * d), df + d2f * d
 
@@ -121,23 +124,27 @@ def continued_power(c: float, p: float, y0: float, x: np.ndarray) -> tuple[np.nd
 @dataclass(frozen=True)
 class InversePower(Elementwise):
     """1-D ``f(x) = c / x^p`` (barrier metric ``k_b/x²``, limit metric ``λ/x``, barrier potential ``α_b/x⁸``),
-    continued below ``y0`` by its quadratic Taylor polynomial (:func:`continued_power`): defined on every state,
-    including ``x ≤ 0`` (a conservative collision sphere overlapping a wall)."""
+    continued below ``y0`` by its quadratic Taylor polynomial (:func:`continued_power`; ``linear``: its linear
+    one, of bounded slope): defined on every state, including ``x ≤ 0`` (a conservative collision sphere
+    overlapping a wall)."""
 
     c: float
     p: float
     y0: float
+    linear: bool = False
 
     def elementwise(self, x):
-        return continued_power(self.c, self.p, self.y0, x)
+        return continued_power(self.c, self.p, self.y0, x, 1 if self.linear else 2)
 
     def compiled(self):
-        return Compiled("1d", codes.INV_POWER, [self.c, self.p, self.y0, 0.0, 0.0])
+        return Compiled("1d", codes.INV_POWER, [self.c, self.p, self.y0, 1.0 if self.linear else 0.0, 0.0])
 
 
-def barrier(k_b: float, alpha_b: float, power: float, y0: float) -> tuple[InversePower, InversePower]:
-    """The collision barrier's metric ``k_b/y²`` and potential ``ψ₁ = α_b/y^power``, both continued below ``y0``."""
-    return InversePower(k_b, 2.0, y0), InversePower(alpha_b, power, y0)
+def barrier(k_b: float, alpha_b: float, power: float, y0: float,
+            linear: bool = False) -> tuple[InversePower, InversePower]:  # fmt: skip
+    """The collision barrier's metric ``k_b/y²`` and potential ``ψ₁ = α_b/y^power``, both continued below ``y0``
+    (``linear``: by their first-order Taylor polynomials)."""
+    return InversePower(k_b, 2.0, y0, linear), InversePower(alpha_b, power, y0, linear)
 
 
 @dataclass(frozen=True)
