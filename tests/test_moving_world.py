@@ -6,6 +6,8 @@ control period and a static world is not re-planned (bit-unchanged)."""
 
 from __future__ import annotations
 
+import dataclasses
+
 import mujoco
 import numpy as np
 import pytest
@@ -202,3 +204,76 @@ def test_mujoco_moves_the_obstacle_where_its_motion_says(tmp_path):
     gid = mujoco.mj_name2id(rt.sim.model, mujoco.mjtObj.mjOBJ_GEOM, geom)
     assert np.allclose(rt.sim.data.geom_xpos[gid][:2], expected[-1])
     assert result.replans >= 1
+
+
+def _declared_moving(rt, v):
+    """The generic fabric with ``_world()``'s obstacles declared moving (``terms/moving_barrier.py``), each at
+    ``v (i + 1)``."""
+    boxes, solids = _world()
+    boxes = [dataclasses.replace(b, moving=True) for b in boxes]
+    solids = [dataclasses.replace(s, moving=True) for s in solids]
+    f = generic_fabric(rt, boxes, solids)
+    for i, o in enumerate(boxes + solids):
+        f.set_obstacle_pose(i, o.center, None, v * (i + 1), 0.3 * v)
+    return f
+
+
+def test_moving_barrier_plan_equals_tree(franka):
+    f = _declared_moving(franka, np.array([0.3, -0.2, 0.1]))
+    assert f.tree.has_space("walls/moving") and not f.tree.has_space("walls/shapes")
+    for q, qd in _states(f, np.random.default_rng(3), READY, 4):
+        a, b = f.accel(q, qd), f.reference_accel(q, qd)
+        assert np.allclose(a, b, rtol=1e-7, atol=1e-7 * (1 + np.abs(b).max()))
+
+
+def test_moving_barrier_energizes_only_the_robots_share(franka):
+    """With the obstacles moving, the moving barrier's geometry and energy channels are HD2 in ``q̇`` (zero at
+    ``q̇ = 0``, ``λ²`` times at ``λ q̇`` where no gate flips), so the execution law's energization coefficients stay
+    bounded as the arm comes to rest; the obstacle's approach is in the forcing channel (non-zero on a resting arm
+    it approaches), bounded by ``c ṙ² + β_max |ẏ|``; geometry plus forcing is the relative barrier's demand."""
+    f = _declared_moving(franka, np.array([0.3, -0.2, 0.1]))
+    node = f.tree.node("walls/moving")
+    (term,) = node.terms
+    pushed = 0
+    for q, qd in _states(f, np.random.default_rng(4), READY, 6):
+        f.tree.forward(q, np.zeros(7))
+        rest = term.evaluate(node.x, node.xd)
+        pulled = rest.pull(node.J, node.Jdyd)
+        assert np.abs(pulled.geometry.f).max() < 1e-9 and np.abs(pulled.energy.f).max() < 1e-9
+        pushed += bool(np.abs(pulled.forcing.f).max() > 1e-6)
+        gates = []
+        for lam in (1.0, 2.0):
+            f.tree.forward(q, lam * qd)
+            gates.append(node.xd < 0.0)
+        if not np.array_equal(*gates):
+            continue
+        f.tree.forward(q, qd)
+        one = term.evaluate(node.x, node.xd).pull(node.J, node.Jdyd)
+        x, xd, r = node.x, node.xd, node.xd - node.map.time_rate()
+        s = xd < 0.0
+        f.tree.forward(q, 2.0 * qd)
+        two = term.evaluate(node.x, node.xd).pull(node.J, node.Jdyd)
+        for a, b in ((one.geometry, two.geometry), (one.energy, two.energy)):
+            assert np.allclose(4.0 * a.f, b.f, rtol=1e-6, atol=1e-9)
+        # the leaf demand: geometry + forcing = −(ṙ² ψ₁' + β ẏ) where approaching, bounded by c ṙ² + β_max |ẏ|
+        _, dpsi = term.potential.elementwise(x)
+        demand = np.where(s, -(r * r * dpsi) - term.gain(x) * xd, 0.0)
+        c = -term.potential.elementwise(np.array([term.potential.y0]))[1][0]
+        assert np.all(np.abs(demand) <= c * r * r + term.damping * np.abs(xd) + 1e-12)
+    assert pushed >= 1
+
+
+def test_a_dynamic_problem_that_ended_stiff_ends_as_a_contact():
+    """``v000:front_top_left->front_bottom_middle`` of the ``dynamic`` family (not evadable: a sphere aimed at the
+    arm at 0.43 m/s) ended ``stiff at t=0.050s`` with the relative barrier energized; with the moving barrier
+    (``terms/moving_barrier.py``) the fabric stays finite and MuJoCo judges the contact."""
+    from fabricctl.experiments.splits import resolve_split
+    from fabricctl.experiments.sweep import SweepJob, Worker
+
+    rt = runtime("franka_cubbies.yaml")
+    pid = "v000:front_top_left->front_bottom_middle"
+    (problem,) = [p for p in resolve_split(rt.config, "dynamic", list(rt.cubbies)) if p.id == pid]
+    behavior = load_behavior(ROOT / "scenes" / rt.config.behavior).config
+    rec = Worker(SweepJob(rt.config, str(ROOT / "scenes"), behavior)).run(problem)
+    assert rec["evadable"] is False
+    assert rec["reason"].startswith("contact mover/"), rec["reason"]

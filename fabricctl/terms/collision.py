@@ -70,6 +70,9 @@ class BoxCollisionParams(EscapeParams):
         40.0, gt=0, le=1e4, description="a moving obstacle's approach damper: its gain β_max (1/s), ÿ = −β ẏ"
     )
     moving_reach: float = Field(0.08, gt=0, le=1, description="a moving obstacle's approach damper: its reach R (m)")
+    moving_gate_speed: float = Field(
+        0.05, gt=0, le=10, description="a moving obstacle's barrier: its metric's C¹ gate is full from ẏ = −v_g (m/s)"
+    )
     moving_depth: float = Field(
         0.03, gt=0, le=1, description="a moving obstacle's barrier fades out between y = 0 and y = −depth (m)"
     )
@@ -114,7 +117,7 @@ class BoxCollision(TermType):
                 y_c = moving_y0(p.alpha_b, p.power, p.moving_curvature)
                 metric, potential = barrier(p.k_b, p.alpha_b, p.power, y_c, linear=True)
                 t = MovingBarrier(term, layer, metric, potential, m, p.moving_damping, p.moving_reach,
-                                  p.moving_depth)  # fmt: skip
+                                  p.moving_depth, p.moving_gate_speed)  # fmt: skip
                 placements.append(Placement(space, t))
                 continue
             t = SeparableTerm(

@@ -3,12 +3,15 @@ approach (a geometry), and a damper of the relative approach, for the obstacle's
 
 On the distance ``y = d(φ(q), t)`` of a sphere–obstacle pair (``maps/shapes.SpheresToMovingShapes``) the relative
 approach ``ẏ = ṙ + u`` is the robot's ``ṙ = J q̇`` plus the obstacle's ``u = ∂d/∂t = −nᵀv``, and the curvature
-term ``J̇q̇ = c_r + c_o`` likewise (``c_o = 0`` at ``v = a = 0``). With the gate ``s = [ẏ < 0]`` (the pair
-approaches in the obstacle's frame) and the metric ``M = 2 s w(y) G_b(y)`` the term puts into the channels
+term ``J̇q̇ = c_r + c_o`` likewise (``c_o = 0`` at ``v = a = 0``). With the metric ``M = 2 s(ẏ) w(y) G_b(y)``,
+``s`` a C¹ gate on the relative approach (:meth:`MovingBarrier.gate`: a step, the static barriers' gate, would make
+``q̈`` jump wherever a sphere rides along an obstacle at ``ẏ ≈ 0`` — the state the damper leads to — and the error
+control crawl) and ``ρ = [ṙ < 0] ṙ²`` the term puts into the channels
 
-- geometry ``(M, M (s ṙ² ψ₁' − c_o))`` and energy ``(M, s ṙ² (w G_b)' − M c_o)``: after the pullback (which adds
-  ``M J̇q̇``) the static barrier ``ÿ = −ṙ² ψ₁'(y)`` of the obstacle frozen at its current pose, HD2 in ``q̇``;
-- forcing ``(0, M (s β(y) ẏ + c_o))``: ``ÿ = −β(y) ẏ`` while ``ẏ < 0``, a damper of the relative approach,
+- geometry ``(M, M (ρ ψ₁' − c_o))`` and energy ``(M, ρ (w G_b)' − M c_o)``: after the pullback (which adds
+  ``M J̇q̇``) the static barrier ``ÿ = −[ṙ < 0] ṙ² ψ₁'(y)`` of the obstacle frozen at its current pose (its policy
+  gated on the robot's own approach), HD2 in ``q̇``;
+- forcing ``(0, M (β(y) min(ẏ, 0) + c_o))``: ``ÿ = −β(y) ẏ`` while ``ẏ < 0``, a damper of the relative approach,
   ``β = β_max (1 − 3t² + 2t³)``, ``t = clip(y/R, 0, 1)`` (C¹, zero beyond the reach ``R``), and the obstacle's
   curvature term.
 
@@ -50,6 +53,7 @@ class MovingBarrier(Term):
     damping: float
     reach: float
     depth: float
+    gate_speed: float
 
     def gain(self, y: np.ndarray) -> np.ndarray:
         """``β(y) = β_max (1 − 3t² + 2t³)``, ``t = clip(y/R, 0, 1)``."""
@@ -65,22 +69,26 @@ class MovingBarrier(Term):
         dw = np.where((t > 0.0) & (t < 1.0), 6.0 * t * (1.0 - t) / self.depth, 0.0)
         return w * g, dw * g + w * dg
 
+    def gate(self, xd: np.ndarray) -> np.ndarray:
+        """``s(ẏ) = 3t² − 2t³``, ``t = clip(−ẏ/v_g, 0, 1)``: 0 while the pair does not approach, 1 from ``ẏ = −v_g``."""
+        t = np.clip(-xd / self.gate_speed, 0.0, 1.0)
+        return t * t * (3.0 - 2.0 * t)
+
     def evaluate(self, x: np.ndarray, xd: np.ndarray) -> Channels:
         r = xd - self.distances.time_rate()
         c_o = self.distances.obstacle_curvature
         g, dg = self.weighted_metric(x)
         _, dpsi = self.potential.elementwise(x)
-        s = (xd < 0.0).astype(float)
-        M = 2.0 * s * g
-        rr = s * r * r
+        M = 2.0 * self.gate(xd) * g
+        rr = np.where(r < 0.0, r * r, 0.0)
         return Channels(
             geometry=Spec(M, M * (rr * dpsi - c_o)),
             energy=Spec(M, rr * dg - M * c_o),
-            forcing=Spec(np.zeros_like(M), M * (s * self.gain(x) * xd + c_o)),
+            forcing=Spec(np.zeros_like(M), M * (np.minimum(xd, 0.0) * self.gain(x) + c_o)),
         )
 
     def energy_value(self, x: np.ndarray, xd: np.ndarray) -> float:
-        """``Le = Σ s w G_b(y) ṙ²``: the robot's share (the energy the channels carry)."""
+        """``Le = Σ s(ẏ) w G_b(y) [ṙ < 0] ṙ²``: the robot's share (the energy the channels carry)."""
         g, _ = self.weighted_metric(x)
         r = xd - self.distances.time_rate()
-        return float(np.sum((xd < 0.0) * g * r * r))
+        return float(np.sum(self.gate(xd) * g * np.where(r < 0.0, r * r, 0.0)))
