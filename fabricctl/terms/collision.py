@@ -12,18 +12,14 @@ real geometry (up to 1.5 cm outside their spheres) can turn into a wall the sphe
 never reaches ``y₀`` from outside: along the HD2 geometry ``ÿ = −ẏ² ψ₁'(y)`` the approach
 speed obeys ``|ẏ(y)| = |ẏ(y_s)| exp(−(ψ₁(y) − ψ₁(y_s)))``, and ``ψ₁(y₀) ≫ 1``.
 
-A moving obstacle (declared with a ``motion``) gets its own map (``…/moving``, coal) and a bounded barrier. Its
-distance is a time-varying map, ``ẏ = J q̇ − nᵀv``: the approach is the obstacle's as much as the robot's, and
-when the robot cannot get out of the way (no evasion within its reach, or pinned against a wall) the unbounded
-barrier asks ever larger accelerations (``ẏ² |ψ₁'(y)|`` with ``ẏ ≈ −nᵀv`` as ``y → 0``) — a stiff system no
-finite step follows. Here ``ψ₁`` and ``G_b`` continue linearly below ``y_c = (p α_b / c)^(1/(p+1))``, so
-``|ψ₁'| ≤ c`` (``moving_curvature``) and the geometry's demand is bounded, ``|ÿ| ≤ c ẏ²``, by the relative
-speed alone; the metric's ``ẏ² G_b'/(2 G_b) ≤ ẏ²/y_c``. What still holds, in the obstacle's frame (where the map
-is the static one of ``y``): the geometry is HD2 in ``ẏ``, and followed it brakes the relative approach as
-``|ẏ(y)| = |ẏ(y_s)| exp(−(ψ₁(y) − ψ₁(y_s)))`` — below ``y_c`` by ``e^(−c Δy)`` over a depth ``Δy`` instead of
-stopping it. A contact that cannot be evaded is then a finite state MuJoCo judges, not a divergence. ``c = 400``
-(a priori: a passive arm met at 0.5 m/s, the family's top speed, is asked at most 100 m/s² of its spheres;
-``y_c ≈ 1.4 cm`` for the cubby behaviour's ``α_b = 10⁻¹⁵``, ``p = 8``)."""
+A moving obstacle (declared with a ``motion``) gets its own map (``…/moving``, ``SpheresToMovingShapes``) and the
+term of ``terms/moving_barrier.py``: the static barrier of the obstacle frozen where it is now for the robot's own
+approach (a geometry, HD2 in ``q̇``) and a damper of the relative approach (a force), with ``ψ₁`` and ``G_b``
+continued linearly below ``y_c = (p α_b / c)^(1/(p+1))`` so ``|ψ₁'| ≤ c`` (``moving_curvature``) and every demand
+is bounded. Constants chosen a priori, on no split: ``c = 400`` (a passive arm met at 0.5 m/s, the family's top
+speed, is asked at most 100 m/s² of its spheres; ``y_c ≈ 1.4 cm`` for the cubby behaviour's ``α_b = 10⁻¹⁵``,
+``p = 8``), ``β_max = 40 /s`` and ``R = 8 cm`` (the fastest relative approach, 1.7 + 0.5 m/s, damped within about
+5.5 cm), ``v_g = 5 cm/s``, ``D = 3 cm`` (the spheres' 1.5 cm to spare plus the 1.5 cm margin)."""
 
 from __future__ import annotations
 
