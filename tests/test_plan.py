@@ -19,6 +19,7 @@ from fabricctl.experiments.scene_runtime import SceneRuntime
 from fabricctl.fabric import kernels
 from fabricctl.fabric.plan import Plan
 from fabricctl.geometry import Box, Solid, quat_matrix
+from fabricctl.maps.shapes import SpheresToMovingShapes
 from fabricctl.sim.runner import run
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -454,8 +455,14 @@ def test_every_registered_term_type_runs_compiled(particles, franka):
                 q = start + rng.normal(scale=0.05, size=start.shape[0])
             compare(f, q, rng.normal(size=q.shape[0]))
     assert covered == set(REGISTRY), set(REGISTRY) - covered
-    assert maps == _library_maps(), _library_maps() - maps
+    assert maps == _library_maps() - set(TREE_ONLY), _library_maps() - maps
     assert all(m.plan_role is not None for m in maps)
+    assert all(m.plan_role is None for m in TREE_ONLY)  # a map given a compiled form leaves the list
+
+
+# The maps the plan still evaluates with the tree's code, each with its reason (README § Reactive worlds).
+TREE_ONLY = {SpheresToMovingShapes: "moving obstacles' bounded barrier (issue 25): its robot/obstacle curvature "
+             "split has no kernel yet; only problems with a `motion:` obstacle place it"}
 
 
 def _library_maps() -> set[type]:

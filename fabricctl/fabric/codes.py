@@ -22,6 +22,7 @@ P_SMOOTHNORM, P_FRONTPLANE, P_ARC, P_LINE = 0, 1, 2, 3
 ISO_WIDTH = 24
 # sphere–primitive distances (kernels.prim_distance)
 SPHERE, CAPSULE, CYLINDER = 0, 1, 2
+SLACK = 1e-6  # added to a bounding radius (m): the broad phase's margin over rounding of the normal
 
 
 class Compiled(NamedTuple):

@@ -42,10 +42,10 @@ import numpy as np
 from scipy.linalg import lapack
 
 from fabricctl.fabric import kernels
+from fabricctl.fabric.codes import SLACK
 from fabricctl.fabric.execution import BasicDamping, EnergizedGeometry, ExecutionEnergy, ExecutionLaw, SpeedControl
 from fabricctl.fabric.spec import Spec, solve
 from fabricctl.fabric.tree import Channels, Node, TransformTree, plan_term
-from fabricctl.maps.primitives import SLACK
 
 _TINY = 1e-12  # as fabric.energy
 

@@ -28,11 +28,10 @@ from __future__ import annotations
 
 import math
 
-from fabricctl.fabric.codes import CAPSULE, CYLINDER, SPHERE
+from fabricctl.fabric.codes import CAPSULE, CYLINDER, SLACK, SPHERE
 
 __all__ = ["KINDS", "SLACK", "encode", "is_primitive"]
 KINDS = {"sphere": SPHERE, "capsule": CAPSULE, "cylinder": CYLINDER}
-SLACK = 1e-6  # added to a bounding radius (m): the broad phase's margin over rounding of the normal
 
 
 def encode(shape) -> tuple[int, float, float, float]:
