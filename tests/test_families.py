@@ -170,21 +170,26 @@ def test_joint_escape_moves_a_start_at_its_limit_back_inside(scene):
     assert np.array_equal(fa.accel(q_free, np.full_like(q, 0.2)), fb.accel(q_free, np.full_like(q, 0.2)))
 
 
-def test_robust_sample_sweeps_without_divergence_or_rated_limit_failure(tmp_path):
-    """The CI sample of the robustness family through `fabricctl sweep` (the full family: benchmarks/reproduce.py)."""
+def _sweep(tmp_path, split: str, workers: int) -> dict:
+    """``fabricctl sweep SCENE --split SPLIT`` in a fresh process (as a user runs it); its ``results.json``."""
     import subprocess
     import sys
 
-    from fabricctl.experiments.sweep import NUMERICAL
-
-    out = tmp_path / "robust"
+    out = tmp_path / split
     proc = subprocess.run(
-        [sys.executable, "-m", "fabricctl", "sweep", str(SCENE), "--split", "robust_sample", "--workers", "2",
+        [sys.executable, "-m", "fabricctl", "sweep", str(SCENE), "--split", split, "--workers", str(workers),
          "--out", str(out)],
         capture_output=True, text=True, timeout=900,
     )  # fmt: skip
     assert proc.returncode == 0, proc.stderr[-2000:]
-    doc = json.loads((out / "results.json").read_text())
+    return json.loads((out / "results.json").read_text())
+
+
+def test_robust_sample_sweeps_without_divergence_or_rated_limit_failure(tmp_path):
+    """The CI sample of the robustness family through `fabricctl sweep` (the full family: benchmarks/reproduce.py)."""
+    from fabricctl.experiments.sweep import NUMERICAL
+
+    doc = _sweep(tmp_path, "robust_sample", workers=2)
     assert doc["n"] == 8 and doc["divergences"] == 0, doc["failures"]
     assert not set(doc["failures"]) & set(NUMERICAL)
     rated = re.compile(r"joint \d+ speed|reference acceleration|torque .* clipped|joint limit crossed")
@@ -206,17 +211,7 @@ def test_dynamic_sample_states_evadable_and_succeeds_where_it_is(tmp_path):
     """The CI sample of the reactive-world family through `fabricctl sweep`: every problem states whether an evasion
     exists, the summary reports the two groups, and those with one succeed (the full family: README § Reactive
     worlds)."""
-    import subprocess
-    import sys
-
-    out = tmp_path / "dynamic"
-    proc = subprocess.run(
-        [sys.executable, "-m", "fabricctl", "sweep", str(SCENE), "--split", "dynamic_sample", "--workers", "1",
-         "--out", str(out)],
-        capture_output=True, text=True, timeout=900,
-    )  # fmt: skip
-    assert proc.returncode == 0, proc.stderr[-2000:]
-    doc = json.loads((out / "results.json").read_text())
+    doc = _sweep(tmp_path, "dynamic_sample", workers=1)
     assert doc["n"] == 6 and all(isinstance(p["evadable"], bool) for p in doc["problems"])
     groups = doc["dynamic"]
     assert groups["evadable"]["n"] + groups["others"]["n"] == 6 and groups["evadable"]["n"] >= 1

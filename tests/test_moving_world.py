@@ -81,8 +81,13 @@ def test_rate_and_curvature_of_a_moving_obstacle_by_finite_differences(franka, w
     assert np.abs(fd_acc - (J @ qdd + drift))[near].max() < 5e-3 * (1 + np.abs(fd_acc[near]).max())
 
 
-def _moving_fabric(rt, v):
+def _moving_fabric(rt, v, declared=False):
+    """The generic fabric on ``_world()``'s obstacles, each moving at ``v (i + 1)``; with ``declared`` they are
+    declared moving (``motion:``: the bounded barrier of ``terms/moving_barrier.py``)."""
     boxes, solids = _world()
+    if declared:
+        boxes = [dataclasses.replace(b, moving=True) for b in boxes]
+        solids = [dataclasses.replace(o, moving=True) for o in solids]
     f = generic_fabric(rt, boxes, solids)
     for i, o in enumerate(boxes + solids):
         f.set_obstacle_pose(i, o.center, None, v * (i + 1), 0.3 * v)
@@ -206,20 +211,8 @@ def test_mujoco_moves_the_obstacle_where_its_motion_says(tmp_path):
     assert result.replans >= 1
 
 
-def _declared_moving(rt, v):
-    """The generic fabric with ``_world()``'s obstacles declared moving (``terms/moving_barrier.py``), each at
-    ``v (i + 1)``."""
-    boxes, solids = _world()
-    boxes = [dataclasses.replace(b, moving=True) for b in boxes]
-    solids = [dataclasses.replace(s, moving=True) for s in solids]
-    f = generic_fabric(rt, boxes, solids)
-    for i, o in enumerate(boxes + solids):
-        f.set_obstacle_pose(i, o.center, None, v * (i + 1), 0.3 * v)
-    return f
-
-
 def test_moving_barrier_plan_equals_tree(franka):
-    f = _declared_moving(franka, np.array([0.3, -0.2, 0.1]))
+    f = _moving_fabric(franka, np.array([0.3, -0.2, 0.1]), declared=True)
     assert f.tree.has_space("walls/moving") and not f.tree.has_space("walls/shapes")
     for q, qd in _states(f, np.random.default_rng(3), READY, 4):
         a, b = f.accel(q, qd), f.reference_accel(q, qd)
@@ -231,7 +224,7 @@ def test_moving_barrier_energizes_only_the_robots_share(franka):
     ``q̇ = 0``, ``λ²`` times at ``λ q̇`` where no gate flips), so the execution law's energization coefficients stay
     bounded as the arm comes to rest; the obstacle's approach is in the forcing channel (non-zero on a resting arm
     it approaches), bounded by ``c ṙ² + β_max |ẏ|``; geometry plus forcing is the relative barrier's demand."""
-    f = _declared_moving(franka, np.array([0.3, -0.2, 0.1]))
+    f = _moving_fabric(franka, np.array([0.3, -0.2, 0.1]), declared=True)
     node = f.tree.node("walls/moving")
     (term,) = node.terms
     pushed = 0
