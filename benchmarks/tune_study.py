@@ -13,6 +13,17 @@
    ``behaviors/particles/geometric_gated_vd2_tuned.yaml`` and swept on ``holdout`` (the other 6 particles), as
    is the input behaviour.
 
+3. Families of worlds (issue 27; ``--only families``, its own README block ``<!-- families:begin -->``): the
+   shipped behaviours re-tuned where a user's worlds come from, over the 8 constants of ``cubbies_untuned.yaml``'s
+   ``tune:`` block (for the generic behaviour 8 of its own, ``GENERIC_PARAMS``). Cubby: ``cubbies.yaml`` tuned on
+   ``robust_tune_sample`` (10 pairs on each of the 8 shelves of ``robust_tune``, the robustness family's tuning
+   part) and swept with its overlay on the hold-out families ``held_3x4`` and ``held_far`` (other layouts, farther
+   shelves: ranges apart, so ``tune`` accepts them) and on ``validation`` and ``test``; the hand-tuned file swept on
+   the same. Generic: ``generic.yaml`` tuned on the tuning part of ``mb_train.yaml`` (``public_worlds.split``:
+   the file imported with ``--set all`` into one scene with splits ``tune`` and ``holdout``) and swept on its
+   hold-out part, both rules. An overlay is kept (``behaviors/franka/*_families_tuned.yaml``) only if it beats the
+   hand-tuned file on the held-out worlds; otherwise the table says so and the file is removed.
+
 Every run goes through the command line (``python -m fabricctl ... --json``) from this checkout; each study starts
 afresh under ``runs/tune_study/`` (``--resume`` continues one instead). The block between ``<!-- tune:begin -->``
 and ``<!-- tune:end -->`` of the README is rewritten with the date and the commit, and every measured number is
@@ -32,8 +43,26 @@ import time
 from datetime import datetime, timezone
 from pathlib import Path
 
+import yaml
+
 ROOT = Path(__file__).resolve().parents[1]
 BEGIN, END = "<!-- tune:begin -->", "<!-- tune:end -->"
+FAMILIES_BLOCK = ("<!-- families:begin -->", "<!-- families:end -->")
+CUBBY, GENERIC = "behaviors/franka/cubbies.yaml", "behaviors/franka/generic.yaml"
+CUBBY_OVERLAY = "behaviors/franka/cubbies_families_tuned.yaml"
+GENERIC_OVERLAY = "behaviors/franka/generic_families_tuned.yaml"
+CUBBY_SPLIT, CUBBY_HELD = "robust_tune_sample", ("held_3x4", "held_far", "validation", "test")
+MB_TRAIN = ROOT.parent / "shared" / "data" / "robometrics" / "mb_train.yaml"
+GENERIC_PARAMS = [  # a priori ranges around generic.yaml's constants (objective, pose and approach terms, the law)
+    "overrides.goal.k=5:80:log",
+    "overrides.goal.m_high=1:10:log",
+    "overrides.orientation.k=2:40:log",
+    "overrides.orientation.m_high=0.5:8:log",
+    "overrides.approach.k=3:80:log",
+    "overrides.approach.distance=0.05:0.3",
+    "overrides.approach.r=0.02:0.15",
+    "execution.boost_max=1:10:log",
+]
 FRANKA, PARTICLES = "scenes/franka_cubbies.yaml", "scenes/particles.yaml"
 FRANKA_SPLIT, FRANKA_LABEL = "train,perturbed,train_shelves", "train + perturbed + train_shelves"
 UNTUNED, FRANKA_OVERLAY = "behaviors/franka/cubbies_untuned.yaml", "behaviors/franka/cubbies_tuned.yaml"
@@ -148,8 +177,122 @@ def particles(ctx: dict, workers: str, runs: Path, resume: bool, trials: int) ->
     ]
 
 
+def block_params(behavior: str) -> list[str]:
+    """The ``--param`` texts of ``behavior``'s ``tune:`` block."""
+    block = yaml.safe_load((ROOT / behavior).read_text())["tune"]["params"]
+    return [f"{k}={v['low']}:{v['high']}" + (":log" if v.get("log") else "") for k, v in block.items()]
+
+
+def outcome(recs: list[dict]) -> dict:
+    """Successes, fragile failures (divergences, rated limits: ``tune.fragile``) and other failures of ``recs``."""
+    from fabricctl.experiments.tune import fragile
+
+    ok = sum(bool(r["success"]) for r in recs)
+    frail = sum(not r["success"] and fragile(r["reason"]) for r in recs)
+    return {"n": len(recs), "successes": ok, "fragile": frail, "other": len(recs) - ok - frail,
+            "divergences": sum("diverge" in r["reason"] for r in recs)}  # fmt: skip
+
+
+def cell(o: dict) -> str:
+    return (f"{o['successes']}/{o['n']} ({100 * o['successes'] / max(o['n'], 1):.1f} %); {o['fragile']} fragile "
+            f"({o['divergences']} diverged), {o['other']} other")
+
+
+def records(path: str | Path) -> list[dict]:
+    return json.loads((ROOT / path).read_text())["problems"]
+
+
+def family_study(ctx: dict, key: str, workers: str, runs: Path, resume: bool, trials: int, *, scene: str,
+                 behavior: str, split: str, params: list[str], held: tuple[str, ...], overlay: str,
+                 strict_rule: bool = False) -> tuple[list[str], bool]:  # fmt: skip
+    """Tune ``behavior`` on ``split`` of ``scene``, sweep the hand-tuned file on the ``held`` splits; the table rows
+    (hand-tuned, tuned) and whether the overlay beats the hand-tuned file on the held-out worlds (more successes,
+    no more fragile failures, summed over ``held``)."""
+    args = [a for p in params for a in ("--param", p)]
+    doc, wall = study(key, runs, resume, scene, "-b", behavior, "--split", split, *args, "--trials", str(trials),
+                      "--workers", workers, "--holdout", ",".join(held), "--overlay", overlay)  # fmt: skip
+    hand = {h: fabricctl("sweep", scene, "--split", h, "-b", behavior, "--workers", workers, "--overwrite", "--out",
+                         str((runs / f"{key}-hand-{h}").relative_to(ROOT)))[0]["problems"] for h in held}  # fmt: skip
+    tuned = {x["split"]: records(x["results"]) for x in doc["holdout"]}
+    rows = {"hand": {h: outcome(r) for h, r in hand.items()}, "tuned": {h: outcome(r) for h, r in tuned.items()}}
+    if strict_rule:
+        for who, recs in (("hand", hand), ("tuned", tuned)):
+            for h, r in recs.items():
+                rows[who][h]["mpinets"] = sum(bool(x["success"]) and (x.get("orientation_error_deg") or 180) < 15
+                                              for x in r)  # fmt: skip
+    total = {w: (sum(o["successes"] for o in rows[w].values()), -sum(o["fragile"] for o in rows[w].values()))
+             for w in rows}  # fmt: skip
+    wins = total["tuned"][0] > total["hand"][0] and total["tuned"][1] >= total["hand"][1]
+    b, start = doc["best"], next(r for r in doc["best_trials"] if r["start"])
+    ctx[key] = {"tune": doc, "tune_wall_s": round(wall, 1), "held": rows, "tuned_wins": wins}
+    name = Path(behavior).name
+
+    def line(who: str, label: str, chosen: str, tuning: dict) -> str:
+        cells = " | ".join(cell(rows[who][h]) + (f"; MπNets rule {rows[who][h]['mpinets']}" if strict_rule else "")
+                           for h in held)  # fmt: skip
+        return f"| {label} | {chosen} | {tuning['successes']}/{tuning['n']} | {cells} |"
+
+    params_text = ", ".join(f"{k.split('.', 1)[1]} {v:.3g}" for k, v in b["params"].items())
+    return [
+        f"| behaviour | chosen on | {split} ({doc['n_problems']}, tuning) | "
+        + " | ".join(f"{h} (held out)" for h in held) + " |",
+        "|---|---|---|" + "---|" * len(held),
+        line("hand", f"`{name}` (hand-tuned)", "by hand (README § Measured results)", start),
+        line("tuned", f"re-tuned (trial {b['trial']} of {doc['complete_trials']})", f"{split} only, no human", b),
+        "",
+        f"{doc['complete_trials']} trials × {doc['n_problems']} problems = {doc['problem_runs_study']} problem runs "
+        f"in {doc['search_wall_s'] / 60:.1f} min of search ({workers} workers); the whole command "
+        f"{wall / 60:.1f} min. Best constants: {params_text}. "
+        + (f"Over the held-out worlds the re-tuned overlay beats `{name}`: shipped as `{overlay}`." if wins else
+           f"Over the held-out worlds the re-tuned overlay does not beat `{name}`: not shipped (the hand-tuned file "
+           "stays the default)."),
+    ], wins
+
+
+def families(ctx: dict, workers: str, runs: Path, resume: bool, trials: int) -> list[str]:
+    """The cubby and generic behaviours re-tuned on families of worlds (module docstring, 3)."""
+    lines = ["Cubby behaviour, re-tuned on the robustness family's tuning part; held out: two families of other "
+             "worlds and the shipped splits:", ""]
+    cubby, wins = family_study(ctx, "families-cubby", workers, runs, resume, trials, scene=FRANKA, behavior=CUBBY,
+                               split=CUBBY_SPLIT, params=block_params(UNTUNED), held=CUBBY_HELD,
+                               overlay=CUBBY_OVERLAY)  # fmt: skip
+    if not wins:
+        (ROOT / CUBBY_OVERLAY).unlink(missing_ok=True)
+    sys.path.insert(0, str(ROOT / "benchmarks"))
+    from public_worlds import PARTS
+    from public_worlds import split as public_split
+
+    scene = runs / "mb_train.yaml"
+    subprocess.run([sys.executable, "-m", "fabricctl", "import", "robometrics", str(MB_TRAIN), "--set", "all", "--out",
+                    str(scene)], cwd=ROOT, check=True, stdout=subprocess.DEVNULL)  # fmt: skip
+    data = yaml.safe_load(scene.read_text())
+    sets = {name: len(sp["problems"]) for name, sp in data["splits"].items()}
+    parts = public_split(sets)
+    head = "".join(line for line in scene.read_text().splitlines(keepends=True) if line.startswith("#"))
+    data["splits"] = {p: {"description": f"the {p} part of mb_train.yaml (public_worlds.split)", "problems": parts[p]}
+                      for p in PARTS}  # fmt: skip
+    scene.write_text(head + yaml.safe_dump(data, sort_keys=False, width=120))
+    generic, gwins = family_study(ctx, "families-generic", workers, runs, resume, trials, scene=str(scene),
+                                  behavior=GENERIC, split="tune", params=GENERIC_PARAMS, held=("holdout",),
+                                  overlay=GENERIC_OVERLAY, strict_rule=True)  # fmt: skip
+    if not gwins:
+        (ROOT / GENERIC_OVERLAY).unlink(missing_ok=True)
+    return [*lines, *cubby, "", "Generic behaviour, re-tuned on the tuning part of `mb_train.yaml` (robometrics' "
+            "rule; MπNets' rule reported), held out: its other part:", "", *generic]
+
+
 def git(*args: str) -> str:
     return subprocess.run(["git", *args], cwd=ROOT, stdout=subprocess.PIPE, text=True).stdout.strip()
+
+
+def rewrite(readme: Path, markers: tuple[str, str], block: str) -> None:
+    """Replace the text between ``markers`` in ``readme`` by ``block``."""
+    begin, end = markers
+    text = readme.read_text()
+    if begin not in text or end not in text:
+        sys.exit(f"{readme}: no {begin} … {end} markers")
+    readme.write_text(re.sub(re.escape(begin) + ".*?" + re.escape(end), lambda _: f"{begin}\n{block}\n{end}", text,
+                             flags=re.S))  # fmt: skip
 
 
 def main() -> None:
@@ -157,34 +300,40 @@ def main() -> None:
     ap.add_argument("--workers", default="2")
     ap.add_argument("--franka-trials", type=int, default=20)
     ap.add_argument("--particle-trials", type=int, default=24)
-    ap.add_argument("--only", choices=("franka", "particles"))
+    ap.add_argument("--family-trials", type=int, default=20)
+    ap.add_argument("--only", choices=("franka", "particles", "families"))
     ap.add_argument("--resume", action="store_true", help="continue the studies under runs/tune_study/")
     ap.add_argument("--readme", default=str(ROOT / "README.md"), help="README to rewrite, or none")
     args = ap.parse_args()
     runs = ROOT / "runs" / "tune_study"
     runs.mkdir(parents=True, exist_ok=True)
-    t0 = time.perf_counter()
     commit = git("rev-parse", "--short", "HEAD") + (" (uncommitted changes)" if git("status", "--porcelain") else "")
-    ctx: dict = {"commit": commit, "date": datetime.now(timezone.utc).strftime("%Y-%m-%d %H:%M UTC")}
-    lines: list[str] = []
-    if args.only in (None, "franka"):
-        lines += franka(ctx, args.workers, runs, args.resume, args.franka_trials) + [""]
-    if args.only in (None, "particles"):
-        lines += particles(ctx, args.workers, runs, args.resume, args.particle_trials) + [""]
-    wall = time.perf_counter() - t0
-    ctx["wall_s"] = round(wall, 1)
-    lines.append(f"Measured by `python benchmarks/tune_study.py --workers {args.workers}` on {ctx['date']} at commit "
-                 f"{commit} in {wall / 60:.1f} min; every number is in `benchmarks/tune_results.json`.")
-    block = "\n".join(lines)
-    print(block)
+    results = ROOT / "benchmarks" / "tune_results.json"
+    ctx: dict = json.loads(results.read_text()) if results.is_file() else {}
+    blocks = []
+    for markers, studies in (((BEGIN, END), ("franka", "particles")), (FAMILIES_BLOCK, ("families",))):
+        todo = [name for name in studies if args.only in (None, name)]
+        if not todo:
+            continue
+        t0 = time.perf_counter()
+        date = datetime.now(timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
+        lines: list[str] = []
+        for name in todo:
+            run = {"franka": (franka, args.franka_trials), "particles": (particles, args.particle_trials),
+                   "families": (families, args.family_trials)}[name]  # fmt: skip
+            lines += run[0](ctx, args.workers, runs, args.resume, run[1]) + [""]
+        wall = time.perf_counter() - t0
+        ctx[f"{'_'.join(todo)}_run"] = {"commit": commit, "date": date, "wall_s": round(wall, 1)}
+        only = f" --only {todo[0]}" if len(todo) == 1 else ""
+        lines.append(f"Measured by `python benchmarks/tune_study.py --workers {args.workers}{only}` on {date} at "
+                     f"commit {commit} in {wall / 60:.1f} min; every number is in `benchmarks/tune_results.json`.")
+        blocks.append((markers, "\n".join(lines)))
+    for markers, block in blocks:
+        print(block)
+        if args.readme != "none":
+            rewrite(Path(args.readme), markers, block)
     if args.readme != "none":
-        readme = Path(args.readme)
-        text = readme.read_text()
-        if BEGIN not in text or END not in text:
-            sys.exit(f"{readme}: no {BEGIN} … {END} markers")
-        readme.write_text(re.sub(re.escape(BEGIN) + ".*?" + re.escape(END), lambda _: f"{BEGIN}\n{block}\n{END}",
-                                 text, flags=re.S))  # fmt: skip
-        (ROOT / "benchmarks" / "tune_results.json").write_text(json.dumps(ctx, indent=2) + "\n")
+        results.write_text(json.dumps(ctx, indent=2) + "\n")
 
 
 if __name__ == "__main__":

@@ -558,7 +558,9 @@ app.add_typer(import_app, name="import")
 @user_errors
 def import_robometrics_cmd(
     file: Annotated[Path, typer.Argument(help="robometrics problem file (YAML: sets of problems)")],
-    set_name: Annotated[str, typer.Option("--set", help="the problem set to import")],
+    set_name: Annotated[
+        str, typer.Option("--set", help="the problem set to import; several joined by commas, or all")
+    ],
     out: Annotated[Path, typer.Option("--out", help="scene file to write")],
     limit: Annotated[int | None, typer.Option("--limit", min=1, help="only N problems")] = None,
     skip: Annotated[int, typer.Option("--skip", min=0, help="start after the first N problems of the set")] = 0,
@@ -569,8 +571,8 @@ def import_robometrics_cmd(
         Path | None, typer.Option("--robot", help="robot file of the Panda [behaviors/robots/panda.yaml]")
     ] = None,
 ) -> None:
-    """A robometrics set as one scene: per-problem obstacles, pose goals of panda_hand, robometrics' success rule
-    (hand within 1 cm, no collision, no joint limit crossed) and a split named after the set."""
+    """Robometrics sets as one scene: per-problem obstacles, pose goals of panda_hand, robometrics' success rule
+    (hand within 1 cm, no collision, no joint limit crossed) and a split named after each set."""
     from fabricctl.experiments.robometrics import convert, write_scene
 
     shipped = Path(__file__).resolve().parents[1] / "behaviors"
@@ -578,7 +580,8 @@ def import_robometrics_cmd(
     robot = robot or shipped / "robots/panda.yaml"
     scene = convert(file, set_name, limit, out, robot, behavior, skip)
     write_scene(scene, out, file, set_name)
-    _log(f"{out}: {len(scene['problems'])} problems, {len(scene['obstacles'])} obstacles, split {set_name!r}")
+    splits = ", ".join(map(repr, scene["splits"]))
+    _log(f"{out}: {len(scene['problems'])} problems, {len(scene['obstacles'])} obstacles, splits {splits}")
 
 
 import_robometrics_cmd.__wrapped__.preflight = False

@@ -84,6 +84,28 @@ splits:
              layouts: [[2, 3], [3, 3], [2, 4]], posts_probability: 0.5, optional_sets: [left, right],
              keep_probability: 0.8, dx: [-0.15, 0.15], dy: [-0.15, 0.15], dtheta: [-0.6, 0.6], start_clearance: 0.0,
              start_band: [-0.005, 0.025], joint_gap: [0.005, 0.04], joint_probability: 0.3}
+  # Hold-out families of other worlds (issue 27; never tuned on, never looked at while choosing a constant): each
+  # draws robust's worlds with a seed of its own and one range apart from `robust_tune`'s, so `fabricctl tune
+  # --split robust_tune… --holdout held_3x4,held_far` accepts them (tune.check_holdouts).
+  held_3x4:
+    description: pairs on 4 drawn 3 x 4 shelves (a layout no tuning family draws), starts across the margins
+    family: {seed: 2701, variants: 4, pairs: 25, size: [0.24, 0.3], distance: [-0.05, 0.03], height: [-0.1, 0.05],
+             layouts: [[3, 4]], posts_probability: 0.5, optional_sets: [left, right],
+             keep_probability: 0.8, dx: [-0.15, 0.15], dy: [-0.15, 0.15], dtheta: [-0.6, 0.6], start_clearance: 0.0,
+             start_band: [-0.005, 0.025], joint_gap: [0.005, 0.04], joint_probability: 0.3}
+  held_far:
+    description: pairs on 4 drawn shelves 3.5-7 cm farther than any tuning shelf, starts across the margins
+    family: {seed: 2702, variants: 4, pairs: 25, size: [0.24, 0.3], distance: [0.035, 0.07], height: [-0.1, 0.05],
+             layouts: [[2, 3], [3, 3], [2, 4]], posts_probability: 0.5, optional_sets: [left, right],
+             keep_probability: 0.8, dx: [-0.15, 0.15], dy: [-0.15, 0.15], dtheta: [-0.6, 0.6], start_clearance: 0.0,
+             start_band: [-0.005, 0.025], joint_gap: [0.005, 0.04], joint_probability: 0.3}
+  # The tuning sample of `robust_tune` for studies (its seed and ranges, its 8 shelves, 20 pairs on each).
+  robust_tune_sample:
+    description: 20 pairs on each of the 8 shelves of robust_tune, for tuning studies
+    family: {seed: 121, variants: 8, pairs: 20, size: [0.24, 0.3], distance: [-0.05, 0.03], height: [-0.1, 0.05],
+             layouts: [[2, 3], [3, 3], [2, 4]], posts_probability: 0.5, optional_sets: [left, right],
+             keep_probability: 0.8, dx: [-0.15, 0.15], dy: [-0.15, 0.15], dtheta: [-0.6, 0.6], start_clearance: 0.0,
+             start_band: [-0.005, 0.025], joint_gap: [0.005, 0.04], joint_probability: 0.3}
   robust_sample:                      # the first 2 shelves of `robust`, 4 random pairs each, for CI
     description: a small sample of the robustness family, for CI
     family: {seed: 21, variants: 2, pairs: 4, size: [0.24, 0.3], distance: [-0.05, 0.03], height: [-0.1, 0.05],

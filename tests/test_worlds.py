@@ -279,6 +279,25 @@ def test_import_robometrics_makes_one_scene_with_per_problem_worlds(demo):
     assert len({tuple(rt.world_indices(p)) for p in cfg.problems}) == 5
 
 
+def test_import_robometrics_joins_sets_into_one_scene_with_a_split_per_set(tmp_path):
+    """``--set a,b`` and ``--set all`` import several sets into one scene: every problem once, in file order, and
+    a split per set listing exactly that set's problems; a set that is not in the file is refused by name."""
+    import yaml
+
+    (problem,) = yaml.safe_load(DEMO.read_text())["bookshelf_small_panda"][:1]
+    two = tmp_path / "two.yaml"
+    two.write_text(yaml.safe_dump({"a": [problem, problem], "b": [problem]}))
+    for text in ("a,b", "all"):
+        out = tmp_path / f"{text.replace(',', '_')}.yaml"
+        result = RUNNER.invoke(app, ["import", "robometrics", str(two), "--set", text, "--out", str(out)])
+        assert result.exit_code == 0, result.output
+        cfg, _, _ = load_scene_runtime(out)
+        assert [p.id for p in cfg.problems] == ["a_0000", "a_0001", "b_0000"]
+        assert {k: v.problems for k, v in cfg.splits.items()} == {"a": ["a_0000", "a_0001"], "b": ["b_0000"]}
+    result = RUNNER.invoke(app, ["import", "robometrics", str(two), "--set", "a,c", "--out", str(tmp_path / "x.yaml")])
+    assert result.exit_code == 2 and "no problem set 'c'" in result.output and "Traceback" not in result.output
+
+
 def test_import_robometrics_reports_bad_input(tmp_path):
     result = RUNNER.invoke(
         app, ["import", "robometrics", str(DEMO), "--set", "bookshelf", "--out", str(tmp_path / "x.yaml")]

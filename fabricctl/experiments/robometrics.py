@@ -57,20 +57,27 @@ class Problem(StrictModel):
     collision_buffer_ik: FiniteFloat = 0.0
 
 
-def read_set(path: Path, set_name: str, skip: int, limit: int | None) -> list[Problem]:
-    """Problems ``skip … skip + limit`` of set ``set_name``. A benchmark file is data, not configuration: it is
-    read with yaml's safe C loader without the configuration files' size limits (the full sets are tens of MB);
-    a problem that does not fit the format is reported at its ``FILE:LINE:COL`` (positions from a second,
-    composing pass that only runs then)."""
+def parse(path: Path) -> tuple[str, object]:
+    """The text of the robometrics file ``path`` and its data."""
     if not path.is_file():
         raise ConfigError.simple(str(path), "no such file", "the robometrics problem file (YAML)")
     text = path.read_text(encoding="utf-8")
     try:
-        data = yaml.load(text, Loader=getattr(yaml, "CSafeLoader", yaml.SafeLoader))
+        return text, yaml.load(text, Loader=getattr(yaml, "CSafeLoader", yaml.SafeLoader))
     except yaml.MarkedYAMLError as exc:
         mark = exc.problem_mark or exc.context_mark
         at = dict(line=mark.line + 1, col=mark.column + 1) if mark else {}
         raise ConfigError.simple(str(path), f"invalid YAML: {exc.problem}", **at) from None
+
+
+def read_set(
+    path: Path, set_name: str, skip: int, limit: int | None, parsed: tuple[str, object] | None = None
+) -> list[Problem]:
+    """Problems ``skip … skip + limit`` of set ``set_name``. A benchmark file is data, not configuration: it is
+    read with yaml's safe C loader without the configuration files' size limits (the full sets are tens of MB);
+    a problem that does not fit the format is reported at its ``FILE:LINE:COL`` (positions from a second,
+    composing pass that only runs then)."""
+    text, data = parsed or parse(path)
     if not isinstance(data, dict) or set_name not in data:
         sets = list(data) if isinstance(data, dict) else []
         hint = unknown_name_hint(set_name, sets, what="sets") + f" (in {path})"
@@ -109,14 +116,50 @@ def _located(path: Path, text: str, prefix: tuple, exc: ValidationError) -> list
     return issues
 
 
+def set_names(data: object, text: str) -> list[str]:
+    """The sets ``text`` names: ``all`` (every set of the file's ``data``, in file order) or names joined by
+    commas."""
+    if text.strip() != "all":
+        return [t.strip() for t in text.split(",") if t.strip()]
+    return list(data) if isinstance(data, dict) else []
+
+
 def convert(
     path: Path, set_name: str, limit: int | None, out: Path, robot: Path, behavior: Path, skip: int = 0
 ) -> dict:
-    """The scene (a mapping) of problems ``skip … skip + limit`` of set ``set_name`` of the robometrics file
-    ``path``; ``robot``/``behavior`` are the files it names, written relative to ``out``'s directory."""
-    problems = read_set(path, set_name, skip, limit)
+    """The scene (a mapping) of problems ``skip … skip + limit`` of each set ``set_name`` names (one, several
+    joined by commas, or ``all``: ``set_names``) of the robometrics file ``path``, a split per set;
+    ``robot``/``behavior`` are the files it names, written relative to ``out``'s directory."""
+    parsed = parse(path)  # once for all the sets read from it
+    names = set_names(parsed[1], set_name)
     obstacles: list[dict] = []
     scene_problems: list[dict] = []
+    splits = {}
+    for name in names:
+        ids = _convert_set(read_set(path, name, skip, limit, parsed), name, skip, obstacles, scene_problems)
+        splits[name] = {"description": f"robometrics set {name}", "problems": "all" if len(names) == 1 else ids}
+    rel = Path(os.path.relpath(robot.resolve(), out.resolve().parent))
+    one = names[0] if len(names) == 1 else None
+    return {
+        "name": f"robometrics_{one or path.stem}",
+        "description": f"robometrics {f'set {one}' if one else f'{len(names)} sets'}: {len(scene_problems)} problems "
+        f"from {path.name}",
+        "system": {"type": "robot", "robot": rel.as_posix(), "base_pose": [0.0, 0.0, 0.0]},
+        "duration": 15.0,
+        "integrator": {"method": "rk43", "dt": 0.005},
+        "tracking": {"dt": 0.001, "kp": 400.0, "kd": 40.0},
+        # robometrics' rule: the hand within 1 cm of the goal position, no collision, no joint limit crossed
+        "success": {"tolerance": 0.01, "rest_speed": 0.1, "stop_at_rest": True, "max_speed": 20.0},
+        "behavior": Path(os.path.relpath(behavior.resolve(), out.resolve().parent)).as_posix(),
+        "obstacles": obstacles,
+        "problems": scene_problems,
+        "splits": splits,
+    }
+
+
+def _convert_set(problems: list[Problem], set_name: str, skip: int, obstacles: list, scene_problems: list) -> list[str]:
+    """Append the obstacles and problems of set ``set_name`` (``problems`` from its ``skip``-th on); their ids."""
+    ids = []
     for i, p in enumerate(problems, start=skip):
         pid = f"{set_name}_{i:04d}"
         names = []
@@ -131,6 +174,7 @@ def convert(
                 obstacles.append(ob)
                 names.append(ob["name"])
         g = p.goal_pose
+        ids.append(pid)
         scene_problems.append(
             {
                 "id": pid,
@@ -139,21 +183,7 @@ def convert(
                 "obstacles": names,
             }
         )
-    rel = Path(os.path.relpath(robot.resolve(), out.resolve().parent))
-    return {
-        "name": f"robometrics_{set_name}",
-        "description": f"robometrics set {set_name}: {len(scene_problems)} problems from {path.name}",
-        "system": {"type": "robot", "robot": rel.as_posix(), "base_pose": [0.0, 0.0, 0.0]},
-        "duration": 15.0,
-        "integrator": {"method": "rk43", "dt": 0.005},
-        "tracking": {"dt": 0.001, "kp": 400.0, "kd": 40.0},
-        # robometrics' rule: the hand within 1 cm of the goal position, no collision, no joint limit crossed
-        "success": {"tolerance": 0.01, "rest_speed": 0.1, "stop_at_rest": True, "max_speed": 20.0},
-        "behavior": Path(os.path.relpath(behavior.resolve(), out.resolve().parent)).as_posix(),
-        "obstacles": obstacles,
-        "problems": scene_problems,
-        "splits": {set_name: {"description": f"robometrics set {set_name}", "problems": "all"}},
-    }
+    return ids
 
 
 def _nodes(value) -> int:
