@@ -570,6 +570,15 @@ def import_robometrics_cmd(
     robot: Annotated[
         Path | None, typer.Option("--robot", help="robot file of the Panda [behaviors/robots/panda.yaml]")
     ] = None,
+    orientation_tolerance: Annotated[
+        float | None,
+        typer.Option(
+            "--orientation-tolerance",
+            min=0.01,
+            max=180.0,
+            help="also require the hand within this many degrees of the goal orientation (15: MπNets' rule)",
+        ),
+    ] = None,
 ) -> None:
     """Robometrics sets as one scene: per-problem obstacles, pose goals of panda_hand, robometrics' success rule
     (hand within 1 cm, no collision, no joint limit crossed) and a split named after each set."""
@@ -579,6 +588,8 @@ def import_robometrics_cmd(
     behavior = behavior or shipped / "franka/generic.yaml"
     robot = robot or shipped / "robots/panda.yaml"
     scene = convert(file, set_name, limit, out, robot, behavior, skip)
+    if orientation_tolerance is not None:
+        scene["success"]["orientation_tolerance_deg"] = orientation_tolerance
     write_scene(scene, out, file, set_name)
     splits = ", ".join(map(repr, scene["splits"]))
     _log(f"{out}: {len(scene['problems'])} problems, {len(scene['obstacles'])} obstacles, splits {splits}")

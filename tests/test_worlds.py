@@ -294,6 +294,10 @@ def test_import_robometrics_joins_sets_into_one_scene_with_a_split_per_set(tmp_p
         cfg, _, _ = load_scene_runtime(out)
         assert [p.id for p in cfg.problems] == ["a_0000", "a_0001", "b_0000"]
         assert {k: v.problems for k, v in cfg.splits.items()} == {"a": ["a_0000", "a_0001"], "b": ["b_0000"]}
+    strict = tmp_path / "strict.yaml"
+    args = ["import", "robometrics", str(two), "--set", "b", "--orientation-tolerance", "15", "--out", str(strict)]
+    assert RUNNER.invoke(app, args).exit_code == 0
+    assert load_scene_runtime(strict)[0].success.orientation_tolerance_deg == 15.0  # MπNets' rule
     result = RUNNER.invoke(app, ["import", "robometrics", str(two), "--set", "a,c", "--out", str(tmp_path / "x.yaml")])
     assert result.exit_code == 2 and "no problem set 'c'" in result.output and "Traceback" not in result.output
 
