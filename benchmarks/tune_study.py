@@ -13,7 +13,8 @@
    ``behaviors/particles/geometric_gated_vd2_tuned.yaml`` and swept on ``holdout`` (the other 6 particles), as
    is the input behaviour.
 
-3. Families of worlds (issue 27; ``--only families``, its own README block ``<!-- families:begin -->``): the
+3. Families of worlds (issue 27; ``--only cubby-families`` and ``--only generic-families``, each its own README
+   block): the
    shipped behaviours re-tuned where a user's worlds come from, over the 8 constants of ``cubbies_untuned.yaml``'s
    ``tune:`` block (for the generic behaviour 8 of its own, ``GENERIC_PARAMS``). Cubby: ``cubbies.yaml`` tuned on
    ``robust_tune_sample`` (10 pairs on each of the 8 shelves of ``robust_tune``, the robustness family's tuning
@@ -47,7 +48,8 @@ import yaml
 
 ROOT = Path(__file__).resolve().parents[1]
 BEGIN, END = "<!-- tune:begin -->", "<!-- tune:end -->"
-FAMILIES_BLOCK = ("<!-- families:begin -->", "<!-- families:end -->")
+CUBBY_BLOCK = ("<!-- cubby-families:begin -->", "<!-- cubby-families:end -->")
+GENERIC_BLOCK = ("<!-- generic-families:begin -->", "<!-- generic-families:end -->")
 CUBBY, GENERIC = "behaviors/franka/cubbies.yaml", "behaviors/franka/generic.yaml"
 CUBBY_OVERLAY = "behaviors/franka/cubbies_families_tuned.yaml"
 GENERIC_OVERLAY = "behaviors/franka/generic_families_tuned.yaml"
@@ -249,15 +251,18 @@ def family_study(ctx: dict, key: str, workers: str, runs: Path, resume: bool, tr
     ], wins
 
 
-def families(ctx: dict, workers: str, runs: Path, resume: bool, trials: int) -> list[str]:
-    """The cubby and generic behaviours re-tuned on families of worlds (module docstring, 3)."""
-    lines = ["Cubby behaviour, re-tuned on the robustness family's tuning part; held out: two families of other "
-             "worlds and the shipped splits:", ""]
-    cubby, wins = family_study(ctx, "families-cubby", workers, runs, resume, trials, scene=FRANKA, behavior=CUBBY,
-                               split=CUBBY_SPLIT, params=block_params(UNTUNED), held=CUBBY_HELD,
-                               overlay=CUBBY_OVERLAY)  # fmt: skip
+def cubby_families(ctx: dict, workers: str, runs: Path, resume: bool, trials: int) -> list[str]:
+    """The cubby behaviour re-tuned on the robustness family's tuning part (module docstring, 3)."""
+    rows, wins = family_study(ctx, "families-cubby", workers, runs, resume, trials, scene=FRANKA, behavior=CUBBY,
+                              split=CUBBY_SPLIT, params=block_params(UNTUNED), held=CUBBY_HELD,
+                              overlay=CUBBY_OVERLAY)  # fmt: skip
     if not wins:
         (ROOT / CUBBY_OVERLAY).unlink(missing_ok=True)
+    return rows
+
+
+def generic_families(ctx: dict, workers: str, runs: Path, resume: bool, trials: int) -> list[str]:
+    """The generic behaviour re-tuned on the tuning part of ``mb_train.yaml`` (module docstring, 3)."""
     sys.path.insert(0, str(ROOT / "benchmarks"))
     from public_worlds import PARTS
     from public_worlds import split as public_split
@@ -265,20 +270,19 @@ def families(ctx: dict, workers: str, runs: Path, resume: bool, trials: int) -> 
     scene = runs / "mb_train.yaml"
     subprocess.run([sys.executable, "-m", "fabricctl", "import", "robometrics", str(MB_TRAIN), "--set", "all", "--out",
                     str(scene)], cwd=ROOT, check=True, stdout=subprocess.DEVNULL)  # fmt: skip
-    data = yaml.safe_load(scene.read_text())
-    sets = {name: len(sp["problems"]) for name, sp in data["splits"].items()}
-    parts = public_split(sets)
-    head = "".join(line for line in scene.read_text().splitlines(keepends=True) if line.startswith("#"))
+    text = scene.read_text()
+    data = yaml.safe_load(text)
+    parts = public_split({name: len(sp["problems"]) for name, sp in data["splits"].items()})
     data["splits"] = {p: {"description": f"the {p} part of mb_train.yaml (public_worlds.split)", "problems": parts[p]}
                       for p in PARTS}  # fmt: skip
+    head = "".join(line for line in text.splitlines(keepends=True) if line.startswith("#"))
     scene.write_text(head + yaml.safe_dump(data, sort_keys=False, width=120))
-    generic, gwins = family_study(ctx, "families-generic", workers, runs, resume, trials, scene=str(scene),
-                                  behavior=GENERIC, split="tune", params=GENERIC_PARAMS, held=("holdout",),
-                                  overlay=GENERIC_OVERLAY, strict_rule=True)  # fmt: skip
-    if not gwins:
+    rows, wins = family_study(ctx, "families-generic", workers, runs, resume, trials, scene=str(scene),
+                              behavior=GENERIC, split="tune", params=GENERIC_PARAMS, held=("holdout",),
+                              overlay=GENERIC_OVERLAY, strict_rule=True)  # fmt: skip
+    if not wins:
         (ROOT / GENERIC_OVERLAY).unlink(missing_ok=True)
-    return [*lines, *cubby, "", "Generic behaviour, re-tuned on the tuning part of `mb_train.yaml` (robometrics' "
-            "rule; MπNets' rule reported), held out: its other part:", "", *generic]
+    return rows
 
 
 def git(*args: str) -> str:
@@ -301,7 +305,7 @@ def main() -> None:
     ap.add_argument("--franka-trials", type=int, default=20)
     ap.add_argument("--particle-trials", type=int, default=24)
     ap.add_argument("--family-trials", type=int, default=20)
-    ap.add_argument("--only", choices=("franka", "particles", "families"))
+    ap.add_argument("--only", choices=("franka", "particles", "cubby-families", "generic-families"))
     ap.add_argument("--resume", action="store_true", help="continue the studies under runs/tune_study/")
     ap.add_argument("--readme", default=str(ROOT / "README.md"), help="README to rewrite, or none")
     args = ap.parse_args()
@@ -311,7 +315,9 @@ def main() -> None:
     results = ROOT / "benchmarks" / "tune_results.json"
     ctx: dict = json.loads(results.read_text()) if results.is_file() else {}
     blocks = []
-    for markers, studies in (((BEGIN, END), ("franka", "particles")), (FAMILIES_BLOCK, ("families",))):
+    blocks_of = (((BEGIN, END), ("franka", "particles")), (CUBBY_BLOCK, ("cubby-families",)),
+                 (GENERIC_BLOCK, ("generic-families",)))  # fmt: skip
+    for markers, studies in blocks_of:
         todo = [name for name in studies if args.only in (None, name)]
         if not todo:
             continue
@@ -320,10 +326,11 @@ def main() -> None:
         lines: list[str] = []
         for name in todo:
             run = {"franka": (franka, args.franka_trials), "particles": (particles, args.particle_trials),
-                   "families": (families, args.family_trials)}[name]  # fmt: skip
+                   "cubby-families": (cubby_families, args.family_trials),
+                   "generic-families": (generic_families, args.family_trials)}[name]  # fmt: skip
             lines += run[0](ctx, args.workers, runs, args.resume, run[1]) + [""]
         wall = time.perf_counter() - t0
-        ctx[f"{'_'.join(todo)}_run"] = {"commit": commit, "date": date, "wall_s": round(wall, 1)}
+        ctx[f"{'+'.join(todo)}_run"] = {"commit": commit, "date": date, "wall_s": round(wall, 1)}
         only = f" --only {todo[0]}" if len(todo) == 1 else ""
         lines.append(f"Measured by `python benchmarks/tune_study.py --workers {args.workers}{only}` on {date} at "
                      f"commit {commit} in {wall / 60:.1f} min; every number is in `benchmarks/tune_results.json`.")
