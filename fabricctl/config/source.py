@@ -21,7 +21,7 @@ from pathlib import Path
 from typing import Annotated, Any, Literal, TypeVar, Union, get_args, get_origin
 
 import yaml
-from pydantic import BaseModel, ConfigDict, Field, RootModel, TypeAdapter, ValidationError
+from pydantic import BaseModel, ConfigDict, Field, ValidationError
 from pydantic.fields import FieldInfo
 from yaml.nodes import MappingNode, Node, ScalarNode, SequenceNode
 
@@ -662,23 +662,15 @@ class StrictModel(BaseModel):
     model_config = ConfigDict(extra="forbid")
 
 
-M = TypeVar("M")
+M = TypeVar("M", bound=BaseModel)
 S = TypeVar("S", bound=Source)
 
 
-def validate(
-    source: Source,
-    model: type[M],
-    *,
-    keypath_prefix: KeyPath | Sequence[KeyPart] | str = (),
-    context: dict[str, Any] | None = None,
-) -> M:
-    """Validate ``source.data`` (or the sub-tree at ``keypath_prefix``) against ``model``.
+def validate(source: Source, model: type[M], *, keypath_prefix: KeyPath | Sequence[KeyPart] | str = ()) -> M:
+    """Validate ``source.data`` (or the sub-tree at ``keypath_prefix``) against the pydantic ``model``.
 
-    ``model`` is a pydantic model class (or any type pydantic can validate, via ``TypeAdapter``).  Every
-    pydantic error becomes a positioned :class:`Issue`; all of them are raised together in one
-    :class:`ConfigError`.  Key paths in the issues include ``keypath_prefix``.  ``context`` is passed to
-    pydantic (``info.context`` in validators), e.g. the directory of the file for relative paths.
+    Every pydantic error becomes a positioned :class:`Issue`; all of them are raised together in one
+    :class:`ConfigError`.  Key paths in the issues include ``keypath_prefix``.
     """
     prefix = as_keypath(keypath_prefix)
     data = source.get(prefix, _MISSING)
@@ -687,25 +679,23 @@ def validate(
             source, prefix, "missing required section", f"add a '{format_keypath(prefix[-1:])}:' entry"
         )
     try:
-        if isinstance(model, type) and issubclass(model, BaseModel):
-            return model.model_validate(data, context=context)  # type: ignore[return-value]
-        return TypeAdapter(model).validate_python(data, context=context)
+        return model.model_validate(data)
     except ValidationError as exc:
         if not prefix:
             _expect_kind(source, model, data)
-        raise ConfigError(_issues_from_validation(source, model, data, prefix, exc)) from None
+        raise ConfigError(issues_from_validation_error(source, model, exc, keypath_prefix=prefix, data=data)) from None
 
 
 _KIND_NAMES = {"BehaviorConfig": "behaviour", "LayerFile": "layer", "SceneConfig": "scene", "RobotFile": "robot"}
 
 
-def _expect_kind(source: Source, model: Any, data: Any) -> None:
+def _expect_kind(source: Source, model: type[BaseModel], data: Any) -> None:
     """A file none of whose keys the model knows is another kind of file: say so once (its keys, which may be
     anything at all, are not listed)."""
-    names = _field_names(_Slot(model, []))
-    if not names or not isinstance(data, dict) or not data or any(k in names for k in data):
+    names = list(model.model_fields)
+    if not isinstance(data, dict) or not data or any(k in names for k in data):
         return
-    kind = _KIND_NAMES.get(getattr(model, "__name__", ""), getattr(model, "__name__", "this"))
+    kind = _KIND_NAMES.get(model.__name__, model.__name__)
     raise ConfigError(
         Issue(
             source.name,
@@ -719,121 +709,58 @@ def _expect_kind(source: Source, model: Any, data: Any) -> None:
 
 def issues_from_validation_error(
     source: Source,
-    model: Any,
+    model: type[BaseModel],
     exc: ValidationError,
     *,
     keypath_prefix: KeyPath | Sequence[KeyPart] | str = (),
     data: Any = _MISSING,
 ) -> list[Issue]:
-    """Convert a ``ValidationError`` from validating ``source`` at ``keypath_prefix`` yourself.
+    """The positioned issues of a ``ValidationError`` from validating ``source`` at ``keypath_prefix``.
 
     ``data``: what was actually validated, if it differs from ``source.get(keypath_prefix)`` (e.g. after
-    merging defaults); it is used to map pydantic's locations onto keys.
+    merging defaults); pydantic's locations are mapped onto its keys.
     """
     prefix = as_keypath(keypath_prefix)
     if data is _MISSING:
         data = source.get(prefix, None)
-    return _issues_from_validation(source, model, data, prefix, exc)
-
-
-def _issues_from_validation(
-    source: Source, model: Any, data: Any, prefix: KeyPath, exc: ValidationError
-) -> list[Issue]:
-    raw_all = [_convert_error(source, model, data, prefix, err) for err in exc.errors(include_url=False)]
+    every = [_convert_error(source, model, data, prefix, err) for err in exc.errors(include_url=False)]
     # Errors from union members whose Literal tag contradicts the data are noise (a matching member
     # failed too, so there is always at least one on-branch error left).
-    raw = [(issue, kp, mi) for issue, kp, mi, off in raw_all if not off] or [r[:3] for r in raw_all]
+    raw = [r for r in every if not r[3]] or every
     # For a plain union (``list[LayerConfig | str]``) a mapping with a typo fails both members: drop the
     # shallow "expected a string, found a mapping" when another member produced errors deeper inside.
-    deep = [kp for _, kp, _ in raw]
-    converted = [
-        (issue, mi)
-        for issue, kp, mi in raw
-        if mi is None or mi[0] != "type" or not any(len(o) > len(kp) and o[: len(kp)] == kp for o in deep)
-    ]
+    deep = [kp for _, kp, _, _ in raw]
+    raw = [r for r in raw if r[2] is None or r[2][0] != "type" or not any(len(o) > len(r[1]) and o[: len(r[1])] == r[1]
+                                                                          for o in deep)]  # fmt: skip
     # A value failing every member of a plain union gives one error per member ("expected a number",
     # "expected a list"; "allowed values: a" / "allowed values: b"): merge them into one issue.
     merged: list[Issue] = []
     groups: dict[tuple[Any, ...], tuple[int, list[Any]]] = {}
-    for issue, mi in converted:
-        key = (issue.path, issue.line, issue.col, issue.keypath, mi[0] if mi else None)
-        if mi is not None and key in groups:
-            idx, acc = groups[key]
-            for x in mi[1]:
-                if x not in acc:
-                    acc.append(x)
-            if mi[0] == "type":
-                merged[idx] = replace(merged[idx], message=f"expected {' or '.join(acc)}, found {mi[2]}")
-            else:
-                merged[idx] = replace(merged[idx], hint=_literal_hint(mi[2], acc))
+    for issue, _, mi, _ in raw:
+        key = (issue.path, issue.line, issue.col, issue.keypath, mi and mi[0])
+        if mi is None or key not in groups:
+            if mi is not None:
+                groups[key] = (len(merged), list(mi[1]))
+            merged.append(issue)
             continue
-        if mi is not None:
-            groups[key] = (len(merged), list(mi[1]))
-        merged.append(issue)
-    seen: set[tuple[Any, ...]] = set()
-    unique: list[Issue] = []
-    for issue in merged:
-        k = (issue.path, issue.line, issue.col, issue.keypath, issue.message)
-        if k not in seen:
-            seen.add(k)
-            unique.append(issue)
-    unique.sort(key=lambda i: (i.path != source.name, i.path, i.line, i.col, i.message.startswith("missing")))
-    return unique
+        idx, acc = groups[key]
+        acc.extend(x for x in mi[1] if x not in acc)
+        if mi[0] == "type":
+            merged[idx] = replace(merged[idx], message=f"expected {' or '.join(acc)}, found {mi[2]}")
+        else:
+            merged[idx] = replace(merged[idx], hint=_literal_hint(mi[2], acc))
+    unique: dict[tuple[Any, ...], Issue] = {}
+    for i in merged:
+        unique.setdefault((i.path, i.line, i.col, i.keypath, i.message), i)
+    return sorted(
+        unique.values(), key=lambda i: (i.path != source.name, i.path, i.line, i.col, i.message.startswith("missing"))
+    )
 
 
 def _literal_hint(inp: Any, allowed: list[str]) -> str:
     best = suggest(str(inp), allowed)
     listing = f"allowed values: {', '.join(allowed)}"
     return f"did you mean '{best}'? {listing}" if best else listing
-
-
-def _clean_loc(model: Any, data: Any, loc: tuple[Any, ...], etype: str) -> tuple[KeyPath, bool, bool]:
-    """Map a pydantic ``loc`` onto keys that exist in the data.
-
-    Union member labels (``'float'``, ``'list[float]'``, ``'LayerConfig'``) and discriminator tags
-    (``'goal'``) are recognised by walking ``model``'s annotations alongside and dropped, as are
-    ``'[key]'`` markers (-> ``key_error``).  The missing field of a ``missing`` error is kept.
-    ``off_branch`` is true when the error comes from a union member whose ``Literal`` field contradicts
-    the data (e.g. member ``B`` with ``kind: Literal["b"]`` for data ``kind: a``): such errors are noise.
-    When the annotations cannot be followed (``Any``, custom types) the walk falls back to the data alone:
-    elements that are not keys / indices of the data are dropped.
-    """
-    out: list[KeyPart] = []
-    cur = data
-    key_error = off_branch = False
-    slot: _Slot | None = _Slot(model, [])
-    i, n = 0, len(loc)
-    while i < n:
-        if slot is not None:
-            try:
-                slot, consumed, off = _settle_labels(slot, cur, loc, i)
-            except Exception:  # noqa: BLE001 - fall back to data-only cleaning
-                slot, consumed, off = None, 0, False
-            i += consumed
-            off_branch |= off
-            if i >= n:
-                break
-        part = loc[i]
-        last = i == n - 1
-        i += 1
-        if part == "[key]":
-            key_error = True
-            continue
-        if isinstance(cur, dict) and (part in cur or (last and etype == "missing")):
-            out.append(part)
-            cur = cur.get(part, _MISSING)
-        elif isinstance(cur, (list, tuple)) and isinstance(part, int) and 0 <= part < len(cur):
-            out.append(part)
-            cur = cur[part]
-        else:
-            slot = None  # an element we cannot place: continue on the data alone
-            continue
-        if slot is not None:
-            try:
-                slot = _descend(slot, part)
-            except Exception:  # noqa: BLE001
-                slot = None
-    return tuple(out), key_error, off_branch
 
 
 _EXPECTED = {
@@ -844,27 +771,15 @@ _EXPECTED = {
     "int_from_float": "an integer (no fractional part)",
     "int_parsing_size": "an integer of reasonable size",
     "string_type": "a string",
-    "string_unicode": "a string",
     "bool_type": "a boolean (true / false)",
     "bool_parsing": "a boolean (true / false)",
     "list_type": "a list",
     "tuple_type": "a list",
-    "set_type": "a list",
-    "frozen_set_type": "a list",
-    "iterable_type": "a list",
     "dict_type": "a mapping",
-    "mapping_type": "a mapping",
     "model_type": "a mapping",
     "model_attributes_type": "a mapping",
-    "dataclass_type": "a mapping",
-    "none_required": "nothing (null)",
-    "bytes_type": "a string",
-    "date_type": "a date (YYYY-MM-DD)",
-    "date_parsing": "a date (YYYY-MM-DD)",
-    "datetime_type": "a date-time",
-    "datetime_parsing": "a date-time",
-    "complex_type": "a complex number",
 }
+"""What pydantic's type errors (of the types the file models use) expected."""
 
 _RANGE_WORDS = {
     "greater_than": ("gt", "greater than"),
@@ -877,27 +792,31 @@ _RANGE_WORDS = {
 def _convert_error(
     source: Source, model: Any, data: Any, prefix: KeyPath, err: Any
 ) -> tuple[Issue, KeyPath, tuple[str, list[Any], Any] | None, bool]:
+    """``(issue, its key path, merge info, off_branch)`` of one pydantic error (see :func:`_place`)."""
     etype: str = err["type"]
     ctx: dict[str, Any] = err.get("ctx") or {}
     inp = err.get("input")
-    rel, key_error, off_branch = _clean_loc(model, data, tuple(err["loc"]), etype)
+    try:
+        rel, key_error, off_branch, parent, slot = _place(model, data, tuple(err["loc"]), etype)
+    except Exception:  # noqa: BLE001 - an annotation the walk does not know: place the error by the data alone
+        rel, key_error, off_branch, parent, slot = _place(None, data, tuple(err["loc"]), etype)
     full = prefix + rel
     where: Where = "auto"
     loc_kp = full
     hint: str | None = None
     merge_info: tuple[str, list[Any], Any] | None = None
+    bounds = _bounds(slot.metadata) if slot is not None else {}
 
     if etype == "extra_forbidden":
         where = "key"
         key = rel[-1] if rel else "?"
         message = f"unknown key {_short(str(key), 40)}"
-        names = _field_names(_resolve(model, data, rel[:-1]))
+        names = _field_names(parent)
         hint = unknown_name_hint(str(key), names) if names is not None else None
     elif etype == "missing":
         loc_kp, where = full[:-1], "key"
         field_name = rel[-1] if rel else "?"
         message = f"missing required key '{field_name}'"
-        slot = _resolve(model, data, rel)
         if slot is not None and slot.field is not None and slot.field.description:
             hint = f"'{field_name}': {slot.field.description}"
     elif key_error:
@@ -906,15 +825,10 @@ def _convert_error(
     elif etype in _RANGE_WORDS:
         attr, words = _RANGE_WORDS[etype]
         message = f"{_num(inp)} is out of range: must be {words} {_num(ctx.get(attr))}"
-        slot = _resolve(model, data, rel)
-        bounds = _bounds(slot.metadata) if slot is not None else {}
-        bounds = bounds or {attr: ctx.get(attr)}
-        hint = f"allowed range: {_range_text(bounds)}"
+        hint = f"allowed range: {_range_text(bounds or {attr: ctx.get(attr)})}"
     elif etype == "finite_number":
         message = f"{_num(inp)} is not allowed: must be a finite number"
         hint = "NaN and infinity (.nan, .inf) are not accepted here"
-        slot = _resolve(model, data, rel)
-        bounds = _bounds(slot.metadata) if slot is not None else {}
         if bounds:
             hint += f"; allowed range: {_range_text(bounds)}"
     elif etype in ("literal_error", "enum"):
@@ -1013,16 +927,11 @@ def _found(v: Any) -> str:
 
 
 def _bounds(metadata: Sequence[Any]) -> dict[str, Any]:
-    out: dict[str, Any] = {}
-    for m in metadata:
-        for attr in ("gt", "ge", "lt", "le"):
-            v = getattr(m, attr, None)
-            if v is not None:
-                out[attr] = v
-    if "gt" in out and "ge" in out:
-        out.pop("ge")
-    if "lt" in out and "le" in out:
-        out.pop("le")
+    out = {a: v for m in metadata for a in ("gt", "ge", "lt", "le") if (v := getattr(m, a, None)) is not None}
+    if "gt" in out:
+        out.pop("ge", None)
+    if "lt" in out:
+        out.pop("le", None)
     return out
 
 
@@ -1038,7 +947,7 @@ def _range_text(b: dict[str, Any]) -> str:
     return "unrestricted"
 
 
-# ------------------------------------------------------------------------ walking model annotations
+# ------------------------------------------------------------------------ pydantic's loc onto the data
 
 
 @dataclass
@@ -1050,12 +959,72 @@ class _Slot:
     field: FieldInfo | None = None
 
 
-_SEQ_ORIGINS = (list, set, frozenset, cabc.Sequence, cabc.MutableSequence, cabc.Set, cabc.MutableSet)
-_MAP_ORIGINS = (dict, cabc.Mapping, cabc.MutableMapping)
+def _place(model: Any, data: Any, loc: tuple[Any, ...], etype: str) -> tuple[KeyPath, bool, bool, Any, Any]:
+    """Map a pydantic ``loc`` onto keys of the data: ``(keypath, key_error, off_branch, parent, slot)``.
+
+    ``model``'s annotations are walked alongside: where one is a union of two or more members, pydantic's loc
+    holds a label (a member's name, ``'list[float]'``, or a discriminator tag, ``'goal'``) that chooses the member
+    and is dropped; so are ``'[key]'`` markers (``key_error``: the error is about a mapping key). The missing
+    field of a ``missing`` error is kept. ``off_branch``: the error comes from a union member whose ``Literal``
+    field contradicts the data (member ``B`` with ``kind: Literal["b"]`` for ``kind: a``), noise. ``parent`` and
+    ``slot`` are the annotations (:class:`_Slot`) holding the keypath's last key and at the keypath, ``None``
+    where the walk is lost (``model=None``: on the data alone, dropping what is not a key or index of it).
+    """
+    out: list[KeyPart] = []
+    cur, parent, slot = data, None, _Slot(model, []) if model is not None else None
+    here = slot
+    key_error = off_branch = False
+    i = 0
+    while True:
+        if slot is not None:
+            slot, used, off = _settle(slot, cur, loc, i)
+            i += used
+            off_branch |= off
+            here = slot  # the slot at ``out`` (kept when later elements cannot be placed)
+        if i >= len(loc):
+            return tuple(out), key_error, off_branch, parent, here
+        part = loc[i]
+        i += 1
+        if part == "[key]":
+            key_error = True
+            continue
+        if isinstance(cur, dict) and (part in cur or (i == len(loc) and etype == "missing")):
+            cur = cur.get(part, _MISSING)
+        elif isinstance(cur, (list, tuple)) and isinstance(part, int) and 0 <= part < len(cur):
+            cur = cur[part]
+        else:  # an element we cannot place: continue on the data alone
+            slot = None
+            continue
+        out.append(part)
+        parent, slot = slot, _descend(slot, part) if slot is not None else None
+        here = slot
 
 
-def _is_model(tp: Any) -> bool:
-    return isinstance(tp, type) and issubclass(tp, BaseModel)
+def _settle(slot: _Slot, value: Any, loc: tuple[Any, ...], i: int) -> tuple[_Slot | None, int, bool]:
+    """``slot`` unwrapped to a type that is neither ``Annotated`` nor a union, following ``loc`` from ``i``: a
+    union of two or more members takes a label there. Returns ``(slot, labels used, off_branch)``."""
+    used, off = 0, False
+    while True:
+        tp, meta = slot.tp, slot.metadata
+        while get_origin(tp) is Annotated:
+            tp, *extra = get_args(tp)
+            meta = meta + _flatten_meta(extra)
+        slot = _Slot(tp, meta, slot.field)
+        if get_origin(tp) not in (Union, types.UnionType):
+            return slot, used, off
+        members = [a for a in get_args(tp) if a is not type(None)]
+        if len(members) == 1:
+            slot = _Slot(members[0], meta, slot.field)
+            continue
+        if i + used >= len(loc):
+            return slot, used, off  # an error about the union itself (e.g. a bad tag)
+        member = _member(members, loc[i + used], _discriminator(slot))
+        used += 1
+        if member is None:
+            return None, used, off
+        if _literal_mismatch(member, value):  # noise only if some other member fits the data's tag values
+            off |= any(not _literal_mismatch(m, value) for m in members)
+        slot = _Slot(member, [], None)
 
 
 def _flatten_meta(items: Iterable[Any]) -> list[Any]:
@@ -1067,257 +1036,71 @@ def _flatten_meta(items: Iterable[Any]) -> list[Any]:
     return out
 
 
-def _unwrap(tp: Any, meta: list[Any]) -> tuple[Any, list[Any]]:
-    for _ in range(50):
-        if get_origin(tp) is Annotated:
-            args = get_args(tp)
-            tp = args[0]
-            meta = meta + _flatten_meta(args[1:])
-        elif type(tp).__name__ == "TypeAliasType" and hasattr(tp, "__value__"):
-            tp = tp.__value__
-        elif callable(tp) and hasattr(tp, "__supertype__"):  # typing.NewType
-            tp = tp.__supertype__
-        else:
-            break
-    return tp, meta
+def _bare(tp: Any) -> Any:
+    while get_origin(tp) is Annotated:
+        tp = get_args(tp)[0]
+    return tp
 
 
-def _union_members(tp: Any) -> list[Any] | None:
-    if get_origin(tp) in (Union, types.UnionType):
-        return [a for a in get_args(tp) if a is not type(None)]
-    return None
+def _is_model(tp: Any) -> bool:
+    return isinstance(tp, type) and issubclass(tp, BaseModel)
 
 
-def _model_field(model: type[BaseModel], key: Any) -> FieldInfo | None:
-    for name, f in model.model_fields.items():
-        if key == name or key == f.alias or (isinstance(f.validation_alias, str) and key == f.validation_alias):
-            return f
-    return None
+def _discriminator(slot: _Slot) -> Any:
+    found = [d for m in slot.metadata if (d := getattr(m, "discriminator", None)) is not None]
+    return found[0] if found else slot.field.discriminator if slot.field is not None else None
 
 
-def _field_key(name: str, f: FieldInfo) -> str:
-    if isinstance(f.validation_alias, str):
-        return f.validation_alias
-    return f.alias or name
-
-
-def _literal_values(tp: Any) -> list[Any] | None:
-    tp, _ = _unwrap(tp, [])
-    if get_origin(tp) is Literal:
-        return list(get_args(tp))
-    return None
-
-
-def _flat_members(members: list[Any]) -> list[Any]:
-    """Expand nested unions (``Annotated[A | B, discriminator] | None``) into one flat member list."""
-    out: list[Any] = []
+def _member(members: list[Any], label: Any, discriminator: Any) -> Any:
+    """The member of a union that pydantic's loc ``label`` names: its discriminator tag, else its name (``'float'``,
+    ``'list[float]'``, ``'LayerConfig'``, ``'function-after[_unit(), PoseTargetConfig]'``)."""
     for m in members:
-        t, meta = _unwrap(m, [])
-        inner = _union_members(t)
-        if inner is None:
-            out.append(m)
-        else:
-            out.extend(Annotated[(x, *meta)] if meta else x for x in _flat_members(inner))
-    return out
-
-
-def _pick_member(members: list[Any], value: Any) -> tuple[Any, list[Any]] | None:
-    scored: list[tuple[int, int, Any, list[Any]]] = []
-    for order, m in enumerate(members):
-        t, meta = _unwrap(m, [])
-        if _is_model(t):
-            if not isinstance(value, dict):
-                continue
-            score, ok = 0, True
-            for name, f in t.model_fields.items():
-                key = _field_key(name, f)
-                lits = _literal_values(f.annotation)
-                if lits is not None and key in value:
-                    if value[key] in lits:
-                        score += 100
-                    else:
-                        ok = False
-                if key in value:
-                    score += 1
-            if ok:
-                scored.append((score, -order, t, meta))
-            continue
-        origin = get_origin(t) or t
-        if isinstance(value, dict) and origin in _MAP_ORIGINS:
-            scored.append((0, -order, t, meta))
-        elif isinstance(value, list) and (origin in _SEQ_ORIGINS or origin is tuple):
-            scored.append((0, -order, t, meta))
-        elif not isinstance(value, (dict, list)) and origin not in _MAP_ORIGINS + _SEQ_ORIGINS + (tuple,):
-            scored.append((0, -order, t, meta))
-    if not scored:
-        return None
-    best = max(scored, key=lambda s: (s[0], s[1]))
-    return best[2], best[3]
-
-
-def _settle(slot: _Slot, value: Any) -> _Slot | None:
-    """Resolve unions (by the data) and RootModels until a concrete type is left."""
-    for _ in range(20):
-        tp, meta = _unwrap(slot.tp, slot.metadata)
-        slot = _Slot(tp, meta, slot.field)
-        members = _union_members(tp)
-        if members is not None:
-            picked = _pick_member(_flat_members(members), value)
-            if picked is None:
-                return None
-            slot = _Slot(picked[0], slot.metadata + picked[1], slot.field)
-            continue
-        if _is_model(tp) and issubclass(tp, RootModel):
-            root = tp.model_fields["root"]
-            slot = _Slot(root.annotation, _flatten_meta(root.metadata), slot.field)
-            continue
-        return slot
+        t = _bare(m)
+        f = t.model_fields.get(discriminator) if isinstance(discriminator, str) and _is_model(t) else None
+        if f is not None and label in (_literal_values(f.annotation) or ()):
+            return m
+    for name in re.findall(r"[A-Za-z_]\w*", str(label)):
+        for m in members:
+            t = _bare(m)
+            if getattr(get_origin(t) or t, "__name__", None) == name:
+                return m
     return None
 
 
-def _child(value: Any, part: Any) -> Any:
-    try:
-        if isinstance(value, dict):
-            return value.get(part, _MISSING)
-        if isinstance(value, list) and isinstance(part, int):
-            return value[part]
-    except (IndexError, TypeError):
-        pass
-    return _MISSING
+def _literal_values(tp: Any) -> tuple[Any, ...] | None:
+    tp = _bare(tp)
+    return get_args(tp) if get_origin(tp) is Literal else None
+
+
+def _literal_mismatch(tp: Any, value: Any) -> bool:
+    """True if model ``tp`` has a ``Literal`` field whose value in ``value`` (a dict) is not allowed."""
+    tp = _bare(tp)
+    if not _is_model(tp) or not isinstance(value, dict):
+        return False
+    for name, f in tp.model_fields.items():
+        lits = _literal_values(f.annotation)
+        if lits is not None and name in value and value[name] not in lits:
+            return True
+    return False
 
 
 def _descend(slot: _Slot, part: Any) -> _Slot | None:
     """The slot one key / index below a settled ``slot``."""
     tp = slot.tp
     if _is_model(tp):
-        f = _model_field(tp, part)
-        if f is None:
-            return None
-        return _Slot(f.annotation, _flatten_meta(f.metadata), f)
-    origin = get_origin(tp) or tp
-    args = get_args(tp)
+        f = tp.model_fields.get(part)
+        return _Slot(f.annotation, _flatten_meta(f.metadata), f) if f is not None else None
+    origin, args = get_origin(tp) or tp, get_args(tp)
     if origin is tuple and isinstance(part, int):
         if len(args) == 2 and args[1] is Ellipsis:
             return _Slot(args[0], [])
-        if part < len(args):
-            return _Slot(args[part], [])
-        return None
-    if origin in _SEQ_ORIGINS and isinstance(part, int):
+        return _Slot(args[part], []) if part < len(args) else None
+    if origin in (list, set, frozenset, cabc.Sequence) and isinstance(part, int):
         return _Slot(args[0] if args else Any, [])
-    if origin in _MAP_ORIGINS:
+    if origin in (dict, cabc.Mapping):
         return _Slot(args[1] if len(args) == 2 else Any, [])
     return None
 
 
-def _resolve(model: Any, data: Any, keypath: KeyPath) -> _Slot | None:
-    """The annotation expected at ``keypath`` (relative to ``model``), choosing union members that match
-    the data.  ``None`` if it cannot be determined (``Any``, unsupported container, unknown key...)."""
-    try:
-        slot = _settle(_Slot(model, []), data)
-        value = data
-        for part in keypath:
-            if slot is None:
-                return None
-            slot = _descend(slot, part)
-            if slot is None:
-                return None
-            value = _child(value, part)
-            slot = _settle(slot, value)
-        return slot
-    except Exception:  # noqa: BLE001 - hints are best effort, never mask the real error
-        return None
-
-
-def _discriminator_of(slot: _Slot) -> Any:
-    for m in slot.metadata:
-        d = getattr(m, "discriminator", None)
-        if d is not None:
-            return d
-    if slot.field is not None and slot.field.discriminator is not None:
-        return slot.field.discriminator
-    return None
-
-
-def _literal_mismatch(tp: Any, value: Any) -> bool:
-    """True if model ``tp`` has a ``Literal`` field whose value in ``value`` (a dict) is not allowed."""
-    if not _is_model(tp) or not isinstance(value, dict):
-        return False
-    for name, f in tp.model_fields.items():
-        key = _field_key(name, f)
-        lits = _literal_values(f.annotation)
-        if lits is not None and key in value and value[key] not in lits:
-            return True
-    return False
-
-
-def _member_by_label(members: list[Any], label: Any, value: Any, discriminator: Any) -> Any:
-    unwrapped = [_unwrap(m, []) for m in members]
-    for m, (_, meta) in zip(members, unwrapped, strict=True):  # callable Discriminator + Tag("...")
-        if any(type(x).__name__ == "Tag" and getattr(x, "tag", None) == label for x in meta):
-            return m
-    if isinstance(discriminator, str):
-        for m, (t, _) in zip(members, unwrapped, strict=True):
-            if _is_model(t):
-                f = _model_field(t, discriminator)
-                lits = _literal_values(f.annotation) if f is not None else None
-                if lits and any(x == label or str(getattr(x, "value", x)) == str(label) for x in lits):
-                    return m
-    text = str(label)
-    for m, (t, _) in zip(members, unwrapped, strict=True):
-        if isinstance(t, type) and t.__name__ == text:
-            return m
-    base = text.split("[", 1)[0]
-    if base.startswith("constrained-"):
-        base = base[len("constrained-") :]
-    for m, (t, _) in zip(members, unwrapped, strict=True):
-        if base == "tagged-union" and _union_members(t) is not None:
-            return m
-        origin = get_origin(t) or t
-        if isinstance(origin, type) and origin.__name__ == base:
-            return m
-    picked = _pick_member(members, value)
-    if picked is None:
-        return None
-    for m, (t, _) in zip(members, unwrapped, strict=True):
-        if t is picked[0]:
-            return m
-    return None
-
-
-def _settle_labels(slot: _Slot, value: Any, loc: tuple[Any, ...], i: int) -> tuple[_Slot | None, int, bool]:
-    """Like :func:`_settle` but following pydantic's loc: a union with two or more non-None members puts
-    one label (member name or discriminator tag) into the loc.  Returns (slot, labels consumed,
-    off_branch)."""
-    consumed, off = 0, False
-    for _ in range(20):
-        tp, meta = _unwrap(slot.tp, slot.metadata)
-        slot = _Slot(tp, meta, slot.field)
-        members = _union_members(tp)
-        if members is not None:
-            if len(members) == 1:
-                slot = _Slot(members[0], meta, slot.field)
-                continue
-            if i + consumed >= len(loc):
-                return slot, consumed, off  # error about the union itself (e.g. bad tag)
-            label = loc[i + consumed]
-            consumed += 1
-            member = _member_by_label(members, label, value, _discriminator_of(slot))
-            if member is None:
-                return None, consumed, off
-            if _literal_mismatch(_unwrap(member, [])[0], value):
-                # noise only if some other member does fit the data's tag values
-                off |= any(not _literal_mismatch(_unwrap(m, [])[0], value) for m in members)
-            slot = _Slot(member, [], None)
-            continue
-        if _is_model(tp) and issubclass(tp, RootModel):
-            root = tp.model_fields["root"]
-            slot = _Slot(root.annotation, _flatten_meta(root.metadata), root)
-            continue
-        return slot, consumed, off
-    return None, consumed, off
-
-
 def _field_names(slot: _Slot | None) -> list[str] | None:
-    if slot is None or not _is_model(slot.tp):
-        return None
-    return [_field_key(name, f) for name, f in slot.tp.model_fields.items()]
+    return list(slot.tp.model_fields) if slot is not None and _is_model(slot.tp) else None
