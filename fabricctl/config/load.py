@@ -42,27 +42,6 @@ from fabricctl.robots import RobotFile, load_robot, resolve_uri
 from fabricctl.terms import REGISTRY
 
 
-@dataclass
-class MergedSource(Source):
-    """A source assembled from a chain of ``extends``: positions come from the file that wrote each key."""
-
-    owners: dict[KeyPath, Source] = field(default_factory=dict)
-
-    def owner(self, keypath: KeyPath) -> Source:
-        for n in range(len(keypath), -1, -1):
-            src = self.owners.get(tuple(keypath[:n]))
-            if src is not None:
-                return src
-        return self
-
-    def locate(self, keypath, *, where="auto"):
-        kp = tuple(keypath) if not isinstance(keypath, str) else keypath
-        if self.origin_of(kp) is not None:
-            return super().locate(kp, where=where)
-        src = self.owner(kp if isinstance(kp, tuple) else ())
-        return Source.locate(src, kp, where=where) if src is not self else super().locate(kp, where=where)
-
-
 def real_path(path: str | Path) -> Path:
     """``path`` with symlinks resolved as far as they go (a symlink loop stays as it is, for the reader to
     report: ``Path.resolve`` raises on one)."""
@@ -101,7 +80,7 @@ MAX_EXTENDS = 32
 
 def load_behavior_source(
     path: Path, _chain: tuple[Path, ...] = (), source: Source | None = None, named: Named | None = None
-) -> MergedSource:
+) -> Source:
     """The behaviour file (``source`` if already read; ``named``: where a child names it) with its ``extends``
     chain merged."""
     src = source or load_source(path, named)
@@ -125,8 +104,7 @@ def load_behavior_source(
         owners = dict(base.owners)
         child = {k: v for k, v in data.items() if k != "extends"}
         data = _overlay(base.data, child, (), owners, src)
-    fields = {f: getattr(src, f) for f in Source.__dataclass_fields__}
-    return MergedSource(**{**fields, "data": data, "overridden": dict(src.overridden)}, owners=owners)
+    return replace(src, data=data, owners=owners)
 
 
 @dataclass(frozen=True)
@@ -191,7 +169,7 @@ def load_behavior(
         _raw_term_checks(src, issues)  # report the terms' problems too, not only the schema's
         raise_all(issues)
     resolved: list[tuple[LayerConfig, Source, KeyPath]] = []
-    files = [real_path(s.path) for s in (src, *src.owners.values())]
+    files = [real_path(s.path) for s in (src, *src.owners.values()) if isinstance(s, Source)]
     for i, entry in enumerate(cfg.layers):
         if isinstance(entry, str):
             lf, lsrc = _load_layer_file(src, i, entry, issues)
@@ -267,8 +245,8 @@ def load_behavior(
     return LoadedBehavior(out, path, layer_names, src, names, over_keys, tuple(dict.fromkeys(files)))
 
 
-def _load_layer_file(src: MergedSource, i: int, entry: str, issues: IssueCollector) -> tuple[Any, Source | None]:
-    owner = src.owner(("layers", i))
+def _load_layer_file(src: Source, i: int, entry: str, issues: IssueCollector) -> tuple[Any, Source | None]:
+    owner = src.owner(("layers", i), Source)
     lpath = real_path(owner.path).parent / entry
     with issues.catch():
         lsrc = load_source(_shown(lpath), (src, ("layers", i), "layer file", "layer paths are relative to the file "
@@ -296,7 +274,7 @@ def _raw_term_checks(src: Source, issues: IssueCollector) -> None:
         for i, layer in enumerate(layers):
             if isinstance(layer, dict):
                 check_layer_terms(src, ("layers", i), layer, issues)
-            elif isinstance(layer, str) and isinstance(src, MergedSource):
+            elif isinstance(layer, str):
                 _load_layer_file(src, i, layer, issues)
     if isinstance(data.get("objective"), dict):
         _raw_term(src, ("objective",), data["objective"], issues)

@@ -35,7 +35,7 @@ from typing import Any
 import yaml
 
 from .errors import ConfigError, Issue, KeyPath, KeyPathSyntaxError, as_keypath, format_keypath
-from .source import PositionLoader, S, _LimitError
+from .source import Override, PositionLoader, S, _LimitError
 
 __all__ = ["apply_overrides", "parse_set", "with_overrides"]
 
@@ -288,5 +288,8 @@ def with_overrides(source: S, overrides: Iterable[Any], *, origin: str = "--set"
     """``source`` (of whatever :class:`~.source.Source` kind) with ``--set`` style overrides applied: the data
     replaced, and the overridden values (and everything below them) positioned at ``ORIGIN:N:COL``."""
     data, touched = _apply_overrides(source.data, overrides, origin=origin)
-    overridden = {**source.overridden, **{kp: (origin, n, col) for kp, n, col in touched}}
-    return replace(source, data=data, overridden=overridden)
+    owners = dict(source.owners)
+    for kp, n, col in touched:  # the option now writes everything at and below kp
+        owners = {k: v for k, v in owners.items() if k[: len(kp)] != kp}
+        owners[kp] = Override(origin, n, col)
+    return replace(source, data=data, owners=owners)

@@ -275,18 +275,27 @@ def _parse(loader_cls: type, name: str, text: str) -> tuple[Node, Any, tuple]:
         loader.dispose()
 
 
-def _is_prefix(prefix: KeyPath, kp: KeyPath) -> bool:
-    return len(prefix) <= len(kp) and kp[: len(prefix)] == prefix
+@dataclass(frozen=True)
+class Override:
+    """Where a value given on the command line is written: ``ORIGIN:N:COL``, the N-th option (``--set``) and the
+    column of its value (of its key path, for a key)."""
+
+    origin: str
+    n: int
+    col: int
+
+    def locate(self, keypath: Any, *, where: Where = "auto") -> tuple[str, int, int]:
+        return self.origin, self.n, 1 if where == "key" else self.col
 
 
 @dataclass
 class Source:
     """A parsed YAML file: ``data`` (plain python) + positions.
 
-    ``path``        the file (``Path``); ``name`` is ``str(path)`` as used in messages.
-    ``overridden``  keypath -> ``(origin, N, COL)`` (e.g. ``("--set", 2, 11)``) for values replaced by
-                    :func:`.overrides.with_overrides`; anything at or below such a keypath is reported as
-                    ``ORIGIN:N:COL`` (the N-th override, the column of its value)
+    ``path``    the file (``Path``); ``name`` is ``str(path)`` as used in messages.
+    ``owners``  keypath -> where the value there (and everything below it) is written, when not in this file:
+                the base file of an ``extends`` chain, or an :class:`Override` (``--set``); the deepest
+                keypath at or above a keypath decides.
     """
 
     path: Path
@@ -295,9 +304,7 @@ class Source:
     key_positions: dict[KeyPath, Pos] = field(default_factory=dict, repr=False)
     value_positions: dict[KeyPath, Pos] = field(default_factory=dict, repr=False)
     collection_paths: set[KeyPath] = field(default_factory=set, repr=False)
-    overridden: dict[KeyPath, tuple[str, int, int]] = field(default_factory=dict)
-
-    # ------------------------------------------------------------------ construction
+    owners: dict[KeyPath, Source | Override] = field(default_factory=dict, repr=False)
 
     @classmethod
     def from_string(cls, text: str, path: str | os.PathLike[str] = "<string>") -> Source:
@@ -338,10 +345,7 @@ class Source:
                     "the file should consist of 'key: value' lines, not start with '-' or a bare value",
                 )
             )
-        key_pos, val_pos, colls = positions
-        return cls(Path(path), data, text, key_pos, val_pos, colls)
-
-    # ------------------------------------------------------------------ access
+        return cls(Path(path), data, text, *positions)
 
     @property
     def name(self) -> str:
@@ -364,52 +368,39 @@ class Source:
                 return default
         return cur
 
-    def _nearest(self, table: dict[KeyPath, Pos], kp: KeyPath) -> tuple[Pos, KeyPath]:
-        for n in range(len(kp), -1, -1):
-            pos = table.get(kp[:n])
-            if pos is not None:
-                return pos, kp[:n]
-        return (1, 1), ()
+    def owner(self, keypath: KeyPath, kind: type = object) -> Any:
+        """What writes ``keypath`` (an entry of :attr:`owners` of type ``kind``, else this file)."""
+        for n in range(len(keypath), -1, -1):
+            if isinstance(o := self.owners.get(keypath[:n]), kind) and o is not None:
+                return o
+        return self
+
+    def origin_of(self, keypath: KeyPath | Sequence[KeyPart] | str) -> str | None:
+        """The override origin (``"--set"``) if ``keypath`` lies in an overridden value, else ``None``."""
+        o = self.owner(as_keypath(keypath))
+        return o.origin if isinstance(o, Override) else None
 
     def position(self, keypath: KeyPath | Sequence[KeyPart] | str) -> Pos:
         """(line, col) where the entry at ``keypath`` is written: its key for mapping entries, the item
         start for list items.  Falls back to the nearest existing parent."""
-        return self._nearest(self.key_positions, as_keypath(keypath))[0]
+        kp = as_keypath(keypath)
+        return next((p for n in range(len(kp), -1, -1) if (p := self.key_positions.get(kp[:n]))), (1, 1))
 
     def value_position(self, keypath: KeyPath | Sequence[KeyPart] | str) -> Pos:
         """(line, col) of the start of the value at ``keypath``; for a keypath that does not exist, the
         position (key) of the nearest existing parent."""
         kp = as_keypath(keypath)
-        pos = self.value_positions.get(kp)
-        return pos if pos is not None else self.position(kp)
-
-    def origin_of(self, keypath: KeyPath | Sequence[KeyPart] | str) -> str | None:
-        """The override origin (``"--set"``) if ``keypath`` lies in an overridden value, else ``None``."""
-        at = self._override_at(as_keypath(keypath))
-        return at[0] if at else None
-
-    def _override_at(self, kp: KeyPath) -> tuple[str, int, int] | None:
-        """``(origin, N, COL)`` of the last override whose value holds ``kp`` (``kp`` at or below its keypath)."""
-        hits = [(n, prefix) for prefix, (_, n, _) in self.overridden.items() if _is_prefix(prefix, kp)]
-        return self.overridden[max(hits)[1]] if hits else None
+        return self.value_positions.get(kp) or self.position(kp)
 
     def locate(self, keypath: KeyPath | Sequence[KeyPart] | str, *, where: Where = "auto") -> tuple[str, int, int]:
         """(file-or-origin, line, col) for messages.  ``where``: ``"key"``, ``"value"`` or ``"auto"``
         (value position for scalars, key position for mappings / lists / missing keys)."""
         kp = as_keypath(keypath)
-        at = self._override_at(kp)
-        if at is not None:  # a key: where the option's key path starts
-            return (at[0], at[1], 1) if where == "key" else at
-        if where == "key":
-            line, col = self.position(kp)
-        elif where == "value":
-            line, col = self.value_position(kp)
-        else:
-            if kp in self.value_positions and kp not in self.collection_paths:
-                line, col = self.value_positions[kp]
-            else:
-                line, col = self.position(kp)
-        return self.name, line, col
+        if (o := self.owner(kp)) is not self:
+            return o.locate(kp, where=where)
+        if where == "auto":
+            where = "value" if kp in self.value_positions and kp not in self.collection_paths else "key"
+        return self.name, *(self.position(kp) if where == "key" else self.value_position(kp))
 
 
 # ------------------------------------------------------------------------------------------ file loading
