@@ -17,14 +17,17 @@ import re
 from collections.abc import Iterable, Iterator, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any, Literal
-
-if TYPE_CHECKING:  # pragma: no cover
-    from .source import Source
+from typing import Any, Literal, Protocol
 
 KeyPart = str | int
 KeyPath = tuple[KeyPart, ...]
 Where = Literal["auto", "key", "value"]
+
+
+class Located(Protocol):
+    """What issues are positioned in (a :class:`~.source.Source`): ``(file, line, col)`` of a key path."""
+
+    def locate(self, keypath: Any, *, where: Where = "auto") -> tuple[str, int, int]: ...
 
 __all__ = [
     "ConfigError",
@@ -196,7 +199,7 @@ class Issue:
     @classmethod
     def at(
         cls,
-        source: Source,
+        source: Located,
         keypath: KeyPath | Sequence[KeyPart] | str,
         message: str,
         hint: str | None = None,
@@ -235,21 +238,11 @@ class ConfigError(Exception):
     def __reduce__(self):  # picklable across processes (multiprocessing / ray workers)
         return (type(self), (self.issues,))
 
-    def __str__(self) -> str:
-        return self.render()
-
     @classmethod
-    def at(
-        cls,
-        source: Source,
-        keypath: KeyPath | Sequence[KeyPart] | str,
-        message: str,
-        hint: str | None = None,
-        *,
-        where: Where = "auto",
-    ) -> ConfigError:
-        """Build (not raise) an error at ``keypath``: ``raise ConfigError.at(src, ("layers", 0), "...")``."""
-        return cls(Issue.at(source, keypath, message, hint, where=where))
+    def at(cls, *args: Any, **kwargs: Any) -> ConfigError:
+        """Build (not raise) an error at a key path, as :meth:`Issue.at`: ``raise ConfigError.at(src, ("layers", 0),
+        "...")``."""
+        return cls(Issue.at(*args, **kwargs))
 
     @classmethod
     def simple(
@@ -285,17 +278,9 @@ class IssueCollector:
     def add(self, issue: Issue) -> None:
         self.issues.append(issue)
 
-    def at(
-        self,
-        source: Source,
-        keypath: KeyPath | Sequence[KeyPart] | str,
-        message: str,
-        hint: str | None = None,
-        *,
-        where: Where = "auto",
-    ) -> Issue:
-        issue = Issue.at(source, keypath, message, hint, where=where)
-        self.issues.append(issue)
+    def at(self, *args: Any, **kwargs: Any) -> Issue:
+        """Add the :meth:`Issue.at` of the arguments."""
+        self.issues.append(issue := Issue.at(*args, **kwargs))
         return issue
 
     def extend(self, issues: ConfigError | Iterable[Issue]) -> None:
