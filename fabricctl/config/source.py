@@ -252,22 +252,25 @@ refuses, tabs (libyaml takes them as separating white space where PyYAML refuses
 
 
 def _parse(loader_cls: type, name: str, text: str) -> tuple[Node, Any, tuple]:
-    """``(root node, data, positions)`` of a one-document YAML ``text``; an empty document is an error."""
+    """``(root node, data, positions)`` of a one-document YAML ``text``; an empty document, or one that is not a
+    mapping, is an error."""
     loader = loader_cls(text)
     try:
-        root = loader.get_single_node()
-        if root is None:
-            hint = "expected a YAML mapping of 'key: value' entries at the top level"
+        hint = "expected a YAML mapping of 'key: value' entries at the top level"
+        if (root := loader.get_single_node()) is None:
             raise ConfigError(Issue(name, 1, 1, "", "file is empty", hint))
-        data = loader.construct_document(root)
-        if data is None:
+        if (data := loader.construct_document(root)) is None:
+            empty = "file is empty (the document has no content)"
+            raise ConfigError(Issue(name, *_pos(root.start_mark), "", empty, hint))
+        if not isinstance(data, dict):
+            kind = "a list" if isinstance(data, list) else f"a single value ({_short(data, 30)})"
             raise ConfigError(
                 Issue(
                     name,
                     *_pos(root.start_mark),
                     "",
-                    "file is empty (the document has no content)",
-                    "expected a YAML mapping of 'key: value' entries at the top level",
+                    f"top level must be a mapping of 'key: value' entries, found {kind}",
+                    "the file should consist of 'key: value' lines, not start with '-' or a bare value",
                 )
             )
         return root, data, _collect_positions(loader, root)
@@ -310,41 +313,28 @@ class Source:
     def from_string(cls, text: str, path: str | os.PathLike[str] = "<string>") -> Source:
         """Parse YAML ``text`` as if it were the file ``path`` (same checks as :func:`load_source`)."""
         name = str(path)
-        parsed = None
-        if FastLoader is not None and not _REFERENCE_ONLY.search(text):
-            try:
-                parsed = _parse(FastLoader, name, text)
-            except _LimitError as exc:  # the composer's own check, at the same node mark: no second parse
-                raise _yaml_error(name, exc) from None
-            except yaml.YAMLError:  # reported as the reference loader reports it, below
-                parsed = None
-        if parsed is None:
-            try:
-                parsed = _parse(PositionLoader, name, text)
-            except _LimitError as exc:
-                raise _yaml_error(name, exc) from None
-            except yaml.MarkedYAMLError as exc:
-                raise ConfigError([_with_syntax_key(i, text) for i in _yaml_error(name, exc).issues]) from None
-            except yaml.YAMLError as exc:  # e.g. ReaderError (control characters)
-                line, col = _reader_position(text, exc)
-                reason = getattr(exc, "reason", None) or str(exc).splitlines()[0]
-                char = getattr(exc, "character", None)
-                what = f"character #x{char:04x}: {reason}" if isinstance(char, int) else reason
-                raise ConfigError(
-                    Issue(name, line, col, "", f"invalid YAML: {what}", "remove control characters from the file")
-                ) from None
-        root, data, positions = parsed
-        if not isinstance(data, dict):
-            kind = "a list" if isinstance(data, list) else f"a single value ({_short(data, 30)})"
+        try:
+            if FastLoader is not None and not _REFERENCE_ONLY.search(text):
+                try:
+                    _, data, positions = _parse(FastLoader, name, text)
+                    return cls(Path(path), data, text, *positions)
+                except _LimitError:  # the composer's own check, at the same node mark: no second parse
+                    raise
+                except yaml.YAMLError:  # reported as the reference loader reports it, below
+                    pass
+            _, data, positions = _parse(PositionLoader, name, text)
+        except yaml.MarkedYAMLError as exc:
+            raise ConfigError(_yaml_issue(name, exc, text)) from None
+        except yaml.YAMLError as exc:  # e.g. ReaderError (control characters)
+            line = col = 0
+            if isinstance(pos := getattr(exc, "position", None), int):
+                line, col = text.count("\n", 0, pos) + 1, pos - text.rfind("\n", 0, pos)
+            reason = getattr(exc, "reason", None) or str(exc).splitlines()[0]
+            char = getattr(exc, "character", None)
+            what = f"character #x{char:04x}: {reason}" if isinstance(char, int) else reason
             raise ConfigError(
-                Issue(
-                    name,
-                    *_pos(root.start_mark),
-                    "",
-                    f"top level must be a mapping of 'key: value' entries, found {kind}",
-                    "the file should consist of 'key: value' lines, not start with '-' or a bare value",
-                )
-            )
+                Issue(name, line, col, "", f"invalid YAML: {what}", "remove control characters from the file")
+            ) from None
         return cls(Path(path), data, text, *positions)
 
     @property
@@ -506,53 +496,36 @@ def _missing_file_hint(p: Path) -> str:
     return f"check the path (relative paths are resolved from {Path.cwd()})"
 
 
-def _yaml_error(name: str, exc: yaml.MarkedYAMLError) -> ConfigError:
+def _yaml_issue(name: str, exc: yaml.MarkedYAMLError, text: str) -> Issue:
+    """The issue of a YAML error; for a syntax error or a duplicate key, with the key path it lies in, read off the
+    ``text`` by indentation (the file does not parse)."""
     mark = exc.problem_mark or exc.context_mark
     line, col = _pos(mark) if mark is not None else (0, 0)
     if isinstance(exc, _LimitError):
-        return ConfigError(Issue(name, line, col, "", exc.problem, exc.hint))
+        return Issue(name, line, col, "", exc.problem, exc.hint)
+    at, dup = (line, col), ()
     if isinstance(exc, _DuplicateKeyError):
-        return ConfigError(
-            Issue(
-                name,
-                line,
-                col,
-                "",
-                f"duplicate key {exc.key!r}",
-                f"'{exc.key}' is already defined at line {exc.first.line + 1}, "
-                f"column {exc.first.column + 1}; remove or rename one of them",
-            )
-        )
-    problem = exc.problem or "invalid YAML"
-    message = f"invalid YAML: {problem}"
-    if exc.context and problem.startswith("but "):
-        message = f"invalid YAML: {exc.context}, {problem}"
-    elif exc.context and exc.context_mark is not None and exc.context_mark is not mark:
-        cl, cc = _pos(exc.context_mark)
-        message += f" ({exc.context} at line {cl}, column {cc})"
-    elif exc.context:
-        message += f" ({exc.context})"
-    return ConfigError(Issue(name, line, col, "", message, _yaml_hint(message)))
+        key = repr(exc.key)
+        dup = (key[1:-1],) if len(key) > 1 and key[0] == key[-1] == "'" else ()
+        message = f"duplicate key {key}"
+        hint = (f"'{exc.key}' is already defined at line {exc.first.line + 1}, column {exc.first.column + 1}; remove "
+                "or rename one of them")  # fmt: skip
+    else:
+        problem = exc.problem or "invalid YAML"
+        message = f"invalid YAML: {problem}"
+        if exc.context and problem.startswith("but "):
+            message = f"invalid YAML: {exc.context}, {problem}"
+        elif exc.context and exc.context_mark is not None and exc.context_mark is not mark:
+            at = _pos(exc.context_mark)  # e.g. "while parsing a flow mapping at line 4, column 12": what is broken
+            message += f" ({exc.context} at line {at[0]}, column {at[1]})"
+        elif exc.context:
+            message += f" ({exc.context})"
+        hint = _yaml_hint(message)
+    keys = (*_enclosing_keys(text.splitlines(), *at), *dup) if line > 0 else ()
+    return Issue(name, line, col, format_keypath(keys), message, hint)
 
 
-_CONTEXT_AT = re.compile(r"at line (\d+), column (\d+)\)$")
 _KEY = re.compile(r"([^\s#'\"\[\]{}:,][^#:\[\]{},]*?)\s*:(?:\s|$)")
-
-
-def _with_syntax_key(issue: Issue, text: str) -> Issue:
-    """``issue`` (a YAML syntax error or duplicate key) with the key path it lies in, read off the text by
-    indentation (the file does not parse); list items are counted."""
-    if issue.keypath or issue.line <= 0:
-        return issue
-    line, col = issue.line, issue.col
-    m = _CONTEXT_AT.search(issue.message)
-    if m:  # e.g. "while parsing a flow mapping at line 4, column 12": the construct that is broken
-        line, col = int(m.group(1)), int(m.group(2))
-    parts = _enclosing_keys(text.splitlines(), line, col)
-    dup = re.match(r"duplicate key '(.*)'$", issue.message)
-    if dup:
-        parts = (*parts, dup.group(1))
-    return replace(issue, keypath=format_keypath(parts)) if parts else issue
 
 
 def _enclosing_keys(lines: list[str], line: int, col: int) -> tuple[Any, ...]:
@@ -626,14 +599,6 @@ def _yaml_hint(problem: str) -> str | None:
     if "expected a single document" in problem:
         return "the file must contain one YAML document (remove the extra '---')"
     return None
-
-
-def _reader_position(text: str, exc: yaml.YAMLError) -> Pos:
-    pos = getattr(exc, "position", None)
-    if not isinstance(pos, int):
-        return (0, 0)
-    before = text[:pos]
-    return (before.count("\n") + 1, pos - (before.rfind("\n") + 1) + 1)
 
 
 def _short(value: Any, limit: int = 60) -> str:
