@@ -276,36 +276,38 @@ def _raw_term_checks(src: Source, issues: IssueCollector) -> None:
                 check_layer_terms(src, ("layers", i), layer, issues)
             elif isinstance(layer, str):
                 _load_layer_file(src, i, layer, issues)
-    if isinstance(data.get("objective"), dict):
-        _raw_term(src, ("objective",), data["objective"], issues)
+    if isinstance(obj := data.get("objective"), dict):
+        _check_term(src, ("objective",), obj.get("type"), obj.get("params", {}), issues)
 
 
 def check_layer_terms(src: Source, kp: KeyPath, layer: Any, issues: IssueCollector) -> None:
     """Each term of the (raw) layer at ``kp``: a known type, its params valid for it (issues at their lines)."""
     terms = layer.get("terms") if isinstance(layer, dict) else None
-    if isinstance(terms, list):
-        for j, t in enumerate(terms):
-            if isinstance(t, dict):
-                _raw_term(src, (*kp, "terms", j), t, issues)
+    for j, t in enumerate(terms if isinstance(terms, list) else []):
+        if isinstance(t, dict):
+            _check_term(src, (*kp, "terms", j), t.get("type"), t.get("params", {}), issues)
 
 
-def _raw_term(src: Source, kp: KeyPath, t: dict, issues: IssueCollector) -> None:
-    ttype, params = t.get("type"), t.get("params", {})
-    if isinstance(ttype, str):
-        _check_term(src, kp, ttype, params, issues)
-
-
-def _check_term(src: Source, kp: KeyPath, ttype: str, params: Any, issues: IssueCollector,
+def _check_term(src: Source, kp: KeyPath, ttype: Any, params: Any, issues: IssueCollector,
                 overrides: tuple[Source, KeyPath, dict] | None = None) -> None:  # fmt: skip
-    """The term at ``kp``: a known type, its ``params`` valid for it (``overrides``: where the behaviour's
-    ``overrides`` entry for it is written, and what it sets)."""
+    """The term at ``kp``: a known type, its ``params`` valid for it. ``overrides``: where the behaviour's
+    ``overrides`` entry for it is written, and what it sets; the params' errors are reported there when every
+    offending key comes from it."""
+    if not isinstance(ttype, str):
+        return
     if ttype not in REGISTRY:
         hint = unknown_name_hint(ttype, sorted(REGISTRY), what="term types")
         issues.at(src, (*kp, "type"), f"unknown term type {ttype!r}", hint)
-    elif isinstance(params, dict):
+        return
+    model = REGISTRY[ttype].Params
+    try:
+        if isinstance(params, dict):
+            model.model_validate(params)
+    except ValidationError as exc:
         osrc, okp, over = overrides or (src, (*kp, "params"), {})
-        with issues.catch():
-            _validate_params(REGISTRY[ttype].Params, params, src, (*kp, "params"), osrc, okp, over)
+        if not all(e["loc"] and e["loc"][0] in over for e in exc.errors()):
+            osrc, okp, over = src, (*kp, "params"), params
+        issues.extend(issues_from_validation_error(osrc, model, exc, keypath_prefix=okp, data=over))
 
 
 def dedupe(issues: Iterable[Issue]) -> list[Issue]:
@@ -326,18 +328,6 @@ def raise_all(issues: IssueCollector) -> None:
     """One :class:`ConfigError` with every collected issue (:func:`dedupe`d), if there are any."""
     if issues:
         raise ConfigError(dedupe(issues.issues))
-
-
-def _validate_params(model, params: dict, tsrc: Source, tkp: KeyPath, osrc: Source, okp: KeyPath, over: dict):
-    """Validate merged params; failures are reported where the offending keys were written (the term, or
-    the behaviour's ``overrides`` entry when every offending key comes from there)."""
-    try:
-        model.model_validate(params)
-    except ValidationError as exc:
-        from_overrides = all(e["loc"] and e["loc"][0] in over for e in exc.errors())
-        src, kp = (osrc, okp) if from_overrides else (tsrc, tkp)
-        data = over if from_overrides else params
-        raise ConfigError(issues_from_validation_error(src, model, exc, keypath_prefix=kp, data=data)) from None
 
 
 def load_scene(path: str | Path, sets: Sequence[str] = (), source: Source | None = None) -> tuple[SceneConfig, Source]:
@@ -649,7 +639,6 @@ def _check_limits(src: Source, kp: KeyPath, limits: Any, nq: int, issues: IssueC
 
 # ============================================================================================ file kinds
 
-FILE_KINDS = ("behavior", "layer", "scene", "robot")
 _MODELINE = re.compile(r"yaml-language-server:\s*\$schema=\S*?\b(behavior|layer|scene|robot)\.schema\.json")
 _KIND_KEYS = {
     "robot": {"urdf", "tcp", "locked_joints", "collision_points", "default_configuration", "planar"},

@@ -27,26 +27,10 @@ from fabricctl.terms import REGISTRY
 __all__ = ["KINDS", "all_schemas", "schema_for", "write_schemas"]
 
 DRAFT = "https://json-schema.org/draft/2020-12/schema"
-KINDS = ("behavior", "layer", "scene", "robot")
-_TITLES = {
-    "behavior": "fabricctl behaviour file",
-    "layer": "fabricctl layer file",
-    "scene": "fabricctl scene file",
-    "robot": "fabricctl robot file",
-}
+_MODELS: dict[str, type[BaseModel]] = {"behavior": BehaviorConfig, "layer": LayerFile, "scene": SceneConfig,
+                                       "robot": RobotFile}  # fmt: skip
+KINDS = tuple(_MODELS)
 _GENERATED = "Generated from the fabricctl models by `fabricctl schema --out behaviors/schemas`; do not edit."
-
-
-def _model(kind: str) -> type[BaseModel]:
-    if kind == "behavior":
-        return BehaviorConfig
-    if kind == "layer":
-        return LayerFile
-    if kind == "scene":
-        return SceneConfig
-    if kind == "robot":
-        return RobotFile
-    raise ValueError(f"unknown schema kind {kind!r}; one of {', '.join(KINDS)}")
 
 
 def _term_params(defs: dict[str, Any]) -> list[dict[str, Any]]:
@@ -72,7 +56,9 @@ def _term_params(defs: dict[str, Any]) -> list[dict[str, Any]]:
 
 def schema_for(kind: str) -> dict[str, Any]:
     """The JSON Schema of one file kind: ``behavior``, ``layer``, ``scene`` or ``robot``."""
-    schema = copy.deepcopy(_model(kind).model_json_schema(ref_template="#/$defs/{model}"))
+    if kind not in _MODELS:
+        raise ValueError(f"unknown schema kind {kind!r}; one of {', '.join(KINDS)}")
+    schema = copy.deepcopy(_MODELS[kind].model_json_schema(ref_template="#/$defs/{model}"))
     defs = schema.setdefault("$defs", {})
     if "TermConfig" in defs:
         term = defs["TermConfig"]
@@ -94,7 +80,7 @@ def schema_for(kind: str) -> dict[str, Any]:
     text = (schema.pop("description", None) or "").strip()
     return {
         "$schema": DRAFT,
-        "title": _TITLES[kind],
+        "title": f"fabricctl {'behaviour' if kind == 'behavior' else kind} file",
         "description": f"{text}\n\n{_GENERATED}" if text else _GENERATED,
         **schema,
     }
