@@ -28,6 +28,7 @@ the ``--set`` options from 1, ``COL`` is the column in that option: of the key p
 
 from __future__ import annotations
 
+import re
 from collections.abc import Iterable
 from dataclasses import replace
 from typing import Any
@@ -42,19 +43,8 @@ __all__ = ["apply_overrides", "parse_set", "with_overrides"]
 _MISSING: Any = object()
 
 
-def _find_equals(expr: str) -> int:
-    i = 0
-    while i < len(expr):
-        if expr.startswith('["', i):
-            j = i + 2
-            while j < len(expr) and expr[j] != '"':
-                j += 2 if expr[j] == "\\" else 1
-            i = j + 1
-            continue
-        if expr[i] == "=":
-            return i
-        i += 1
-    return -1
+_KEY_TEXT = re.compile(r'(?:\["(?:\\.|[^"\\])*"?|[^=])*')
+"""The key path of ``KEY.PATH=VALUE``: up to the first ``=`` outside a ``["quoted key"]``."""
 
 
 def parse_set(expr: str, *, origin: str = "--set", line: int = 1) -> tuple[KeyPath, Any]:
@@ -63,58 +53,35 @@ def parse_set(expr: str, *, origin: str = "--set", line: int = 1) -> tuple[KeyPa
     Raises :class:`ConfigError` (at ``ORIGIN:LINE:COL``, COL = column inside ``expr``) for a missing ``=``,
     a malformed key path, or a value that is not valid YAML or over the loader's limits.
     """
-    eq = _find_equals(expr)
-    if eq == -1:
-        raise ConfigError(
-            Issue(
-                origin,
-                line,
-                1,
-                expr.strip(),
-                f"expected KEY.PATH=VALUE, got {expr!r}",
-                "example: --set layers[0].terms[1].params.k_b=30",
-            )
-        )
+    eq = _KEY_TEXT.match(expr).end()
+    if eq == len(expr):
+        hint = "example: --set layers[0].terms[1].params.k_b=30"
+        raise ConfigError(Issue(origin, line, 1, expr.strip(), f"expected KEY.PATH=VALUE, got {expr!r}", hint))
     raw_key, raw_value = expr[:eq], expr[eq + 1 :]
-    lead = len(raw_key) - len(raw_key.lstrip())
     key_text = raw_key.strip()
     try:
         keypath = as_keypath(key_text) if key_text else ()
     except KeyPathSyntaxError as exc:
-        raise ConfigError(
-            Issue(
-                origin,
-                line,
-                lead + exc.offset + 1,
-                key_text,
-                f"bad key path: {exc}",
-                "use dots for keys and [N] for list items, e.g. layers[0].terms[1].params.k_b",
-            )
-        ) from None
+        col = len(raw_key) - len(raw_key.lstrip()) + exc.offset + 1
+        hint = "use dots for keys and [N] for list items, e.g. layers[0].terms[1].params.k_b"
+        raise ConfigError(Issue(origin, line, col, key_text, f"bad key path: {exc}", hint)) from None
     if not keypath:
-        raise ConfigError(
-            Issue(origin, line, 1, "", f"missing key path before '=' in {expr!r}", "example: --set sim.dt=0.002")
-        )
+        message, hint = f"missing key path before '=' in {expr!r}", "example: --set sim.dt=0.002"
+        raise ConfigError(Issue(origin, line, 1, "", message, hint))
     try:
         value = yaml.load(raw_value, Loader=PositionLoader) if raw_value.strip() else None
     except yaml.MarkedYAMLError as exc:
         mark = exc.problem_mark
         col = eq + 2 + (mark.column if mark is not None and mark.line == 0 else 0)
-        limit = isinstance(exc, _LimitError)
-        raise ConfigError(
-            Issue(
-                origin,
-                line,
-                col,
-                format_keypath(keypath),
-                exc.problem if limit else f"value is not valid YAML: {exc.problem}",
-                exc.hint if limit else "quote the value if it is meant as text, e.g. --set name='\"a: b\"'",
-            )
-        ) from None
+        if isinstance(exc, _LimitError):
+            message, hint = exc.problem, exc.hint
+        else:
+            message = f"value is not valid YAML: {exc.problem}"
+            hint = "quote the value if it is meant as text, e.g. --set name='\"a: b\"'"
+        raise ConfigError(Issue(origin, line, col, format_keypath(keypath), message, hint)) from None
     except yaml.YAMLError as exc:
-        raise ConfigError(
-            Issue(origin, line, eq + 2, format_keypath(keypath), f"value is not valid YAML: {exc}", None)
-        ) from None
+        message = f"value is not valid YAML: {exc}"
+        raise ConfigError(Issue(origin, line, eq + 2, format_keypath(keypath), message, None)) from None
     return keypath, value
 
 
@@ -261,7 +228,7 @@ def _apply_overrides(
             col = 1
             if isinstance(item, str):
                 keypath, value = parse_set(item, origin=origin, line=n)
-                col = _find_equals(item) + 2
+                col = _KEY_TEXT.match(item).end() + 2
             else:
                 raw_kp, value = item
                 keypath = as_keypath(raw_kp)
