@@ -160,14 +160,10 @@ def _set_one(root: dict[str, Any], keypath: KeyPath, value: Any, origin: str, li
         if isinstance(cur, dict):
             if isinstance(part, int) and not isinstance(part, bool) and part not in cur:
                 raise fail(f"{_where(here)} is a mapping, not a list: cannot use [{part}]", _keys_text(cur))
-            if created is None and part not in cur:
+            key, child = part, cur.get(part, _MISSING)
+            if created is None and child is _MISSING:
                 created = len(norm) + 1
-            if last:
-                cur[part] = value
-                norm.append(part)
-                break
-            child = cur.get(part, _MISSING)
-            if child is _MISSING or child is None:
+            if not last and (child is _MISSING or child is None):
                 if isinstance(nxt_part, int):
                     what = "does not exist" if child is _MISSING else "is empty (null)"
                     raise fail(
@@ -175,10 +171,7 @@ def _set_one(root: dict[str, Any], keypath: KeyPath, value: Any, origin: str, li
                         f"{_keys_text(cur)}; to create a list, set it whole: "
                         f"{origin} {format_keypath((*here, part))}=[...]",
                     )
-                child = cur[part] = {}
-                created = len(norm) + 2 if created is None else created
-            parent, cur = cur, child
-            norm.append(part)
+                child = _MISSING
         elif isinstance(cur, list):
             if not isinstance(part, int) or isinstance(part, bool):
                 raise fail(
@@ -192,17 +185,8 @@ def _set_one(root: dict[str, Any], keypath: KeyPath, value: Any, origin: str, li
                     f"index {part} is out of range for {_where(here)} ({n} item{'' if n == 1 else 's'})",
                     f"{_keys_text(cur)}; to replace the whole list use {origin} {format_keypath(here)}=[...]",
                 )
-            idx = part % n
-            if last:
-                cur[idx] = value
-                norm.append(idx)
-                break
-            child = cur[idx]
-            if child is None and isinstance(nxt_part, str):
-                child = cur[idx] = {}
-                created = len(norm) + 2 if created is None else created
-            parent, cur = cur, child
-            norm.append(idx)
+            key = part % n
+            child = _MISSING if cur[key] is None and isinstance(nxt_part, str) else cur[key]
         else:
             hint = _keys_text(parent) if parent is not None else None
             if hint and here:
@@ -211,6 +195,14 @@ def _set_one(root: dict[str, Any], keypath: KeyPath, value: Any, origin: str, li
                 f"cannot set {format_keypath((*here, part))}: {_where(here)} is {_kind(cur)}, not a mapping or a list",
                 hint,
             )
+        norm.append(key)
+        if last:
+            cur[key] = value
+            break
+        if child is _MISSING:  # a mapping to create (where nothing, or null, is)
+            child = cur[key] = {}
+            created = len(norm) + 1 if created is None else created
+        parent, cur = cur, child
     return tuple(norm[:created])
 
 
