@@ -686,8 +686,7 @@ def issues_from_validation_error(
     # For a plain union (``list[LayerConfig | str]``) a mapping with a typo fails both members: drop the
     # shallow "expected a string, found a mapping" when another member produced errors deeper inside.
     deep = [kp for _, kp, _, _ in raw]
-    raw = [r for r in raw if r[2] is None or r[2][0] != "type" or not any(len(o) > len(r[1]) and o[: len(r[1])] == r[1]
-                                                                          for o in deep)]  # fmt: skip
+    raw = [r for r in raw if not (r[2] and r[2][0] == "type" and any(o[: len(r[1])] == r[1] != o for o in deep))]
     # A value failing every member of a plain union gives one error per member ("expected a number",
     # "expected a list"; "allowed values: a" / "allowed values: b"): merge them into one issue.
     merged: list[Issue] = []
