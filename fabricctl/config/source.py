@@ -459,16 +459,10 @@ def read_text(path: str | os.PathLike[str], named: Named | None = None) -> str:
     check_file(path, named)
     limit = int(max_file_mb() * 2**20)
     try:
-        fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK | getattr(os, "O_NOCTTY", 0))
-        try:
-            if not stat.S_ISREG(os.fstat(fd).st_mode):  # replaced since the check
+        with os.fdopen(os.open(path, os.O_RDONLY | os.O_NONBLOCK | getattr(os, "O_NOCTTY", 0)), "rb") as f:
+            if not stat.S_ISREG(os.fstat(f.fileno()).st_mode):  # replaced since the check
                 raise ConfigError(Issue(name, 0, 0, "", "is not a regular file", "give the path of a .yaml file"))
-            chunks: list[bytes] = []
-            while sum(map(len, chunks)) <= limit and (chunk := os.read(fd, limit + 1 - sum(map(len, chunks)))):
-                chunks.append(chunk)
-            data = b"".join(chunks)
-        finally:
-            os.close(fd)
+            data = f.read(limit + 1)  # reads until limit + 1 bytes or the end
     except OSError as exc:
         raise ConfigError(Issue(name, 0, 0, "", f"cannot read file: {exc.strerror or exc}", None)) from None
     if len(data) > limit:
