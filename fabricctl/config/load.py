@@ -30,6 +30,7 @@ from fabricctl.config.overrides import with_overrides
 from fabricctl.config.scene import PointSystemConfig, PoseTargetConfig, SceneConfig
 from fabricctl.config.source import (
     Named,
+    Override,
     Source,
     check_file,
     file_problem,
@@ -85,7 +86,7 @@ def load_behavior_source(
     chain merged."""
     src = source or load_source(path, named)
     here = real_path(path)
-    owners: dict[KeyPath, Source] = {(): src}
+    owners: dict[KeyPath, Source | Override] = {(): src}
     data = src.data
     base_name = data.get("extends") if isinstance(data, dict) else None
     if base_name is not None:

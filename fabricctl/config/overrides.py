@@ -44,7 +44,13 @@ _MISSING: Any = object()
 
 
 _KEY_TEXT = re.compile(r'(?:\["(?:\\.|[^"\\])*"?|[^=])*')
-"""The key path of ``KEY.PATH=VALUE``: up to the first ``=`` outside a ``["quoted key"]``."""
+
+
+def _key_end(expr: str) -> int:
+    """Where the key path of ``KEY.PATH=VALUE`` ends: at the first ``=`` outside a ``["quoted key"]``, else at the
+    end."""
+    m = _KEY_TEXT.match(expr)
+    return m.end() if m else 0
 
 
 def parse_set(expr: str, *, origin: str = "--set", line: int = 1) -> tuple[KeyPath, Any]:
@@ -53,7 +59,7 @@ def parse_set(expr: str, *, origin: str = "--set", line: int = 1) -> tuple[KeyPa
     Raises :class:`ConfigError` (at ``ORIGIN:LINE:COL``, COL = column inside ``expr``) for a missing ``=``,
     a malformed key path, or a value that is not valid YAML or over the loader's limits.
     """
-    eq = _KEY_TEXT.match(expr).end()
+    eq = _key_end(expr)
     if eq == len(expr):
         hint = "example: --set layers[0].terms[1].params.k_b=30"
         raise ConfigError(Issue(origin, line, 1, expr.strip(), f"expected KEY.PATH=VALUE, got {expr!r}", hint))
@@ -220,7 +226,7 @@ def _apply_overrides(
             col = 1
             if isinstance(item, str):
                 keypath, value = parse_set(item, origin=origin, line=n)
-                col = _KEY_TEXT.match(item).end() + 2
+                col = _key_end(item) + 2
             else:
                 raw_kp, value = item
                 keypath = as_keypath(raw_kp)

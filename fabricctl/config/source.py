@@ -497,10 +497,12 @@ def _yaml_issue(name: str, exc: yaml.MarkedYAMLError, text: str) -> Issue:
     line, col = _pos(mark) if mark is not None else (0, 0)
     if isinstance(exc, _LimitError):
         return Issue(name, line, col, "", exc.problem, exc.hint)
-    at, dup = (line, col), ()
+    at: Pos = (line, col)
+    dup: tuple[str, ...] = ()
+    hint: str | None = None
     if isinstance(exc, _DuplicateKeyError):
         key = repr(exc.key)
-        dup = (key[1:-1],) if len(key) > 1 and key[0] == key[-1] == "'" else ()
+        dup = (key[1:-1],) if len(key) > 1 and key[0] == key[-1] == "'" else dup
         message = f"duplicate key {key}"
         hint = (f"'{exc.key}' is already defined at line {exc.first.line + 1}, column {exc.first.column + 1}; remove "
                 "or rename one of them")  # fmt: skip
