@@ -1,10 +1,12 @@
-"""Load YAML with positions of every key, value and list item.
+"""A configuration file in one pass: read, parse with positions, validate, errors at their ``FILE:LINE:COL``.
 
-:func:`load_source` parses with :class:`FastLoader` (libyaml's parser under PyYAML's safe composer and
-constructor: no python tags, no code execution; a file it cannot read is read again by the pure-Python
-:class:`PositionLoader`, the reference, for the error it reports) and returns a :class:`Source` holding the
-plain data (dicts / lists / scalars) plus a table ``keypath -> (line, col)`` (1-based) for every mapping key,
-value and sequence item.
+:func:`load_source` reads a file (a regular file, at most :func:`max_file_mb`) and parses it with :class:`FastLoader`
+(libyaml's parser under PyYAML's safe composer and constructor: no python tags, no code execution; a text it cannot
+read is read again by the pure-Python :class:`PositionLoader`, the reference, for the error it reports) into a
+:class:`Source`: the plain data (dicts / lists / scalars) and, from the composed nodes' marks, ``keypath -> (line,
+col)`` (1-based) of every mapping key, value and sequence item. :func:`validate` checks it against a pydantic model:
+each error's ``loc`` is followed through the model's annotations onto the data's keys (:func:`_place`) and becomes
+an :class:`Issue` there, with a hint.
 """
 
 from __future__ import annotations
