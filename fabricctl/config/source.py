@@ -347,16 +347,15 @@ class Source:
         """Value at ``keypath`` (``KeyError`` if absent and no default)."""
         cur = self.data
         for part in as_keypath(keypath):
-            try:
-                if isinstance(cur, dict):
-                    cur = cur[part]
-                elif isinstance(cur, list) and isinstance(part, int) and not isinstance(part, bool):
-                    cur = cur[part]
-                else:
-                    raise KeyError(part)
-            except (KeyError, IndexError):
-                if default is _MISSING:
-                    raise KeyError(format_keypath(as_keypath(keypath))) from None
+            if isinstance(cur, dict) and part in cur:
+                cur = cur[part]
+            elif isinstance(cur, list) and isinstance(part, int) and not isinstance(part, bool) and (
+                -len(cur) <= part < len(cur)
+            ):
+                cur = cur[part]
+            elif default is _MISSING:
+                raise KeyError(format_keypath(as_keypath(keypath)))
+            else:
                 return default
         return cur
 
