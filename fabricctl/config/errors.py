@@ -29,6 +29,7 @@ class Located(Protocol):
 
     def locate(self, keypath: Any, *, where: Where = "auto") -> tuple[str, int, int]: ...
 
+
 __all__ = [
     "ConfigError",
     "Issue",
