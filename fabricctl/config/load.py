@@ -30,6 +30,7 @@ from fabricctl.config.overrides import with_overrides
 from fabricctl.config.scene import PointSystemConfig, PoseTargetConfig, SceneConfig
 from fabricctl.config.source import (
     Named,
+    Override,
     Source,
     check_file,
     file_problem,
@@ -40,27 +41,6 @@ from fabricctl.config.source import (
 from fabricctl.geometry import load_mesh
 from fabricctl.robots import RobotFile, load_robot, resolve_uri
 from fabricctl.terms import REGISTRY
-
-
-@dataclass
-class MergedSource(Source):
-    """A source assembled from a chain of ``extends``: positions come from the file that wrote each key."""
-
-    owners: dict[KeyPath, Source] = field(default_factory=dict)
-
-    def owner(self, keypath: KeyPath) -> Source:
-        for n in range(len(keypath), -1, -1):
-            src = self.owners.get(tuple(keypath[:n]))
-            if src is not None:
-                return src
-        return self
-
-    def locate(self, keypath, *, where="auto"):
-        kp = tuple(keypath) if not isinstance(keypath, str) else keypath
-        if self.origin_of(kp) is not None:
-            return super().locate(kp, where=where)
-        src = self.owner(kp if isinstance(kp, tuple) else ())
-        return Source.locate(src, kp, where=where) if src is not self else super().locate(kp, where=where)
 
 
 def real_path(path: str | Path) -> Path:
@@ -101,12 +81,12 @@ MAX_EXTENDS = 32
 
 def load_behavior_source(
     path: Path, _chain: tuple[Path, ...] = (), source: Source | None = None, named: Named | None = None
-) -> MergedSource:
+) -> Source:
     """The behaviour file (``source`` if already read; ``named``: where a child names it) with its ``extends``
     chain merged."""
     src = source or load_source(path, named)
     here = real_path(path)
-    owners: dict[KeyPath, Source] = {(): src}
+    owners: dict[KeyPath, Source | Override] = {(): src}
     data = src.data
     base_name = data.get("extends") if isinstance(data, dict) else None
     if base_name is not None:
@@ -125,8 +105,7 @@ def load_behavior_source(
         owners = dict(base.owners)
         child = {k: v for k, v in data.items() if k != "extends"}
         data = _overlay(base.data, child, (), owners, src)
-    fields = {f: getattr(src, f) for f in Source.__dataclass_fields__}
-    return MergedSource(**{**fields, "data": data, "overridden": dict(src.overridden)}, owners=owners)
+    return replace(src, data=data, owners=owners)
 
 
 @dataclass(frozen=True)
@@ -191,7 +170,7 @@ def load_behavior(
         _raw_term_checks(src, issues)  # report the terms' problems too, not only the schema's
         raise_all(issues)
     resolved: list[tuple[LayerConfig, Source, KeyPath]] = []
-    files = [real_path(s.path) for s in (src, *src.owners.values())]
+    files = [real_path(s.path) for s in (src, *src.owners.values()) if isinstance(s, Source)]
     for i, entry in enumerate(cfg.layers):
         if isinstance(entry, str):
             lf, lsrc = _load_layer_file(src, i, entry, issues)
@@ -267,8 +246,8 @@ def load_behavior(
     return LoadedBehavior(out, path, layer_names, src, names, over_keys, tuple(dict.fromkeys(files)))
 
 
-def _load_layer_file(src: MergedSource, i: int, entry: str, issues: IssueCollector) -> tuple[Any, Source | None]:
-    owner = src.owner(("layers", i))
+def _load_layer_file(src: Source, i: int, entry: str, issues: IssueCollector) -> tuple[Any, Source | None]:
+    owner = src.owner(("layers", i), Source)
     lpath = real_path(owner.path).parent / entry
     with issues.catch():
         lsrc = load_source(_shown(lpath), (src, ("layers", i), "layer file", "layer paths are relative to the file "
@@ -296,38 +275,40 @@ def _raw_term_checks(src: Source, issues: IssueCollector) -> None:
         for i, layer in enumerate(layers):
             if isinstance(layer, dict):
                 check_layer_terms(src, ("layers", i), layer, issues)
-            elif isinstance(layer, str) and isinstance(src, MergedSource):
+            elif isinstance(layer, str):
                 _load_layer_file(src, i, layer, issues)
-    if isinstance(data.get("objective"), dict):
-        _raw_term(src, ("objective",), data["objective"], issues)
+    if isinstance(obj := data.get("objective"), dict):
+        _check_term(src, ("objective",), obj.get("type"), obj.get("params", {}), issues)
 
 
 def check_layer_terms(src: Source, kp: KeyPath, layer: Any, issues: IssueCollector) -> None:
     """Each term of the (raw) layer at ``kp``: a known type, its params valid for it (issues at their lines)."""
     terms = layer.get("terms") if isinstance(layer, dict) else None
-    if isinstance(terms, list):
-        for j, t in enumerate(terms):
-            if isinstance(t, dict):
-                _raw_term(src, (*kp, "terms", j), t, issues)
+    for j, t in enumerate(terms if isinstance(terms, list) else []):
+        if isinstance(t, dict):
+            _check_term(src, (*kp, "terms", j), t.get("type"), t.get("params", {}), issues)
 
 
-def _raw_term(src: Source, kp: KeyPath, t: dict, issues: IssueCollector) -> None:
-    ttype, params = t.get("type"), t.get("params", {})
-    if isinstance(ttype, str):
-        _check_term(src, kp, ttype, params, issues)
-
-
-def _check_term(src: Source, kp: KeyPath, ttype: str, params: Any, issues: IssueCollector,
+def _check_term(src: Source, kp: KeyPath, ttype: Any, params: Any, issues: IssueCollector,
                 overrides: tuple[Source, KeyPath, dict] | None = None) -> None:  # fmt: skip
-    """The term at ``kp``: a known type, its ``params`` valid for it (``overrides``: where the behaviour's
-    ``overrides`` entry for it is written, and what it sets)."""
+    """The term at ``kp``: a known type, its ``params`` valid for it. ``overrides``: where the behaviour's
+    ``overrides`` entry for it is written, and what it sets; the params' errors are reported there when every
+    offending key comes from it."""
+    if not isinstance(ttype, str):
+        return
     if ttype not in REGISTRY:
         hint = unknown_name_hint(ttype, sorted(REGISTRY), what="term types")
         issues.at(src, (*kp, "type"), f"unknown term type {ttype!r}", hint)
-    elif isinstance(params, dict):
+        return
+    model = REGISTRY[ttype].Params
+    try:
+        if isinstance(params, dict):
+            model.model_validate(params)
+    except ValidationError as exc:
         osrc, okp, over = overrides or (src, (*kp, "params"), {})
-        with issues.catch():
-            _validate_params(REGISTRY[ttype].Params, params, src, (*kp, "params"), osrc, okp, over)
+        if not all(e["loc"] and e["loc"][0] in over for e in exc.errors()):
+            osrc, okp, over = src, (*kp, "params"), params
+        issues.extend(issues_from_validation_error(osrc, model, exc, keypath_prefix=okp, data=over))
 
 
 def dedupe(issues: Iterable[Issue]) -> list[Issue]:
@@ -348,18 +329,6 @@ def raise_all(issues: IssueCollector) -> None:
     """One :class:`ConfigError` with every collected issue (:func:`dedupe`d), if there are any."""
     if issues:
         raise ConfigError(dedupe(issues.issues))
-
-
-def _validate_params(model, params: dict, tsrc: Source, tkp: KeyPath, osrc: Source, okp: KeyPath, over: dict):
-    """Validate merged params; failures are reported where the offending keys were written (the term, or
-    the behaviour's ``overrides`` entry when every offending key comes from there)."""
-    try:
-        model.model_validate(params)
-    except ValidationError as exc:
-        from_overrides = all(e["loc"] and e["loc"][0] in over for e in exc.errors())
-        src, kp = (osrc, okp) if from_overrides else (tsrc, tkp)
-        data = over if from_overrides else params
-        raise ConfigError(issues_from_validation_error(src, model, exc, keypath_prefix=kp, data=data)) from None
 
 
 def load_scene(path: str | Path, sets: Sequence[str] = (), source: Source | None = None) -> tuple[SceneConfig, Source]:
@@ -671,7 +640,6 @@ def _check_limits(src: Source, kp: KeyPath, limits: Any, nq: int, issues: IssueC
 
 # ============================================================================================ file kinds
 
-FILE_KINDS = ("behavior", "layer", "scene", "robot")
 _MODELINE = re.compile(r"yaml-language-server:\s*\$schema=\S*?\b(behavior|layer|scene|robot)\.schema\.json")
 _KIND_KEYS = {
     "robot": {"urdf", "tcp", "locked_joints", "collision_points", "default_configuration", "planar"},

@@ -28,6 +28,7 @@ the ``--set`` options from 1, ``COL`` is the column in that option: of the key p
 
 from __future__ import annotations
 
+import re
 from collections.abc import Iterable
 from dataclasses import replace
 from typing import Any
@@ -35,26 +36,21 @@ from typing import Any
 import yaml
 
 from .errors import ConfigError, Issue, KeyPath, KeyPathSyntaxError, as_keypath, format_keypath
-from .source import PositionLoader, S, _LimitError
+from .source import Override, PositionLoader, S, _LimitError
 
 __all__ = ["apply_overrides", "parse_set", "with_overrides"]
 
 _MISSING: Any = object()
 
 
-def _find_equals(expr: str) -> int:
-    i = 0
-    while i < len(expr):
-        if expr.startswith('["', i):
-            j = i + 2
-            while j < len(expr) and expr[j] != '"':
-                j += 2 if expr[j] == "\\" else 1
-            i = j + 1
-            continue
-        if expr[i] == "=":
-            return i
-        i += 1
-    return -1
+_KEY_TEXT = re.compile(r'(?:\["(?:\\.|[^"\\])*"?|[^=])*')
+
+
+def _key_end(expr: str) -> int:
+    """Where the key path of ``KEY.PATH=VALUE`` ends: at the first ``=`` outside a ``["quoted key"]``, else at the
+    end."""
+    m = _KEY_TEXT.match(expr)
+    return m.end() if m else 0
 
 
 def parse_set(expr: str, *, origin: str = "--set", line: int = 1) -> tuple[KeyPath, Any]:
@@ -63,58 +59,35 @@ def parse_set(expr: str, *, origin: str = "--set", line: int = 1) -> tuple[KeyPa
     Raises :class:`ConfigError` (at ``ORIGIN:LINE:COL``, COL = column inside ``expr``) for a missing ``=``,
     a malformed key path, or a value that is not valid YAML or over the loader's limits.
     """
-    eq = _find_equals(expr)
-    if eq == -1:
-        raise ConfigError(
-            Issue(
-                origin,
-                line,
-                1,
-                expr.strip(),
-                f"expected KEY.PATH=VALUE, got {expr!r}",
-                "example: --set layers[0].terms[1].params.k_b=30",
-            )
-        )
+    eq = _key_end(expr)
+    if eq == len(expr):
+        hint = "example: --set layers[0].terms[1].params.k_b=30"
+        raise ConfigError(Issue(origin, line, 1, expr.strip(), f"expected KEY.PATH=VALUE, got {expr!r}", hint))
     raw_key, raw_value = expr[:eq], expr[eq + 1 :]
-    lead = len(raw_key) - len(raw_key.lstrip())
     key_text = raw_key.strip()
     try:
         keypath = as_keypath(key_text) if key_text else ()
     except KeyPathSyntaxError as exc:
-        raise ConfigError(
-            Issue(
-                origin,
-                line,
-                lead + exc.offset + 1,
-                key_text,
-                f"bad key path: {exc}",
-                "use dots for keys and [N] for list items, e.g. layers[0].terms[1].params.k_b",
-            )
-        ) from None
+        col = len(raw_key) - len(raw_key.lstrip()) + exc.offset + 1
+        hint = "use dots for keys and [N] for list items, e.g. layers[0].terms[1].params.k_b"
+        raise ConfigError(Issue(origin, line, col, key_text, f"bad key path: {exc}", hint)) from None
     if not keypath:
-        raise ConfigError(
-            Issue(origin, line, 1, "", f"missing key path before '=' in {expr!r}", "example: --set sim.dt=0.002")
-        )
+        message, hint = f"missing key path before '=' in {expr!r}", "example: --set sim.dt=0.002"
+        raise ConfigError(Issue(origin, line, 1, "", message, hint))
     try:
         value = yaml.load(raw_value, Loader=PositionLoader) if raw_value.strip() else None
     except yaml.MarkedYAMLError as exc:
         mark = exc.problem_mark
         col = eq + 2 + (mark.column if mark is not None and mark.line == 0 else 0)
-        limit = isinstance(exc, _LimitError)
-        raise ConfigError(
-            Issue(
-                origin,
-                line,
-                col,
-                format_keypath(keypath),
-                exc.problem if limit else f"value is not valid YAML: {exc.problem}",
-                exc.hint if limit else "quote the value if it is meant as text, e.g. --set name='\"a: b\"'",
-            )
-        ) from None
+        if isinstance(exc, _LimitError):
+            message, hint = exc.problem, exc.hint
+        else:
+            message = f"value is not valid YAML: {exc.problem}"
+            hint = "quote the value if it is meant as text, e.g. --set name='\"a: b\"'"
+        raise ConfigError(Issue(origin, line, col, format_keypath(keypath), message, hint)) from None
     except yaml.YAMLError as exc:
-        raise ConfigError(
-            Issue(origin, line, eq + 2, format_keypath(keypath), f"value is not valid YAML: {exc}", None)
-        ) from None
+        message = f"value is not valid YAML: {exc}"
+        raise ConfigError(Issue(origin, line, eq + 2, format_keypath(keypath), message, None)) from None
     return keypath, value
 
 
@@ -193,14 +166,10 @@ def _set_one(root: dict[str, Any], keypath: KeyPath, value: Any, origin: str, li
         if isinstance(cur, dict):
             if isinstance(part, int) and not isinstance(part, bool) and part not in cur:
                 raise fail(f"{_where(here)} is a mapping, not a list: cannot use [{part}]", _keys_text(cur))
-            if created is None and part not in cur:
+            key, child = part, cur.get(part, _MISSING)
+            if created is None and child is _MISSING:
                 created = len(norm) + 1
-            if last:
-                cur[part] = value
-                norm.append(part)
-                break
-            child = cur.get(part, _MISSING)
-            if child is _MISSING or child is None:
+            if not last and (child is _MISSING or child is None):
                 if isinstance(nxt_part, int):
                     what = "does not exist" if child is _MISSING else "is empty (null)"
                     raise fail(
@@ -208,10 +177,7 @@ def _set_one(root: dict[str, Any], keypath: KeyPath, value: Any, origin: str, li
                         f"{_keys_text(cur)}; to create a list, set it whole: "
                         f"{origin} {format_keypath((*here, part))}=[...]",
                     )
-                child = cur[part] = {}
-                created = len(norm) + 2 if created is None else created
-            parent, cur = cur, child
-            norm.append(part)
+                child = _MISSING
         elif isinstance(cur, list):
             if not isinstance(part, int) or isinstance(part, bool):
                 raise fail(
@@ -225,17 +191,8 @@ def _set_one(root: dict[str, Any], keypath: KeyPath, value: Any, origin: str, li
                     f"index {part} is out of range for {_where(here)} ({n} item{'' if n == 1 else 's'})",
                     f"{_keys_text(cur)}; to replace the whole list use {origin} {format_keypath(here)}=[...]",
                 )
-            idx = part % n
-            if last:
-                cur[idx] = value
-                norm.append(idx)
-                break
-            child = cur[idx]
-            if child is None and isinstance(nxt_part, str):
-                child = cur[idx] = {}
-                created = len(norm) + 2 if created is None else created
-            parent, cur = cur, child
-            norm.append(idx)
+            key = part % n
+            child = _MISSING if cur[key] is None and isinstance(nxt_part, str) else cur[key]
         else:
             hint = _keys_text(parent) if parent is not None else None
             if hint and here:
@@ -244,6 +201,14 @@ def _set_one(root: dict[str, Any], keypath: KeyPath, value: Any, origin: str, li
                 f"cannot set {format_keypath((*here, part))}: {_where(here)} is {_kind(cur)}, not a mapping or a list",
                 hint,
             )
+        norm.append(key)
+        if last:
+            cur[key] = value
+            break
+        if child is _MISSING:  # a mapping to create (where nothing, or null, is)
+            child = cur[key] = {}
+            created = len(norm) + 1 if created is None else created
+        parent, cur = cur, child
     return tuple(norm[:created])
 
 
@@ -261,7 +226,7 @@ def _apply_overrides(
             col = 1
             if isinstance(item, str):
                 keypath, value = parse_set(item, origin=origin, line=n)
-                col = _find_equals(item) + 2
+                col = _key_end(item) + 2
             else:
                 raw_kp, value = item
                 keypath = as_keypath(raw_kp)
@@ -288,5 +253,8 @@ def with_overrides(source: S, overrides: Iterable[Any], *, origin: str = "--set"
     """``source`` (of whatever :class:`~.source.Source` kind) with ``--set`` style overrides applied: the data
     replaced, and the overridden values (and everything below them) positioned at ``ORIGIN:N:COL``."""
     data, touched = _apply_overrides(source.data, overrides, origin=origin)
-    overridden = {**source.overridden, **{kp: (origin, n, col) for kp, n, col in touched}}
-    return replace(source, data=data, overridden=overridden)
+    owners = dict(source.owners)
+    for kp, n, col in touched:  # the option now writes everything at and below kp
+        owners = {k: v for k, v in owners.items() if k[: len(kp)] != kp}
+        owners[kp] = Override(origin, n, col)
+    return replace(source, data=data, owners=owners)
