@@ -94,13 +94,15 @@ class Controller:
         for the ``joint_limits`` term. File errors are :class:`~fabricctl.config.ConfigError` (``FILE:LINE:COL``);
         bad arguments, unknown frames and what the compiler refuses are ``ValueError``."""
         config = behavior_config(behavior, sets)
-        rob: Robot = robot if isinstance(robot, Robot) else load_robot_file(robot, base_pose=base_pose)
+        pose = tuple(float(v) for v in _vector(base_pose, 3, "base_pose"))
+        rob: Robot = robot if isinstance(robot, Robot) else load_robot_file(robot, base_pose=pose)
         position = _vector(goal, 3, "goal")
         quat = None
         if orientation is not None:
-            quat = _vector(orientation, 4, "orientation")
-            if not np.linalg.norm(quat) > 0:
-                raise ValueError("orientation: a quaternion (w, x, y, z) must not be zero")
+            if frame is None:
+                raise ValueError("orientation: a pose goal names its frame (frame='panda_hand', …); "
+                                 "the tool point tcp has no orientation")  # fmt: skip
+            quat = _quaternion(orientation)
         if frame is not None and frame not in rob.frame_names:
             rob.frame_id(frame)  # raises UnknownFrameError (a ValueError) naming the known frames
         world = [_geometry(o, i) for i, o in enumerate(obstacles)]
@@ -137,9 +139,7 @@ class Controller:
         if orientation is not None:
             if self.goal is not None and self.goal.orientation is None:
                 raise ValueError("orientation: this controller was compiled for a position goal; compile a pose goal")
-            quat = _vector(orientation, 4, "orientation")
-            if not np.linalg.norm(quat) > 0:
-                raise ValueError("orientation: a quaternion (w, x, y, z) must not be zero")
+            quat = _quaternion(orientation)
             rotation = quat_matrix(quat)
         self.fabric.set_goal(position, rotation)
         if self.goal is not None:
@@ -154,16 +154,19 @@ class Controller:
         Call it every control period with what is measured: the barriers see the relative approach speed
         (``ẏ = J q̇ + ∂d/∂t``), and a :meth:`reference` / :meth:`stream` re-plans its look-ahead from this world
         at its next step (predicting the obstacle's motion from ``velocity`` and ``acceleration``)."""
+        if isinstance(index, bool) or not isinstance(index, int | np.integer):
+            raise TypeError(f"index: an obstacle's position in the world (an int), got {index!r}")
         if not 0 <= index < len(self.world):
             raise ValueError(f"index: the world has {len(self.world)} obstacles, not one numbered {index}")
         dim = len(self.world[index].center)
         c = _vector(center, dim, "center")
         v = None if velocity is None else _vector(velocity, dim, "velocity")
         a = None if acceleration is None else _vector(acceleration, dim, "acceleration")
-        rotation = None if orientation is None else quat_matrix(_vector(orientation, 4, "orientation"))
-        self.fabric.set_obstacle_pose(_fabric_index(self.world, index), c, rotation, v, a)
-        quat = None if orientation is None else tuple(float(v) for v in orientation)
-        self.world[index] = _moved(self.world[index], c, quat)
+        q = None if orientation is None else _quaternion(orientation)
+        rotation = None if q is None else quat_matrix(q)
+        self.fabric.set_obstacle_pose(_fabric_index(self.world, int(index)), c, rotation, v, a)
+        quat = None if q is None else tuple(float(x) for x in q)
+        self.world[int(index)] = _moved(self.world[int(index)], c, quat)
 
     # ------------------------------------------------------------------ one control tick
 
@@ -234,6 +237,8 @@ class ReferenceStream:
 def _vector(value: Any, n: int, what: str) -> np.ndarray:
     """``value`` as a finite float vector of ``n`` entries, else a ``ValueError`` saying what is wrong."""
     try:
+        if np.iscomplexobj(value):
+            raise TypeError
         arr = np.array(value, dtype=float)
     except (TypeError, ValueError):
         raise ValueError(f"{what}: expected {n} numbers, got {value!r}") from None
@@ -243,6 +248,14 @@ def _vector(value: Any, n: int, what: str) -> np.ndarray:
         bad = [int(i) for i in np.flatnonzero(~np.isfinite(arr))]
         raise ValueError(f"{what}: not finite at index {', '.join(map(str, bad))} ({arr.tolist()})")
     return arr
+
+
+def _quaternion(value: Any) -> np.ndarray:
+    """``value`` as a finite, non-zero quaternion ``wxyz`` (normalised where it is used)."""
+    quat = _vector(value, 4, "orientation")
+    if not np.linalg.norm(quat) > 0:
+        raise ValueError("orientation: a quaternion (w, x, y, z) must not be zero")
+    return quat
 
 
 def behavior_config(behavior: BehaviorLike, sets: Sequence[str] = ()) -> BehaviorConfig:

@@ -49,6 +49,7 @@ def test_the_package_exports_its_api_lazily():
     (START, [0, 0, np.nan, 0, 0, 0, 0], "qd: not finite at index 2"),
     (START, [0, 0, 0, np.inf, 0, 0, 0], "qd: not finite at index 3"),
     ("seven", np.zeros(7), "q: expected 7 numbers"),
+    (np.zeros(7) + 0.1j, np.zeros(7), "q: expected 7 numbers"),
 ])  # fmt: skip
 def test_bad_states_are_clear_errors(controller, q, qd, says):
     with pytest.raises(ValueError, match="^" + says.replace("(", r"\(").replace(")", r"\)")):
@@ -67,6 +68,38 @@ def test_bad_construction_arguments_are_clear_errors():
         fabricctl.Controller.from_files(GENERIC, PANDA, goal=[0.5, 0.2, 0.4], obstacles=[{"type": "box"}])
     with pytest.raises(fabricctl.ConfigError, match="--set:1:18: overrides.goal.k: -1 is out of range"):
         fabricctl.Controller.from_files(GENERIC, PANDA, goal=[0.5, 0.2, 0.4], sets=["overrides.goal.k=-1"])
+    with pytest.raises(ValueError, match="orientation: a pose goal names its frame"):
+        fabricctl.Controller.from_files(GENERIC, PANDA, goal=[0.5, 0.2, 0.4], orientation=[1, 0, 0, 0])
+    with pytest.raises(ValueError, match=r"base_pose: not finite at index 0"):
+        fabricctl.Controller.from_files(GENERIC, PANDA, goal=[0.5, 0.2, 0.4], base_pose=[np.nan, 0, 0])
+
+
+def test_bad_updates_are_clear_errors(controller):
+    """A bad runtime input is refused before the fabric is touched: the next tick is the one before it."""
+    q, qd = np.array(START), np.linspace(-0.2, 0.2, 7)
+    before = controller.accel(q, qd)
+    cases = [
+        (ValueError, r"goal: not finite at index 1", lambda: controller.set_goal([0.5, np.nan, 0.4])),
+        (ValueError, r"goal: expected shape \(3,\), got \(2,\)", lambda: controller.set_goal([0.5, 0.4])),
+        (TypeError, r"index: an obstacle's position in the world \(an int\), got 'a'",
+         lambda: controller.set_obstacle_pose("a", [0.0, 0.0, 0.0])),
+        (TypeError, r"got 1.0", lambda: controller.set_obstacle_pose(1.0, [0.0, 0.0, 0.0])),
+        (ValueError, r"index: the world has 2 obstacles, not one numbered -1",
+         lambda: controller.set_obstacle_pose(-1, [0.0, 0.0, 0.0])),
+        (ValueError, r"center: not finite at index 1", lambda: controller.set_obstacle_pose(0, [0.5, np.nan, 0.0])),
+        (ValueError, r"orientation: a quaternion \(w, x, y, z\) must not be zero",
+         lambda: controller.set_obstacle_pose(0, [0.5, 0.0, 0.0], [0, 0, 0, 0])),
+        (ValueError, r"orientation: expected shape \(4,\)",
+         lambda: controller.set_obstacle_pose(0, [0.5, 0, 0], [1, 0, 0])),
+        (ValueError, r"velocity: not finite",
+         lambda: controller.set_obstacle_pose(0, [0.5, 0, 0], velocity=[0, np.inf, 0])),
+    ]  # fmt: skip
+    for error, says, call in cases:
+        with pytest.raises(error, match=says):
+            call()
+    np.testing.assert_array_equal(controller.accel(q, qd), before)
+    controller.set_obstacle_pose(np.int64(1), POST["center"])  # a numpy integer is an index
+    np.testing.assert_array_equal(controller.accel(q, qd), before)
 
 
 def test_a_behaviour_given_as_an_object_compiles_to_the_same_fabric():
