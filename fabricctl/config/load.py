@@ -20,7 +20,7 @@ import re
 from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 from pydantic import ValidationError
 
@@ -69,7 +69,7 @@ def _overlay(base: Any, child: Any, kp: KeyPath, owners: dict, src: Source) -> A
                 out[k] = _overlay(base[k], v, (*kp, k), owners, src)
             else:
                 out[k] = v
-                owners[(*kp, k)] = src
+                owners[kp + (k,)] = src
         return out
     owners[kp] = src
     return child
@@ -174,7 +174,7 @@ def load_behavior(
     for i, entry in enumerate(cfg.layers):
         if isinstance(entry, str):
             lf, lsrc = _load_layer_file(src, i, entry, issues)
-            if lf is not None:
+            if lf is not None and lsrc is not None:
                 files.append(real_path(lsrc.path))
                 resolved.append((LayerConfig(name=lf.name, description=lf.description, terms=lf.terms), lsrc, ()))
         else:
@@ -400,7 +400,7 @@ def _robot_file(
             )
         else:
             locked += full.nqs[full.getJointId(name)]
-    checks = [(("tcp", "parent"), desc.tcp.parent)]
+    checks: list[tuple[KeyPath, str]] = [(("tcp", "parent"), desc.tcp.parent)]
     checks += [(("collision_points", i, "parent"), p.parent) for i, p in enumerate(desc.collision_points)]
     for kp, name in checks:
         if name not in frames:
@@ -429,8 +429,8 @@ def _robot_file(
         )
     raise_all(issues)
     try:  # from the validated description: the file is not read again
-        robot = load_robot(desc.model_copy(update={"urdf": str(urdf)}), base_pose=tuple(base_pose),
-                           joint_limits=joint_limits)  # fmt: skip
+        pose = cast(tuple[float, float, float], tuple(base_pose))
+        robot = load_robot(desc.model_copy(update={"urdf": str(urdf)}), base_pose=pose, joint_limits=joint_limits)
         robot = replace(robot, source_path=Path(path).expanduser().resolve())
     except (ValueError, KeyError, FileNotFoundError) as exc:
         msg = exc.args[0] if isinstance(exc, KeyError) and exc.args else str(exc)
@@ -444,7 +444,7 @@ def _collision_meshes(urdf: Path) -> list[tuple[str, str, Path | None]]:
     """``(link, filename as written, resolved path or None)`` of every collision mesh of the URDF."""
     import xml.etree.ElementTree as ET
 
-    out = []
+    out: list[tuple[str, str, Path | None]] = []
     for link in ET.parse(urdf).getroot().iter("link"):
         for mesh in link.findall("collision/geometry/mesh"):
             uri = mesh.get("filename", "")

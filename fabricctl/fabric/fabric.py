@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, cast
 
 import numpy as np
 
@@ -72,10 +72,10 @@ class Fabric:
     def reference_accel(self, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
         """``q̈`` by the transform tree's forward and backward passes."""
         ch = self.tree.evaluate(q, qd)
-        return self.law.accel(ch, qd, float(np.linalg.norm(self.tree.node(self.goal_space).x)))
+        return self.law.accel(ch, qd, float(np.linalg.norm(cast(np.ndarray, self.tree.node(self.goal_space).x))))
 
     def goal_distance(self) -> float:
         """``‖x‖`` of the objective's space at the last evaluation."""
         if self.plan is not None:
             return self.plan.goal_distance()
-        return float(np.linalg.norm(self.tree.node(self.goal_space).x))
+        return float(np.linalg.norm(cast(np.ndarray, self.tree.node(self.goal_space).x)))
