@@ -95,6 +95,7 @@ class _PointBlock:
         O = np.zeros((T, d))
         self.kernel = (flags, O, mprm, pprm, float(execution))
         self._shapes: list = [None] * T
+        self._own: list = [None] * T  # (metric, potential, whether either has an origin of its own), as last read
         self.refresh()
         self._eye = np.eye(n)
         self._zero = np.zeros(n)
@@ -106,9 +107,12 @@ class _PointBlock:
         flags, O, mprm, pprm, _ = self.kernel
         for i, (t, origin) in enumerate(self.placed):
             O[i] = origin
-            # a shape replaced by a goal update, or one that reads a goal origin of its own: re-encoded
-            own = any(getattr(s, "origin", None) is not None for s in (t.metric, t.potential))
-            if t.metric is not self._shapes[i] or own:
+            # a shape replaced by a goal update, or one that reads a goal origin of its own: re-encoded (whether
+            # it has one is read again only for new shapes: they are frozen, their origin is updated in place)
+            m, p, seen = t.metric, t.potential, self._own[i]
+            if seen is None or seen[0] is not m or seen[1] is not p:
+                seen = self._own[i] = (m, p, any(getattr(s, "origin", None) is not None for s in (m, p)))
+            if m is not self._shapes[i] or seen[2]:
                 fl, mp, pp = kernels.encode_iso(t)
                 flags[i] = fl
                 mprm[i, : len(mp)] = mp
