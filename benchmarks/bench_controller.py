@@ -1,5 +1,7 @@
 """Latency of the public controller (issue 23): one control tick (``Controller.accel`` with its input checks) and a
-goal change: ``Controller.with_goal`` (a recompile) and the runtime inputs ``set_goal`` / ``set_obstacle_pose``.
+goal change: ``Controller.with_goal`` (a recompile) and the runtime inputs ``set_goal`` / ``set_obstacle_pose``
+(p50/p99, each update's p50 also per tick p50: at most 1, an update costs less than an evaluation), and the tick
+again once the goal and the world moved (the same cost per step).
 
     python benchmarks/bench_controller.py            # a table
     python benchmarks/bench_controller.py --json
@@ -53,6 +55,7 @@ def cubby() -> tuple[fabricctl.Controller, np.ndarray]:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--ticks", type=int, default=2000)
+    ap.add_argument("--updates", type=int, default=200, help="set_goal / set_obstacle_pose calls timed")
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args()
     generic, panda = ROOT / "behaviors/franka/generic.yaml", ROOT / "behaviors/robots/panda.yaml"
@@ -69,34 +72,42 @@ def main() -> None:
         t = ticks(ctl, q0, args.ticks) * 1e6
         row = {"case": name, "tick_p50_us": round(float(np.percentile(t, 50)), 1),
                "tick_p99_us": round(float(np.percentile(t, 99)), 1)}  # fmt: skip
+        assert ctl.goal is not None
+        goal, center = np.array(ctl.goal.position), np.array(ctl.world[0].center)
+        goals = [goal + [0.0, -0.002 * k, 0.001 * k] for k in range(10)]
         if ctl._build:
-            goals = [[0.5, 0.25 - 0.05 * k, 0.45] for k in range(10)]
             w = []
             for g in goals:
                 t0 = time.perf_counter()
                 ctl.with_goal(g, frame=ctl.goal.frame, orientation=ctl.goal.orientation)
                 w.append(time.perf_counter() - t0)
             row["with_goal_p50_ms"] = round(float(np.percentile(np.array(w) * 1e3, 50)), 2)
-            sg, so = [], []
-            for k in range(200):  # runtime inputs: the goal moved, then the first obstacle
-                t0 = time.perf_counter()
-                ctl.set_goal(goals[k % 10])
-                t1 = time.perf_counter()
-                ctl.set_obstacle_pose(0, [0.6, 0.0, 0.02 + 0.001 * (k % 10)])
-                so.append(time.perf_counter() - t1)
-                sg.append(t1 - t0)
-            row["set_goal_p50_us"] = round(float(np.percentile(np.array(sg) * 1e6, 50)), 1)
-            row["set_obstacle_p50_us"] = round(float(np.percentile(np.array(so) * 1e6, 50)), 1)
+        sg, so = [], []
+        for k in range(args.updates):  # runtime inputs: the goal moved, then the first obstacle
+            t0 = time.perf_counter()
+            ctl.set_goal(goals[k % 10])
+            t1 = time.perf_counter()
+            ctl.set_obstacle_pose(0, center + [0.0, 0.0, 0.001 * (k % 10)])
+            so.append(time.perf_counter() - t1)
+            sg.append(t1 - t0)
+        for key, v in (("set_goal", sg), ("set_obstacle", so)):
+            us = np.array(v) * 1e6
+            row[f"{key}_p50_us"] = round(float(np.percentile(us, 50)), 1)
+            row[f"{key}_p99_us"] = round(float(np.percentile(us, 99)), 1)
+            row[f"{key}_per_tick"] = round(float(np.percentile(us, 50)) / row["tick_p50_us"], 2)  # ≤ 1: cheaper
+        after = ticks(ctl, q0, args.ticks) * 1e6  # the same cost per step once the goal and the world moved
+        row["tick_after_updates_p50_us"] = round(float(np.percentile(after, 50)), 1)
         rows.append(row)
     if args.json:
         print(json.dumps(rows, indent=2))
         return
-    print(f"{'case':34} {'tick p50 µs':>12} {'tick p99 µs':>12} {'with_goal p50 ms':>17} {'set_goal p50 µs':>16} "
-          f"{'set_obstacle_pose p50 µs':>25}")  # fmt: skip
+    cols = [("tick_p50_us", "tick p50"), ("tick_p99_us", "tick p99"), ("set_goal_p50_us", "set_goal p50"),
+            ("set_goal_p99_us", "set_goal p99"), ("set_obstacle_p50_us", "obstacle p50"),
+            ("set_obstacle_p99_us", "obstacle p99"), ("tick_after_updates_p50_us", "tick after"),
+            ("with_goal_p50_ms", "with_goal ms")]  # fmt: skip
+    print(f"{'case (µs unless ms)':34}" + "".join(f"{h:>14}" for _, h in cols))
     for r in rows:
-        print(f"{r['case']:34} {r['tick_p50_us']:12.1f} {r['tick_p99_us']:12.1f} {r.get('with_goal_p50_ms', '-'):>17} "
-              f"{r.get('set_goal_p50_us', '-'):>16} {r.get('set_obstacle_p50_us', '-'):>25}")  # fmt: skip
-
+        print(f"{r['case']:34}" + "".join(f"{r.get(k, '-'):>14}" for k, _ in cols))
 
 if __name__ == "__main__":
     main()
