@@ -26,8 +26,11 @@ def main() -> None:
     args = ap.parse_args()
     cli = {p["id"]: p["trajectory_sha1"] for p in json.loads(args.cli.read_text())["problems"]}
     scene = fabricctl.load_scene(args.scene)
-    same = [fabricctl.run_problem(scene, p)["trajectory_sha1"] == cli[p.id] for p in scene.problems(args.split)]
-    print(json.dumps({"split": args.split, "problems": len(same), "bit_equal": sum(same)}))
+    problems = scene.problems(args.split)
+    differ = [p.id for p in problems if fabricctl.run_problem(scene, p)["trajectory_sha1"] != cli.get(p.id)]
+    print(json.dumps({"split": args.split, "problems": len(problems), "bit_equal": len(problems) - len(differ),
+                      "differ": differ}))  # fmt: skip
+    raise SystemExit(1 if differ else 0)
 
 
 if __name__ == "__main__":
