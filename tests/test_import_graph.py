@@ -1,4 +1,4 @@
-"""The package's parts import one way (DESIGN.md § The library and the application).
+"""The package's parts import one way (README § Layout).
 
 The graph is read from the source (the AST of every module, imports inside functions included; imports under
 ``if TYPE_CHECKING:`` are annotations only and are left out): a node is a part of the package (a subpackage or a
