@@ -81,10 +81,12 @@ def test_set_goal_on_the_cubby_fabric(franka):
     same(f, g, states)
 
 
-@pytest.mark.parametrize("which", ["box", "cylinder", "mesh"])
+@pytest.mark.parametrize("which", ["box", "sphere", "cylinder", "capsule", "mesh"])
 def test_set_obstacle_pose_equals_compiling_that_world(franka, world, which):
     boxes, solids = world
-    index = {"box": 2, "cylinder": len(boxes) + 1, "mesh": len(boxes) + len(solids) - 1}[which]
+    index = {"box": 2, "sphere": len(boxes), "cylinder": len(boxes) + 1, "capsule": len(boxes) + 2,
+             "mesh": len(boxes) + len(solids) - 1}[which]  # fmt: skip
+    assert which == "box" or solids[index - len(boxes)].kind == which
     shift, quat = np.array([0.05, -0.04, 0.03]), (0.9238795, 0.0, 0.3826834, 0.0)
     moved_boxes, moved_solids = list(boxes), list(solids)
     if which == "box":
