@@ -11,9 +11,10 @@
 
 The CLI's runner tracks the same object's reference (``SceneRuntime.controller``), so a library run and a CLI run
 of one problem give the same bits. Goal and obstacles are runtime inputs of the compiled fabric:
-:meth:`Controller.set_goal` and :meth:`Controller.set_obstacle_pose` update the parameters the fabric reads at every
-evaluation (no recompile, no new numba compilation, less than one evaluation's cost), and afterwards the controller
-equals one compiled with that goal and world (``tests/test_controller.py``).
+:meth:`Controller.set_goal`, :meth:`Controller.set_obstacle_pose` and :meth:`Controller.set_obstacles` update the
+parameters the fabric reads at every evaluation (no recompile, no new numba compilation; an obstacle's update costs
+less than one evaluation, a goal's too but for the cubby behaviour's, ≈ 1.3: ``benchmarks/bench_controller.py``),
+and afterwards the controller equals one compiled with that goal and world (``tests/test_controller.py``).
 """
 
 from __future__ import annotations
@@ -168,6 +169,36 @@ class Controller:
         quat = None if q is None else tuple(float(x) for x in q)
         self.world[int(index)] = _moved(self.world[int(index)], c, quat)
 
+    def set_obstacles(self, obstacles: Sequence[ObstacleLike]) -> None:
+        """Move every obstacle of :attr:`world` at once to its pose in ``obstacles`` (geometries or scene-file
+        mappings, in the order of :attr:`world`), at rest. The number, kinds and sizes of the obstacles are
+        compiled (another world is another fabric: :meth:`from_files`); their poses are runtime inputs. Nothing
+        is changed unless every obstacle is valid."""
+        if isinstance(obstacles, str | bytes | Mapping) or not isinstance(obstacles, Sequence):
+            raise TypeError(f"obstacles: expected a list of obstacles, got {type(obstacles).__name__}")
+        if len(obstacles) != len(self.world):
+            raise ValueError(f"obstacles: the world has {len(self.world)} obstacles, got {len(obstacles)} "
+                             "(another number of obstacles is another fabric: Controller.from_files)")  # fmt: skip
+        new = [_geometry(o, i) for i, o in enumerate(obstacles)]
+        poses = []
+        for i, (old, o) in enumerate(zip(self.world, new, strict=True)):
+            why = _shape_change(old, o)
+            if why:
+                raise ValueError(f"obstacles[{i}]: {why}; only an obstacle's pose is a runtime input "
+                                 "(Controller.from_files compiles another shape)")  # fmt: skip
+            center = _vector(o.center, len(old.center), f"obstacles[{i}] center")
+            with np.errstate(invalid="ignore", divide="ignore"):
+                rotation = None if isinstance(o, Circle) else o.rotation()
+            if rotation is not None and not np.all(np.isfinite(rotation)):
+                raise ValueError(f"obstacles[{i}]: its orientation is no rotation (a zero quaternion?)")
+            poses.append((center, rotation))
+        for i, (old, o, (center, rotation)) in enumerate(zip(list(self.world), new, poses, strict=True)):
+            self.fabric.set_obstacle_pose(_fabric_index(self.world, i), center, rotation)
+            kept: dict[str, Any] = {"name": old.name}
+            if not isinstance(old, Circle):
+                kept["moving"] = old.moving
+            self.world[i] = replace(o, **kept)
+
     # ------------------------------------------------------------------ one control tick
 
     def accel(self, q: Sequence[float] | np.ndarray, qd: Sequence[float] | np.ndarray) -> np.ndarray:
@@ -286,6 +317,26 @@ def _geometry(o: ObstacleLike, index: int) -> Box | Circle | Solid:
     except (TypeError, ValueError) as exc:
         raise ValueError(f"obstacles[{index}]: {exc}") from None
     return obstacle_geometry(config, index, Path.cwd())
+
+
+def _shape_change(old: Box | Circle | Solid, new: Box | Circle | Solid) -> str | None:
+    """What differs between ``old`` and ``new`` but their poses, if anything."""
+    if type(old) is not type(new):
+        return f"a {type(new).__name__.lower()} where the world has a {type(old).__name__.lower()}"
+    if isinstance(old, Box) and isinstance(new, Box):
+        same = np.array_equal(old.size, new.size)
+        return None if same else f"size {np.asarray(new.size).tolist()}, compiled {np.asarray(old.size).tolist()}"
+    if isinstance(old, Circle) and isinstance(new, Circle):
+        return None if old.radius == new.radius else f"radius {new.radius}, compiled {old.radius}"
+    assert isinstance(old, Solid) and isinstance(new, Solid)
+    for key in ("kind", "radius", "length", "convex"):
+        if getattr(old, key) != getattr(new, key):
+            return f"{key} {getattr(new, key)!r}, compiled {getattr(old, key)!r}"
+    for key in ("vertices", "faces"):
+        a, b = getattr(old, key), getattr(new, key)
+        if a is not b and (a is None or b is None or not np.array_equal(a, b)):
+            return f"other mesh {key}"
+    return None
 
 
 def _fabric_index(world: Sequence[Box | Circle | Solid], index: int) -> int:

@@ -250,3 +250,31 @@ def test_set_goal_and_moving_an_obstacle_equal_a_fresh_compile():
     point = fabricctl.Controller.from_files(GENERIC, PANDA, goal=[0.5, 0.25, 0.45])
     with pytest.raises(ValueError, match="compiled for a position goal"):
         point.set_goal([0.5, 0.2, 0.4], quat)
+
+
+def test_set_obstacles_moves_the_whole_world_as_a_recompile_would():
+    """``set_obstacles`` with every obstacle at a new pose (scene-file mappings) equals a controller compiled with
+    that world; another number, kind or size of obstacles is refused and leaves the world as it was."""
+    ctl = fabricctl.Controller.from_files(GENERIC, PANDA, goal=[0.5, 0.25, 0.45], obstacles=[TABLE, POST])
+    moved = [{**TABLE, "center": [0.6, 0.05, 0.04], "rpy": [0.0, 0.0, -0.1]},
+             {**POST, "center": [0.35, -0.3, 0.45], "rpy": [0.3, 0.0, 0.0]}]  # fmt: skip
+    fresh = fabricctl.Controller.from_files(GENERIC, PANDA, goal=[0.5, 0.25, 0.45], obstacles=moved)
+    q, qd = np.array(START), np.linspace(-0.3, 0.3, 7)
+    before = ctl.accel(q, qd)
+    bad = [
+        ([moved[0]], r"obstacles: the world has 2 obstacles, got 1"),
+        ([moved[0], {**moved[1], "radius": 0.05}], r"obstacles\[1\]: radius 0.05, compiled 0.03"),
+        ([moved[1], moved[0]], r"obstacles\[0\]: a solid where the world has a box"),
+        ([{**moved[0], "size": [0.5, 0.9, 0.05]}, moved[1]], r"obstacles\[0\]: size"),
+    ]
+    for obstacles, says in bad:
+        with pytest.raises(ValueError, match=says):
+            ctl.set_obstacles(obstacles)
+    np.testing.assert_array_equal(ctl.accel(q, qd), before)
+    ctl.set_obstacles(moved)
+    after = ctl.accel(q, qd)
+    assert not np.allclose(before, after)
+    np.testing.assert_array_equal(after, fresh.accel(q, qd))
+    np.testing.assert_array_equal(ctl.fabric.reference_accel(q, qd), fresh.fabric.reference_accel(q, qd))
+    assert [o.name for o in ctl.world] == ["table", "post"]
+    np.testing.assert_array_equal(ctl.world[1].center, fresh.world[1].center)
