@@ -11,9 +11,10 @@
 
 The CLI's runner tracks the same object's reference (``SceneRuntime.controller``), so a library run and a CLI run
 of one problem give the same bits. Goal and obstacles are runtime inputs of the compiled fabric:
-:meth:`Controller.set_goal` and :meth:`Controller.set_obstacle_pose` update the parameters the fabric reads at every
-evaluation (no recompile, no new numba compilation, less than one evaluation's cost), and afterwards the controller
-equals one compiled with that goal and world (``tests/test_controller.py``).
+:meth:`Controller.set_goal`, :meth:`Controller.set_obstacle_pose` and :meth:`Controller.set_obstacles` update the
+parameters the fabric reads at every evaluation (no recompile, no new numba compilation; an obstacle's update costs
+less than one evaluation, a goal's too but for the cubby behaviour's, ≈ 1.3: ``benchmarks/bench_controller.py``),
+and afterwards the controller equals one compiled with that goal and world (``tests/test_controller.py``).
 """
 
 from __future__ import annotations
@@ -94,13 +95,15 @@ class Controller:
         for the ``joint_limits`` term. File errors are :class:`~fabricctl.config.ConfigError` (``FILE:LINE:COL``);
         bad arguments, unknown frames and what the compiler refuses are ``ValueError``."""
         config = behavior_config(behavior, sets)
-        rob: Robot = robot if isinstance(robot, Robot) else load_robot_file(robot, base_pose=base_pose)
+        pose = tuple(float(v) for v in _vector(base_pose, 3, "base_pose"))
+        rob: Robot = robot if isinstance(robot, Robot) else load_robot_file(robot, base_pose=pose)
         position = _vector(goal, 3, "goal")
         quat = None
         if orientation is not None:
-            quat = _vector(orientation, 4, "orientation")
-            if not np.linalg.norm(quat) > 0:
-                raise ValueError("orientation: a quaternion (w, x, y, z) must not be zero")
+            if frame is None:
+                raise ValueError("orientation: a pose goal names its frame (frame='panda_hand', …); "
+                                 "the tool point tcp has no orientation")  # fmt: skip
+            quat = _quaternion(orientation)
         if frame is not None and frame not in rob.frame_names:
             rob.frame_id(frame)  # raises UnknownFrameError (a ValueError) naming the known frames
         world = [_geometry(o, i) for i, o in enumerate(obstacles)]
@@ -137,9 +140,7 @@ class Controller:
         if orientation is not None:
             if self.goal is not None and self.goal.orientation is None:
                 raise ValueError("orientation: this controller was compiled for a position goal; compile a pose goal")
-            quat = _vector(orientation, 4, "orientation")
-            if not np.linalg.norm(quat) > 0:
-                raise ValueError("orientation: a quaternion (w, x, y, z) must not be zero")
+            quat = _quaternion(orientation)
             rotation = quat_matrix(quat)
         self.fabric.set_goal(position, rotation)
         if self.goal is not None:
@@ -154,16 +155,49 @@ class Controller:
         Call it every control period with what is measured: the barriers see the relative approach speed
         (``ẏ = J q̇ + ∂d/∂t``), and a :meth:`reference` / :meth:`stream` re-plans its look-ahead from this world
         at its next step (predicting the obstacle's motion from ``velocity`` and ``acceleration``)."""
+        if isinstance(index, bool) or not isinstance(index, int | np.integer):
+            raise TypeError(f"index: an obstacle's position in the world (an int), got {index!r}")
         if not 0 <= index < len(self.world):
             raise ValueError(f"index: the world has {len(self.world)} obstacles, not one numbered {index}")
         dim = len(self.world[index].center)
         c = _vector(center, dim, "center")
         v = None if velocity is None else _vector(velocity, dim, "velocity")
         a = None if acceleration is None else _vector(acceleration, dim, "acceleration")
-        rotation = None if orientation is None else quat_matrix(_vector(orientation, 4, "orientation"))
-        self.fabric.set_obstacle_pose(_fabric_index(self.world, index), c, rotation, v, a)
-        quat = None if orientation is None else tuple(float(v) for v in orientation)
-        self.world[index] = _moved(self.world[index], c, quat)
+        q = None if orientation is None else _quaternion(orientation)
+        rotation = None if q is None else quat_matrix(q)
+        self.fabric.set_obstacle_pose(_fabric_index(self.world, int(index)), c, rotation, v, a)
+        quat = None if q is None else tuple(float(x) for x in q)
+        self.world[int(index)] = _moved(self.world[int(index)], c, quat)
+
+    def set_obstacles(self, obstacles: Sequence[ObstacleLike]) -> None:
+        """Move every obstacle of :attr:`world` at once to its pose in ``obstacles`` (geometries or scene-file
+        mappings, in the order of :attr:`world`), at rest. The number, kinds and sizes of the obstacles are
+        compiled (another world is another fabric: :meth:`from_files`); their poses are runtime inputs. Nothing
+        is changed unless every obstacle is valid."""
+        if isinstance(obstacles, str | bytes | Mapping) or not isinstance(obstacles, Sequence):
+            raise TypeError(f"obstacles: expected a list of obstacles, got {type(obstacles).__name__}")
+        if len(obstacles) != len(self.world):
+            raise ValueError(f"obstacles: the world has {len(self.world)} obstacles, got {len(obstacles)} "
+                             "(another number of obstacles is another fabric: Controller.from_files)")  # fmt: skip
+        new = [_geometry(o, i) for i, o in enumerate(obstacles)]
+        poses = []
+        for i, (old, o) in enumerate(zip(self.world, new, strict=True)):
+            why = _shape_change(old, o)
+            if why:
+                raise ValueError(f"obstacles[{i}]: {why}; only an obstacle's pose is a runtime input "
+                                 "(Controller.from_files compiles another shape)")  # fmt: skip
+            center = _vector(o.center, len(old.center), f"obstacles[{i}] center")
+            with np.errstate(invalid="ignore", divide="ignore"):
+                rotation = None if isinstance(o, Circle) else o.rotation()
+            if rotation is not None and not np.all(np.isfinite(rotation)):
+                raise ValueError(f"obstacles[{i}]: its orientation is no rotation (a zero quaternion?)")
+            poses.append((center, rotation))
+        for i, (old, o, (center, rotation)) in enumerate(zip(list(self.world), new, poses, strict=True)):
+            self.fabric.set_obstacle_pose(_fabric_index(self.world, i), center, rotation)
+            kept: dict[str, Any] = {"name": old.name}
+            if not isinstance(old, Circle):
+                kept["moving"] = old.moving
+            self.world[i] = replace(o, **kept)
 
     # ------------------------------------------------------------------ one control tick
 
@@ -234,6 +268,8 @@ class ReferenceStream:
 def _vector(value: Any, n: int, what: str) -> np.ndarray:
     """``value`` as a finite float vector of ``n`` entries, else a ``ValueError`` saying what is wrong."""
     try:
+        if np.iscomplexobj(value):
+            raise TypeError
         arr = np.array(value, dtype=float)
     except (TypeError, ValueError):
         raise ValueError(f"{what}: expected {n} numbers, got {value!r}") from None
@@ -243,6 +279,14 @@ def _vector(value: Any, n: int, what: str) -> np.ndarray:
         bad = [int(i) for i in np.flatnonzero(~np.isfinite(arr))]
         raise ValueError(f"{what}: not finite at index {', '.join(map(str, bad))} ({arr.tolist()})")
     return arr
+
+
+def _quaternion(value: Any) -> np.ndarray:
+    """``value`` as a finite, non-zero quaternion ``wxyz`` (normalised where it is used)."""
+    quat = _vector(value, 4, "orientation")
+    if not np.linalg.norm(quat) > 0:
+        raise ValueError("orientation: a quaternion (w, x, y, z) must not be zero")
+    return quat
 
 
 def behavior_config(behavior: BehaviorLike, sets: Sequence[str] = ()) -> BehaviorConfig:
@@ -273,6 +317,26 @@ def _geometry(o: ObstacleLike, index: int) -> Box | Circle | Solid:
     except (TypeError, ValueError) as exc:
         raise ValueError(f"obstacles[{index}]: {exc}") from None
     return obstacle_geometry(config, index, Path.cwd())
+
+
+def _shape_change(old: Box | Circle | Solid, new: Box | Circle | Solid) -> str | None:
+    """What differs between ``old`` and ``new`` but their poses, if anything."""
+    if type(old) is not type(new):
+        return f"a {type(new).__name__.lower()} where the world has a {type(old).__name__.lower()}"
+    if isinstance(old, Box) and isinstance(new, Box):
+        same = np.array_equal(old.size, new.size)
+        return None if same else f"size {np.asarray(new.size).tolist()}, compiled {np.asarray(old.size).tolist()}"
+    if isinstance(old, Circle) and isinstance(new, Circle):
+        return None if old.radius == new.radius else f"radius {new.radius}, compiled {old.radius}"
+    assert isinstance(old, Solid) and isinstance(new, Solid)
+    for key in ("kind", "radius", "length", "convex"):
+        if getattr(old, key) != getattr(new, key):
+            return f"{key} {getattr(new, key)!r}, compiled {getattr(old, key)!r}"
+    for key in ("vertices", "faces"):
+        a, b = getattr(old, key), getattr(new, key)
+        if a is not b and (a is None or b is None or not np.array_equal(a, b)):
+            return f"other mesh {key}"
+    return None
 
 
 def _fabric_index(world: Sequence[Box | Circle | Solid], index: int) -> int:

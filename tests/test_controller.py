@@ -49,6 +49,7 @@ def test_the_package_exports_its_api_lazily():
     (START, [0, 0, np.nan, 0, 0, 0, 0], "qd: not finite at index 2"),
     (START, [0, 0, 0, np.inf, 0, 0, 0], "qd: not finite at index 3"),
     ("seven", np.zeros(7), "q: expected 7 numbers"),
+    (np.zeros(7) + 0.1j, np.zeros(7), "q: expected 7 numbers"),
 ])  # fmt: skip
 def test_bad_states_are_clear_errors(controller, q, qd, says):
     with pytest.raises(ValueError, match="^" + says.replace("(", r"\(").replace(")", r"\)")):
@@ -67,6 +68,38 @@ def test_bad_construction_arguments_are_clear_errors():
         fabricctl.Controller.from_files(GENERIC, PANDA, goal=[0.5, 0.2, 0.4], obstacles=[{"type": "box"}])
     with pytest.raises(fabricctl.ConfigError, match="--set:1:18: overrides.goal.k: -1 is out of range"):
         fabricctl.Controller.from_files(GENERIC, PANDA, goal=[0.5, 0.2, 0.4], sets=["overrides.goal.k=-1"])
+    with pytest.raises(ValueError, match="orientation: a pose goal names its frame"):
+        fabricctl.Controller.from_files(GENERIC, PANDA, goal=[0.5, 0.2, 0.4], orientation=[1, 0, 0, 0])
+    with pytest.raises(ValueError, match=r"base_pose: not finite at index 0"):
+        fabricctl.Controller.from_files(GENERIC, PANDA, goal=[0.5, 0.2, 0.4], base_pose=[np.nan, 0, 0])
+
+
+def test_bad_updates_are_clear_errors(controller):
+    """A bad runtime input is refused before the fabric is touched: the next tick is the one before it."""
+    q, qd = np.array(START), np.linspace(-0.2, 0.2, 7)
+    before = controller.accel(q, qd)
+    cases = [
+        (ValueError, r"goal: not finite at index 1", lambda: controller.set_goal([0.5, np.nan, 0.4])),
+        (ValueError, r"goal: expected shape \(3,\), got \(2,\)", lambda: controller.set_goal([0.5, 0.4])),
+        (TypeError, r"index: an obstacle's position in the world \(an int\), got 'a'",
+         lambda: controller.set_obstacle_pose("a", [0.0, 0.0, 0.0])),
+        (TypeError, r"got 1.0", lambda: controller.set_obstacle_pose(1.0, [0.0, 0.0, 0.0])),
+        (ValueError, r"index: the world has 2 obstacles, not one numbered -1",
+         lambda: controller.set_obstacle_pose(-1, [0.0, 0.0, 0.0])),
+        (ValueError, r"center: not finite at index 1", lambda: controller.set_obstacle_pose(0, [0.5, np.nan, 0.0])),
+        (ValueError, r"orientation: a quaternion \(w, x, y, z\) must not be zero",
+         lambda: controller.set_obstacle_pose(0, [0.5, 0.0, 0.0], [0, 0, 0, 0])),
+        (ValueError, r"orientation: expected shape \(4,\)",
+         lambda: controller.set_obstacle_pose(0, [0.5, 0, 0], [1, 0, 0])),
+        (ValueError, r"velocity: not finite",
+         lambda: controller.set_obstacle_pose(0, [0.5, 0, 0], velocity=[0, np.inf, 0])),
+    ]  # fmt: skip
+    for error, says, call in cases:
+        with pytest.raises(error, match=says):
+            call()
+    np.testing.assert_array_equal(controller.accel(q, qd), before)
+    controller.set_obstacle_pose(np.int64(1), POST["center"])  # a numpy integer is an index
+    np.testing.assert_array_equal(controller.accel(q, qd), before)
 
 
 def test_a_behaviour_given_as_an_object_compiles_to_the_same_fabric():
@@ -217,3 +250,31 @@ def test_set_goal_and_moving_an_obstacle_equal_a_fresh_compile():
     point = fabricctl.Controller.from_files(GENERIC, PANDA, goal=[0.5, 0.25, 0.45])
     with pytest.raises(ValueError, match="compiled for a position goal"):
         point.set_goal([0.5, 0.2, 0.4], quat)
+
+
+def test_set_obstacles_moves_the_whole_world_as_a_recompile_would():
+    """``set_obstacles`` with every obstacle at a new pose (scene-file mappings) equals a controller compiled with
+    that world; another number, kind or size of obstacles is refused and leaves the world as it was."""
+    ctl = fabricctl.Controller.from_files(GENERIC, PANDA, goal=[0.5, 0.25, 0.45], obstacles=[TABLE, POST])
+    moved = [{**TABLE, "center": [0.6, 0.05, 0.04], "rpy": [0.0, 0.0, -0.1]},
+             {**POST, "center": [0.35, -0.3, 0.45], "rpy": [0.3, 0.0, 0.0]}]  # fmt: skip
+    fresh = fabricctl.Controller.from_files(GENERIC, PANDA, goal=[0.5, 0.25, 0.45], obstacles=moved)
+    q, qd = np.array(START), np.linspace(-0.3, 0.3, 7)
+    before = ctl.accel(q, qd)
+    bad = [
+        ([moved[0]], r"obstacles: the world has 2 obstacles, got 1"),
+        ([moved[0], {**moved[1], "radius": 0.05}], r"obstacles\[1\]: radius 0.05, compiled 0.03"),
+        ([moved[1], moved[0]], r"obstacles\[0\]: a solid where the world has a box"),
+        ([{**moved[0], "size": [0.5, 0.9, 0.05]}, moved[1]], r"obstacles\[0\]: size"),
+    ]
+    for obstacles, says in bad:
+        with pytest.raises(ValueError, match=says):
+            ctl.set_obstacles(obstacles)
+    np.testing.assert_array_equal(ctl.accel(q, qd), before)
+    ctl.set_obstacles(moved)
+    after = ctl.accel(q, qd)
+    assert not np.allclose(before, after)
+    np.testing.assert_array_equal(after, fresh.accel(q, qd))
+    np.testing.assert_array_equal(ctl.fabric.reference_accel(q, qd), fresh.fabric.reference_accel(q, qd))
+    assert [o.name for o in ctl.world] == ["table", "post"]
+    np.testing.assert_array_equal(ctl.world[1].center, fresh.world[1].center)
