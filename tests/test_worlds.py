@@ -328,6 +328,17 @@ def test_pose_goal_reached_with_orientation_error(demo):
     assert r.success, r.reason
     assert r.final_error < 0.01 and r.orientation_error_deg < 20.0
     assert r.summary()["orientation_error_deg"] == pytest.approx(r.orientation_error_deg, abs=1e-3)
+    # the sweep's summary counts both rules from the records: this success within each band above its error
+    from fabricctl.experiments.sweep import orientation_summary
+
+    rec = {"id": "a", **r.summary()}
+    off = {**rec, "id": "b", "orientation_error_deg": 20.0}  # a success 20° off: in robometrics' rule, not MπNets'
+    failed = {**rec, "id": "c", "success": False}
+    o = orientation_summary([rec, off, failed])
+    below = [b for b in (5.0, 15.0, 30.0) if r.orientation_error_deg < b]
+    assert o["n"] == 3 and o["successes"] == 2
+    assert o["within"] == {f"{b:g}": (b in below) + (b > 20.0) for b in (5.0, 15.0, 30.0)}
+    assert o["success_error_deg_q"][-1] == 20.0 and orientation_summary([{"success": True}]) is None
     strict = cfg.model_copy(update={"success": cfg.success.model_copy(update={"orientation_tolerance_deg": 1.0})})
     rt.config = strict
     pose = cfg.problems[0].target

@@ -902,6 +902,27 @@ def dynamic_summary(records: Sequence[Record]) -> dict:
     return out
 
 
+ORIENTATION_BANDS = (5.0, 15.0, 30.0)
+"""Orientation errors (deg) a pose-goal sweep counts its successes within (15°: MπNets' rule)."""
+
+
+def orientation_summary(records: Sequence[Record]) -> dict | None:
+    """Pose goals (records with ``orientation_error_deg``): how many there are, how many succeeded, how many of
+    those ended within each of ``ORIENTATION_BANDS`` of the goal orientation, and the successes' error quantiles
+    (deg; 50 %, 90 %, max); ``None`` without pose goals. Reported whatever the scene's own rule is, so a sweep
+    judged by robometrics' rule also says what MπNets' rule would give (``within["15"]``)."""
+    pose = [r for r in records if r.get("orientation_error_deg") is not None]
+    if not pose:
+        return None
+    ok = sorted(float(r["orientation_error_deg"]) for r in pose if r["success"])
+    return {
+        "n": len(pose),
+        "successes": len(ok),
+        "within": {f"{b:g}": sum(e < b for e in ok) for b in ORIENTATION_BANDS},
+        "success_error_deg_q": [round(ok[int(q * (len(ok) - 1))], 1) for q in (0.5, 0.9, 1.0)] if ok else None,
+    }
+
+
 def comparable(records: Sequence[Record]) -> dict[str, Record]:
     """Results by id without the machine-dependent fields: equal for equal inputs."""
     return {r["id"]: {k: v for k, v in r.items() if k not in DETERMINISTIC_EXCLUDE} for r in records}
@@ -912,7 +933,9 @@ def sweep_document(
 ) -> dict:
     """The run JSON contract (``scene``, ``behavior``, ``problems``, ``success_rate``, ``n``) plus ``split``,
     ``wall_s`` (this invocation) and what a sweep adds: ``n_total``, ``interrupted``, ``resumed``, ``failures``,
-    ``divergences`` (numerical failures, ``diverged`` or ``stiff``: each one a bug, README § Divergences)."""
+    ``divergences`` (numerical failures, ``diverged`` or ``stiff``: each one a bug, README § Divergences), and
+    for reactive worlds ``dynamic`` (:func:`dynamic_summary`), for pose goals ``orientation``
+    (:func:`orientation_summary`)."""
     recs = outcome.records
     n = len(recs)
     ok = sum(bool(r["success"]) for r in recs)
@@ -937,4 +960,5 @@ def sweep_document(
         "failures": dict(sorted(kinds.items(), key=lambda kv: -kv[1])),
         "divergences": sum(kinds.get(k, 0) for k in NUMERICAL),
         **({"dynamic": dynamic_summary(recs)} if any("evadable" in r for r in recs) else {}),
+        **({"orientation": o} if (o := orientation_summary(recs)) is not None else {}),
     }

@@ -26,6 +26,11 @@ def summary_tables(doc: dict, title: str | None = None, slowest: int = 5) -> lis
     if "divergences" in doc:
         d = doc["divergences"]
         head.add_row("divergences", "0" if not d else f"[red]{d}[/] (each a bug: README § Divergences)")
+    if o := doc.get("orientation"):
+        within = ", ".join(f"{v} within {k}°" for k, v in o["within"].items())
+        q = o["success_error_deg_q"]
+        head.add_row("pose goals", f"{o['successes']}/{o['n']} succeeded: {within} (15°: MπNets' rule)"
+                     + (f"; their error {q[0]}° median, {q[1]}° at 90 %, {q[2]}° max" if q else ""))  # fmt: skip
     tables = [head]
     if "dynamic" in doc:
         t = Table(title="reactive worlds (evadable: an evasion exists by construction)", title_justify="left")
