@@ -90,9 +90,10 @@ class CompileContext:
             for center, _ in self.obstacles:
                 self.inputs.add_obstacle(center, np.eye(3))
 
-    def on_goal(self, writer: GoalWriter) -> None:
-        """``writer(p*, R*)`` runs at every goal update (``Fabric.set_goal``)."""
-        self.inputs.on_goal(writer)
+    def on_goal(self, writer: GoalWriter, *changes: object) -> None:
+        """``writer(p*, R*)`` runs at every goal update (``Fabric.set_goal``), rewriting ``changes``
+        (``Inputs.on_goal``)."""
+        self.inputs.on_goal(writer, *changes)
 
     def on_box_pose(self, i: int, writer: PoseWriter) -> None:
         """``writer(centre, rotation)`` runs when box ``i`` of :meth:`boxes` moves."""
@@ -245,7 +246,7 @@ def compile_fabric(
         from fabricctl.fabric.plan import NotPlannable, build_plan
 
         try:
-            plan = build_plan(tree, law, goal_space)
+            plan = build_plan(tree, law, goal_space, ctx.inputs.goal_changes)
         except NotPlannable:
             plan = None
     return Fabric(tree, law, goal_space, plan, ctx.inputs)

@@ -8,7 +8,7 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
-from test_plan import READY, _shelf, _states, generic_fabric, generic_world, runtime
+from test_plan import GOAL_QUAT, READY, _shelf, _states, generic_fabric, generic_world, runtime
 
 from fabricctl.compile import compile_fabric
 from fabricctl.config.load import load_behavior
@@ -79,6 +79,65 @@ def test_set_goal_on_the_cubby_fabric(franka):
     assert not np.array_equal(f.accel(*states[0]), g.accel(*states[0]))
     f.set_goal(moved)
     same(f, g, states)
+
+
+def _cubby_fabric(franka, goal=None):
+    b = load_behavior(ROOT / "behaviors/franka/cubbies.yaml").config
+    problem = franka.cubby_problem("front_top_left", "right_low")
+    target = np.array(problem.target, dtype=float) if goal is None else goal
+    return compile_fabric(b, franka.system, target, [], None, franka.boxes, list(franka.cubbies.values()),
+                          franka.cubbies[problem.goal_cubby], fast=True)  # fmt: skip
+
+
+def kernel_arrays(plan) -> list[np.ndarray]:
+    """Every parameter array the plan's blocks hand their kernels, in block order, and the goal space's origin."""
+    out = []
+    for blk in plan._blocks:
+        out += [a for a in (blk.kernel if isinstance(blk.kernel, tuple) else ()) if isinstance(a, np.ndarray)]
+        out += [v for k, v in vars(blk).items() if isinstance(v, np.ndarray) and not k.startswith("_")]
+    return [*out, *([] if plan._goal[1] is None else [plan._goal[1]])]
+
+
+@pytest.mark.parametrize("behavior", ["cubbies", "generic pose"])
+def test_a_goal_update_rewrites_every_goal_parameter_of_the_plan(franka, world, behavior):
+    """``Plan.refresh_goal`` rewrites only the rows of the maps and terms the goal writers declare
+    (``Inputs.on_goal``): after ``set_goal`` every array the kernels read equals, bit for bit, the one a compile with
+    that goal builds, so a goal-dependent parameter left undeclared or not re-read fails here even where no sampled
+    state would show it. The two behaviours hold every term type with a goal writer (attraction, the region-weighted
+    postures, the cubby attraction, the goal bearing; the orientation attraction and the approach of a pose goal)."""
+    start, moved, quat = np.array([0.5, 0.25, 0.45]), np.array([0.42, -0.18, 0.55]), (0.5, 0.5, 0.5, 0.5)
+    if behavior == "cubbies":
+        start = np.array(franka.cubby_problem("front_top_left", "right_low").target, dtype=float)
+        moved = start + np.array([0.0, 0.03, -0.02])
+
+        def build(goal, rotation=None):
+            return _cubby_fabric(franka, goal)
+    else:
+        boxes, solids = world
+
+        def build(goal, rotation=GOAL_QUAT):
+            return generic_fabric(franka, boxes, solids, goal, rotation)
+
+    f = build(start)
+    for goal, rotation in ((moved, quat), (start, GOAL_QUAT)):  # away and back: every declared row is rewritten
+        fresh = build(goal, rotation)
+        a, b = kernel_arrays(f.plan), kernel_arrays(fresh.plan)
+        assert len(a) == len(b) and not all(np.array_equal(x, y) for x, y in zip(a, b, strict=True))
+        f.set_goal(goal, None if behavior == "cubbies" else quat_matrix(rotation))
+        for k, (x, y) in enumerate(zip(kernel_arrays(f.plan), b, strict=True)):
+            assert np.array_equal(x, y), f"kernel array {k} is stale after set_goal"
+
+
+def test_the_plan_refuses_a_goal_change_it_would_not_reread(franka):
+    """A map or term declared goal-dependent that the plan bakes into a kernel's arrays without re-reading it at a
+    goal update (here a sphere–box barrier's term) makes the tree evaluate the fabric instead (``NotPlannable``)."""
+    from fabricctl.fabric.plan import NotPlannable, build_plan
+
+    f = _cubby_fabric(franka)
+    boxes = next(c for c in f.tree.root.children if type(c.map).plan_role == "boxes")
+    build_plan(f.tree, f.law, f.goal_space, f.inputs.goal_changes)
+    with pytest.raises(NotPlannable, match="would not re-read"):
+        build_plan(f.tree, f.law, f.goal_space, [*f.inputs.goal_changes, boxes.terms[0]])
 
 
 @pytest.mark.parametrize("which", ["box", "sphere", "cylinder", "capsule", "mesh"])

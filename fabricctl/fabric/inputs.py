@@ -42,10 +42,17 @@ class Inputs:
     version: int = 0
     """Incremented by every :meth:`set_goal` and :meth:`set_pose`."""
     goal_writers: list[GoalWriter] = field(default_factory=list)
+    goal_changes: list[object] = field(default_factory=list)
+    """The maps and terms the goal writers change (their declarations: :meth:`on_goal`)."""
     pose_writers: dict[int, list[PoseWriter]] = field(default_factory=dict)
 
-    def on_goal(self, writer: GoalWriter) -> None:
+    def on_goal(self, writer: GoalWriter, *changes: object) -> None:
+        """``writer(p*, R*)`` runs at every goal update; ``changes`` are the maps and terms whose parameters it
+        rewrites (an ``Offset``'s origin, a ``CoordinateLimit``'s limit, a term's metric or potential, replaced or
+        changed in place). The flat plan re-reads exactly those (``Plan.refresh_goal``), and refuses to compile a
+        declared one it would not re-read (``tests/test_inputs.py`` checks nothing else changes)."""
         self.goal_writers.append(writer)
+        self.goal_changes.extend(changes)
 
     def on_pose(self, index: int, writer: PoseWriter) -> None:
         self.pose_writers.setdefault(index, []).append(writer)

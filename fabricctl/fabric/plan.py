@@ -35,7 +35,7 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -84,9 +84,13 @@ def _compiled_iso(term, dim: int) -> bool:
 class _PointBlock:
     """All isotropic terms (and execution energies) on one base in one kernel (``kernels.iso_block``): summed in
     base coordinates and pulled back once, ``M += m JᵀJ``, ``f += Jᵀ(f_base + m J̇q̇)`` (``J = I``, ``J̇q̇ = 0`` on
-    the root). The shapes' parameters come from their compiled forms (``Shape.compiled``)."""
+    the root). The shapes' parameters come from their compiled forms (``Shape.compiled``). ``placed``: each term
+    with the origin it is summed at and the ``Offset`` map that origin is of (``None``: the base itself); the rows
+    of the maps and terms in ``follows`` (ids: what the goal writers change) are the ones :meth:`refresh_goal`
+    rewrites."""
 
-    def __init__(self, base: _Base, n: int, placed: list[tuple[object, np.ndarray]], execution: int):
+    def __init__(self, base: _Base, n: int, placed: list[tuple[object, np.ndarray, object]], execution: int,
+                 follows: frozenset[int] = frozenset()):  # fmt: skip
         self.base, self.placed = base, placed
         T, d = len(placed), base.dim
         flags = np.zeros((T, 5))
@@ -94,30 +98,42 @@ class _PointBlock:
         pprm = np.zeros((T, kernels.ISO_WIDTH))
         O = np.zeros((T, d))
         self.kernel = (flags, O, mprm, pprm, float(execution))
-        self._shapes: list = [None] * T
-        self._own: list = [None] * T  # (metric, potential, whether either has an origin of its own), as last read
-        self.refresh()
+        for i, (_, origin, _) in enumerate(placed):
+            O[i] = origin
+            self._encode(i)
+        self._goal_origins = [(i, o) for i, (_, o, m) in enumerate(placed) if m is not None and id(m) in follows]
+        self._goal_terms = [(i, t) for i, (t, _, _) in enumerate(placed) if id(t) in follows]
+        self.follows_goal = bool(self._goal_origins or self._goal_terms)
         self._eye = np.eye(n)
         self._zero = np.zeros(n)
         B = base.batch  # its point's rows of the batch's arrays (views: each update overwrites them in place)
         self._rows = None if B is None else (B.P[base.row], B.V[base.row], B.J[base.row], B.C[base.row])
 
-    def refresh(self) -> None:
-        """Read the terms' origins and shape parameters (runtime inputs) into the kernel's arrays, in place."""
+    def refreshed(self) -> set[int]:
+        """The ids of the maps and terms :meth:`refresh_goal` re-reads."""
+        maps = {id(self.placed[i][2]) for i, _ in self._goal_origins}
+        return maps | {id(t) for _, t in self._goal_terms}
+
+    def _encode(self, i: int) -> None:
+        """Row ``i``: its term's flags and its shapes' parameters (``kernels.encode_iso``), in place."""
+        flags, _, mprm, pprm, _ = self.kernel
+        fl, mp, pp = kernels.encode_iso(self.placed[i][0])
+        flags[i] = fl
+        mprm[i, : len(mp)] = mp
+        pprm[i, : len(pp)] = pp
+
+    def refresh_goal(self) -> None:
+        """After a goal update: the rows that follow the goal read their origins, and their terms' shapes' kinds and
+        parameters (``Shape.compiled``, as ``kernels.encode_iso`` reads them; a term's role and gates are fixed),
+        again, in place (the kernel's arrays may be views of a :class:`_FramePointBlocks`' ones)."""
         flags, O, mprm, pprm, _ = self.kernel
-        for i, (t, origin) in enumerate(self.placed):
+        for i, origin in self._goal_origins:
             O[i] = origin
-            # a shape replaced by a goal update, or one that reads a goal origin of its own: re-encoded (whether
-            # it has one is read again only for new shapes: they are frozen, their origin is updated in place)
-            m, p, seen = t.metric, t.potential, self._own[i]
-            if seen is None or seen[0] is not m or seen[1] is not p:
-                seen = self._own[i] = (m, p, any(getattr(s, "origin", None) is not None for s in (m, p)))
-            if m is not self._shapes[i] or seen[2]:
-                fl, mp, pp = kernels.encode_iso(t)
-                flags[i] = fl
-                mprm[i, : len(mp)] = mp
-                pprm[i, : len(pp)] = pp
-                self._shapes[i] = t.metric
+        for i, t in self._goal_terms:
+            m, p = t.metric.compiled(), t.potential.compiled()
+            flags[i, 0], flags[i, 1] = m.kind, p.kind
+            mprm[i, : len(m.params)] = m.params
+            pprm[i, : len(p.params)] = p.params
 
     def __call__(self, q, qd, M, f):
         if self.base.batch is None:
@@ -143,17 +159,23 @@ class _LimitBlock:
     (``J = S``, a signed selection, ``J̇q̇ = 0``), pulled back as ``diag(Sᵀ m S)`` and ``Sᵀ f``
     (``kernels.limit_block``; a limit both of whose gates are closed contributes exactly zero and is skipped)."""
 
-    def __init__(self, n: int, maps: list, terms: list, bank: np.ndarray):
+    def __init__(self, n: int, maps: list, terms: list, bank: np.ndarray, follows: frozenset[int] = frozenset()):
         idx = np.array([m.index for m in maps], dtype=np.int64)
         sign = np.array([m.sign for m in maps], dtype=float)
         limit = np.array([m.limit for m in maps], dtype=float)
         self.channel = 1 if _forcing(terms[0]) else 0
         self.kernel = (idx, sign, limit, bank)
-        self._maps = maps
+        self._goal_maps = [(j, m) for j, m in enumerate(maps) if id(m) in follows]
+        self.follows_goal = bool(self._goal_maps)
 
-    def refresh(self) -> None:
-        """Re-read the maps' limits (runtime inputs: a coordinate target that follows the goal), in place."""
-        self.kernel[2][:] = [m.limit for m in self._maps]
+    def refreshed(self) -> set[int]:
+        return {id(m) for _, m in self._goal_maps}
+
+    def refresh_goal(self) -> None:
+        """Re-read the limits that follow the goal (a coordinate target: ``goal_bearing``), in place."""
+        limit = self.kernel[2]
+        for j, m in self._goal_maps:
+            limit[j] = m.limit
 
     def __call__(self, q, qd, M, f):
         idx, sign, limit, bank = self.kernel
@@ -271,10 +293,15 @@ class _FramePointBlocks:
             a, e = int(starts[i]), int(starts[i + 1])
             b.kernel = (*[arr[a:e] for arr in arrays], b.kernel[4])
         self.kernel = (rows, starts, *arrays, ex)
+        self._following = [b for b in blocks if b.follows_goal]
+        self.follows_goal = bool(self._following)
 
-    def refresh(self) -> None:
-        for b in self.blocks:
-            b.refresh()
+    def refreshed(self) -> set[int]:
+        return set().union(*(b.refreshed() for b in self.blocks))
+
+    def refresh_goal(self) -> None:
+        for b in self._following:
+            b.refresh_goal()
 
     def __call__(self, q, qd, M, f):
         B = self.batch
@@ -408,13 +435,14 @@ class Plan:
         self._energized, self._damped = isinstance(law, EnergizedGeometry), isinstance(law, BasicDamping)
         self._X = np.zeros((n, 2))
         self._S = np.zeros(8)
+        self._following = [b for b in blocks if getattr(b, "follows_goal", False)]
         self.compile_s = 0.0  # the first evaluation's time (JIT compilation or loading the kernel cache)
 
     def refresh_goal(self) -> None:
-        """After a goal update (``Fabric.set_goal``): the point and limit blocks re-read their parameters."""
-        for blk in self._blocks:
-            if isinstance(blk, _PointBlock | _FramePointBlocks | _LimitBlock):
-                blk.refresh()
+        """After a goal update (``Fabric.set_goal``): the blocks with rows that follow the goal (the maps and terms
+        the goal writers declared, ``Inputs.on_goal``) rewrite those rows and nothing else."""
+        for blk in self._following:
+            blk.refresh_goal()
 
     def refresh_world(self) -> None:
         """After an obstacle moved (``Fabric.set_obstacle_pose``): the box blocks re-read the boxes' poses
@@ -497,10 +525,14 @@ class Plan:
         return law.regulation(a_ex0, a_exf, a_le, 0.5 * qMxq, self.goal_distance(), law.speed_ratio(qd)) * qd - X[:, 1]
 
 
-def build_plan(tree: TransformTree, law: ExecutionLaw, goal_space: str) -> Plan:
-    """Compile ``tree`` into a :class:`Plan` (raises :class:`NotPlannable` for a goal space it cannot read)."""
+def build_plan(tree: TransformTree, law: ExecutionLaw, goal_space: str, goal_changes: Sequence[object] = ()) -> Plan:
+    """Compile ``tree`` into a :class:`Plan` (raises :class:`NotPlannable` for a goal space it cannot read, or for a
+    map or term in ``goal_changes`` — what the goal writers change, ``Inputs.goal_changes`` — that the plan would
+    bake into a kernel's arrays without re-reading it at :meth:`Plan.refresh_goal`)."""
 
     n = tree.dim
+    follows = frozenset(id(o) for o in goal_changes)
+    live: set[int] = set()  # maps and terms the tree's own code evaluates (read at every evaluation)
     root = tree.root
     # points (frame, offset in the frame) every kinematic map reads, per kinematics object
     frames: dict[int, tuple[object, list[tuple[str, tuple[float, float, float]]]]] = {}
@@ -554,7 +586,7 @@ def build_plan(tree: TransformTree, law: ExecutionLaw, goal_space: str) -> Plan:
         spheres: dict[bytes, tuple[list, np.ndarray]] = {}
         for t in node.terms:
             if _compiled_iso(t, base.dim):
-                placed.append((t, np.zeros(base.dim)))
+                placed.append((t, np.zeros(base.dim), None))
             elif isinstance(t, ExecutionEnergy):
                 execution += 1
             else:
@@ -563,7 +595,7 @@ def build_plan(tree: TransformTree, law: ExecutionLaw, goal_space: str) -> Plan:
             bank = sphere_bank(c)
             iso = all(_compiled_iso(t, base.dim) for t in c.terms)
             if role(c) == "offset" and not c.children and iso and c.terms:
-                placed.extend((t, c.map.origin) for t in c.terms)
+                placed.extend((t, c.map.origin, c.map) for t in c.terms)
                 bases[c.name] = base
                 _goal_origins[c.name] = c.map.origin
             elif bank is not None:
@@ -572,13 +604,15 @@ def build_plan(tree: TransformTree, law: ExecutionLaw, goal_space: str) -> Plan:
                 continue  # handled below
             else:
                 blocks.append(_Fallback(c, base, n))
+                live.update(_ids(c))
                 exact = False
                 tree_prepare = tree_prepare or _reads_kinematics(c)
         if others:
             exact = False
             blocks.append(_BaseTerms(others, base, n))
+            live.update(id(t) for t in others)
         if placed or execution:
-            blocks.append(_PointBlock(base, n, placed, execution))
+            blocks.append(_PointBlock(base, n, placed, execution, follows))
         for maps, bank in spheres.values():
             blocks.append(_SphereDistanceBlock(base, n, maps, bank))
 
@@ -594,6 +628,7 @@ def build_plan(tree: TransformTree, law: ExecutionLaw, goal_space: str) -> Plan:
         bank = _bank(c.terms) if ok else None
         if bank is None:
             blocks.append(_Fallback(c, root_base, n))
+            live.update(_ids(c))
             exact = False
             continue
         t = c.terms[0]
@@ -602,7 +637,7 @@ def build_plan(tree: TransformTree, law: ExecutionLaw, goal_space: str) -> Plan:
         limits[key][0].append(c.map)
         limits[key][1].append(t)
     for maps, terms, bank in limits.values():
-        blocks.append(_LimitBlock(n, maps, terms, bank))
+        blocks.append(_LimitBlock(n, maps, terms, bank, follows))
     # frame points: their point blocks of one batch in one kernel call, where the first of them was
     first = len(blocks)
     for c in root.children:
@@ -624,6 +659,7 @@ def build_plan(tree: TransformTree, law: ExecutionLaw, goal_space: str) -> Plan:
         bank = _bank(c.terms) if ok else None
         if bank is None:
             blocks.append(_Fallback(c, root_base, n))
+            live.update(_ids(c))
             exact = False
             tree_prepare = True
             continue
@@ -643,12 +679,24 @@ def build_plan(tree: TransformTree, law: ExecutionLaw, goal_space: str) -> Plan:
         goal = (bases[goal_space], None)
     else:
         raise NotPlannable(f"goal space {goal_space!r} is not a point base or an offset of one")
+    refreshed = set().union(*(b.refreshed() for b in blocks if hasattr(b, "refreshed")))
+    stale = (follows & _ids(root)) - refreshed - live
+    if stale:
+        raise NotPlannable(f"{len(stale)} goal-dependent maps or terms the plan would not re-read at a goal update")
     plan = Plan(n, law, list(batches.values()), blocks, goal, tree.prepare if tree_prepare else None, exact)
     t0 = time.perf_counter()  # compile (or load from numba's cache) every kernel for this plan's argument types
     with np.errstate(all="ignore"):
         plan.accel(np.zeros(n), np.full(n, 0.1))
     plan.compile_s = time.perf_counter() - t0
     return plan
+
+
+def _ids(node: Node) -> set[int]:
+    """The ids of the maps and terms of the subtree at ``node``."""
+    out = {id(node.map), *(id(t) for t in node.terms)}
+    for c in node.children:
+        out |= _ids(c)
+    return out
 
 
 def _reads_kinematics(node: Node) -> bool:

@@ -121,6 +121,7 @@ class ApproachWaypoint(TermType):
                 psi.origin[:], psi.point[:], psi.normal[:] = w, g, a
                 offset.place(w)
 
-            ctx.on_goal(follow)
-            placements.append(Placement(space, FabricTerm(term, layer, Constant(p.m), psi, role, form)))
+            t = FabricTerm(term, layer, Constant(p.m), psi, role, form)
+            ctx.on_goal(follow, offset, t)
+            placements.append(Placement(space, t))
         return placements

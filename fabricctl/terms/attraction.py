@@ -41,7 +41,7 @@ class Attraction(TermType):
         point = ctx.point_space(p.frame or ctx.goal_frame())
         offset = Offset(ctx.goal())
         space = ctx.add_space(f"{point}/{term}", point, offset)
-        ctx.on_goal(lambda p, R: offset.place(p))
+        ctx.on_goal(lambda p, R: offset.place(p), offset)
         metric = (
             RadialBasis(p.m_high, p.m_low, p.alpha_m)
             if p.metric == "rbf"

@@ -59,8 +59,9 @@ class BuildContext(Protocol):
     def joint_limits(self) -> tuple[np.ndarray, np.ndarray]:
         """Lower and upper joint limits."""
 
-    def on_goal(self, writer: Callable[[np.ndarray, np.ndarray | None], None]) -> None:
-        """Register ``writer(p*, R*)``: it rewrites, in place, the parameters a term derived from the goal."""
+    def on_goal(self, writer: Callable[[np.ndarray, np.ndarray | None], None], *changes: object) -> None:
+        """Register ``writer(p*, R*)``: it rewrites, in place, the parameters a term derived from the goal, those of
+        the maps and terms ``changes`` (every one it changes: the flat plan re-reads those and no others)."""
 
 
 @dataclass(frozen=True)

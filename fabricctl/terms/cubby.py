@@ -219,8 +219,9 @@ class CubbyAttraction(TermType):
             offset.place(goal + ahead)
             metric.origin[:] = goal + ahead
 
-        ctx.on_goal(follow)
-        return [Placement(space, FabricTerm(term, layer, metric, SmoothNorm(p.k, p.alpha_psi), role, form))]
+        t = FabricTerm(term, layer, metric, SmoothNorm(p.k, p.alpha_psi), role, form)
+        ctx.on_goal(follow, offset, t)
+        return [Placement(space, t)]
 
 
 class WaypointParams(Params):

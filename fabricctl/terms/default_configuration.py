@@ -29,20 +29,22 @@ class DefaultConfiguration(TermType):
         if len(p.configuration) != ctx.nq:
             raise ValueError(f"configuration has {len(p.configuration)} values, the system has {ctx.nq} joints")
         space = ctx.add_space(f"default/{term}", "root", Offset(p.configuration))
-        t = FabricTerm(term, layer, _metric(p, ctx.goal()), SmoothNorm(p.k, p.alpha_psi), role, form)
-        if p.region_center is not None:
+        center = None if p.region_center is None else np.asarray(p.region_center, dtype=float)
+        t = FabricTerm(term, layer, _metric(p, ctx.goal(), center), SmoothNorm(p.k, p.alpha_psi), role, form)
+        if center is not None:
 
             def follow(goal, R, t=t):
-                t.metric = _metric(p, goal)
+                t.metric = _metric(p, goal, center)
 
-            ctx.on_goal(follow)
+            ctx.on_goal(follow, t)
         return [Placement(space, t)]
 
 
-def _metric(p: DefaultConfigurationParams, goal: np.ndarray) -> Constant:
-    """``λ_dc``, scaled by ``exp(−(‖goal − centre‖/radius)²)`` for a posture serving a goal region."""
+def _metric(p: DefaultConfigurationParams, goal: np.ndarray, center: np.ndarray | None) -> Constant:
+    """``λ_dc``, scaled by ``exp(−(‖goal − centre‖/radius)²)`` for a posture serving a goal region (``centre``)."""
     weight = 1.0
-    if p.region_center is not None:
-        d = np.linalg.norm(goal - np.asarray(p.region_center))
+    if center is not None:
+        x = goal - center
+        d = np.sqrt(x.dot(x))  # np.linalg.norm's value, without its overhead
         weight = float(np.exp(-((d / p.region_radius) ** 2)))
     return Constant(p.lambda_dc * weight)

@@ -50,10 +50,10 @@ class GoalBearing(TermType):
         lo, hi = lower[p.joint] + p.margin, upper[p.joint] - p.margin
 
         def target(goal: np.ndarray) -> float:
-            return float(np.clip(bearing(goal) + p.offset, lo, hi))
+            return float(min(max(bearing(goal) + p.offset, lo), hi))  # np.clip's value, without its overhead
 
         coordinate = CoordinateLimit(p.joint, target(ctx.goal()), 1.0, ctx.nq)
-        ctx.on_goal(lambda goal, R: coordinate.place(target(goal)))
+        ctx.on_goal(lambda goal, R: coordinate.place(target(goal)), coordinate)
         space = ctx.add_space(f"bearing/{term}", "root", coordinate)
         return [Placement(space, FabricTerm(term, layer, Level(p.lam), Deadband(p.k, p.alpha, p.width), role, form))]
 

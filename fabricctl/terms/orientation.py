@@ -56,7 +56,7 @@ class OrientationAttraction(TermType):
             point = ctx.add_space(f"{term}/{axis}", "root", FrameOffsetPoint(kin, frame, offset))
             goal = Offset(ctx.goal() + R_goal @ offset)
             space = ctx.add_space(f"{point}/goal", point, goal)
-            ctx.on_goal(lambda p, R, goal=goal, o=offset: goal.place(p + R @ o))
+            ctx.on_goal(lambda p, R, goal=goal, o=offset: goal.place(p + R @ o), goal)
             metric = RadialBasis(p.m_high, p.m_low, p.alpha_m)
             psi = ArcNorm(p.k, p.alpha_psi, 2.0 * p.distance) if p.potential == "arc" else SmoothNorm(p.k, p.alpha_psi)
             t = FabricTerm(term, layer, metric, psi, role, form)
