@@ -12,9 +12,9 @@
 The CLI's runner tracks the same object's reference (``SceneRuntime.controller``), so a library run and a CLI run
 of one problem give the same bits. Goal and obstacles are runtime inputs of the compiled fabric:
 :meth:`Controller.set_goal`, :meth:`Controller.set_obstacle_pose` and :meth:`Controller.set_obstacles` update the
-parameters the fabric reads at every evaluation (no recompile, no new numba compilation; an obstacle's update costs
-less than one evaluation, a goal's too but for the cubby behaviour's, ≈ 1.3: ``benchmarks/bench_controller.py``),
-and afterwards the controller equals one compiled with that goal and world (``tests/test_controller.py``).
+parameters the fabric reads at every evaluation (no recompile, no new numba compilation; an obstacle's update and a
+goal's cost less than one evaluation: ``benchmarks/bench_controller.py``), and afterwards the controller equals
+one compiled with that goal and world (``tests/test_controller.py``).
 """
 
 from __future__ import annotations

@@ -4,7 +4,10 @@ The goal and the world are parameters the maps and terms read at every evaluatio
 the fabric: at compile time each term that reads them registers a writer here (an attractor's origin
 ``x₀ = p* + R* o``, a posture's goal-region weight, an obstacle's centre and rotation in a distance map), and
 an update runs those writers, then lets the flat plan copy the changed parameters into its kernels' arrays
-(in place: no new tree, no recompilation).
+(in place: no new tree, no recompilation). A goal writer names the maps and terms it changes
+(:meth:`Inputs.on_goal`): the plan rewrites their rows and no others, so a goal update costs in proportion to what
+follows the goal, not to the fabric (``tests/test_inputs.py``: afterwards every kernel array equals a fresh
+compile's).
 
 A moving obstacle also has a velocity ``v`` and an acceleration ``a`` (of its centre; it translates, its rotation
 is a pose input without a rate): a barrier on the distance ``y = d(φ(q), t)`` is then a time-varying map with

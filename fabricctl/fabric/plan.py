@@ -24,8 +24,10 @@ and term and pulls every spec back one edge at a time. The plan computes the sam
 In geometric and Lagrangian form every fabric term puts its energy metric into exactly one of the
 geometry and forcing channels, so ``M_energy = M_geometry + M_forcing`` for those; the plan only
 accumulates a correction for terms it does not know. The goal and the obstacles are runtime inputs: after
-``Fabric.set_goal`` / ``set_obstacle_pose`` the blocks re-read their parameters (:meth:`Plan.refresh_goal`,
-:meth:`Plan.refresh_world`).
+``Fabric.set_goal`` the blocks rewrite, in place, the rows of the maps and terms the goal writers declared
+(``Inputs.on_goal``: an offset's origin, a limit, a term's shapes) and nothing else (:meth:`Plan.refresh_goal`;
+a declared one the plan would bake in without re-reading is :class:`NotPlannable`); after ``set_obstacle_pose``
+the world's blocks re-read the poses (:meth:`Plan.refresh_world`).
 
 This module is part of the fabric core and imports nothing of the library: maps declare their block
 (``TaskMap.plan_role``), terms their form (``Term.plan_term``), shapes their codes (``Shape.compiled``).
