@@ -4,7 +4,10 @@ The goal and the world are parameters the maps and terms read at every evaluatio
 the fabric: at compile time each term that reads them registers a writer here (an attractor's origin
 ``x₀ = p* + R* o``, a posture's goal-region weight, an obstacle's centre and rotation in a distance map), and
 an update runs those writers, then lets the flat plan copy the changed parameters into its kernels' arrays
-(in place: no new tree, no recompilation).
+(in place: no new tree, no recompilation). A goal writer names the maps and terms it changes
+(:meth:`Inputs.on_goal`): the plan rewrites their rows and no others, so a goal update costs in proportion to what
+follows the goal, not to the fabric (``tests/test_inputs.py``: afterwards every kernel array equals a fresh
+compile's).
 
 A moving obstacle also has a velocity ``v`` and an acceleration ``a`` (of its centre; it translates, its rotation
 is a pose input without a rate): a barrier on the distance ``y = d(φ(q), t)`` is then a time-varying map with
@@ -42,10 +45,17 @@ class Inputs:
     version: int = 0
     """Incremented by every :meth:`set_goal` and :meth:`set_pose`."""
     goal_writers: list[GoalWriter] = field(default_factory=list)
+    goal_changes: list[object] = field(default_factory=list)
+    """The maps and terms the goal writers change (their declarations: :meth:`on_goal`)."""
     pose_writers: dict[int, list[PoseWriter]] = field(default_factory=dict)
 
-    def on_goal(self, writer: GoalWriter) -> None:
+    def on_goal(self, writer: GoalWriter, *changes: object) -> None:
+        """``writer(p*, R*)`` runs at every goal update; ``changes`` are the maps and terms whose parameters it
+        rewrites (an ``Offset``'s origin, a ``CoordinateLimit``'s limit, a term's metric or potential, replaced or
+        changed in place). The flat plan re-reads exactly those (``Plan.refresh_goal``), and refuses to compile a
+        declared one it would not re-read (``tests/test_inputs.py`` checks nothing else changes)."""
         self.goal_writers.append(writer)
+        self.goal_changes.extend(changes)
 
     def on_pose(self, index: int, writer: PoseWriter) -> None:
         self.pose_writers.setdefault(index, []).append(writer)
