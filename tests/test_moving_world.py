@@ -12,7 +12,7 @@ import mujoco
 import numpy as np
 import pytest
 import yaml
-from test_plan import READY, ROOT, _states, fabric_for, generic_fabric, runtime
+from test_plan import READY, ROOT, _states, compare, fabric_for, generic_fabric, runtime
 
 from fabricctl.config.load import load_behavior
 from fabricctl.config.scene import MotionConfig, ProblemConfig, SceneConfig
@@ -211,12 +211,110 @@ def test_mujoco_moves_the_obstacle_where_its_motion_says(tmp_path):
     assert result.replans >= 1
 
 
+def _moving_block(f):
+    from fabricctl.fabric.plan import _MovingShapeBlock
+
+    kinds = {type(blk).__name__ for blk in f.plan._blocks}
+    assert not kinds & {"_Fallback", "_BaseTerms"}, kinds
+    (blk,) = [b for b in f.plan._blocks if isinstance(b, _MovingShapeBlock)]
+    assert blk.map.prim and blk.map.other  # both paths: primitives in the kernel, the box through coal
+    return blk
+
+
 def test_moving_barrier_plan_equals_tree(franka):
+    """The moving-obstacle barrier on the flat plan (``plan._MovingShapeBlock``): its four channels and ``q̈`` equal
+    the tree's to ``test_plan.TOL`` at states where it acts (geometry, forcing and energy forces non-zero, the
+    obstacles' ``∂d/∂t`` and curvature share in them), also after the obstacles' velocities and accelerations
+    change (runtime inputs read at every evaluation, no recompilation)."""
     f = _moving_fabric(franka, np.array([0.3, -0.2, 0.1]), declared=True)
     assert f.tree.has_space("walls/moving") and not f.tree.has_space("walls/shapes")
+    _moving_block(f)
+    node = f.tree.node("walls/moving")
+    rng = np.random.default_rng(3)
+    acting = 0
+    for step, (q, qd) in enumerate(_states(f, rng, READY, 8)):
+        if step == 4:  # new motions, in place
+            for i, o in enumerate([*_world()[0], *_world()[1]]):
+                f.set_obstacle_pose(i, o.center + 0.01 * i, None, rng.normal(scale=0.4, size=3),
+                                    rng.normal(scale=0.5, size=3))  # fmt: skip
+        compare(f, q, qd)
+        f.tree.forward(q, qd)
+        ch = f.tree._collect(node).pull(node.J, node.Jdyd)
+        acting += bool(min(np.abs(ch.geometry.f).max(), np.abs(ch.forcing.f).max()) > 1e-3
+                       and np.abs(node.map.time_rate()).max() > 1e-2)  # fmt: skip
+    assert acting >= 3
+
+
+@pytest.mark.parametrize("cull", [True, False], ids=["broad_phase", "all_pairs"])
+def test_moving_barrier_plan_needs_the_time_rate(franka, cull, monkeypatch):
+    """The plan-equals-tree check sees the moving obstacle's motion: the same plan with the obstacles' velocities
+    and accelerations hidden from its block (the tree still reads them) differs from the tree."""
+    f = _moving_fabric(franka, np.array([0.3, -0.2, 0.1]), declared=True)
+    blk = _moving_block(f)
+    blk.set_cull(cull)
+    m = blk.map
+    real = m.coal_pairs
+
+    def still(P, V, C, shapes, active=None, rest=False):
+        saved = m.velocities.copy(), m.accelerations.copy()
+        m.velocities[:], m.accelerations[:] = 0.0, 0.0
+        try:
+            return real(P, V, C, shapes, active, rest)
+        finally:
+            m.velocities[:], m.accelerations[:] = saved
+
+    failed = 0
     for q, qd in _states(f, np.random.default_rng(3), READY, 4):
-        a, b = f.accel(q, qd), f.reference_accel(q, qd)
-        assert np.allclose(a, b, rtol=1e-7, atol=1e-7 * (1 + np.abs(b).max()))
+        compare(f, q, qd)
+        pv, pa = m.prim_velocities.copy(), m.prim_accelerations.copy()
+        blk.kernel = (*blk.kernel[:5], np.zeros_like(pv), np.zeros_like(pa), *blk.kernel[7:])
+        monkeypatch.setattr(m, "coal_pairs", still)
+        try:
+            compare(f, q, qd)
+        except AssertionError:
+            failed += 1
+        monkeypatch.undo()
+        blk.set_cull(cull)
+    assert failed >= 2
+
+
+def test_moving_broad_phase_changes_nothing(franka):
+    """Skipping the pairs that recede from a moving shape's bounding ball both relative to it and by the sphere's
+    own motion (``ẏ ≥ 0``, ``ṙ ≥ 0``: the moving barrier exactly zero) leaves every channel bit for bit as
+    evaluating all pairs, primitives in the kernel and coal shapes before coal; it does skip pairs, and a ball too
+    small to hold the primitives (``ρ = 0``) changes the result."""
+    f = _moving_fabric(franka, np.array([0.3, -0.2, 0.1]), declared=True)
+    blk = _moving_block(f)
+    m = blk.map
+    assert blk.cull
+    seen, real = [], m.coal_pairs
+
+    def spy(P, V, C, shapes, active=None, rest=False):
+        seen.append(0 if active is None else int((~active).sum()) + len(m.other) - len(shapes))
+        return real(P, V, C, shapes, active, rest)
+
+    m.coal_pairs = spy
+    rho = m.rho.copy()
+    certified = broken = 0
+    for q, qd in _states(f, np.random.default_rng(6), READY, 8):
+        culled = f.plan.channels(q, qd)
+        b = blk.batch
+        P, V = b.P[blk.rows], b.V[blk.rows]
+        D = P[None] - m.prim_centers[:, None]
+        W = V[None] - m.prim_velocities[:, None]
+        rec = np.einsum("ski,ski->sk", D, W) >= rho[:, None] * np.sqrt((W * W).sum(axis=2))
+        own = np.einsum("ski,ki->sk", D, V) >= rho[:, None] * np.sqrt((V * V).sum(axis=1))[None]
+        certified += int((rec & own).sum())
+        blk.set_cull(False)
+        full = f.plan.channels(q, qd)
+        blk.set_cull(True)
+        for a, e in zip(culled._parts(), full._parts(), strict=True):
+            assert np.array_equal(a.dense(), e.dense()) and np.array_equal(a.f, e.f)
+        m.rho[:] = 0.0  # a ball that does not hold its shape: its certificate is wrong
+        bad = f.plan.channels(q, qd)
+        m.rho[:] = rho
+        broken += not all(np.array_equal(a.f, e.f) for a, e in zip(bad._parts(), full._parts(), strict=True))
+    assert certified > 0 and broken > 0 and sum(seen) > 0
 
 
 def test_moving_barrier_energizes_only_the_robots_share(franka):

@@ -19,7 +19,6 @@ from fabricctl.experiments.scene_runtime import SceneRuntime
 from fabricctl.fabric import kernels
 from fabricctl.fabric.plan import Plan
 from fabricctl.geometry import Box, Solid, quat_matrix
-from fabricctl.maps.shapes import SpheresToMovingShapes
 from fabricctl.sim.runner import run
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -439,6 +438,14 @@ def test_every_registered_term_type_runs_compiled(particles, franka):
     boxes, solids = generic_world(rng, 4, 3)
     fabrics.append((load_behavior(ROOT / "behaviors/franka/generic.yaml").config, generic_fabric(franka, boxes, solids),
                     READY))
+    # obstacles declared moving (`motion:`), moving: the moving-obstacle barrier on its own map
+    boxes, solids = generic_world(rng, 1, 2)
+    boxes = [replace(o, moving=True) for o in boxes]
+    solids = [replace(o, moving=True) for o in solids]
+    f = generic_fabric(franka, boxes, solids)
+    for i, o in enumerate(boxes + solids):
+        f.set_obstacle_pose(i, o.center, None, rng.normal(scale=0.3, size=3), rng.normal(scale=0.3, size=3))
+    fabrics.append((load_behavior(ROOT / "behaviors/franka/generic.yaml").config, f, READY))
     covered: set[str] = set()
     maps: set[type] = set()
     for b, f, start in fabrics:
@@ -460,9 +467,9 @@ def test_every_registered_term_type_runs_compiled(particles, franka):
     assert all(m.plan_role is None for m in TREE_ONLY)  # a map given a compiled form leaves the list
 
 
-# The maps the plan still evaluates with the tree's code, each with its reason (README § Reactive worlds).
-TREE_ONLY = {SpheresToMovingShapes: "moving obstacles' bounded barrier (issue 25): its robot/obstacle curvature "
-             "split has no kernel yet; only problems with a `motion:` obstacle place it"}
+# The maps the plan still evaluates with the tree's code, each with its reason (none: the moving obstacles'
+# `SpheresToMovingShapes` and its barrier have their compiled block, `plan._MovingShapeBlock`).
+TREE_ONLY: dict[type, str] = {}
 
 
 def _library_maps() -> set[type]:

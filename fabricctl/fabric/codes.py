@@ -15,6 +15,10 @@ INV_POWER, LIMIT_BARRIER, INSIDE_MARGIN, DEADBAND, LEVEL = 0, 1, 2, 3, 4
 # bank term row: [mkind, m0..m4, pkind, p0..p4, lagrangian, forcing role, metric gate, policy gate]
 LAG, FORCING, MGATE, PGATE = 12, 13, 14, 15
 BANK_WIDTH = 16
+# moving-obstacle barrier row (terms/moving_barrier.py, kernels.moving_leaf):
+# [mkind, m0..m4, pkind, p0..p4, damping β_max, reach R, depth D, gate speed v_g]
+MV_DAMPING, MV_REACH, MV_DEPTH, MV_GATE = 12, 13, 14, 15
+MOVING_WIDTH = 16
 # isotropic metrics (kernels._metric) and potentials (kernels._potential)
 M_CONSTANT, M_RBF, M_TANH, M_EXTRACTION, M_COLUMN, M_COLUMN_RBF = 0, 1, 2, 3, 4, 5
 P_SMOOTHNORM, P_FRONTPLANE, P_ARC, P_LINE = 0, 1, 2, 3
@@ -51,6 +55,16 @@ def encode_bank(metric, potential, role, form, metric_gate, policy_gate) -> np.n
         return None
     row = [float(m[0]), *m[1], float(p[0]), *p[1]]
     row += [float(form == "lagrangian"), float(role == "forcing"), float(bool(metric_gate)), float(bool(policy_gate))]
+    return np.array(row, dtype=float)
+
+
+def encode_moving(metric, potential, damping, reach, depth, gate_speed) -> np.ndarray | None:
+    """The moving-obstacle barrier's row (``MovingBarrier.compiled``; layout above) if its metric and potential
+    have compiled 1-D forms, else ``None``."""
+    m, p = encode_1d(metric), encode_1d(potential)
+    if m is None or p is None:
+        return None
+    row = [float(m[0]), *m[1], float(p[0]), *p[1], float(damping), float(reach), float(depth), float(gate_speed)]
     return np.array(row, dtype=float)
 
 

@@ -872,6 +872,154 @@ def prim_block(P, V, J, C, rows, kinds, cen, R, dims, vel, acc, rho, off, cull, 
             pull_sphere(J, k, terms, A, H, AJ, M, f)
 
 
+# ------------------------------------------------------------------------------------------- moving obstacles
+# the moving-obstacle barrier's row (terms/moving_barrier.py: the maths; codes.encode_moving: the layout)
+MV_DAMPING, MV_REACH, MV_DEPTH, MV_GATE = 12, 13, 14, 15
+MOVING_WIDTH = 16
+
+
+@njit(**INLINE)
+def moving_zero(t, y, xd, r):
+    """Whether the moving barrier contributes exactly zero on a pair: its metric ``2 s(ẏ) w G_b`` and its
+    energy force ``[ṙ < 0] ṙ² (w G_b)'`` both vanish — not approaching (``ẏ ≥ 0``: ``s = 0``) while the robot
+    itself does not approach (``ṙ ≥ 0``), or deeper than ``D`` (``w = w' = 0``)."""
+    return (not xd < 0.0 and not r < 0.0) or not 1.0 + y / t[MV_DEPTH] > 0.0
+
+
+@njit(**JIT)
+def moving_leaf(t, y, xd, r, co):
+    """``(M, f_geometry, f_forcing, f_energy)`` of the moving barrier on one pair (``MovingBarrier.evaluate``):
+    ``y``, the relative ``ẏ``, the robot's own ``ṙ`` and the obstacle's curvature share ``c_o``. Its energy metric
+    is its geometry metric ``M`` and its forcing metric zero."""
+    g, dg = _shape1(int(t[0]), t[1], t[2], t[3], t[4], t[5], y)
+    _, dpsi = _shape1(int(t[6]), t[7], t[8], t[9], t[10], t[11], y)
+    D = t[MV_DEPTH]
+    u = 1.0 + y / D
+    u = 0.0 if u < 0.0 else (1.0 if u > 1.0 else u)
+    w = u * u * (3.0 - 2.0 * u)
+    dw = 6.0 * u * (1.0 - u) / D if (u > 0.0 and u < 1.0) else 0.0
+    wg = w * g
+    dwg = dw * g + w * dg
+    s = -xd / t[MV_GATE]
+    s = 0.0 if s < 0.0 else (1.0 if s > 1.0 else s)
+    M = 2.0 * (s * s * (3.0 - 2.0 * s)) * wg
+    rr = r * r if r < 0.0 else 0.0
+    b = y / t[MV_REACH]
+    b = 0.0 if b < 0.0 else (1.0 if b > 1.0 else b)
+    beta = t[MV_DAMPING] * (1.0 - b * b * (3.0 - 2.0 * b))
+    return M, M * (rr * dpsi - co), M * ((xd if xd < 0.0 else 0.0) * beta + co), rr * dwg - M * co
+
+
+@njit(**INLINE)
+def moving_accumulate(t, y, xd, r, Jd, co, nw, A, H):
+    """One pair's moving barrier into ``A[0]`` (``M n nᵀ``) and ``H`` (the leaf forces, geometry and energy with
+    their ``M J̇q̇``, times ``n``); whether it added anything."""
+    if moving_zero(t, y, xd, r):
+        return False
+    Me, fg, ff, fe = moving_leaf(t, y, xd, r, co)
+    mJd = Me * Jd
+    g0 = fg + mJd
+    g2 = fe + mJd
+    for i in range(3):
+        mi = Me * nw[i]
+        for j in range(3):
+            A[0, i, j] += mi * nw[j]
+        H[0, i] += g0 * nw[i]
+        H[1, i] += ff * nw[i]
+        H[2, i] += g2 * nw[i]
+    return True
+
+
+@njit(**JIT)
+def pull_geometry(J, k, A, H, AJ, M, f):
+    """``M[0] += J_kᵀ A[0] J_k`` and ``f[:3] += H J_k`` (:func:`pull_sphere` for a term whose metric is in the
+    geometry channel alone)."""
+    n = J.shape[2]
+    for i in range(3):
+        for c in range(n):
+            AJ[i, c] = A[0, i, 0] * J[k, 0, c] + A[0, i, 1] * J[k, 1, c] + A[0, i, 2] * J[k, 2, c]
+    for a in range(n):
+        ja0, ja1, ja2 = J[k, 0, a], J[k, 1, a], J[k, 2, a]
+        for c in range(n):
+            M[0, a, c] += ja0 * AJ[0, c] + ja1 * AJ[1, c] + ja2 * AJ[2, c]
+    for c in range(3):
+        for a in range(n):
+            f[c, a] += H[c, 0] * J[k, 0, a] + H[c, 1] * J[k, 1, a] + H[c, 2] * J[k, 2, a]
+
+
+@njit(**JIT)
+def moving_prim_block(P, V, J, C, rows, kinds, cen, R, dims, vel, acc, rho, off, cull, term, M, f):
+    """Every sphere ``rows[k]`` of the frame batch against every moving primitive (``SpheresToMovingShapes``) with
+    the moving barrier ``term`` (its row), pulled back as :func:`prim_block`. Per pair the relative ``(y, ẏ, J̇q̇)``
+    of :func:`prim_distance` (the shape translating at ``vel[s]`` with ``acc[s]``), the robot's own approach
+    ``ṙ = ẏ + nᵀv`` and the obstacle's curvature share ``c_o = J̇q̇ − c_r`` (``c_r``: :func:`prim_distance` of the
+    same state with the shape at rest). With ``cull`` a pair is skipped where the sphere recedes from the shape's
+    bounding ball both relative to it and by its own motion (:func:`prim_receding`: ``ẏ ≥ 0`` and ``ṙ ≥ 0``, so
+    :func:`moving_zero`)."""
+    K = rows.shape[0]
+    n = J.shape[2]
+    A = np.zeros((2, 3, 3))
+    H = np.zeros((3, 3))
+    AJ = np.zeros((3, n))
+    u = np.zeros(3)
+    v = np.zeros(3)
+    cl = np.zeros(3)
+    vr = np.zeros(3)
+    clr = np.zeros(3)
+    nl = np.zeros(3)
+    nw = np.zeros(3)
+    zero = np.zeros(3)
+    for kk in range(K):
+        k = rows[kk]
+        A[:] = 0.0
+        H[:] = 0.0
+        p0, p1, p2 = P[k, 0], P[k, 1], P[k, 2]
+        hit = False
+        for s in range(kinds.shape[0]):
+            w0, w1, w2 = V[k, 0] - vel[s, 0], V[k, 1] - vel[s, 1], V[k, 2] - vel[s, 2]
+            if cull and prim_receding(p0, p1, p2, w0, w1, w2, cen[s], rho[s]) and prim_receding(
+                    p0, p1, p2, V[k, 0], V[k, 1], V[k, 2], cen[s], rho[s]):
+                continue
+            _prim_local(R, s, cen[s], p0, p1, p2, u)
+            _prim_local(R, s, zero, w0, w1, w2, v)
+            _prim_local(R, s, acc[s], C[k, 0], C[k, 1], C[k, 2], cl)
+            delta, xd, Jd = prim_distance(kinds[s], dims[s, 0], dims[s, 1], u, v, cl, nl)
+            _prim_local(R, s, zero, V[k, 0], V[k, 1], V[k, 2], vr)
+            _prim_local(R, s, zero, C[k, 0], C[k, 1], C[k, 2], clr)
+            _, _, Jr = prim_distance(kinds[s], dims[s, 0], dims[s, 1], u, vr, clr, nl)
+            for i in range(3):
+                nw[i] = R[s, i, 0] * nl[0] + R[s, i, 1] * nl[1] + R[s, i, 2] * nl[2]
+            r = xd + (nw[0] * vel[s, 0] + nw[1] * vel[s, 1] + nw[2] * vel[s, 2])
+            if moving_accumulate(term, delta - off[kk], xd, r, Jd, Jd - Jr, nw, A, H):
+                hit = True
+        if hit:
+            pull_geometry(J, k, A, H, AJ, M, f)
+
+
+@njit(**JIT)
+def moving_pairs_block(J, rows, y, xd, Jd, Jr, n, vel, term, M, f):
+    """Sphere–moving-obstacle pairs given as ``y, ẏ, J̇q̇`` and ``c_r`` ``(S, K)`` with world normals ``n``
+    ``(3, S, K)`` (coal's, ``SpheresToMovingShapes.coal_pairs``), shape ``s`` translating at ``vel[s]``, with the
+    moving barrier ``term``, pulled back as :func:`moving_prim_block`."""
+    nv = J.shape[2]
+    A = np.zeros((2, 3, 3))
+    H = np.zeros((3, 3))
+    AJ = np.zeros((3, nv))
+    nw = np.zeros(3)
+    for kk in range(rows.shape[0]):
+        A[:] = 0.0
+        H[:] = 0.0
+        hit = False
+        for s in range(y.shape[0]):
+            for i in range(3):
+                nw[i] = n[i, s, kk]
+            r = xd[s, kk] + (nw[0] * vel[s, 0] + nw[1] * vel[s, 1] + nw[2] * vel[s, 2])
+            if moving_accumulate(term, y[s, kk], xd[s, kk], r, Jd[s, kk], Jd[s, kk] - Jr[s, kk], nw, A, H):
+                hit = True
+        if hit:
+            pull_geometry(J, rows[kk], A, H, AJ, M, f)
+
+
 @njit(**JIT)
 def iso_blocks(P, V, J, C, rows, starts, flags, origin, mprm, pprm, execution, M, f):
     """:func:`iso_block` for several frame-point bases of one batch in one call: base ``i`` is batch row

@@ -15,6 +15,8 @@ and term and pulls every spec back one edge at a time. The plan computes the sam
 - **all collision spheres × all boxes** in one kernel, pulled back through the sphere Jacobians as
   ``Σ_k J_kᵀ (Σ_b m n nᵀ) J_k``; spheres × spheres, capsules and cylinders the same way with their exact
   distances (``maps/primitives.py``), × meshes from coal's distances and normals behind a broad phase;
+- **all collision spheres × all moving obstacles** likewise with the moving-obstacle barrier's compiled row
+  (``_MovingShapeBlock``: the relative approach ``ẏ = J q̇ + ∂d/∂t`` and the obstacle's curvature share per pair);
 - a subtree whose maps or terms have no compiled form is evaluated by the tree's own code (``_Fallback``,
   ``_BaseTerms``), so every tree has a plan;
 - the execution law resolves with one Cholesky factorisation for both right-hand sides
@@ -252,6 +254,61 @@ class _ShapeBlock:
             active = active[keep]
         y, xd, Jd, n = m.coal_pairs(P, V, C, keep, active)
         kernels.pairs_block(self.batch.J, self.rows, y, xd, Jd, np.ascontiguousarray(n), self.bank, M, f)
+
+
+class _MovingShapeBlock:
+    """Every collision sphere × every moving obstacle (``SpheresToMovingShapes``) with the moving barrier(s)
+    (``terms/moving_barrier.py``, each by its compiled row ``MovingBarrier.compiled``): primitives in one kernel
+    (``kernels.moving_prim_block``: the relative ``(y, ẏ, J̇q̇)``, the robot's own approach ``ṙ`` and the obstacle's
+    curvature share ``c_o`` per pair), the coal shapes through the map's ``coal_pairs(…, rest=True)`` and
+    ``kernels.moving_pairs_block``. The obstacles' velocities and accelerations are read from the map's arrays at
+    every evaluation (runtime inputs, ``fabric/inputs.py``). A broad phase skips the pairs whose contribution is
+    exactly zero (``kernels.moving_zero``): the sphere recedes from the shape's bounding ball relative to the shape
+    and by its own motion (``ẏ ≥ 0`` and ``ṙ ≥ 0``)."""
+
+    def __init__(self, m, batch, rows, terms: np.ndarray):
+        self.map, self.batch, self.rows = m, batch, np.asarray(rows, dtype=np.int64)
+        self.terms = terms  # (T, MOVING_WIDTH): each term's row
+        self._block = kernels.moving_prim_block
+        self.set_cull(True)
+
+    def set_cull(self, on: bool) -> None:
+        """Switch the broad phase (off evaluates every pair)."""
+        m = self.map
+        self.cull = bool(on)
+        self.kernel = (self.rows, m.kinds, m.prim_centers, m.prim_rotations, m.dims, m.prim_velocities,
+                       m.prim_accelerations, m.rho, m.off, self.cull)
+
+    def __call__(self, q, qd, M, f):
+        b, m = self.batch, self.map
+        if m.prim:
+            for row in self.terms:
+                self._block(b.P, b.V, b.J, b.C, *self.kernel, row, M, f)
+        if m.other:
+            r = self.rows
+            self._coal(b.P[r], b.V[r], b.C[r], M, f)
+
+    def _coal(self, P, V, C, M, f):
+        """The coal shapes' pairs that do not vanish (each skipped pair contributes exactly zero)."""
+        m = self.map
+        keep, active = list(range(len(m.other))), None
+        vel = m.velocities[m.other]
+        if self.cull:
+            D = P[None] - m.ball_centers[:, None]  # (S, K, 3)
+            rho = m.ball_radius[:, None]
+            W = V[None] - vel[:, None]  # relative to each shape (S, K, 3)
+            rec = np.einsum("ski,ski->sk", W, D) >= rho * np.sqrt((W * W).sum(axis=2))
+            own = np.einsum("ski,ki->sk", D, V) >= rho * np.sqrt((V * V).sum(axis=1))[None]  # by its own motion
+            active = ~(rec & own)
+            keep = np.flatnonzero(active.any(axis=1)).tolist()
+            if not keep:
+                return
+            active = active[keep]
+        y, xd, Jd, n, Jr = m.coal_pairs(P, V, C, keep, active, rest=True)
+        n = np.ascontiguousarray(n)
+        vk = np.ascontiguousarray(vel[keep])
+        for row in self.terms:
+            kernels.moving_pairs_block(self.batch.J, self.rows, y, xd, Jd, Jr, n, vk, row, M, f)
 
 
 class _FramePointBlocks:
@@ -515,9 +572,23 @@ def build_plan(tree: TransformTree, law: ExecutionLaw, goal_space: str) -> Plan:
     def role(c: Node) -> str | None:
         return type(c.map).plan_role
 
-    pairs = ("boxes", "shapes", "sphere_pairs")
+    # the pair maps' roles and the plan form their terms must have (each its compiled block below)
+    pair_terms = {"boxes": "bank", "shapes": "bank", "sphere_pairs": "bank", "moving_shapes": "moving"}
+    pairs = tuple(pair_terms)
+
+    def encoded(c: Node) -> np.ndarray | None:
+        """The compiled rows ``(T, width)`` of a pair map's terms (a 1-D bank, or the terms' own rows:
+        ``Term.compiled``), else ``None``."""
+        form = pair_terms[role(c)]
+        if c.children or not c.terms or any(plan_term(t) != form for t in c.terms):
+            return None
+        if form == "bank":
+            return _bank(c.terms)
+        rows = [t.compiled() for t in c.terms]
+        return None if any(r is None for r in rows) else np.array(rows)
+
     for node in root.children:
-        if role(node) in pairs and all(plan_term(t) == "bank" for t in node.terms):
+        if role(node) in pairs and encoded(node) is not None:
             want(node.map.kinematics, node.map.frames)
     for node in root.children:
         if role(node) == "point":
@@ -620,8 +691,7 @@ def build_plan(tree: TransformTree, law: ExecutionLaw, goal_space: str) -> Plan:
     for c in root.children:
         if role(c) not in pairs:
             continue
-        ok = not c.children and c.terms and all(plan_term(t) == "bank" for t in c.terms)
-        bank = _bank(c.terms) if ok else None
+        bank = encoded(c)
         if bank is None:
             blocks.append(_Fallback(c, root_base, n))
             exact = False
@@ -634,6 +704,8 @@ def build_plan(tree: TransformTree, law: ExecutionLaw, goal_space: str) -> Plan:
             blocks.append(_BoxBlock(c.map, batches[id(kin)], rows, bank))
         elif role(c) == "sphere_pairs":
             blocks.append(_PairBlock(c.map, batches[id(kin)], rows, bank))
+        elif role(c) == "moving_shapes":
+            blocks.append(_MovingShapeBlock(c.map, batches[id(kin)], rows, bank))
         else:
             blocks.append(_ShapeBlock(c.map, batches[id(kin)], rows, c.terms, bank))
     # goal space

@@ -23,7 +23,7 @@ def plan_term(term: Term) -> str | None:
     return vars(type(term)).get("plan_term")
 
 
-PlanRole = Literal["offset", "limit", "point", "boxes", "shapes", "sphere_distance", "sphere_pairs"]
+PlanRole = Literal["offset", "limit", "point", "boxes", "shapes", "moving_shapes", "sphere_distance", "sphere_pairs"]
 
 
 class TaskMap(ABC):
@@ -82,11 +82,13 @@ class Term(ABC):
 
     ``plan_term`` names the form the flat plan's kernels evaluate it in, declared by the class itself (a subclass
     inherits none): ``"isotropic"`` (``Le = s g(x)‖ẋ‖²`` with a potential ``ψ₁``; on a 1-D space also a bank term),
-    ``"bank"`` (a bank of 1-D terms, one per coordinate); ``None``: the plan runs :meth:`evaluate`."""
+    ``"bank"`` (a bank of 1-D terms, one per coordinate), ``"moving"`` (the moving-obstacle barrier on a
+    ``moving_shapes`` map: its own compiled row, ``terms/moving_barrier.py``); ``None``: the plan runs
+    :meth:`evaluate`."""
 
     name: str
     layer: str
-    plan_term: ClassVar[Literal["isotropic", "bank"] | None] = None
+    plan_term: ClassVar[Literal["isotropic", "bank", "moving"] | None] = None
 
     @abstractmethod
     def evaluate(self, x: np.ndarray, xd: np.ndarray) -> Channels:

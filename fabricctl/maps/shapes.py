@@ -160,44 +160,60 @@ class SpheresToShapes(TaskMap):
             self._one[key] = bvh
         return self._one[key]
 
-    def pairs(self, P: np.ndarray, V: np.ndarray, C: np.ndarray):
+    def pairs(self, P: np.ndarray, V: np.ndarray, C: np.ndarray, rest: bool = False):
         """``(y, ẏ, J̇q̇, n)`` of every pair for sphere centres ``P``, velocities ``V`` and curvature terms ``C``
-        (each ``(K, 3)``): ``y, ẏ, J̇q̇`` as ``(S, K)``, the normals ``(3, S, K)`` (the layout of ``_BoxBlock``)."""
+        (each ``(K, 3)``): ``y, ẏ, J̇q̇`` as ``(S, K)``, the normals ``(3, S, K)`` (the layout of ``_BoxBlock``).
+        With ``rest`` also the curvature term ``c_r`` ``(S, K)`` of the same state with every obstacle at rest
+        (``SpheresToMovingShapes``: ``J̇q̇ − c_r`` is the obstacle's share)."""
         S, K = len(self.shapes), len(self._spheres)
         y, xd, Jd, n = np.empty((S, K)), np.empty((S, K)), np.empty((S, K)), np.empty((3, S, K))
+        Jr = np.empty((S, K)) if rest else None
         P, V, C = (np.ascontiguousarray(a, dtype=float) for a in (P, V, C))
         if self.prim:
             Sp = len(self.prim)
             yp, xp, jp, np_ = np.empty((Sp, K)), np.empty((Sp, K)), np.empty((Sp, K)), np.empty((3, Sp, K))
             from fabricctl.fabric.kernels import prim_pairs  # numba: the term library loads without it
 
-            shape = (self.kinds, self.prim_centers, self.prim_rotations, self.dims, self.prim_velocities,
-                     self.prim_accelerations)
-            prim_pairs(P, V, C, *shape, self.off, yp, xp, jp, np_)
+            shape = (self.kinds, self.prim_centers, self.prim_rotations, self.dims)
+            prim_pairs(P, V, C, *shape, self.prim_velocities, self.prim_accelerations, self.off, yp, xp, jp, np_)
             y[self.prim], xd[self.prim], Jd[self.prim], n[:, self.prim] = yp, xp, jp, np_
+            if rest:
+                zero = np.zeros((Sp, 3))
+                prim_pairs(P, V, C, *shape, zero, zero, self.off, yp, xp, jp, np_)
+                Jr[self.prim] = jp
         if self.other:
-            yo, xo, jo, no = self.coal_pairs(P, V, C, list(range(len(self.other))))
-            y[self.other], xd[self.other], Jd[self.other], n[:, self.other] = yo, xo, jo, no
-        return y, xd, Jd, n
+            everything = list(range(len(self.other)))
+            out = self.coal_pairs(P, V, C, everything, rest=True) if rest else self.coal_pairs(P, V, C, everything)
+            y[self.other], xd[self.other], Jd[self.other], n[:, self.other] = out[:4]
+            if rest:
+                Jr[self.other] = out[4]
+        return (y, xd, Jd, n, Jr) if rest else (y, xd, Jd, n)
 
-    def coal_pairs(self, P: np.ndarray, V: np.ndarray, C: np.ndarray, shapes: list[int], active=None):
+    def coal_pairs(self, P: np.ndarray, V: np.ndarray, C: np.ndarray, shapes: list[int], active=None,
+                   rest: bool = False):  # fmt: skip
         """:meth:`pairs` through coal for ``other[s]``, ``s`` in ``shapes`` (only the pairs ``active[s, k]`` if
         given; the others get ``y = 1``, ``ẏ = 1``, ``n = 0``, ``J̇q̇ = 0``: receding, for a gated bank exactly
         zero). ``(∂n/∂p)ṗ`` is a central
         difference of coal's normal along ``ṗ`` (steps of ``h = 1e-6 m``; zero on a face, ``(I − n nᵀ)ṗ/‖p − w‖``
-        at a vertex); on a BVH mesh it uses the closest triangle alone (the same for ``±h``)."""
+        at a vertex); on a BVH mesh it uses the closest triangle alone (the same for ``±h``). With ``rest`` also
+        the curvature term of the obstacles at rest (the difference along the robot's own ``ṗ``, ``J̇_p q̇``)."""
         S, K = len(shapes), len(self._spheres)
         y = np.empty((S, K))
         N, Np, Nm = np.empty((S, K, 3)), np.zeros((S, K, 3)), np.zeros((S, K, 3))
-        W = V[None] - self.velocities[[self.other[s] for s in shapes]][:, None]  # relative to each shape
-        speed = np.sqrt((W * W).sum(axis=2))  # (S, K)
-        step = (_H / np.where(speed > 0.0, speed, 1.0))[..., None] * W
+        rows = [self.other[s] for s in shapes]
+        W = V[None] - self.velocities[rows][:, None]  # relative to each shape
+        # the relative motion, then (rest) the robot's own: the same operations with zero obstacle motion
+        motions = [W] if not rest else [W, V[None] - np.zeros((S, 1, 3))]
+        speeds = [np.sqrt((w * w).sum(axis=2)) for w in motions]  # (S, K)
+        steps = [(_H / np.where(sp > 0.0, sp, 1.0))[..., None] * w for sp, w in zip(speeds, motions, strict=True)]
+        diffs = [(Np, Nm)] + ([(np.zeros((S, K, 3)), np.zeros((S, K, 3)))] if rest else [])
         T2, req, res, distance = self._T, self._req, self._res, coal.distance
         skipped = []
         for r, s in enumerate(shapes):
             geom, T = self._coal[s]
-            P_, Pp, Pm = list(P), list(P + step[r]), list(P - step[r])
-            moving = (speed[r] > 0.0).tolist()
+            P_ = list(P)
+            along = [(list(P + st[r]), list(P - st[r]), (sp[r] > 0.0).tolist(), d)
+                     for st, sp, d in zip(steps, speeds, diffs, strict=True)]  # fmt: skip
             mesh = self._triangles[s]
             on = None if active is None else active[r].tolist()
             for k, sphere in enumerate(self._spheres):
@@ -210,23 +226,29 @@ class SpheresToShapes(TaskMap):
                 res.clear()
                 y[r, k] = distance(geom, T, sphere, T2, req, res)
                 N[r, k] = res.normal
-                if not moving[k]:
-                    continue
-                g, Tg = (geom, T) if mesh is None else (self._triangle(s, res.b1), self._I)
-                for Pk, out in ((Pp[k], Np), (Pm[k], Nm)):
-                    T2.setTranslation(Pk)
-                    res.clear()
-                    distance(g, Tg, sphere, T2, req, res)
-                    out[r, k] = res.normal
+                b1 = res.b1
+                for Pp, Pm, moving, (Dp, Dm) in along:
+                    if not moving[k]:
+                        continue
+                    g, Tg = (geom, T) if mesh is None else (self._triangle(s, b1), self._I)
+                    for Pk, out in ((Pp[k], Dp), (Pm[k], Dm)):
+                        T2.setTranslation(Pk)
+                        res.clear()
+                        distance(g, Tg, sphere, T2, req, res)
+                        out[r, k] = res.normal
         y -= self.margin
         n = N.transpose(2, 0, 1)
         xd = np.einsum("isk,ski->sk", n, W)
-        curv = np.einsum("ski,ski->sk", Np - Nm, W) * (speed / (2.0 * _H))
-        A = C[None] - self.accelerations[[self.other[s] for s in shapes]][:, None]
-        Jd = np.einsum("isk,ski->sk", n, A) + curv
+        A = C[None] - self.accelerations[rows][:, None]
+        curv = [np.einsum("ski,ski->sk", Dp - Dm, w) * (sp / (2.0 * _H))
+                for (Dp, Dm), w, sp in zip(diffs, motions, speeds, strict=True)]  # fmt: skip
+        Jd = np.einsum("isk,ski->sk", n, A) + curv[0]
         for r, k in skipped:
             xd[r, k] = 1.0
-        return y, xd, Jd, n
+        if not rest:
+            return y, xd, Jd, n
+        Jr = np.einsum("isk,ski->sk", n, C[None] - np.zeros((S, 1, 3))) + curv[1]
+        return y, xd, Jd, n, Jr
 
     def __call__(self, q, qd):
         pts = [self.kinematics.point(i) for i in self._ids]
@@ -246,26 +268,18 @@ class SpheresToMovingShapes(SpheresToShapes):
     """:class:`SpheresToShapes` of moving obstacles, also splitting the curvature term of the relative motion
     into the robot's share and the obstacle's: ``J̇q̇ = c_r + c_o`` with ``c_r`` the term of the same state with
     the obstacles at rest (HD2 in ``q̇``) and ``c_o`` (:attr:`obstacle_curvature`) the rest (``−nᵀa`` and what
-    ``κ(ṗ − v) − κ(ṗ)`` adds: zero at ``v = a = 0``). The tree's code evaluates it (no plan role)."""
+    ``κ(ṗ − v) − κ(ṗ)`` adds: zero at ``v = a = 0``). The flat plan's ``_MovingShapeBlock`` evaluates it with the
+    same maths (``pairs(…, rest=True)``: the primitives' ``c_r`` by ``kernels.moving_prim_block``, the coal shapes'
+    by :meth:`coal_pairs`) and the term of ``terms/moving_barrier.py`` (its compiled row)."""
 
-    plan_role = None
+    plan_role = "moving_shapes"
 
     def __call__(self, q, qd):
         pts = [self.kinematics.point(i) for i in self._ids]
         P = np.array([p[0] for p in pts])
         Jp = np.array([p[1] for p in pts])
         C = np.array([p[2] for p in pts])
-        V = Jp @ qd
-        y, _, Jd, n = self.pairs(P, V, C)
-        moving = (self.velocities, self.accelerations, self.prim_velocities, self.prim_accelerations)
-        saved = [a.copy() for a in moving]
-        for a in moving:
-            a[:] = 0.0
-        try:
-            _, _, Jr, _ = self.pairs(P, V, C)
-        finally:
-            for a, s in zip(moving, saved, strict=True):
-                a[:] = s
+        y, _, Jd, n, Jr = self.pairs(P, Jp @ qd, C, rest=True)
         J = np.einsum("isk,kin->ksn", n, Jp).reshape(self.dim, -1)
         self._rate = -np.einsum("isk,si->ks", n, self.velocities).reshape(-1)
         self.obstacle_curvature = (Jd - Jr).T.reshape(-1)

@@ -26,6 +26,11 @@ obstacle (a contact MuJoCo judges) and a barrier can neither prevent nor undo it
 obstacle that sweeps across it only spins the arm up. Every demand is bounded, ``|ÿ| ≤ c ṙ² + β_max |ẏ|``
 (``ψ₁``, ``G_b`` continued linearly below ``y_c``, ``|ψ₁'| ≤ c``, ``terms/collision.py``), so a collision the arm
 cannot evade is a finite state MuJoCo judges.
+
+Compiled form (the flat plan, ``plan_term = "moving"``): :meth:`MovingBarrier.compiled` encodes the term as one
+row (``fabric/codes.encode_moving``: its metric's and potential's 1-D codes and ``β_max, R, D, v_g``), which
+``kernels.moving_leaf`` evaluates per pair — these same formulas — on the map's ``(y, ẏ, ṙ, c_o)``
+(``maps/shapes.SpheresToMovingShapes``; ``ṙ = ẏ + nᵀv``, ``c_o = J̇q̇ − c_r``).
 """
 
 from __future__ import annotations
@@ -34,6 +39,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from fabricctl.fabric import codes
 from fabricctl.fabric.spec import Spec
 from fabricctl.fabric.tree import Channels, Term
 from fabricctl.maps.shapes import SpheresToMovingShapes
@@ -54,6 +60,13 @@ class MovingBarrier(Term):
     reach: float
     depth: float
     gate_speed: float
+    plan_term = "moving"
+
+    def compiled(self) -> np.ndarray | None:
+        """The row ``kernels.moving_leaf`` evaluates (``codes.encode_moving``); ``None`` if a shape has no compiled
+        form (the plan then runs :meth:`evaluate`)."""
+        return codes.encode_moving(self.metric, self.potential, self.damping, self.reach, self.depth,
+                                   self.gate_speed)  # fmt: skip
 
     def gain(self, y: np.ndarray) -> np.ndarray:
         """``β(y) = β_max (1 − 3t² + 2t³)``, ``t = clip(y/R, 0, 1)``."""
