@@ -68,6 +68,23 @@ def test_forcing_is_a_gradient_field():
         np.testing.assert_allclose(H, H.T, atol=1e-4 * (1.0 + np.abs(H).max()))
 
 
+def test_potential_is_smooth_on_the_approach_line():
+    """No cone on the line: ``∇Ψ`` is continuous across it and its Hessian there is bounded by the term's scales
+    (``k/r`` and ``k α_s``), so a point the goal holds on its line does not chatter across it (a switch on ``y₂``
+    itself jumps the force by ``α_s ψ₁ (1 − t²)`` across the line, and its Hessian grows as ``1/y₂``)."""
+    _, (placement,), _ = build(r=0.03)  # α_s r = 1.2: the switch still acts on the line
+    psi = placement.term.potential
+    a = R_GOAL[:, 2]
+    w = GOAL - 0.15 * a
+    side = np.array([0.0, 1.0, 0.0])  # normal to the line
+    for s in (0.05, 0.1, 0.2):
+        x = GOAL - s * a - w
+        jump = psi(x + 1e-7 * side)[1] - psi(x - 1e-7 * side)[1]
+        assert np.linalg.norm(jump) < 1e-3, jump
+        H = fd_jacobian(lambda y: psi(y)[1], x)
+        assert np.abs(H).max() < 10.0 * 15.0 * (1.0 / 0.03 + 40.0)
+
+
 def test_no_term_without_a_goal_orientation():
     tree = TransformTree(3)
     ctx = CompileContext(tree, PointSystem(3), GOAL)

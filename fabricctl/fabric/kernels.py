@@ -524,10 +524,9 @@ def _potential(kind, pr, z, dp):
         e2 = z[2] + pr[4] - pr[7]
         en = e0 * pr[8] + e1 * pr[9] + e2 * pr[10]
         e0, e1, e2 = e0 - en * pr[8], e1 - en * pr[9], e2 - en * pr[10]
-        y2 = math.sqrt(e0 * e0 + e1 * e1 + e2 * e2)
-        t = math.tanh(-pr[11] * (y2 - pr[12]))
+        t = math.tanh(-pr[11] * ((e0 * e0 + e1 * e1 + e2 * e2) / pr[12] - pr[12]))  # ζ = (y₂² − r²)/r
         gate = 1.0 - 0.5 * (t + 1.0)
-        dgate = 0.5 * pr[11] * (1.0 - t * t) * psi / y2 if y2 > 1e-12 else 0.0
+        dgate = pr[11] * (1.0 - t * t) * psi / pr[12]
         dp[0] = gate * scale * z[0] + dgate * e0
         dp[1] = gate * scale * z[1] + dgate * e1
         dp[2] = gate * scale * z[2] + dgate * e2

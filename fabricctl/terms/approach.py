@@ -5,11 +5,15 @@ the goal (``panda_hand``: ``z``), and the pre-grasp pose ``(p* − d a, R*)``. E
 (its origin and/or ``b e_i``, ``anchors``), ``x = p_f + R_f o``, has the pre-grasp position ``x_w = p* + R* o − d a``
 and the approach line ``{g + s a}``, ``g = p* + R* o``. With ``z = x − x_w`` the term's potential is
 
-``Ψ(x) = (1 − σ(y₂)) ψ₁(z)``, ``σ(y₂) = ½(tanh(−α_s (y₂ − r)) + 1)``, ``y₂ = ‖(I − a aᵀ)(x − g)‖``,
+``Ψ(x) = (1 − σ) ψ₁(z)``, ``σ = ½(tanh(−α_s ζ) + 1)``, ``ζ = (y₂² − r²)/r``, ``y₂ = ‖e‖``, ``e = (I − a aᵀ)(x − g)``,
 
 ``ψ₁`` of Eq. 15: off its line (``y₂ > r``) a point is drawn to its pre-grasp position and onto the line; on it
-(``σ → 1``) the term lets go, and the goal attraction pulls the hand in along ``a``. ``∇Ψ = (1 − σ) ∇ψ₁ −
-ψ₁ σ'(y₂) ∇y₂`` is a gradient field, so with the constant metric ``G = m I`` the forcing ``−G⁻¹∇Ψ`` has the
+(``σ → 1``) the term lets go, and the goal attraction pulls the hand in along ``a``. ``ζ`` is ``y₂ − r`` to first
+order at the switch and ``−r`` on the line (``α_s r ≥ 3`` lets go fully), and smooth everywhere: a switch on
+``y₂`` itself puts a cone on the line (``∇y₂ = e/y₂`` has no limit there, the force jumps by ``α_s ψ₁ (1 − t²)``
+across it), which a point held on its line by the goal chattered across, and the error control crawled (a study's
+trial at 10⁻⁵ s steps, ``∂q̈/∂q`` ~ 10⁸). ``∇Ψ = (1 − σ) ∇ψ₁ + ψ₁ (α_s/r)(1 − t²) e`` (``t = tanh(−α_s ζ)``) is a
+gradient field, so with the constant metric ``G = m I`` the forcing ``−G⁻¹∇Ψ`` has the
 potential ``Ψ`` (an energy-decreasing forcing term under damping); as a geometry ``π = −‖ẋ‖² ∇Ψ`` it is HD2. The hand
 origin alone lets go on the approach line whatever its orientation; points off the tool axis are on their lines
 only when the hand is also turned to ``R*`` (a roll ``φ`` about ``a`` puts ``b e_x`` ``2b sin(φ/2)`` off its line).
@@ -55,10 +59,9 @@ class LinePotential(Shape):
         psi1, dpsi1 = SmoothNorm(self.k, self.alpha_psi)(z)
         e = z + self.origin - self.point
         e = e - (e @ self.normal) * self.normal
-        y2 = float(np.sqrt(e @ e))
-        t = math.tanh(-self.switch_alpha * (y2 - self.r))
+        t = math.tanh(-self.switch_alpha * (float(e @ e) / self.r - self.r))  # ζ = (y₂² − r²)/r
         gate = 0.5 * (1.0 - t)
-        dgate = 0.5 * self.switch_alpha * (1.0 - t * t) * psi1 / y2 if y2 > 1e-12 else 0.0
+        dgate = self.switch_alpha * (1.0 - t * t) * psi1 / self.r
         return gate * psi1, gate * dpsi1 + dgate * e
 
     def compiled(self):
