@@ -210,7 +210,28 @@ def public_worlds(ctx: Context) -> list[Row]:
                         f"parts), besides {timed['startup_per_sweep_s']:.1f} s of start-up per sweep "
                         f"({timed['sweeps']} sweeps); "
                         f"per set: {per_set}", tuned[part]))  # fmt: skip
-    return rows
+    return rows + [demo_set(ctx)]
+
+
+def demo_set(ctx: Context) -> Row:
+    """The 5 sample problems shipped with the tests (``tests/data/robometrics/demo_set.yaml``), generic behaviour:
+    both rules and every orientation error."""
+    scene = ctx.runs / "demo" / "demo.yaml"
+    scene.parent.mkdir(parents=True, exist_ok=True)
+    demo = ROOT / "tests/data/robometrics/demo_set.yaml"
+    subprocess.run([_exe(), "import", "robometrics", str(demo), "--set", "bookshelf_small_panda", "--out", str(scene)],
+                   cwd=ROOT, check=True, stdout=subprocess.DEVNULL)  # fmt: skip
+    doc = fabricctl("sweep", str(scene), "--split", "bookshelf_small_panda", "--workers", str(ctx.workers),
+                    "--overwrite", "--out", str(ctx.runs / "demo" / "sweep"))  # fmt: skip
+    ctx.measured["demo_set"] = {p["id"]: {k: p.get(k) for k in ("success", "reason", "orientation_error_deg")}
+                                for p in doc["problems"]}  # fmt: skip
+    o = doc["orientation"]
+    errors = ", ".join(f"{p['orientation_error_deg']:.0f}" for p in doc["problems"])
+    return Row("the 5 sample robometrics problems (`tests/data/robometrics/demo_set.yaml`, `bookshelf_small_panda`; "
+               "the first two are `mb_train.yaml`'s), generic behaviour",
+               f"{o['successes']}/{o['n']} by robometrics' rule, {o['within']['15']}/{o['n']} by MπNets' rule; "
+               f"orientation errors {errors}° (problems in order)",
+               "the first is in the public worlds' tuning part, the second in their hold-out, the rest never tuned on")
 
 
 def _rated_peaks(ctx: Context, names: list[str]) -> Row:
