@@ -201,6 +201,16 @@ def test_a_holdout_family_of_other_worlds_is_accepted(tmp_path):
     check_holdouts(cfg, ["tune_worlds"], ["validation", "test"])  # splits without a family: named, not refused
 
 
+def test_the_shipped_holdout_families_are_other_worlds_than_the_tuning_sample():
+    """The Franka scene's study split and hold-outs (README § Tuning): ``held_3x4`` and ``held_far`` are accepted
+    against ``robust_tune_sample``; the robustness family itself (its ranges) and its tuning part (its seed) are not."""
+    cfg, _ = load_scene(ROOT / "scenes/franka_cubbies.yaml")
+    check_holdouts(cfg, ["robust_tune_sample"], ["held_3x4", "held_far", "validation", "test"])
+    for held, says in (("robust", "every world range"), ("robust_tune", "seed 121")):
+        with pytest.raises(ValueError, match=says):
+            check_holdouts(cfg, ["robust_tune_sample"], [held])
+
+
 # --------------------------------------------------------------------------------------------- a tiny study
 
 
