@@ -277,9 +277,10 @@ def generic_families(ctx: dict, workers: str, runs: Path, resume: bool, trials: 
                       for p in PARTS}  # fmt: skip
     head = "".join(line for line in text.splitlines(keepends=True) if line.startswith("#"))
     scene.write_text(head + yaml.safe_dump(data, sort_keys=False, width=120))
-    rows, wins = family_study(ctx, "families-generic", workers, runs, resume, trials, scene=str(scene),
-                              behavior=GENERIC, split="tune", params=GENERIC_PARAMS, held=("holdout",),
-                              overlay=GENERIC_OVERLAY, strict_rule=True)  # fmt: skip
+    rows, wins = family_study(ctx, "families-generic", workers, runs, resume, trials,
+                              scene=str(scene.relative_to(ROOT)), behavior=GENERIC, split="tune",
+                              params=GENERIC_PARAMS, held=("holdout",), overlay=GENERIC_OVERLAY,
+                              strict_rule=True)  # fmt: skip
     if not wins:
         (ROOT / GENERIC_OVERLAY).unlink(missing_ok=True)
     return rows
