@@ -120,8 +120,13 @@ def set_names(data: object, text: str) -> list[str]:
     """The sets ``text`` names: ``all`` (every set of the file's ``data``, in file order) or names joined by
     commas."""
     if text.strip() != "all":
-        return [t.strip() for t in text.split(",") if t.strip()]
-    return list(data) if isinstance(data, dict) else []
+        names = list(dict.fromkeys(t.strip() for t in text.split(",") if t.strip()))
+    else:
+        names = list(data) if isinstance(data, dict) else []
+    if not names:
+        raise ConfigError.simple("--set", f"no set named in {text!r}", "a set's name, several joined by commas, or all",
+                                 line=1, col=1)  # fmt: skip
+    return names
 
 
 def convert(
