@@ -122,9 +122,9 @@ class Controller:
 
     def with_goal(self, goal: Sequence[float] | np.ndarray, *, frame: str | None = None,
                   orientation: Sequence[float] | None = None) -> Controller:  # fmt: skip
-        """The same behaviour, robot, world and integration compiled for another goal (a recompile: until the plan
-        takes its goal as an input, the stand-in for ``set_goal``); ``frame`` and ``orientation`` as for
-        :meth:`from_files` (a pose goal names them again)."""
+        """The same behaviour, robot, world and integration compiled anew for another goal, e.g. another goal
+        frame (a recompile, a few ms; :meth:`set_goal` moves the goal of this one in less than a tick);
+        ``frame`` and ``orientation`` as for :meth:`from_files` (a pose goal names them again)."""
         if not self._build:
             raise ValueError("with_goal needs a controller made by Controller.from_files")
         b = self._build
