@@ -137,7 +137,11 @@ def test_barriers_in_the_obstacles_frame_are_the_static_ones():
 
 
 def _stream(rt, moving):
+    """The reference on ``_world()`` with its box declared moving (the bounded barrier: a box compiled static and
+    then given a velocity asks unbounded accelerations of an arm at rest, README § Reactive worlds), moved from the
+    fifth control period on if ``moving``."""
     boxes, solids = _world()
+    boxes = [dataclasses.replace(b, moving=True) for b in boxes]
     f = generic_fabric(rt, boxes, solids)
     integration = Integration(dt=0.01, rated=rt.system.robot.rated)
     ref = integration.start(f.accel, READY, world=f)
