@@ -5,7 +5,8 @@
 
 Every control period the loop tells the controller where the obstacle is and how fast it moves
 (``set_obstacle_pose(..., velocity=...)``, what a tracker would measure); the barriers see the relative approach
-speed and the reference re-plans its look-ahead when the world leaves what it predicted.
+speed and the reference re-plans its look-ahead when the world leaves what it predicted. The sphere is declared
+moving (``motion:``), so it gets the bounded barrier of ``terms/moving_barrier.py``.
 """
 
 from __future__ import annotations
@@ -26,7 +27,8 @@ SPHERE0, VELOCITY = np.array([0.62, 0.6, 0.45]), np.array([0.0, -0.3, 0.0])  # c
 def main(seconds: float, period: float = 0.001) -> dict:
     ctl = fabricctl.Controller.from_files(
         ROOT / "behaviors/franka/generic.yaml", ROOT / "behaviors/robots/panda.yaml", goal=[0.5, -0.2, 0.45],
-        obstacles=[{"type": "sphere", "center": SPHERE0.tolist(), "radius": 0.06}],
+        obstacles=[{"type": "sphere", "center": SPHERE0.tolist(), "radius": 0.06,
+                    "motion": {"velocity": VELOCITY.tolist()}}],  # declared moving: the bounded barrier
     )  # fmt: skip
     stream = ctl.stream(START, period=period)
     kin = ctl.robot.kinematics()

@@ -19,6 +19,7 @@ one compiled with that goal and world (``tests/test_controller.py``).
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -70,6 +71,7 @@ class Controller:
     world: list[Box | Circle | Solid] = field(default_factory=list)
     """The obstacles the fabric sees (geometry)."""
     _build: dict[str, Any] = field(default_factory=dict, repr=False)
+    _warned: set[int] = field(default_factory=set, repr=False)
 
     # ------------------------------------------------------------------ construction
 
@@ -165,6 +167,16 @@ class Controller:
         a = None if acceleration is None else _vector(acceleration, dim, "acceleration")
         q = None if orientation is None else _quaternion(orientation)
         rotation = None if q is None else quat_matrix(q)
+        moves = any(x is not None and bool(np.any(x)) for x in (v, a))
+        if moves and not getattr(self.world[index], "moving", False) and index not in self._warned:
+            self._warned.add(int(index))
+            warnings.warn(
+                f"obstacle {index} was compiled static and is given a velocity: its barrier is the static one seen "
+                "from a moving obstacle, whose demand on a slow arm is unbounded (README § Reactive worlds); "
+                "declare it moving (a `motion:` in its mapping) to get the bounded barrier",
+                RuntimeWarning,
+                stacklevel=2,
+            )
         self.fabric.set_obstacle_pose(_fabric_index(self.world, int(index)), c, rotation, v, a)
         quat = None if q is None else tuple(float(x) for x in q)
         self.world[int(index)] = _moved(self.world[int(index)], c, quat)

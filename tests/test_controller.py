@@ -7,6 +7,7 @@ import json
 import os
 import subprocess
 import sys
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -100,6 +101,23 @@ def test_bad_updates_are_clear_errors(controller):
     np.testing.assert_array_equal(controller.accel(q, qd), before)
     controller.set_obstacle_pose(np.int64(1), POST["center"])  # a numpy integer is an index
     np.testing.assert_array_equal(controller.accel(q, qd), before)
+
+
+def test_a_velocity_for_an_obstacle_compiled_static_warns_once():
+    """A static obstacle given a velocity keeps the static barrier (unbounded demand on a slow arm): a warning
+    naming the fix, once per obstacle; one declared moving (``motion:``) gets the bounded barrier, no warning."""
+    sphere = {"type": "sphere", "center": [0.62, 0.6, 0.45], "radius": 0.06}
+    static = fabricctl.Controller.from_files(GENERIC, PANDA, goal=[0.5, -0.2, 0.45], obstacles=[sphere])
+    with pytest.warns(RuntimeWarning, match="declare it moving"):
+        static.set_obstacle_pose(0, [0.62, 0.59, 0.45], velocity=[0.0, -0.3, 0.0])
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        static.set_obstacle_pose(0, [0.62, 0.58, 0.45], velocity=[0.0, -0.3, 0.0])  # once
+        static.set_obstacle_pose(0, [0.62, 0.58, 0.45])  # a pose alone: a moved static obstacle
+        declared = fabricctl.Controller.from_files(
+            GENERIC, PANDA, goal=[0.5, -0.2, 0.45], obstacles=[sphere | {"motion": {"velocity": [0.0, -0.3, 0.0]}}]
+        )
+        declared.set_obstacle_pose(0, [0.62, 0.59, 0.45], velocity=[0.0, -0.3, 0.0])
 
 
 def test_a_behaviour_given_as_an_object_compiles_to_the_same_fabric():
