@@ -315,6 +315,23 @@ def test_import_robometrics_reports_bad_input(tmp_path):
     assert not (tmp_path / "x.yaml").exists()
 
 
+def test_a_strict_rule_keeps_the_run_going_until_the_hand_is_turned_too(demo):
+    """With ``orientation_tolerance_deg`` a pose goal is reached only within the angle as well: a run that is at
+    rest on the position, still off in orientation, is not stopped there (it ends later, turned, or at the time
+    limit with a reason that says the orientation); without it, the same run stops at that rest."""
+    cfg, _, rt = load_scene_runtime(demo)
+    behavior = load_behavior(ROOT / "behaviors/franka/generic.yaml").config
+    loose = rt.run_problem(behavior, cfg.problems[0])
+    assert loose.success and loose.orientation_error_deg > 5.0  # robometrics' rule: stops at rest, ~12° off
+    rt.config = cfg.model_copy(update={"success": cfg.success.model_copy(update={"orientation_tolerance_deg": 5.0})})
+    strict = rt.run_problem(behavior, cfg.problems[0])
+    assert strict.duration_s > loose.duration_s + 0.1
+    if strict.success:
+        assert strict.orientation_error_deg <= 5.0
+    else:
+        assert "off its orientation" in strict.reason or strict.reason.startswith("orientation"), strict.reason
+
+
 def test_generic_behaviour_passes_the_design_check(demo):
     report = run_check(ROOT / "behaviors/franka/generic.yaml", demo, samples=6, seed=0, sets=[])
     assert report.ok, report.to_dict()

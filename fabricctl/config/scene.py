@@ -322,7 +322,8 @@ class SuccessConfig(StrictModel):
         None,
         gt=0,
         le=180,
-        description="pose goals: largest final orientation error of a success (deg); unchecked if omitted",
+        description="pose goals: largest final orientation error of a success (deg), and a run is at its target "
+        "(may stop at rest) only within it; unchecked if omitted",
     )
 
 

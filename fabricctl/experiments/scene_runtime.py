@@ -354,6 +354,9 @@ class SceneRuntime:
         fabric = controller.fabric
         self.sim.enable_obstacles([g for i in world for g in self.obstacle_geoms[i]])
         pose = problem.target if isinstance(problem.target, PoseTargetConfig) else None
+        tol = self.config.success.orientation_tolerance_deg
+        if pose is not None and pose.orientation is not None and tol is not None:  # at rest only once turned too
+            settings = replace(settings, goal_rotation=quat_matrix(pose.orientation), orientation_tolerance_deg=tol)
         self.sim.site = self.goal_sites[pose.frame] if pose else self.tcp_site
         q0 = np.array(problem.start, dtype=float)
         notes = [n for c, n in self.start_notes.items() if np.array_equal(self._starts[c], q0)]

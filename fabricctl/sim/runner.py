@@ -50,6 +50,19 @@ class RunSettings:
     time_scaling: bool = True
     jerk_limit: bool = False
     """Also fail a run whose reference jerk exceeds the rated jerk (else only reported in ``peaks``)."""
+    goal_rotation: np.ndarray | None = None
+    orientation_tolerance_deg: float | None = None
+    """A pose goal judged on its orientation: the tracked site is at the target only within this angle of
+    ``goal_rotation`` too, so a run does not end at rest while its hand still turns."""
+
+    def turned_off(self, rotation: np.ndarray) -> float | None:
+        """How far (deg) ``rotation`` is off the goal orientation beyond ``orientation_tolerance_deg`` (the angle
+        of ``R*ᵀ R``); ``None`` within it or when the orientation is not judged."""
+        if self.goal_rotation is None or self.orientation_tolerance_deg is None:
+            return None
+        c = (np.trace(self.goal_rotation.T @ rotation) - 1.0) / 2.0
+        angle = float(np.degrees(np.arccos(np.clip(c, -1.0, 1.0))))
+        return angle if angle > self.orientation_tolerance_deg else None
 
     @property
     def integration(self) -> Integration:
@@ -355,7 +368,8 @@ def run(
         if failure:
             break
         err = float(np.linalg.norm(P[-1] - target))
-        if err < settings.tolerance and float(np.linalg.norm(V[-1])) < settings.rest_speed:
+        arrived = err < settings.tolerance and settings.turned_off(sim.data.site_xmat[sim.site].reshape(3, 3)) is None
+        if arrived and float(np.linalg.norm(V[-1])) < settings.rest_speed:
             if settled_at is None:
                 settled_at = t
             if settings.stop_at_rest:
@@ -398,6 +412,9 @@ def run(
         success, reason = True, "reached"
     elif final_err >= settings.tolerance:
         success, reason = False, f"timeout: stalled {final_err:.3f} m short of the target"
+    elif (off := settings.turned_off(sim.data.site_xmat[sim.site].reshape(3, 3))) is not None:
+        success, reason = False, (f"timeout: at the target position, {off:.1f}° off its orientation (tolerance "
+                                  f"{settings.orientation_tolerance_deg:g}°)")  # fmt: skip
     else:
         success, reason = False, f"timeout: at the target but not at rest (joint speed {speed:.3f})"
     return RunResult(
