@@ -168,7 +168,8 @@ class Controller:
         q = None if orientation is None else _quaternion(orientation)
         rotation = None if q is None else quat_matrix(q)
         moves = any(x is not None and bool(np.any(x)) for x in (v, a))
-        if moves and not getattr(self.world[index], "moving", False) and index not in self._warned:
+        if moves and getattr(self.world[index], "moving", True) is False and index not in self._warned:
+            # boxes and solids have a bounded barrier for moving obstacles (circles have one barrier)
             self._warned.add(int(index))
             warnings.warn(
                 f"obstacle {index} was compiled static and is given a velocity: its barrier is the static one seen "
