@@ -239,7 +239,7 @@ def family_study(ctx: dict, key: str, workers: str, runs: Path, resume: bool, tr
         f"| behaviour | chosen on | {split} ({doc['n_problems']}, tuning) | "
         + " | ".join(f"{h} (held out)" for h in held) + " |",
         "|---|---|---|" + "---|" * len(held),
-        line("hand", f"`{name}` (hand-tuned)", "by hand (README § Measured results)", start),
+        line("hand", f"`{name}` (hand-tuned)", "as shipped (README § Measured results: where)", start),
         line("tuned", f"re-tuned (trial {b['trial']} of {doc['complete_trials']})", f"{split} only, no human", b),
         "",
         f"{doc['complete_trials']} trials × {doc['n_problems']} problems = {doc['problem_runs_study']} problem runs "
