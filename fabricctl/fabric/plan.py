@@ -246,10 +246,8 @@ class _ShapeBlock:
 
     def set_cull(self, on: bool) -> None:
         """Switch the broad phase (on wherever the bank allows it; off evaluates every pair)."""
-        m = self.map
         self.cull = on
-        self.kernel = (self.rows, m.kinds, m.prim_centers, m.prim_rotations, m.dims, m.prim_velocities,
-                       m.prim_accelerations, m.rho, m.off, on, self.gated, self.reach, self.bank)
+        self.kernel = (*_primitives(self.map, self.rows), on, self.gated, self.reach, self.bank)
 
     def __call__(self, q, qd, M, f):
         b, m = self.batch, self.map
@@ -265,8 +263,7 @@ class _ShapeBlock:
         keep, active = list(range(len(m.other))), None
         if self.cull:
             D = P[None] - m.ball_centers[:, None]  # (S, K, 3)
-            W = V[None] - m.velocities[m.other][:, None]  # relative to each shape (S, K, 3)
-            rec = np.einsum("ski,ski->sk", W, D) >= m.ball_radius[:, None] * np.sqrt((W * W).sum(axis=2))
+            rec = _receding(D, V[None] - m.velocities[m.other][:, None], m.ball_radius[:, None])
             lb = np.sqrt((D * D).sum(axis=2)) - m.ball_radius[:, None] - m.off[None]
             zero = np.ones(rec.shape, dtype=bool)
             for g, r in zip(self.gated.tolist(), self.reach.tolist(), strict=True):
@@ -278,6 +275,20 @@ class _ShapeBlock:
             active = active[keep]
         y, xd, Jd, n = m.coal_pairs(P, V, C, keep, active)
         kernels.pairs_block(self.batch.J, self.rows, y, xd, Jd, np.ascontiguousarray(n), self.bank, M, f)
+
+
+def _primitives(m, rows: np.ndarray) -> tuple:
+    """The kernel arguments of the spheres ``rows`` against map ``m``'s primitives (``kernels.prim_block``,
+    ``kernels.moving_prim_block``): kinds, centres, rotations, dimensions, velocities, accelerations, bounding
+    radii and each sphere's offset; the map's own arrays, so pose updates are read at every evaluation."""
+    return (rows, m.kinds, m.prim_centers, m.prim_rotations, m.dims, m.prim_velocities, m.prim_accelerations, m.rho,
+            m.off)  # fmt: skip
+
+
+def _receding(D: np.ndarray, W: np.ndarray, rho: np.ndarray) -> np.ndarray:
+    """``Wᵀ D ≥ ρ ‖W‖`` per shape and sphere ``(S, K)``: a sphere at ``D`` from a bounding ball's centre moving at
+    ``W`` moves away from every point of the ball (``kernels.prim_receding``)."""
+    return np.einsum("ski,ski->sk", W, D) >= rho * np.sqrt((W * W).sum(axis=2))
 
 
 class _MovingShapeBlock:
@@ -298,10 +309,8 @@ class _MovingShapeBlock:
 
     def set_cull(self, on: bool) -> None:
         """Switch the broad phase (off evaluates every pair)."""
-        m = self.map
         self.cull = bool(on)
-        self.kernel = (self.rows, m.kinds, m.prim_centers, m.prim_rotations, m.dims, m.prim_velocities,
-                       m.prim_accelerations, m.rho, m.off, self.cull)
+        self.kernel = (*_primitives(self.map, self.rows), self.cull)
 
     def __call__(self, q, qd, M, f):
         b, m = self.batch, self.map
@@ -320,8 +329,7 @@ class _MovingShapeBlock:
         if self.cull:
             D = P[None] - m.ball_centers[:, None]  # (S, K, 3)
             rho = m.ball_radius[:, None]
-            W = V[None] - vel[:, None]  # relative to each shape (S, K, 3)
-            rec = np.einsum("ski,ski->sk", W, D) >= rho * np.sqrt((W * W).sum(axis=2))
+            rec = _receding(D, V[None] - vel[:, None], rho)  # relative to each shape
             own = np.einsum("ski,ki->sk", D, V) >= rho * np.sqrt((V * V).sum(axis=1))[None]  # by its own motion
             active = ~(rec & own)
             keep = np.flatnonzero(active.any(axis=1)).tolist()
