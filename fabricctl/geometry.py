@@ -76,6 +76,12 @@ def quat_matrix(q) -> np.ndarray:
     )
 
 
+def rotation_angle_deg(R_goal: np.ndarray, R: np.ndarray) -> float:
+    """The angle (deg) of the rotation ``R_goalᵀ R`` taking orientation ``R_goal`` to ``R``."""
+    c = (np.trace(R_goal.T @ R) - 1.0) / 2.0
+    return float(np.degrees(np.arccos(np.clip(c, -1.0, 1.0))))
+
+
 def rpy_quat(roll: float, pitch: float, yaw: float) -> tuple[float, float, float, float]:
     """The quaternion ``wxyz`` of ``R = R_z(yaw) R_y(pitch) R_x(roll)`` (URDF's convention)."""
     cr, sr = np.cos(roll / 2), np.sin(roll / 2)

@@ -23,7 +23,7 @@ from fabricctl.config.scene import (
 from fabricctl.controller import Controller, Goal, compile_world
 from fabricctl.experiments.start_check import tight_start
 from fabricctl.fabric import Fabric
-from fabricctl.geometry import Box, Circle, Solid, quat_matrix
+from fabricctl.geometry import Box, Circle, Solid, quat_matrix, rotation_angle_deg
 from fabricctl.maps.boxes import SpheresToBoxes
 from fabricctl.maps.cubbies import Cubby, CubbySet
 from fabricctl.robots import Robot, load_robot
@@ -392,8 +392,7 @@ class SceneRuntime:
         """``orientation_error_deg``: the angle of ``R_goalᵀ R`` of the goal frame in MuJoCo's final state; with
         ``success.orientation_tolerance_deg`` a larger one fails the run."""
         R = self.sim.data.site_xmat[self.sim.site].reshape(3, 3)
-        c = (np.trace(quat_matrix(pose.orientation).T @ R) - 1.0) / 2.0
-        result.orientation_error_deg = float(np.degrees(np.arccos(np.clip(c, -1.0, 1.0))))
+        result.orientation_error_deg = rotation_angle_deg(quat_matrix(pose.orientation), R)
         tol = self.config.success.orientation_tolerance_deg
         if tol is not None and result.success and result.orientation_error_deg > tol:
             result.success = False

@@ -22,6 +22,7 @@ import numpy as np
 from numba import njit
 
 from fabricctl.fabric.integrators import StepTooSmall
+from fabricctl.geometry import rotation_angle_deg
 from fabricctl.robots.description import RatedLimits
 from fabricctl.sim.clearance import ClearanceMonitor
 from fabricctl.sim.judge import Judge
@@ -60,8 +61,7 @@ class RunSettings:
         of ``R*ᵀ R``); ``None`` within it or when the orientation is not judged."""
         if self.goal_rotation is None or self.orientation_tolerance_deg is None:
             return None
-        c = (np.trace(self.goal_rotation.T @ rotation) - 1.0) / 2.0
-        angle = float(np.degrees(np.arccos(np.clip(c, -1.0, 1.0))))
+        angle = rotation_angle_deg(self.goal_rotation, rotation)
         return angle if angle > self.orientation_tolerance_deg else None
 
     @property
