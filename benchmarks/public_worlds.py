@@ -46,7 +46,8 @@ def split(sets: dict[str, int]) -> dict[str, list[str]]:
 
 def strict(p: dict) -> bool:
     """MπNets' rule: robometrics' success and the hand within 15° of the goal orientation."""
-    return bool(p["success"]) and p.get("orientation_error_deg", 180.0) < MPINETS_DEG
+    error = p.get("orientation_error_deg")
+    return bool(p["success"]) and error is not None and error < MPINETS_DEG
 
 
 def sweep_sets(exe: str, runs: Path, workers: int, behavior: str | None, names: list[str]) -> dict[str, dict]:

@@ -47,6 +47,10 @@ from pathlib import Path
 import yaml
 
 ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "benchmarks"))
+from public_worlds import PARTS, strict  # noqa: E402  (benchmarks/ is a directory of scripts)
+from public_worlds import split as public_split  # noqa: E402
+
 BEGIN, END = "<!-- tune:begin -->", "<!-- tune:end -->"
 CUBBY_BLOCK = ("<!-- cubby-families:begin -->", "<!-- cubby-families:end -->")
 GENERIC_BLOCK = ("<!-- generic-families:begin -->", "<!-- generic-families:end -->")
@@ -220,8 +224,7 @@ def family_study(ctx: dict, key: str, workers: str, runs: Path, resume: bool, tr
     if strict_rule:
         for who, recs in (("hand", hand), ("tuned", tuned)):
             for h, r in recs.items():
-                rows[who][h]["mpinets"] = sum(bool(x["success"]) and (x.get("orientation_error_deg") or 180) < 15
-                                              for x in r)  # fmt: skip
+                rows[who][h]["mpinets"] = sum(map(strict, r))
     total = {w: (sum(o["successes"] for o in rows[w].values()), -sum(o["fragile"] for o in rows[w].values()))
              for w in rows}  # fmt: skip
     wins = total["tuned"][0] > total["hand"][0] and total["tuned"][1] >= total["hand"][1]
@@ -263,9 +266,6 @@ def cubby_families(ctx: dict, workers: str, runs: Path, resume: bool, trials: in
 
 def generic_families(ctx: dict, workers: str, runs: Path, resume: bool, trials: int) -> list[str]:
     """The generic behaviour re-tuned on the tuning part of ``mb_train.yaml`` (module docstring, 3)."""
-    sys.path.insert(0, str(ROOT / "benchmarks"))
-    from public_worlds import PARTS
-    from public_worlds import split as public_split
 
     scene = runs / "mb_train.yaml"
     subprocess.run([sys.executable, "-m", "fabricctl", "import", "robometrics", str(MB_TRAIN), "--set", "all", "--out",
