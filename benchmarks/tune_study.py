@@ -184,9 +184,11 @@ def particles(ctx: dict, workers: str, runs: Path, resume: bool, trials: int) ->
 
 
 def block_params(behavior: str) -> list[str]:
-    """The ``--param`` texts of ``behavior``'s ``tune:`` block."""
-    block = yaml.safe_load((ROOT / behavior).read_text())["tune"]["params"]
-    return [f"{k}={v['low']}:{v['high']}" + (":log" if v.get("log") else "") for k, v in block.items()]
+    """The ``--param`` texts of ``behavior``'s ``tune:`` block (``tune.block_params``, checked as `tune` does)."""
+    from fabricctl.config.load import load_behavior
+    from fabricctl.experiments import tune
+
+    return [p.spec() for p in tune.block_params(load_behavior(ROOT / behavior))]
 
 
 def outcome(recs: list[dict]) -> dict:
