@@ -128,6 +128,36 @@ def test_backward_and_forward_steps_solve_the_steps_linear_programme_exactly():
             assert np.all(np.abs((x + f * h * u) * a + 0.5 * u * v) <= clock.share * clock.acceleration + 1e-6)
 
 
+def test_a_step_no_rate_can_keep_takes_the_rate_of_least_excess():
+    """From an ``x`` above the step's controllable bound (a world that changed under a fixed clock) no ``u`` keeps
+    every limit: the clock takes the one of the reach with the smallest worst share of the accelerations (scipy's
+    minimax LP agrees) rather than braking as hard as the reach allows."""
+    rng = np.random.default_rng(5)
+    clock = TimeScaling(np.array([2.0, 1.5, 2.5]), np.array([15.0, 7.5, 20.0]), share=0.9)
+    lim = clock.share * clock.acceleration
+    tested = 0
+    for _ in range(300):
+        h, points = _random_step(rng, clock)
+        step = clock.step(h, points)
+        x_next = rng.uniform(0.05, 1.0)
+        X = clock.controllable(step, x_next, 1.0)
+        x = min(1.0, X * rng.uniform(1.3, 4.0))
+        if x <= X * 1.01:
+            continue
+        rows = [(sign * a[j], sign * (f * h * a[j] + 0.5 * v[j]), lim[j])
+                for f, v, a in points for sign in (1.0, -1.0) for j in range(len(v))]  # fmt: skip
+        lo, hi = (min(clock.sigma_min**2, x_next) - x) / h, (x_next - x) / h
+        res = linprog([0.0, 1.0], A_ub=[[be / ga, -1.0] for _, be, ga in rows],
+                      b_ub=[-al * x / ga for al, _, ga in rows], bounds=[(lo, hi), (None, None)])  # fmt: skip
+        assert res.status == 0
+        u = clock.rate(x, step, x_next)
+        assert lo - 1e-9 <= u <= hi + 1e-9
+        worst = max((al * x + be * u) / ga for al, be, ga in rows)  # the worst share of the limits at u
+        assert worst == pytest.approx(res.x[1], rel=1e-6, abs=1e-9)
+        tested += 1
+    assert tested > 50
+
+
 def test_quintic_reproduces_a_quintic_polynomial():
     c = np.array([0.3, -1.0, 2.0, 0.5, -4.0, 1.5])
     poly = np.polynomial.Polynomial(c)

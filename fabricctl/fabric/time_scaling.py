@@ -89,14 +89,15 @@ class TimeScaling:
         return max(best, 0.0)
 
     def rate(self, x: float, step: Step, x_next: float) -> float:
-        """Forward step: the largest ``u`` that keeps the step's limits from ``x`` and ends at ``x + uΔ ≤ x_next``
-        (if none does, the one that keeps the reach and is nearest to keeping the accelerations)."""
+        """Forward step: the largest ``u`` that keeps the step's limits from ``x`` and ends at ``x + uΔ ≤ x_next``.
+        If none does (a world that changed under a fixed clock), the ``u`` of the reach ``x + uΔ ∈ [x_min, x_next]``
+        with the smallest worst share of the rated accelerations (:func:`_least_violation`)."""
         cu, cl, d = self._reach(step, x_next)
         hi_a, low_a = _u_bounds(step.cq, step.dq, step.cp, step.dp, x)
         hi, low = min(hi_a, cu - d * x), max(low_a, cl - d * x)
         if low <= hi + 1e-9 * (1.0 + abs(hi)):  # x on its bound X: low = hi up to rounding
             return max(hi, low)
-        return min(max(0.5 * (hi_a + low_a), cl - d * x), cu - d * x)
+        return _least_violation(step.cq, step.dq, step.cp, step.dp, x, cl - d * x, cu - d * x)
 
 
 @njit(cache=True, nogil=True)
@@ -167,6 +168,38 @@ def _u_bounds(cq, dq, cp, dp, x):
     for b in range(cp.size):
         low = max(low, cp[b] - dp[b] * x)
     return hi, low
+
+
+@njit(cache=True, nogil=True)
+def _least_violation(cq, dq, cp, dp, x, lo, hi):
+    """``argmin_{u ∈ [lo, hi]} max(max_q (u − U_q)/c_q, max_p (L_p − u)/|c_p|)``, ``U_q = c_q − d_q x``,
+    ``L_p = c_p − d_p x``: each term is a row's acceleration over its limit, as a share of the limit, less 1
+    (``β u + α x − γ = β (u − U_q)`` and ``β/γ = 1/c_q``). The maximum is convex in ``u``: golden-section search."""
+    if hi <= lo:
+        return hi
+
+    def worst(u):
+        w = -math.inf
+        for a in range(cq.size):
+            w = max(w, (u - (cq[a] - dq[a] * x)) / abs(cq[a]))
+        for b in range(cp.size):
+            w = max(w, ((cp[b] - dp[b] * x) - u) / abs(cp[b]))
+        return w
+
+    g = 0.5 * (math.sqrt(5.0) - 1.0)
+    a, b = lo, hi
+    c, e = b - g * (b - a), a + g * (b - a)
+    fc, fe = worst(c), worst(e)
+    for _ in range(80):
+        if fc <= fe:
+            b, e, fe = e, c, fc
+            c = b - g * (b - a)
+            fc = worst(c)
+        else:
+            a, c, fc = c, e, fe
+            e = a + g * (b - a)
+            fe = worst(e)
+    return 0.5 * (a + b)
 
 
 @dataclass(frozen=True)
