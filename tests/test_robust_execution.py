@@ -20,7 +20,7 @@ from fabricctl.experiments.sweep import NUMERICAL, reason_kind
 from fabricctl.fabric import EnergizedGeometry, TransformTree, kernels, rk4
 from fabricctl.fabric.integrators import ErrorControl
 from fabricctl.terms import REGISTRY
-from fabricctl.terms.shapes import InversePower, LimitBarrier, continued_power
+from fabricctl.terms.shapes import InsideMargin, InversePower, LimitBarrier, continued_power
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENE = ROOT / "scenes" / "franka_cubbies.yaml"
@@ -67,6 +67,50 @@ def test_kernel_continuation_equals_the_shapes():
         for x in np.linspace(-0.1, 0.02, 97):
             ref = continued_power(c, p, y0, np.array([x]))
             assert kernels.continued_power(c, p, y0, x) == pytest.approx((ref[0][0], ref[1][0]), rel=1e-12)
+
+
+def test_escape_with_a_pole_is_finite_c1_and_unbounded_towards_its_pole():
+    """``½ k z²/(1 − z/d)``: zero outside the margin, ``≈ ½ k z²`` just inside, steeper than any constant force
+    near ``z = d``, continued linearly (finite, C¹) from ``0.99 d``; the kernel evaluates the same shape."""
+    c, d = 500.0, 0.025
+    shape = InsideMargin(c, 2.0, d)
+    assert _value_and_slope(shape, 0.01) == (0.0, -0.0)
+    f, df = _value_and_slope(shape, -1e-4)
+    assert f == pytest.approx(c * 1e-8, rel=2e-2) and df == pytest.approx(-2 * c * 1e-4, rel=2e-2)
+    zc = 0.99 * d
+    for x in (-0.3 * d, -0.9 * d, -0.98 * d, -zc, -1.5 * d):
+        h = 1e-9
+        fd = (_value_and_slope(shape, x + h)[0] - _value_and_slope(shape, x - h)[0]) / (2 * h)
+        assert _value_and_slope(shape, x)[1] == pytest.approx(fd, rel=1e-5)
+    (fl, dl), (fr, dr) = _value_and_slope(shape, -zc * (1 + 1e-12)), _value_and_slope(shape, -zc * (1 - 1e-12))
+    assert fl == pytest.approx(fr, rel=1e-9) and dl == pytest.approx(dr, rel=1e-9)
+    assert -_value_and_slope(shape, -zc)[1] > 1e3 * 2 * c * d  # far above the pole-free ½kz²'s slope at d
+    for x in np.linspace(-2 * d, 0.01, 301):
+        ref = shape.elementwise(np.array([x]))
+        row = shape.compiled().params
+        assert kernels._shape1(kernels.INSIDE_MARGIN, *row, x) == pytest.approx((ref[0][0], ref[1][0]), rel=1e-12)
+
+
+def test_a_goal_beyond_the_joint_limits_never_pushes_a_joint_through_them():
+    """Every joint starts 15 mrad from a lower limit (inside the 20 mrad margin) and the goal lies where every
+    joint is 0.4 rad lower: the goal force (k = 30) exceeds what the pole-free escape holds at the limit
+    (k·margin = 20), which pushed every joint 21 mrad through its limit; the shipped pole holds them all."""
+    import pinocchio as pin
+
+    from fabricctl.config.load import load_robot_file
+    from fabricctl.controller import Controller
+
+    robot = load_robot_file(ROOT / "behaviors" / "robots" / "panda.yaml")
+    q0 = np.array(robot.description.default_configuration)
+    data = robot.model.createData()
+    pin.framesForwardKinematics(robot.model, data, q0 - 0.4)
+    goal = data.oMf[robot.frame_id("tcp")].translation.copy()
+    lower = q0 - 0.015
+    ctl = Controller.from_files(ROOT / "behaviors" / "franka" / "generic.yaml", robot, goal=goal,
+                                joint_limits=(lower, robot.upper))  # fmt: skip
+    q = ctl.reference(q0).at(np.arange(0.0, 15.0, 0.01))[0]
+    assert np.all(q >= lower), (q - lower).min(axis=0)
+    assert np.any((q - lower).min(axis=0) < 0.02)  # the goal did push joints into the margin
 
 
 def _stiff_barrier_fabric():

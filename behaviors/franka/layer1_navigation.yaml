@@ -11,8 +11,10 @@ terms:
   - name: joint_limits
     type: joint_limits
     # a4 0.2 (was 0.1): the soft wall of Eq. 12 engages 0.2 rad before the limit, so left↔right crossings over the
-    # top no longer drive the wrist (joint 6) into its limit, where the energized λ/x metric stiffens RK4
-    params: {lam: 0.1, a1: 0.01, a2: 0.5, a3: 20.0, a4: 0.2, margin: 0.02, escape_k: 1000.0}
+    # top no longer drive the wrist (joint 6) into its limit, where the energized λ/x metric stiffens RK4.
+    # escape_pole 5 mrad (issue 21, a priori): the escape potential grows without bound 5 mrad beyond each limit,
+    # so no sustained force pushes a joint through it (without it a goal force above k·margin = 20 did)
+    params: {lam: 0.1, a1: 0.01, a2: 0.5, a3: 20.0, a4: 0.2, margin: 0.02, escape_k: 1000.0, escape_pole: 0.005}
   - name: posture_front_high
     type: default_configuration
     params: {configuration: [0.0, -0.1, 0.0, -1.8, 0.0, 3.2, 0.78], lambda_dc: 0.05, k: 1.0, alpha_psi: 2.0,

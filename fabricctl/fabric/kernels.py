@@ -81,7 +81,12 @@ def _shape1(kind, a0, a1, a2, a3, a4, x):
         return continued_power(a0, a1, a2, x)
     if kind == INSIDE_MARGIN:
         z = -x if x < 0.0 else 0.0
-        return a0 * z**a1, -a0 * a1 * z ** (a1 - 1.0)
+        if a2 <= 0.0:
+            return a0 * z**a1, -a0 * a1 * z ** (a1 - 1.0)
+        s = z if z < 0.99 * a2 else 0.99 * a2  # shapes.InsideMargin with a pole a2
+        w = 1.0 - s / a2
+        df = a0 * s ** (a1 - 1.0) * (a1 * w + s / a2) / (w * w)
+        return a0 * s**a1 / w + df * (z - s), -df
     if kind == LEVEL:
         return a0, 0.0
     if kind == DEADBAND:

@@ -3,7 +3,10 @@ metric ``G_l = s(ẋ) λ/x`` (velocity-gated), potential Eq. 12; the ``λ/x`` an
 below ``y0`` as quadratic Taylor polynomials, so a start inside the margin (``x ≤ 0``) is an ordinary state. With
 ``escape_k > 0`` a forcing term on the same distances, metric ``c min(x, 0)²`` and potential ``ψ = ½ k min(x, 0)²``
 (zero outside the margin), moves a joint that starts inside the margin out of it: the gated barrier only stops
-approach, so a start at the limit itself (public benchmark starts are) crept over it under the other forces."""
+approach, so a start at the limit itself (public benchmark starts are) crept over it under the other forces. It
+holds a sustained force ``F`` only up to ``k·margin``; with ``escape_pole = δ`` the potential is
+``½ k z²/(1 − z/(margin + δ))`` (``z = max(−x, 0)``, ``shapes.InsideMargin``), unbounded ``δ`` beyond the limit,
+so any force is held short of it (at rest the geometry is silent and only the potentials balance)."""
 
 from __future__ import annotations
 
@@ -32,6 +35,11 @@ class JointLimitParams(EscapeParams):
     escape_metric: float = Field(
         1e4, gt=0, le=1e9, description="escape metric c min(x, 0)² (1/rad²): its priority deep inside the margin"
     )
+    escape_pole: float | None = Field(
+        None, gt=0, le=1, description="the escape potential's pole this far (rad) beyond the joint limit: "
+        "ψ = ½ k z²/(1 − z/(margin + pole)) holds any force short of it (a start on the limit stays finite); "
+        "omitted: ψ = ½ k z², which a sustained force larger than k·margin pushes through the limit"
+    )
 
 
 @register
@@ -59,6 +67,7 @@ class JointLimits(TermType):
                 out.append(Placement(space, t))
                 if p.escape_k > 0.0:  # its own space: the plan batches it as one more bank of coordinate limits
                     esc = ctx.add_space(f"limit_escape/{j}/{side}", "root", CoordinateLimit(j, limit, sign, ctx.nq))
-                    shape = escape(p.escape_k, p.escape_metric)
+                    pole = 0.0 if p.escape_pole is None else p.margin + p.escape_pole
+                    shape = escape(p.escape_k, p.escape_metric, pole)
                     out.append(Placement(esc, FabricTerm(term, layer, *shape, "forcing", form)))
         return out

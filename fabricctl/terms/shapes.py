@@ -236,24 +236,37 @@ class ArcNorm(Shape):
 @dataclass(frozen=True)
 class InsideMargin(Elementwise):
     """1-D ``f(x) = c max(−x, 0)^p`` (``p ≥ 2``): zero with all its derivatives up to order ``p − 1`` on
-    ``x ≥ 0`` (outside a barrier's margin), growing as ``c|x|^p`` inside it; ``f' = −c p max(−x, 0)^(p−1)``."""
+    ``x ≥ 0`` (outside a barrier's margin), growing as ``c|x|^p`` inside it; ``f' = −c p max(−x, 0)^(p−1)``.
+
+    With a ``pole`` ``d > 0``: ``f = c z^p/(1 − z/d)``, ``z = max(−x, 0)``, which grows without bound as ``z → d``
+    (``df/dz = c z^(p−1) (p (1 − z/d) + z/d)/(1 − z/d)²``), continued linearly from ``z_c = 0.99 d`` (finite on
+    every state; ``f'`` there ``≈ 10⁴ c p z_c^(p−1)``)."""
 
     c: float
     p: float
+    pole: float = 0.0
 
     reach = 0.0
 
     def elementwise(self, x):
         z = np.maximum(-x, 0.0)
-        return self.c * z**self.p, -self.c * self.p * z ** (self.p - 1.0)
+        if self.pole <= 0.0:
+            return self.c * z**self.p, -self.c * self.p * z ** (self.p - 1.0)
+        zc = 0.99 * self.pole
+        s = np.minimum(z, zc)
+        w = 1.0 - s / self.pole
+        f = self.c * s**self.p / w
+        df = self.c * s ** (self.p - 1.0) * (self.p * w + s / self.pole) / (w * w)
+        return f + df * (z - s), -df
 
     def compiled(self):
-        return Compiled("1d", codes.INSIDE_MARGIN, [self.c, self.p, 0.0, 0.0, 0.0])
+        return Compiled("1d", codes.INSIDE_MARGIN, [self.c, self.p, self.pole, 0.0, 0.0])
 
 
-def escape(k: float, c: float) -> tuple[InsideMargin, InsideMargin]:
-    """The escape's metric ``c min(x, 0)²`` and potential ``ψ₁ = ½ k min(x, 0)²`` (forcing: ``ẍ = k|x|`` inside)."""
-    return InsideMargin(c, 2.0), InsideMargin(0.5 * k, 2.0)
+def escape(k: float, c: float, pole: float = 0.0) -> tuple[InsideMargin, InsideMargin]:
+    """The escape's metric ``c min(x, 0)²`` and potential ``ψ₁ = ½ k min(x, 0)²`` (forcing: ``ẍ = k|x|`` inside),
+    with a ``pole`` (``> 0``) ``ψ₁ = ½ k z²/(1 − z/d)``: unbounded ``z = d`` inside the margin (``InsideMargin``)."""
+    return InsideMargin(c, 2.0), InsideMargin(0.5 * k, 2.0, pole)
 
 
 @dataclass(frozen=True)
