@@ -10,7 +10,7 @@ import numpy as np
 
 from fabricctl.fabric import BasicDamping, EnergizedGeometry, Fabric, SpeedControl, TransformTree
 from fabricctl.fabric.execution import ExecutionEnergy, ExecutionLaw
-from fabricctl.fabric.inputs import GoalWriter, Inputs, PoseWriter
+from fabricctl.fabric.inputs import GoalWriter, Inputs, PoseWriter, StartWriter
 from fabricctl.fabric.tree import TaskMap
 from fabricctl.maps.frame import FramePoint
 from fabricctl.terms import REGISTRY
@@ -94,6 +94,10 @@ class CompileContext:
         """``writer(p*, R*)`` runs at every goal update (``Fabric.set_goal``), rewriting ``changes``
         (``Inputs.on_goal``)."""
         self.inputs.on_goal(writer, *changes)
+
+    def on_start(self, writer: StartWriter) -> None:
+        """``writer(q₀)`` runs when a reference starts from ``q₀`` (``Fabric.begin``)."""
+        self.inputs.on_start(writer)
 
     def on_box_pose(self, i: int, writer: PoseWriter) -> None:
         """``writer(centre, rotation)`` runs when box ``i`` of :meth:`boxes` moves."""

@@ -243,6 +243,7 @@ class Controller:
         rated = integration.rated
         if tool_speed is None and self.robot is not None and rated is not None and rated.tool_speed is not None:
             tool_speed = _tcp_speed(self.robot)
+        self.fabric.begin(q)
         return integration.start(self.fabric.accel, q, tool_speed, world=self.fabric)
 
     def stream(self, q0: Sequence[float] | np.ndarray, period: float = 0.001, *,

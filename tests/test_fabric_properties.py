@@ -42,6 +42,7 @@ ROBOT_TYPES |= {"orientation_attraction"}  # test_worlds.py (FrameOffsetPoint Ja
 ROBOT_TYPES |= {"self_collision"}  # test_self_collision.py
 ROBOT_TYPES |= {"goal_bearing"}  # test_goal_bearing.py
 ROBOT_TYPES |= {"approach_waypoint"}  # test_approach.py (a pose goal in R³)
+ROBOT_TYPES |= {"planned_path"}  # test_planner.py
 
 
 def test_every_registered_type_is_covered():

@@ -20,6 +20,7 @@ RANK = {
     "geometry": 0,
     "maps": 1,
     "robots": 1,
+    "planner": 1,  # numpy only; the planner-guided term (terms/planned_path.py) uses it
     "terms": 2,
     "compile": 3,
     "config": 4,

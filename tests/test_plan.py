@@ -20,6 +20,7 @@ from fabricctl.fabric import kernels
 from fabricctl.fabric.plan import Plan
 from fabricctl.geometry import Box, Solid, quat_matrix
 from fabricctl.sim.runner import run
+from fabricctl.terms.planned_path import PathCarrot
 
 ROOT = Path(__file__).resolve().parents[1]
 TOL = 1e-9
@@ -446,12 +447,18 @@ def test_every_registered_term_type_runs_compiled(particles, franka):
     for i, o in enumerate(boxes + solids):
         f.set_obstacle_pose(i, o.center, None, rng.normal(scale=0.3, size=3), rng.normal(scale=0.3, size=3))
     fabrics.append((load_behavior(ROOT / "behaviors/franka/generic.yaml").config, f, READY))
+    # the planner-guided layer, its path planned from the ready pose (its carrot map is evaluated by the tree)
+    boxes, solids = generic_world(rng, 2, 1)
+    f = generic_fabric(franka, boxes, solids, behavior="generic_planned.yaml")
+    f.begin(READY)
+    fabrics.append((load_behavior(ROOT / "behaviors/franka/generic_planned.yaml").config, f, READY))
     covered: set[str] = set()
     maps: set[type] = set()
     for b, f, start in fabrics:
         maps |= {type(node.map) for node in f.tree.nodes() if node is not f.tree.root}
-        kinds = {type(blk).__name__ for blk in f.plan._blocks}
-        assert not kinds & {"_Fallback", "_BaseTerms"}, (b.name, kinds)
+        fallbacks = [blk for blk in f.plan._blocks if type(blk).__name__ in ("_Fallback", "_BaseTerms")]
+        assert all(type(getattr(blk, "node", None) and blk.node.map) in TREE_ONLY_TERMS.values()
+                   for blk in fallbacks), (b.name, fallbacks)  # fmt: skip
         covered |= _types(b)
         for _ in range(3):
             if start is None:
@@ -462,6 +469,7 @@ def test_every_registered_term_type_runs_compiled(particles, franka):
                 q = start + rng.normal(scale=0.05, size=start.shape[0])
             compare(f, q, rng.normal(size=q.shape[0]))
     assert covered == set(REGISTRY), set(REGISTRY) - covered
+    maps -= set(TREE_ONLY_TERMS.values())
     assert maps == _library_maps() - set(TREE_ONLY), _library_maps() - maps
     assert all(m.plan_role is not None for m in maps)
     assert all(m.plan_role is None for m in TREE_ONLY)  # a map given a compiled form leaves the list
@@ -470,6 +478,11 @@ def test_every_registered_term_type_runs_compiled(particles, franka):
 # The maps the plan still evaluates with the tree's code, each with its reason (none: the moving obstacles'
 # `SpheresToMovingShapes` and its barrier have their compiled block, `plan._MovingShapeBlock`).
 TREE_ONLY: dict[type, str] = {}
+
+# Term types whose map the plan evaluates with the tree's code, with the map (and the reason): the planner-guided
+# path attractor's carrot is a nearest-point search on a path planned at the start (numpy on the tree path; the
+# layer is off by default).
+TREE_ONLY_TERMS: dict[str, type] = {"planned_path": PathCarrot}
 
 
 def _library_maps() -> set[type]:

@@ -365,7 +365,7 @@ class SceneRuntime:
         if moving is not None:
             target = moving.final_goal()
         result = run(problem.id, controller, self.sim, q0, target, settings, moving)
-        result.notes = notes
+        result.notes = notes + fabric.start_notes
         if pose is not None and pose.orientation is not None:
             self._judge_orientation(result, pose)
         return result

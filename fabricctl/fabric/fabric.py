@@ -28,6 +28,8 @@ class Fabric:
     goal_space: str
     plan: Plan | None = None
     inputs: Inputs = field(default_factory=lambda: Inputs(np.zeros(0)))
+    start_notes: list[str] = field(default_factory=list)
+    """What the terms noted at the last :meth:`begin` (a planned path's size and planning time)."""
 
     def set_goal(self, position: np.ndarray, rotation: np.ndarray | None = None) -> None:
         """Move the goal to ``position`` (of the goal frame), with ``rotation`` (its axes as columns; ``None``
@@ -36,6 +38,13 @@ class Fabric:
         self.inputs.set_goal(position, rotation)
         if self.plan is not None:
             self.plan.refresh_goal()
+
+    def begin(self, q0: np.ndarray) -> list[str]:
+        """A run starts from ``q₀``: the terms that prepare something from the start do so (``Inputs.on_start``);
+        their notes (also kept in :attr:`start_notes`)."""
+        notes = [writer(np.array(q0, dtype=float)) for writer in self.inputs.start_writers]
+        self.start_notes = [n for n in notes if n]
+        return self.start_notes
 
     def set_obstacle_pose(
         self,

@@ -29,6 +29,8 @@ GoalWriter = Callable[[np.ndarray, np.ndarray | None], None]
 """``(p*, R*)`` → writes the parameters that depend on the goal (``R*`` ``None`` for a position goal)."""
 PoseWriter = Callable[[np.ndarray, np.ndarray, np.ndarray, np.ndarray], None]
 """``(centre, rotation, velocity, acceleration)`` → writes one obstacle's pose and motion into one map."""
+StartWriter = Callable[[np.ndarray], str | None]
+"""``q₀`` → prepares what a term computes once from the start of a run (a planned path); a note for the run."""
 
 
 @dataclass
@@ -48,6 +50,7 @@ class Inputs:
     goal_changes: list[object] = field(default_factory=list)
     """The maps and terms the goal writers change (their declarations: :meth:`on_goal`)."""
     pose_writers: dict[int, list[PoseWriter]] = field(default_factory=dict)
+    start_writers: list[StartWriter] = field(default_factory=list)
 
     def on_goal(self, writer: GoalWriter, *changes: object) -> None:
         """``writer(p*, R*)`` runs at every goal update; ``changes`` are the maps and terms whose parameters it
@@ -59,6 +62,10 @@ class Inputs:
 
     def on_pose(self, index: int, writer: PoseWriter) -> None:
         self.pose_writers.setdefault(index, []).append(writer)
+
+    def on_start(self, writer: StartWriter) -> None:
+        """``writer(q₀)`` runs when a reference starts from ``q₀`` (``Fabric.begin``)."""
+        self.start_writers.append(writer)
 
     def add_obstacle(self, center: np.ndarray, rotation: np.ndarray) -> int:
         """Registers an obstacle's pose; returns its index."""

@@ -17,9 +17,11 @@ def solve_ik(
     damping: float = 1e-3,
     axis_weight: float = 0.3,
     margin: float = 0.05,
+    rotation: np.ndarray | None = None,
 ) -> tuple[np.ndarray, float]:
     """Minimise ``‖p(q) − p*‖² + w²‖a(q) − a*‖²`` (``a`` the frame's z axis) within the joint limits shrunk by
-    ``margin``; returns ``q`` and the final position error."""
+    ``margin``; with a goal ``rotation`` ``R*`` (world axes of the frame, as columns) the axis term is replaced by
+    ``w²‖log(R(q) R*ᵀ)‖²`` (the whole orientation). Returns ``q`` and the final position error."""
     model = robot.model
     data = model.createData()
     fid = robot.frame_id(frame)
@@ -33,7 +35,10 @@ def solve_ik(
         J6 = pin.computeFrameJacobian(model, data, q, fid, pin.LOCAL_WORLD_ALIGNED)
         e = M.translation - target
         rows, res = [J6[:3]], [e]
-        if approach is not None:
+        if rotation is not None:
+            rows.append(axis_weight * J6[3:])
+            res.append(axis_weight * pin.log3(M.rotation @ np.asarray(rotation).T))
+        elif approach is not None:
             a = M.rotation[:, 2]
             rows.append(-axis_weight * pin.skew(a) @ J6[3:])
             res.append(axis_weight * (a - approach))

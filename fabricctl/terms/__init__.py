@@ -9,6 +9,7 @@ from fabricctl.terms import (  # noqa: F401  (registration)
     goal_bearing,
     limits,
     orientation,
+    planned_path,
     repulsion,
     self_collision,
 )
