@@ -213,6 +213,41 @@ def public_worlds(ctx: Context) -> list[Row]:
     return rows + [demo_set(ctx)]
 
 
+def public_worlds_planned(ctx: Context) -> list[Row]:
+    """The same worlds with the planner-guided way-point layer (``behaviors/franka/generic_planned.yaml``, issue 24;
+    off by default), both parts, with the planning time the runs note."""
+    import math
+    import re
+
+    import numpy as np
+    import yaml
+    from public_worlds import MB_TRAIN, score, split, sweep_sets, timing
+
+    if not MB_TRAIN.is_file():
+        return []
+    sets = {name: len(problems) for name, problems in yaml.safe_load(MB_TRAIN.read_text()).items()}
+    docs = sweep_sets(_exe(), ctx.runs / "mb_train_planned", ctx.workers, "behaviors/franka/generic_planned.yaml",
+                      list(sets))  # fmt: skip
+    scored, timed = score(docs, split(sets)), timing(docs)
+    notes = [n for d in docs.values() for p in d["problems"] for n in p.get("notes") or [] if n.startswith("path:")]
+    took = [float(m.group(1)) for n in notes if (m := re.search(r"in ([0-9.]+) s", n))]
+    planned = sum("planned a path" in n for n in notes)
+    ctx.measured["public_worlds_planned"] = {"parts": scored, "timing": timed, "planning_s": took}
+    rows = []
+    for part, s in scored.items():
+        ids = set(s["problems"])
+        fails = [{"problems": [p for p in d["problems"] if p["id"] in ids]} for d in docs.values()]
+        rows.append(Row(f"public worlds, {part} part, planner-guided layer (`generic_planned.yaml`, off by default)",
+                        f"{s['robometrics']}/{s['n']} ({s['mpinets']}/{s['n']}); {s['divergences']} divergences, "
+                        f"{s['joint_limit_crossings']} joint limits crossed (failures: {_kinds(fails)}); a path "
+                        f"planned for {planned} of {len(notes)} problems (both parts), planning "
+                        f"{np.median(took) if took else math.nan:.2f} s median, {max(took, default=math.nan):.2f} s "
+                        f"max; {timed['wall_per_sim_s']:.2f} s of wall time per simulated second per worker",
+                        "the layer's gain and metric: the tuning part (dresser_task_oriented_0000); the rest as "
+                        "the generic behaviour's rows"))  # fmt: skip
+    return rows
+
+
 def demo_set(ctx: Context) -> Row:
     """The 5 sample problems shipped with the tests (``tests/data/robometrics/demo_set.yaml``), generic behaviour:
     both rules and every orientation error."""
@@ -310,6 +345,7 @@ EXPERIMENTS: list[tuple[Callable[[Context], list[Row]], bool]] = [  # (experimen
     (franka_robust, False),
     (franka_dynamic, False),
     (public_worlds, False),
+    (public_worlds_planned, False),
     (franka_train, True),
     (table_one, False),
     (evaluation_cost, True),

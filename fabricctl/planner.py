@@ -133,18 +133,18 @@ def plan_path(clearance: Callable[[np.ndarray], float], start: np.ndarray, goals
               lower: np.ndarray, upper: np.ndarray, required: float, *, seed: int = 0, **options) -> Plan:  # fmt: skip
     """A path from ``start`` to the goal configuration nearest it among those clear by ``required`` (else the
     clearest), valid where ``clearance(q) ≥ min(required, the start's, that goal's)`` and ``q`` is within
-    ``[lower, upper]`` widened to the start (a start inside an obstacle margin or at a joint limit, as public
-    benchmark starts are, leaves as clear as it is)."""
+    ``[lower, upper]`` widened to the start and that goal (a start inside an obstacle margin or at a joint limit, as
+    public benchmark starts are, leaves as clear as it is; a goal may be as near its limits as IK put it)."""
     t0 = time.perf_counter()
     if not goals:
         return Plan(None, None, time.perf_counter() - t0, 0, "no IK solution reaches the goal")
-    lo, hi = np.minimum(lower, start), np.maximum(upper, start)
     scores = np.array([clearance(g) for g in goals])
     clear = [i for i in range(len(goals)) if scores[i] >= required]
     if clear:  # the nearest of the goal configurations clear by `required`, else the clearest
         goal = goals[min(clear, key=lambda i: float(np.linalg.norm(goals[i] - start)))]
     else:
         goal = goals[int(np.argmax(scores))]
+    lo, hi = np.minimum(np.minimum(lower, start), goal), np.maximum(np.maximum(upper, start), goal)
     level = min(required, clearance(start), clearance(goal))
     planner = RRTConnect(lambda q: clearance(q) >= level, lo, hi, seed=seed, **options)
     path = planner.solve(start, goal)

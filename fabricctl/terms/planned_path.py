@@ -108,7 +108,7 @@ class PlannedPath(TermType):
 
         def plan(q0: np.ndarray) -> str:
             t0 = time.perf_counter()
-            goals = _goal_configurations(robot, ctx, q0, p.seeds, p.seed, p.joint_margin)
+            goals = _goal_configurations(robot, ctx, q0, p.seeds, p.seed)
             result = plan_path(clearance, q0, goals, lo, hi, p.clearance, seed=p.seed, max_nodes=p.max_nodes)
             carrot.follow(result)
             took = time.perf_counter() - t0
@@ -167,9 +167,10 @@ def _clearance(ctx, robot) -> Callable[[np.ndarray], float]:
     return clearance
 
 
-def _goal_configurations(robot, ctx, q0: np.ndarray, seeds: int, seed: int, margin: float) -> list[np.ndarray]:
-    """IK solutions for the objective's goal (position, and orientation for a pose goal) from ``q0``, the robot's
-    default configuration and random seeds within the limits; those within 1 mm (and 1° of a pose goal)."""
+def _goal_configurations(robot, ctx, q0: np.ndarray, seeds: int, seed: int) -> list[np.ndarray]:
+    """IK solutions for the objective's goal (position, and orientation for a pose goal) within the joint limits,
+    from ``q0``, the robot's default configuration and random seeds; those within 1 cm (and 5° of a pose goal):
+    near enough, the objective's own attraction finishing the approach once the path attractor has faded."""
     frame = ctx.goal_frame() or "tcp"
     rotation = ctx.goal_rotation()
     target = np.asarray(ctx.goal(), dtype=float)
@@ -179,10 +180,10 @@ def _goal_configurations(robot, ctx, q0: np.ndarray, seeds: int, seed: int, marg
     starts += [rng.uniform(lower, upper) for _ in range(max(0, seeds - 2))]
     out = []
     for s in starts:
-        q, err = solve_ik(robot, frame, target, None, s, margin=margin, rotation=rotation, axis_weight=1.0)
-        if err > 1e-3:
+        q, err = solve_ik(robot, frame, target, None, s, margin=0.0, rotation=rotation, axis_weight=1.0)
+        if err > 0.01:
             continue
-        if rotation is not None and _angle(robot, frame, q, rotation) > np.radians(1.0):
+        if rotation is not None and _angle(robot, frame, q, rotation) > np.radians(5.0):
             continue
         out.append(q)
     return out
