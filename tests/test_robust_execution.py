@@ -108,7 +108,7 @@ def test_a_goal_beyond_the_joint_limits_never_pushes_a_joint_through_them():
     lower = q0 - 0.015
     ctl = Controller.from_files(ROOT / "behaviors" / "franka" / "generic.yaml", robot, goal=goal,
                                 joint_limits=(lower, robot.upper))  # fmt: skip
-    q = ctl.reference(q0).at(np.arange(0.0, 15.0, 0.01))[0]
+    q = ctl.reference(q0).at(np.arange(0.0, 6.0, 0.01))[0]  # without the pole the first joint crossed at 2.8 s
     assert np.all(q >= lower), (q - lower).min(axis=0)
     assert np.any((q - lower).min(axis=0) < 0.02)  # the goal did push joints into the margin
 
