@@ -141,11 +141,12 @@ def plan_path(clearance: Callable[[np.ndarray], float], start: np.ndarray, goals
     scores = np.array([clearance(g) for g in goals])
     clear = [i for i in range(len(goals)) if scores[i] >= required]
     if clear:  # the nearest of the goal configurations clear by `required`, else the clearest
-        goal = goals[min(clear, key=lambda i: float(np.linalg.norm(goals[i] - start)))]
+        best = min(clear, key=lambda i: float(np.linalg.norm(goals[i] - start)))
     else:
-        goal = goals[int(np.argmax(scores))]
+        best = int(np.argmax(scores))
+    goal = goals[best]
     lo, hi = np.minimum(np.minimum(lower, start), goal), np.maximum(np.maximum(upper, start), goal)
-    level = min(required, clearance(start), clearance(goal))
+    level = min(required, clearance(start), float(scores[best]))
     planner = RRTConnect(lambda q: clearance(q) >= level, lo, hi, seed=seed, **options)
     path = planner.solve(start, goal)
     note = "" if path is not None else "no path within the node budget"

@@ -25,6 +25,7 @@ import numpy as np
 from pydantic import Field
 
 from fabricctl.fabric.tree import TaskMap
+from fabricctl.geometry import rotation_angle_deg
 from fabricctl.maps.shapes import SpheresToShapes
 from fabricctl.planner import Plan, plan_path
 from fabricctl.robots.ik import solve_ik
@@ -178,21 +179,15 @@ def _goal_configurations(robot, ctx, q0: np.ndarray, seeds: int, seed: int) -> l
     lower, upper = robot.lower, robot.upper
     starts = [q0, np.asarray(robot.description.default_configuration, dtype=float)]
     starts += [rng.uniform(lower, upper) for _ in range(max(0, seeds - 2))]
+    kin = robot.kinematics()
     out = []
     for s in starts:
         q, err = solve_ik(robot, frame, target, None, s, margin=0.0, rotation=rotation, axis_weight=1.0)
         if err > 0.01:
             continue
-        if rotation is not None and _angle(robot, frame, q, rotation) > np.radians(5.0):
-            continue
+        if rotation is not None:
+            kin.update(q, np.zeros_like(q))
+            if rotation_angle_deg(np.asarray(rotation), kin.placement(frame).rotation) > 5.0:
+                continue
         out.append(q)
     return out
-
-
-def _angle(robot, frame: str, q: np.ndarray, rotation: np.ndarray) -> float:
-    import pinocchio as pin
-
-    data = robot.model.createData()
-    pin.framesForwardKinematics(robot.model, data, q)
-    R = data.oMf[robot.frame_id(frame)].rotation
-    return float(np.linalg.norm(pin.log3(R @ np.asarray(rotation).T)))
