@@ -45,6 +45,8 @@ LOCAL = {
     ("compile.py", "fabricctl.fabric.plan"): "numba kernels: `validate`, `tree`, `check` compile without a plan",
     ("robots/kinematics.py", "fabricctl.fabric.kernels"): "numba kernels: a robot file loads and checks without them",
     ("maps/shapes.py", "fabricctl.fabric.kernels"): "numba kernels: the term library loads without them",
+    ("experiments/sweep.py", "fabricctl.fabric.plan"): "a sweep worker imports the flat plan as it starts (a one-off "
+    "cost of the worker, not of its first problem); the sweep's own process never needs it",
 }
 """The function-local ``fabricctl`` imports outside ``cli.py`` (which imports each command's modules lazily, for
 ``fabricctl --help``) and :data:`PENDING`, each with the start-up time it buys (README § Layout)."""

@@ -406,8 +406,8 @@ def test_box_broad_phase_changes_nothing(franka, moving):
     assert certified > 0 and broken > 0
     ungated = blk.kernel[9].copy()
     ungated[:, kernels.MGATE] = 0.0
-    assert kernels.box_cull_mode(ungated) == 0
-    assert kernels.box_cull_mode(blk.kernel[9]) != 0
+    assert kernels.box_cull_mode(ungated)[0] == 0
+    assert kernels.box_cull_mode(blk.kernel[9])[0] != 0
 
 
 # ------------------------------------------------------------------------------------------------ every type

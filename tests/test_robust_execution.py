@@ -91,6 +91,60 @@ def test_escape_with_a_pole_is_finite_c1_and_unbounded_towards_its_pole():
         assert kernels._shape1(kernels.INSIDE_MARGIN, *row, x) == pytest.approx((ref[0][0], ref[1][0]), rel=1e-12)
 
 
+def test_escape_with_a_hold_is_the_escape_shifted_out_of_the_margin():
+    """``escape_hold = h``: the shape of ``y − h``, zero from ``y = h`` on (its reach, where the broad phase may
+    cull); the kernel evaluates the same shape."""
+    h = 0.01
+    for pole in (0.0, 0.02):
+        held, plain = InsideMargin(500.0, 2.0, pole, h), InsideMargin(500.0, 2.0, pole)
+        assert held.reach == h and plain.reach == 0.0
+        xs = np.linspace(-0.05, 0.03, 161)
+        for a, b in zip(held.elementwise(xs), plain.elementwise(xs - h), strict=True):
+            np.testing.assert_array_equal(a, b)
+        assert _value_and_slope(held, h) == (0.0, -0.0) and _value_and_slope(held, 0.5 * h)[1] < 0.0
+        row = held.compiled().params
+        for x in xs:
+            ref = held.elementwise(np.array([x]))
+            assert kernels._shape1(kernels.INSIDE_MARGIN, *row, x) == pytest.approx((ref[0][0], ref[1][0]), rel=1e-12)
+
+
+def _pressed_on_a_wall(sets: list[str], seconds: float = 6.0) -> tuple[float, float]:
+    """The Panda's tool attracted to a goal 20 cm behind a wall (``generic.yaml``), integrated by ``rk43`` from
+    rest (a start 1.2 cm inside the margin, which the escape leaves in the first second): the smallest sphere–wall
+    distance (margin-relative) after that second and the stiffness ``max −Re λ(∂q̈/∂q̇)`` at the end (by central
+    differences)."""
+    from fabricctl import Controller
+
+    wall = {"type": "box", "size": [0.04, 0.8, 0.8], "center": [0.55, 0.0, 0.4]}
+    ctl = Controller.from_files(ROOT / "behaviors" / "franka" / "generic.yaml", ROOT / "behaviors" / "robots" /
+                                "panda.yaml", [0.75, 0.0, 0.35], obstacles=[wall], sets=sets)  # fmt: skip
+    a, ec = ctl.fabric.accel, ErrorControl()
+    node = next(n for n in ctl.fabric.tree.nodes() if n.name.endswith("/distances"))
+    q, qd = np.array([0.0, -0.3, 0.0, -2.2, 0.0, 2.0, 0.785]), np.zeros(7)
+    a0, h, closest = a(q, qd), ec.max_dt, np.inf
+    for k in range(int(seconds / 0.25)):
+        knots, a0, h, _ = ec.advance(a, q, qd, a0, 0.25, h)
+        for _, qk, qdk, _ in knots if k >= 4 else ():
+            ctl.fabric.tree.forward(qk, qdk)
+            closest = min(closest, float(node.x.min()))
+        q, qd = knots[-1][1], knots[-1][2]
+    np.testing.assert_allclose(a(q, qd), ctl.fabric.reference_accel(q, qd), rtol=1e-9, atol=1e-9)  # plan = tree
+    cols = [(a(q, qd + e) - a(q, qd - e)) / 2e-6 for e in 1e-6 * np.eye(7)]
+    return closest, float(-np.linalg.eigvals(np.array(cols).T).real.min())
+
+
+def test_a_sphere_pressed_on_a_wall_is_held_where_the_largest_step_is_stable():
+    """Issue 22's stiff stalls: a sustained force presses a sphere on a wall; the gated barrier only slows it, so
+    it creeps into the band below ``y0`` where the geometry's stiffness ``2|ẏ ψ₁'|`` needs steps far below
+    ``max_dt``. The generic behaviour's hold (``escape_hold`` 1 cm) keeps it out of that band at a stiffness RK4's
+    ``max_dt`` keeps stable (``|h λ| ≤ 2.78``); without the hold it creeps in and the stiffness passes that."""
+    stable = 2.78 / ErrorControl().max_dt
+    closest, stiffness = _pressed_on_a_wall([])
+    assert closest > 0.005 and stiffness < stable, (closest, stiffness)
+    closest, stiffness = _pressed_on_a_wall(["overrides.walls.escape_hold=0", "overrides.walls.continuation=quadratic"])
+    assert closest < 0.0055 and stiffness > stable, (closest, stiffness)
+
+
 def test_a_goal_beyond_the_joint_limits_never_pushes_a_joint_through_them():
     """Every joint starts 15 mrad from a lower limit (inside the 20 mrad margin) and the goal lies where every
     joint is 0.4 rad lower: the goal force (k = 30) exceeds what the pole-free escape holds at the limit

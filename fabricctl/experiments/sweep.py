@@ -135,6 +135,9 @@ class Worker:
         self.job = job
         self._runtimes: dict[tuple[Offset, str | None], Any] = {}
         self._once = _Clock()  # one-off costs of the problem running: world builds, numba loading or compiling
+        self._once.on_start()  # and the modules a compile imports on first use (the flat plan: numba, LAPACK)
+        import fabricctl.fabric.plan  # noqa: F401
+        self._once.on_end()
 
     def use(self, job: SweepJob) -> None:
         """Run ``job`` from now on; the built runtimes are kept if its scene is the same (they do not depend on

@@ -80,7 +80,7 @@ def _shape1(kind, a0, a1, a2, a3, a4, x):
             return continued_linear(a0, a1, a2, x)
         return continued_power(a0, a1, a2, x)
     if kind == INSIDE_MARGIN:
-        z = -x if x < 0.0 else 0.0
+        z = a3 - x if x < a3 else 0.0  # shapes.InsideMargin with an offset a3
         if a2 <= 0.0:
             return a0 * z**a1, -a0 * a1 * z ** (a1 - 1.0)
         s = z if z < 0.99 * a2 else 0.99 * a2  # shapes.InsideMargin with a pole a2
@@ -104,11 +104,11 @@ def _shape1(kind, a0, a1, a2, a3, a4, x):
 @njit(**INLINE)
 def zero_term(t, x, xd):
     """Whether a 1-D term contributes exactly zero at ``(x, ẋ)``: its metric is zero — gated (geometric
-    form) while ``ẋ ≥ 0``, or of compact support (``INSIDE_MARGIN``) at ``x ≥ 0`` — so every output is a
+    form) while ``ẋ ≥ 0``, or of compact support (``INSIDE_MARGIN``) at ``x ≥`` its offset — so every output is a
     signed zero and skipping it leaves every sum bit for bit as it is."""
     if t[LAG] == 0.0 and t[MGATE] != 0.0 and not xd < 0.0:
         return True
-    return int(t[0]) == INSIDE_MARGIN and x >= 0.0
+    return int(t[0]) == INSIDE_MARGIN and x >= t[4]
 
 
 @njit(**JIT)
@@ -264,16 +264,19 @@ def pairs_block(J, rows, y, xd, Jd, n, terms, M, f):
 def box_cull_mode(terms):
     """How the box broad phase may skip a pair for the bank ``terms`` (the terms :func:`zero_term` zeroes): 0
     never (a term neither metric-gated nor of compact support: an ungated barrier), else a bit set — 1: needs
-    ``ẏ ≥ 0`` (a gated term that is not ``INSIDE_MARGIN``), 2: needs ``y ≥ 0`` (an ``INSIDE_MARGIN`` term that
-    is not gated), 4: needs either (gated and ``INSIDE_MARGIN``)."""
-    mode = 0
+    ``ẏ ≥ 0`` (a gated term that is not ``INSIDE_MARGIN``), 2: needs ``y ≥ h`` (an ``INSIDE_MARGIN`` term that
+    is not gated), 4: needs either (gated and ``INSIDE_MARGIN``); and ``h``, the largest offset of the bank's
+    ``INSIDE_MARGIN`` terms (where the last of them starts)."""
+    mode, h = 0, 0.0
     for t in range(terms.shape[0]):
         g = terms[t, LAG] == 0.0 and terms[t, MGATE] != 0.0
         im = int(terms[t, 0]) == INSIDE_MARGIN
         if not g and not im:
-            return 0
+            return 0, 0.0
         mode |= 4 if (g and im) else (1 if g else 2)
-    return mode
+        if im:
+            h = max(h, terms[t, 4])
+    return mode, h
 
 
 @njit(**JIT)
@@ -286,17 +289,18 @@ def box_block(P, V, J, C, rows, R, cen, half, vel, acc, off, rho, cull, terms, M
 
     Broad phase (``cull``): a pair is skipped where :func:`zero_term` would skip every term of the bank, certified
     by the box's bounding ball ``(c_b, ρ_b)`` (``ρ_b = ‖h_b‖`` + 1 µm, ``_BoxBlock``): ``ẏ ≥ 0`` where the sphere
-    recedes from the whole ball, ``(p − c)·w ≥ ρ‖w‖`` with ``w = ṗ − v_b`` (``n·w ≥ 0`` for every point of the
-    ball, with 1 µm to spare over the rounding of ``ẏ``; a ``w`` whose ``‖w‖²`` underflows is never certified),
-    and ``y ≥ 0`` where ``‖p − c‖ − ρ − off ≥ 0``. A pair the ball does not certify has its ``(y, ẏ)`` computed
-    first (the same operations as below) and is skipped where :func:`zero_term` holds for every term (before its
-    ``J̇q̇``, normal and terms). A skipped pair adds nothing, as the skipped terms did; a channel no pair of a sphere
-    added to is not pulled back (its ``A[ch]`` is zero: it would add ``+0``, and ``M``, ``f`` hold no ``−0``)."""
+    recedes from the whole ball, ``(p − c)·w ≥ ρ‖w‖`` with ``w = ṗ − v_b`` (``n·w ≥ 0`` for every point of the ball,
+    with 1 µm to spare over the rounding of ``ẏ``; a ``w`` whose ``‖w‖²`` underflows is never certified), and ``y ≥
+    h`` where ``‖p − c‖ − ρ − off ≥ h`` (:func:`box_cull_mode`). A pair the ball does not certify has its ``(y, ẏ)``
+    computed first (the same operations as below) and is skipped where :func:`zero_term` holds for every term
+    (before its ``J̇q̇``, normal and terms). A skipped pair adds nothing, as the skipped terms did; a channel no
+    pair of a sphere added to is not pulled back (its ``A[ch]`` is zero: it would add ``+0``, and ``M``, ``f`` hold
+    no ``−0``)."""
     K = rows.shape[0]
     B = R.shape[0]
     n = J.shape[2]
     T = terms.shape[0]
-    mode = box_cull_mode(terms) if cull else 0
+    mode, hold = box_cull_mode(terms) if cull else (0, 0.0)
     A = np.zeros((2, 3, 3))
     H = np.zeros((3, 3))
     AJ = np.zeros((3, n))
@@ -324,8 +328,8 @@ def box_block(P, V, J, C, rows, R, cen, half, vel, acc, off, rho, cull, terms, M
                     d0 * w0 + d1 * w1 + d2 * w2 >= rho[b] * math.sqrt(ww))
                 skip = rec if mode & 1 else True  # every gated term needs ẏ ≥ 0
                 if skip and mode & 6:
-                    out = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2) - rho[b] - off[kk] >= 0.0
-                    if mode & 2:  # every INSIDE_MARGIN term needs y ≥ 0
+                    out = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2) - rho[b] - off[kk] >= hold
+                    if mode & 2:  # every INSIDE_MARGIN term needs y ≥ its offset
                         skip = out
                     if mode & 4:  # a gated INSIDE_MARGIN term either
                         skip = skip and (rec or out)

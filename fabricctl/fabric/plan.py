@@ -210,12 +210,12 @@ class _BoxBlock:
             True,
             bank,
         )
-        self.cull = bool(kernels.box_cull_mode(bank))
+        self.cull = bool(kernels.box_cull_mode(bank)[0])
 
     def set_cull(self, on: bool) -> None:
         """Switch the broad phase (on wherever the bank allows it; off evaluates every pair)."""
         self.kernel = (*self.kernel[:8], bool(on), self.kernel[9])
-        self.cull = bool(on) and bool(kernels.box_cull_mode(self.kernel[9]))
+        self.cull = bool(on) and bool(kernels.box_cull_mode(self.kernel[9])[0])
 
     def refresh(self) -> None:
         """Re-read the boxes' centres, rotations, velocities and accelerations (runtime inputs)."""

@@ -8,7 +8,10 @@ the margin or overlapping a wall (``y ≤ 0``, normal: the spheres are conservat
 barrier. With ``escape_k > 0`` a forcing term on the same distances, metric ``c min(y, 0)²`` and potential
 ``ψ = ½ k min(y, 0)²`` (both zero outside the margin, C¹ at its edge), pushes a sphere that *starts* inside the
 margin out of it with the acceleration ``k |y|``: the gated barrier only stops approach, so without it the links'
-real geometry (up to 1.5 cm outside their spheres) can turn into a wall the spheres already overlap. An approach
+real geometry (up to 1.5 cm outside their spheres) can turn into a wall the spheres already overlap; with
+``escape_hold = h`` it acts on ``min(y − h, 0)`` instead, holding at rest a sphere a sustained force presses on a wall
+short of the steep band below ``y₀``, where the gated geometry's stiffness ``∂ÿ/∂ẏ = 2|ẏ ψ₁'|`` only grows as it
+creeps (``continuation: linear`` bounds ``|ψ₁'|`` there). An approach
 never reaches ``y₀`` from outside: along the HD2 geometry ``ÿ = −ẏ² ψ₁'(y)`` the approach
 speed obeys ``|ẏ(y)| = |ẏ(y_s)| exp(−(ψ₁(y) − ψ₁(y_s)))``, and ``ψ₁(y₀) ≫ 1``.
 
@@ -22,6 +25,8 @@ speed, is asked at most 100 m/s² of its spheres; ``y_c ≈ 1.4 cm`` for the cub
 5.5 cm), ``v_g = 5 cm/s``, ``D = 3 cm`` (the spheres' 1.5 cm to spare plus the 1.5 cm margin)."""
 
 from __future__ import annotations
+
+from typing import Literal
 
 import numpy as np
 from pydantic import Field
@@ -45,6 +50,11 @@ class BoxCollisionParams(EscapeParams):
         description="continuation point (m): below it k_b/y² and α_b/y^power continue as their quadratic Taylor "
         "polynomials, finite and outward-pushing on every state (y ≤ 0: a sphere overlapping a wall)",
     )
+    continuation: Literal["quadratic", "linear"] = Field(
+        "quadratic",
+        description="below y0, ψ₁ continues as its quadratic Taylor polynomial (C², its slope growing as y falls) or "
+        "its linear one (C¹, |ψ₁'| ≤ p α_b/y0^(p+1): the geometry's stiffness ∂ÿ/∂ẏ = 2|ẏ ψ₁'| bounded)",
+    )
     margin: float = Field(0.02, ge=0, le=1, description="added to each sphere radius (m)")
     radius_scale: float = Field(
         1.0, ge=0, le=1, description="share of each sphere's radius subtracted: 1 its surface, 0 its centre (a point)"
@@ -53,6 +63,10 @@ class BoxCollisionParams(EscapeParams):
     policy_gate: bool = False
     escape_metric: float = Field(
         1e6, gt=0, le=1e9, description="escape metric c min(y, 0)² (1/m²): its priority deep inside the margin"
+    )
+    escape_hold: float = Field(
+        0.0, ge=0, le=0.1, description="the escape starts this far (m) outside the margin: ψ = ½ k min(y − h, 0)² "
+        "holds a sphere a sustained force presses on at rest, where the gated barrier alone lets it creep"
     )
     points: list[str] | None = Field(None, description="collision points; all if omitted")
     moving_curvature: float = Field(
@@ -116,10 +130,14 @@ class BoxCollision(TermType):
                                   p.moving_depth, p.moving_gate_speed)  # fmt: skip
                 placements.append(Placement(space, t))
                 continue
+            metric, potential = barrier(p.k_b, p.alpha_b, p.power, p.y0)
+            if p.continuation == "linear":
+                potential = barrier(p.k_b, p.alpha_b, p.power, p.y0, linear=True)[1]
             t = SeparableTerm(
                 term,
                 layer,
-                *barrier(p.k_b, p.alpha_b, p.power, p.y0),
+                metric,
+                potential,
                 role,
                 form,
                 p.metric_gate,
@@ -127,7 +145,8 @@ class BoxCollision(TermType):
             )
             placements.append(Placement(space, t))
             if p.escape_k > 0.0:
-                escape = SeparableTerm(term, layer, *shapes.escape(p.escape_k, p.escape_metric), "forcing", form)
+                shape = shapes.escape(p.escape_k, p.escape_metric, hold=p.escape_hold)
+                escape = SeparableTerm(term, layer, *shape, "forcing", form)
                 placements.append(Placement(space, escape))
         return placements
 

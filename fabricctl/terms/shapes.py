@@ -245,11 +245,15 @@ class InsideMargin(Elementwise):
     c: float
     p: float
     pole: float = 0.0
+    offset: float = 0.0
+    """``z = max(offset − x, 0)``: the shape starts at ``x = offset`` (``> 0``: outside the margin)."""
 
-    reach = 0.0
+    @property
+    def reach(self) -> float:
+        return self.offset
 
     def elementwise(self, x):
-        z = np.maximum(-x, 0.0)
+        z = np.maximum(self.offset - x, 0.0)
         if self.pole <= 0.0:
             return self.c * z**self.p, -self.c * self.p * z ** (self.p - 1.0)
         zc = 0.99 * self.pole
@@ -260,13 +264,14 @@ class InsideMargin(Elementwise):
         return f + df * (z - s), -df
 
     def compiled(self):
-        return Compiled("1d", codes.INSIDE_MARGIN, [self.c, self.p, self.pole, 0.0, 0.0])
+        return Compiled("1d", codes.INSIDE_MARGIN, [self.c, self.p, self.pole, self.offset, 0.0])
 
 
-def escape(k: float, c: float, pole: float = 0.0) -> tuple[InsideMargin, InsideMargin]:
-    """The escape's metric ``c min(x, 0)²`` and potential ``ψ₁ = ½ k min(x, 0)²`` (forcing: ``ẍ = k|x|`` inside),
-    with a ``pole`` (``> 0``) ``ψ₁ = ½ k z²/(1 − z/d)``: unbounded ``z = d`` inside the margin (``InsideMargin``)."""
-    return InsideMargin(c, 2.0), InsideMargin(0.5 * k, 2.0, pole)
+def escape(k: float, c: float, pole: float = 0.0, hold: float = 0.0) -> tuple[InsideMargin, InsideMargin]:
+    """The escape's metric ``c min(x − h, 0)²`` and potential ``ψ₁ = ½ k min(x − h, 0)²`` (forcing: ``ẍ = k|x − h|``
+    below ``h``; ``h = hold``, 0: the margin's edge), with a ``pole`` (``> 0``) ``ψ₁ = ½ k z²/(1 − z/d)``: unbounded
+    at ``z = h − x = d`` (``InsideMargin``)."""
+    return InsideMargin(c, 2.0, 0.0, hold), InsideMargin(0.5 * k, 2.0, pole, hold)
 
 
 @dataclass(frozen=True)
