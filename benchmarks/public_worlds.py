@@ -5,7 +5,8 @@
 The split is fixed: number the file's problems 0, 1, 2, … in file order (set by set, each set's problems in their
 order); an even number tunes, an odd one is held out. Each set of two problems gives its first to tuning and its
 second to the hold-out; the one-problem sets alternate, the first of them tuning. Constants may be chosen on the
-tuning part only. A run succeeds by robometrics' rule (hand within 1 cm, no collision, self-collision or
+tuning part only; ``--part tune`` imports and runs the tuning part's problems alone (never a held-out one).
+A run succeeds by robometrics' rule (hand within 1 cm, no collision, self-collision or
 joint-limit crossing: the importer's scene) and by MπNets' rule when, besides, its hand is within 15° of the goal
 orientation. Prints a per-set table of both rules on each part and one JSON document with ``--json``.
 
@@ -50,21 +51,43 @@ def strict(p: dict) -> bool:
     return bool(p["success"]) and error is not None and error < MPINETS_DEG
 
 
-def sweep_sets(exe: str, runs: Path, workers: int, behavior: str | None, names: list[str]) -> dict[str, dict]:
-    """Import and sweep every set in ``names``; the sweeps' JSON documents by set."""
+def sweep_sets(exe: str, runs: Path, workers: int, behavior: str | None, names: list[str],
+               only: set[str] | None = None) -> dict[str, dict]:
+    """Import and sweep every set in ``names``; the sweeps' JSON documents by scene. With ``only`` (problem ids),
+    just those problems are imported and run (a part of the split: ``--part tune`` never runs a held-out problem),
+    each contiguous run of a set's problems as one scene (``import --skip/--limit``)."""
     (runs / "scenes").mkdir(parents=True, exist_ok=True)
     docs = {}
-    for name in names:
-        scene = runs / "scenes" / f"{name}.yaml"
-        subprocess.run([exe, "import", "robometrics", str(MB_TRAIN), "--set", name, "--out", str(scene)], cwd=ROOT,
-                       check=True, stdout=subprocess.DEVNULL)  # fmt: skip
+    for name, skip, limit in _imports(names, only):
+        stem = name if skip is None else f"{name}_{skip:04d}"
+        scene = runs / "scenes" / f"{stem}.yaml"
+        part = [] if skip is None else ["--skip", str(skip), "--limit", str(limit)]
+        subprocess.run([exe, "import", "robometrics", str(MB_TRAIN), "--set", name, *part, "--out", str(scene)],
+                       cwd=ROOT, check=True, stdout=subprocess.DEVNULL)  # fmt: skip
         cmd = [exe, "sweep", str(scene), "--split", name, "--workers", str(workers), "--overwrite", "--json",
-               "--out", str(runs / name), *(["-b", behavior] if behavior else [])]  # fmt: skip
+               "--out", str(runs / stem), *(["-b", behavior] if behavior else [])]  # fmt: skip
         print(f"$ fabricctl {' '.join(cmd[1:])}", file=sys.stderr, flush=True)
         t0 = time.perf_counter()
-        docs[name] = json.loads(subprocess.run(cmd, cwd=ROOT, check=True, stdout=subprocess.PIPE, text=True).stdout)
-        docs[name]["process_s"] = round(time.perf_counter() - t0, 3)  # the whole `fabricctl sweep` process
+        docs[stem] = json.loads(subprocess.run(cmd, cwd=ROOT, check=True, stdout=subprocess.PIPE, text=True).stdout)
+        docs[stem]["process_s"] = round(time.perf_counter() - t0, 3)  # the whole `fabricctl sweep` process
     return docs
+
+
+def _imports(names: list[str], only: set[str] | None) -> list[tuple[str, int | None, int]]:
+    """``(set, skip, limit)`` per import: the whole set (``skip`` None) without ``only``, else each contiguous run
+    of the set's problems in ``only`` (the importer's ids are ``{set}_{index:04d}``)."""
+    out: list[tuple[str, int | None, int]] = []
+    for name in names:
+        if only is None:
+            out.append((name, None, 0))
+            continue
+        index = sorted(int(i[len(name) + 1:]) for i in only if i.startswith(f"{name}_") and i[len(name) + 1:].isdigit())
+        for k in index:
+            if out and out[-1][0] == name and out[-1][1] is not None and out[-1][1] + out[-1][2] == k:
+                out[-1] = (name, out[-1][1], out[-1][2] + 1)
+            else:
+                out.append((name, k, 1))
+    return out
 
 
 def timing(docs: dict[str, dict]) -> dict:
@@ -148,7 +171,8 @@ def main() -> None:
     names = [n for n in sets if any(i.startswith(f"{n}_") and i[len(n) + 1:].isdigit() for ids in parts.values()
                                     for i in ids)]  # fmt: skip
     exe = shutil.which("fabricctl") or sys.exit("fabricctl is not on PATH: pip install -e .")
-    docs = sweep_sets(exe, args.runs, args.workers, args.behavior, names)
+    only = None if args.part == "all" else {i for ids in parts.values() for i in ids}
+    docs = sweep_sets(exe, args.runs, args.workers, args.behavior, names, only)
     scored = score(docs, parts)
     timed = timing(docs)
     print(json.dumps({**scored, "timing": timed}, indent=1) if args.json else table(scored))

@@ -19,7 +19,7 @@ overrides:
   # creeping into the barrier's steep band below y0 = 5 mm, where the gated geometry's stiffness ∂ÿ/∂ẏ = 2|ẏ ψ₁'|
   # forced rk43 to 0.45 ms steps (dresser_task_oriented_0000: 34k steps in 15 s, 1.1 s of wall time per simulated
   # second); below y0 ψ₁ continues linearly (bounded slope). Chosen on the public worlds' tuning part (its stalls
-  # dresser_task_oriented_0000 and table_under_pick_panda_0000): 34k → 8.7k and 27k → 5.9k steps, 16 → 17 of 22
-  # reached. Not in the cubby behaviour: there the 1 cm hold keeps the hand from deep targets (robust_tune 827 →
-  # 812 of 836).
+  # dresser_task_oriented_0000 and table_under_pick_panda_0000): 34k → 8.7k and 27k → 5.9k steps, successes
+  # unchanged (10/14). Not in the cubby behaviour: there the 1 cm hold keeps the hand from deep targets
+  # (robust_tune 827 → 812 of 836).
   walls: {escape_hold: 0.01, continuation: linear}
