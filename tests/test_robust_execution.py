@@ -102,10 +102,11 @@ def test_escape_with_a_hold_is_the_escape_shifted_out_of_the_margin():
         for a, b in zip(held.elementwise(xs), plain.elementwise(xs - h), strict=True):
             np.testing.assert_array_equal(a, b)
         assert _value_and_slope(held, h) == (0.0, -0.0) and _value_and_slope(held, 0.5 * h)[1] < 0.0
-        row = held.compiled().params
+        c = held.compiled()
+        assert c.kind == kernels.HELD_MARGIN and plain.compiled().kind == kernels.INSIDE_MARGIN
         for x in xs:
             ref = held.elementwise(np.array([x]))
-            assert kernels._shape1(kernels.INSIDE_MARGIN, *row, x) == pytest.approx((ref[0][0], ref[1][0]), rel=1e-12)
+            assert kernels._shape1(c.kind, *c.params, x) == pytest.approx((ref[0][0], ref[1][0]), rel=1e-12)
 
 
 def _pressed_on_a_wall(sets: list[str], seconds: float = 6.0) -> tuple[float, float]:

@@ -11,7 +11,7 @@ from typing import Literal, NamedTuple
 import numpy as np
 
 # 1-D shapes (kernels._shape1)
-INV_POWER, LIMIT_BARRIER, INSIDE_MARGIN, DEADBAND, LEVEL = 0, 1, 2, 3, 4
+INV_POWER, LIMIT_BARRIER, INSIDE_MARGIN, DEADBAND, LEVEL, HELD_MARGIN = 0, 1, 2, 3, 4, 5
 # bank term row: [mkind, m0..m4, pkind, p0..p4, lagrangian, forcing role, metric gate, policy gate]
 LAG, FORCING, MGATE, PGATE = 12, 13, 14, 15
 BANK_WIDTH = 16

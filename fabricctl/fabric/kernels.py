@@ -24,7 +24,7 @@ JIT = {"cache": True, "fastmath": False, "nogil": True, "error_model": "numpy"}
 INLINE = {**JIT, "inline": "always"}  # helpers of the per-pair loops: inlined into each kernel (no call per pair)
 
 # ------------------------------------------------------------------------------------------- 1-D shapes
-INV_POWER, LIMIT_BARRIER, INSIDE_MARGIN, DEADBAND, LEVEL = 0, 1, 2, 3, 4
+INV_POWER, LIMIT_BARRIER, INSIDE_MARGIN, DEADBAND, LEVEL, HELD_MARGIN = 0, 1, 2, 3, 4, 5
 # bank term row: [mkind, m0..m4, pkind, p0..p4, lagrangian, forcing role, metric gate, policy gate]
 LAG, FORCING, MGATE, PGATE = 12, 13, 14, 15
 BANK_WIDTH = 16
@@ -79,8 +79,8 @@ def _shape1(kind, a0, a1, a2, a3, a4, x):
         if a3 != 0.0:
             return continued_linear(a0, a1, a2, x)
         return continued_power(a0, a1, a2, x)
-    if kind == INSIDE_MARGIN:
-        z = a3 - x if x < a3 else 0.0  # shapes.InsideMargin with an offset a3
+    if kind == INSIDE_MARGIN or kind == HELD_MARGIN:
+        z = a3 - x if x < a3 else 0.0  # shapes.InsideMargin (HELD_MARGIN: with an offset a3 ≠ 0)
         if a2 <= 0.0:
             return a0 * z**a1, -a0 * a1 * z ** (a1 - 1.0)
         s = z if z < 0.99 * a2 else 0.99 * a2  # shapes.InsideMargin with a pole a2
@@ -104,11 +104,14 @@ def _shape1(kind, a0, a1, a2, a3, a4, x):
 @njit(**INLINE)
 def zero_term(t, x, xd):
     """Whether a 1-D term contributes exactly zero at ``(x, ẋ)``: its metric is zero — gated (geometric
-    form) while ``ẋ ≥ 0``, or of compact support (``INSIDE_MARGIN``) at ``x ≥`` its offset — so every output is a
+    form) while ``ẋ ≥ 0``, or of compact support (``INSIDE_MARGIN``, ``HELD_MARGIN``) at ``x ≥`` its offset — so every output is a
     signed zero and skipping it leaves every sum bit for bit as it is."""
     if t[LAG] == 0.0 and t[MGATE] != 0.0 and not xd < 0.0:
         return True
-    return int(t[0]) == INSIDE_MARGIN and x >= t[4]
+    k = int(t[0])
+    if k == INSIDE_MARGIN:  # offset 0: a constant test (the cubby fabric's hot loop is 10 % slower with t[4])
+        return x >= 0.0
+    return k == HELD_MARGIN and x >= t[4]
 
 
 @njit(**JIT)
@@ -270,7 +273,7 @@ def box_cull_mode(terms):
     mode, h = 0, 0.0
     for t in range(terms.shape[0]):
         g = terms[t, LAG] == 0.0 and terms[t, MGATE] != 0.0
-        im = int(terms[t, 0]) == INSIDE_MARGIN
+        im = int(terms[t, 0]) == INSIDE_MARGIN or int(terms[t, 0]) == HELD_MARGIN
         if not g and not im:
             return 0, 0.0
         mode |= 4 if (g and im) else (1 if g else 2)

@@ -264,7 +264,8 @@ class InsideMargin(Elementwise):
         return f + df * (z - s), -df
 
     def compiled(self):
-        return Compiled("1d", codes.INSIDE_MARGIN, [self.c, self.p, self.pole, self.offset, 0.0])
+        kind = codes.INSIDE_MARGIN if self.offset == 0.0 else codes.HELD_MARGIN  # the kernels' zero test: x ≥ 0
+        return Compiled("1d", kind, [self.c, self.p, self.pole, self.offset, 0.0])
 
 
 def escape(k: float, c: float, pole: float = 0.0, hold: float = 0.0) -> tuple[InsideMargin, InsideMargin]:
