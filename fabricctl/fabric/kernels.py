@@ -104,8 +104,8 @@ def _shape1(kind, a0, a1, a2, a3, a4, x):
 @njit(**INLINE)
 def zero_term(t, x, xd):
     """Whether a 1-D term contributes exactly zero at ``(x, ẋ)``: its metric is zero — gated (geometric
-    form) while ``ẋ ≥ 0``, or of compact support (``INSIDE_MARGIN``, ``HELD_MARGIN``) at ``x ≥`` its offset — so every output is a
-    signed zero and skipping it leaves every sum bit for bit as it is."""
+    form) while ``ẋ ≥ 0``, or of compact support (``INSIDE_MARGIN``, ``HELD_MARGIN``) at ``x ≥`` its offset —
+    so every output is a signed zero and skipping it leaves every sum bit for bit as it is."""
     if t[LAG] == 0.0 and t[MGATE] != 0.0 and not xd < 0.0:
         return True
     k = int(t[0])
