@@ -71,7 +71,27 @@ def test_the_path_attractor_pulls_ahead_along_the_path_and_fades_at_its_end():
     assert w == 1.0
     c, w = carrot.carrot(np.array([0.95, 0.0]))
     np.testing.assert_allclose(c, [1.0, 0.0])  # the end, no further
-    assert w == pytest.approx(0.25)  # (0.05/0.1)²: fading over the last 0.1
+    assert w == pytest.approx(0.25, rel=2e-3)  # (0.05/0.1)²: fading over the last 0.1 (the soft nearest segment
+    # averages the neighbours' projections, one-sided at the path's end: 1 mm of progress)
+
+
+def test_the_path_attractor_moves_continuously_with_the_configuration():
+    """The carrot follows the point of the path polyline nearest ``q`` (projected on its segments), not the nearest
+    vertex or the nearest segment, so ``c(q)`` is Lipschitz in ``q`` along a sweep across a coarse path (the nearest
+    vertex jumped a whole segment, 0.25 rad, and the nearest segment 0.02 rad on the inside of a bend, between
+    neighbouring configurations 10⁻⁴ rad apart: steps in the force)."""
+    from fabricctl.planner import Plan
+
+    path = np.array([[0.0, 0.0], [0.25, 0.0], [0.5, 0.1], [0.75, 0.1], [1.0, 0.3]])
+    carrot = PathCarrot(2, lookahead=0.2, release=0.3)
+    carrot.follow(Plan(path, path[-1], 0.0, 0))
+    qs = np.column_stack([np.linspace(-0.1, 1.1, 12001), np.full(12001, 0.05)])
+    cs, ws = zip(*(carrot.carrot(q) for q in qs), strict=True)
+    step = np.linalg.norm(np.diff(np.array(cs), axis=0), axis=1)
+    assert step.max() < 2e-3, step.max()  # Δq = 10⁻⁴ rad: a slope below 20
+    assert np.abs(np.diff(ws)).max() < 2e-3
+    f = (0.125 + 0.2 - 0.25) / np.hypot(0.25, 0.1)  # (0.125, 0.02) projects to s = 0.125; 0.2 on: segment 2
+    np.testing.assert_allclose(carrot.carrot(np.array([0.125, 0.02]))[0], [0.25 + f * 0.25, f * 0.1], atol=1e-12)
 
 
 def test_the_planner_layer_plans_a_valid_path_at_the_start_of_a_reference_and_follows_it():

@@ -5,7 +5,7 @@ When a reference starts from ``q₀`` (``Fabric.begin``) the term solves IK for 
 the goal position, and its orientation for a pose goal) from ``seeds`` seeds and plans a path to the nearest
 solution whose collision spheres clear every static obstacle and each other by ``clearance`` (else the clearest;
 ``planner.plan_path``), the joints ``joint_margin`` from their limits. Then ``x = w (q − c(q))``: ``c`` the path
-point ``lookahead`` (rad of joint-space arc length) past the path point nearest ``q``, ``w`` fading from 1 to 0
+point ``lookahead`` (rad of joint-space arc length) past the point of the path nearest ``q``, ``w`` fading from 1 to 0
 over the path's last ``release``, with metric ``λ I`` and the potential of Eq. 15 on ``x`` as a forcing term
 (``π = −∇ψ₁``). ``c`` and ``w`` are not differentiated (``J = w I``): the term is a forcing policy of bounded
 force (``‖∇ψ₁‖ ≤ k``), not a potential's gradient, so the fabric keeps the guarantees of a forced fabric with a
@@ -33,6 +33,10 @@ from fabricctl.terms.base import Params, Placement, TermType, register
 from fabricctl.terms.fabric_term import FabricTerm
 from fabricctl.terms.shapes import Constant, SmoothNorm
 
+SOFTNESS = 0.02
+"""``ε`` (rad) of the carrot's soft nearest segment (:meth:`PathCarrot.carrot`), chosen a priori (a fifteenth of
+the 0.3 rad lookahead); a segment whose ``dᵢ²`` exceeds the nearest's by ``4ε²`` carries ``< e⁻⁴`` of its weight."""
+
 
 class PlannedPathParams(Params):
     lambda_p: float = Field(1.0, gt=0, le=1000, description="metric gain λ of the path attractor")
@@ -56,8 +60,8 @@ class PlannedPathParams(Params):
 @dataclass
 class PathCarrot(TaskMap):
     """``x = w (q − c(q))``, ``J = w I``, ``J̇q̇ = 0`` (``c`` and ``w`` not differentiated); ``c`` the point of the
-    planned path ``lookahead`` past the point nearest ``q``, ``w`` fading from 1 to 0 over the path's last
-    ``release`` (``x = 0`` while there is no path)."""
+    planned path ``lookahead`` past the point of the path nearest ``q`` (on its segments: continuous in ``q``),
+    ``w`` fading from 1 to 0 over the path's last ``release`` (``x = 0`` while there is no path)."""
 
     dim: int
     lookahead: float
@@ -73,18 +77,26 @@ class PathCarrot(TaskMap):
                                                                                              axis=1))])  # fmt: skip
 
     def carrot(self, q: np.ndarray) -> tuple[np.ndarray, float]:
-        """``c(q)`` and the weight ``w = min(1, (S − s)/release)²`` of the path point nearest ``q`` (arc length
-        ``s`` of ``S``); ``(q, 0)`` without a path."""
+        """``c(q)`` and ``w = min(1, (S − s)/release)²`` at the progress ``s(q) = Σᵢ ωᵢ sᵢ / Σᵢ ωᵢ``: ``sᵢ`` the arc
+        length (of ``S``) of ``q`` projected on segment ``i`` (clipped to it) at the distance ``dᵢ``, weighted by
+        ``ωᵢ = exp(−(dᵢ² − min d²)/ε²)`` (:data:`SOFTNESS`), so ``c`` and ``w`` move continuously with ``q``: the
+        nearest vertex jumped by a segment's length, the nearest segment where ``q`` crosses the inside of a bend;
+        ``(q, 0)`` without a path."""
         if self._arc is None:
             return q, 0.0
         path, arc = self.result.path, self._arc
-        d = path - q
-        i = int(np.argmin(np.einsum("ij,ij->i", d, d)))
-        w = min(1.0, (arc[-1] - arc[i]) / self.release) ** 2 if self.release > 0 else 1.0
-        s = min(arc[i] + self.lookahead, arc[-1])
-        j = min(int(np.searchsorted(arc, s)), len(arc) - 1)
-        if j == 0:
-            return path[0], w
+        if len(path) == 1:
+            return path[0], 0.0
+        seg = np.diff(path, axis=0)
+        length2 = np.einsum("ij,ij->i", seg, seg)
+        t = np.clip(np.einsum("ij,ij->i", q - path[:-1], seg) / np.maximum(length2, 1e-300), 0.0, 1.0)
+        d = path[:-1] + t[:, None] * seg - q
+        d2 = np.einsum("ij,ij->i", d, d)
+        soft = np.exp(-(d2 - d2.min()) / SOFTNESS**2)  # a soft nearest segment: continuous across the medial axis
+        progress = float(soft @ (arc[:-1] + t * np.diff(arc)) / soft.sum())
+        w = min(1.0, (arc[-1] - progress) / self.release) ** 2 if self.release > 0 else 1.0
+        s = min(progress + self.lookahead, arc[-1])
+        j = min(max(int(np.searchsorted(arc, s)), 1), len(arc) - 1)
         f = (s - arc[j - 1]) / max(arc[j] - arc[j - 1], 1e-12)
         return path[j - 1] + f * (path[j] - path[j - 1]), w
 
