@@ -315,12 +315,18 @@ def evaluation_cost(ctx: Context) -> list[Row]:
     out = subprocess.run([sys.executable, "benchmarks/bench_fabric.py", "--quick", "--json"], cwd=ROOT,
                          stdout=subprocess.PIPE, text=True, check=True)
     bench = json.loads(out.stdout)
-    ctx.measured["bench"] = {k: bench[k] for k in ("eval_us", "problem_s") if k in bench}
+    ctx.measured["bench"] = {k: bench[k] for k in ("eval_us", "generic_eval_us", "problem_s") if k in bench}
     full, one = bench["eval_us"]["layers123"]["median"], bench["eval_us"]["layer1"]["median"]
     sweep = ctx.measured.get("sweep_validation")
     wall = f"; validation sweep {sweep['wall_s']:.0f} s with {ctx.workers} workers" if sweep else ""
-    return [Row("evaluation of the cubby fabric, layers 1–3 / layer 1 (median)", f"{full:.0f} µs / {one:.0f} µs{wall}",
+    rows = [Row("evaluation of the cubby fabric, layers 1–3 / layer 1 (median)", f"{full:.0f} µs / {one:.0f} µs{wall}",
                 "-")]
+    generic = bench.get("generic_eval_us")
+    if generic:
+        rows.append(Row("evaluation of the generic fabric (`generic.yaml`, pose goal) among 8 boxes / 20 boxes + 20 "
+                        "cylinders (median)", f"{generic['boxes8']['median']:.0f} µs / "
+                        f"{generic['boxes20_cylinders20']['median']:.0f} µs", "-"))  # fmt: skip
+    return rows
 
 
 def franka_dynamic(ctx: Context) -> list[Row]:
