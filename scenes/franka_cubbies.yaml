@@ -119,6 +119,9 @@ splits:
   dynamic:
     description: 360 reactive-world problems (moving obstacles, moving goals) on the validation pairs
     family: {seed: 25, variants: 4, pairs: validation, dynamic: {}}
+  dynamic_train:                      # the reactive-world family on the train pairs: where its constants are tuned
+    description: 60 reactive-world problems on the train pairs (10 draws), the tuning split of the moving barrier
+    family: {seed: 26, variants: 10, pairs: train, dynamic: {}}
   dynamic_sample:                     # 2 problems of each of 3 dynamic draws, for CI
     description: a small sample of the reactive-world family, for CI
     family: {seed: 25, variants: 1, pairs: train, dynamic: {}}
