@@ -39,8 +39,9 @@ the 0.3 rad lookahead); a segment whose ``dᵢ²`` exceeds the nearest's by ``4�
 
 
 class PlannedPathParams(Params):
-    lambda_p: float = Field(1.0, gt=0, le=1000, description="metric gain λ of the path attractor")
-    k: float = Field(10.0, gt=0, le=10000, description="gradient strength of ψ₁ (Eq. 15)")
+    lambda_p: float = Field(5.0, gt=0, le=1000, description="metric gain λ of the path attractor (5 and k 60: "
+                            "chosen on the public worlds' tuning part, layer_planner.yaml)")
+    k: float = Field(60.0, gt=0, le=10000, description="gradient strength of ψ₁ (Eq. 15)")
     alpha_psi: float = Field(10.0, gt=0, le=1000, description="transition rate of ∇ψ₁ (Eq. 15)")
     lookahead: float = Field(0.3, gt=0, le=10, description="how far ahead on the path the attractor is (rad)")
     release: float = Field(
