@@ -26,6 +26,7 @@ speed, is asked at most 100 m/s² of its spheres; ``y_c ≈ 1.4 cm`` for the cub
 
 from __future__ import annotations
 
+from dataclasses import replace
 from typing import Literal
 
 import numpy as np
@@ -131,8 +132,8 @@ class BoxCollision(TermType):
                 placements.append(Placement(space, t))
                 continue
             metric, potential = barrier(p.k_b, p.alpha_b, p.power, p.y0)
-            if p.continuation == "linear":
-                potential = barrier(p.k_b, p.alpha_b, p.power, p.y0, linear=True)[1]
+            if p.continuation == "linear":  # ψ₁'s slope bounded below y0; the metric keeps its quadratic
+                potential = replace(potential, linear=True)
             t = SeparableTerm(
                 term,
                 layer,

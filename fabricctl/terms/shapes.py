@@ -235,10 +235,11 @@ class ArcNorm(Shape):
 
 @dataclass(frozen=True)
 class InsideMargin(Elementwise):
-    """1-D ``f(x) = c max(−x, 0)^p`` (``p ≥ 2``): zero with all its derivatives up to order ``p − 1`` on
-    ``x ≥ 0`` (outside a barrier's margin), growing as ``c|x|^p`` inside it; ``f' = −c p max(−x, 0)^(p−1)``.
+    """1-D ``f(x) = c z^p``, ``z = max(h − x, 0)`` (``p ≥ 2``, ``h = offset``, 0: the margin's edge): zero with all
+    its derivatives up to order ``p − 1`` on ``x ≥ h`` (outside a barrier's margin, or ``h`` beyond it), growing as
+    ``c z^p`` below; ``f' = −c p z^(p−1)``.
 
-    With a ``pole`` ``d > 0``: ``f = c z^p/(1 − z/d)``, ``z = max(−x, 0)``, which grows without bound as ``z → d``
+    With a ``pole`` ``d > 0``: ``f = c z^p/(1 − z/d)``, which grows without bound as ``z → d``
     (``df/dz = c z^(p−1) (p (1 − z/d) + z/d)/(1 − z/d)²``), continued linearly from ``z_c = 0.99 d`` (finite on
     every state; ``f'`` there ``≈ 10⁴ c p z_c^(p−1)``)."""
 
@@ -246,7 +247,6 @@ class InsideMargin(Elementwise):
     p: float
     pole: float = 0.0
     offset: float = 0.0
-    """``z = max(offset − x, 0)``: the shape starts at ``x = offset`` (``> 0``: outside the margin)."""
 
     @property
     def reach(self) -> float:
