@@ -194,8 +194,9 @@ def public_worlds(ctx: Context) -> list[Row]:
     timed = timing(docs)
     ctx.measured["public_worlds"] = {"parts": scored, "timing": timed}
     rest = "the rest: the cubby behaviour's (train + validation)"
-    tuned = {"tune": f"this part: the approach and arc constants (README § The robometrics benchmark) and the walls' hold; {rest}",
-             "holdout": f"never tuned on (the approach and arc constants and the walls' hold: the tuning part; {rest})"}  # fmt: skip
+    mine = "the approach and arc constants (README § The robometrics benchmark) and the walls' hold"
+    tuned = {"tune": f"this part: {mine}; {rest}",
+             "holdout": f"never tuned on ({mine}: the tuning part; {rest})"}  # fmt: skip
     rows = []
     for part, s in scored.items():
         ids = set(s["problems"])
