@@ -75,19 +75,25 @@ def sweep_sets(exe: str, runs: Path, workers: int, behavior: str | None, names: 
 
 def _imports(names: list[str], only: set[str] | None) -> list[tuple[str, int | None, int]]:
     """``(set, skip, limit)`` per import: the whole set (``skip`` None) without ``only``, else each contiguous run
-    of the set's problems in ``only`` (the importer's ids are ``{set}_{index:04d}``)."""
+    of the set's problems in ``only`` (:func:`_index`)."""
     out: list[tuple[str, int | None, int]] = []
     for name in names:
         if only is None:
             out.append((name, None, 0))
             continue
-        index = sorted(int(i[len(name) + 1:]) for i in only if i.startswith(f"{name}_") and i[len(name) + 1:].isdigit())
+        index = sorted(k for i in only if (k := _index(name, i)) is not None)
         for k in index:
             if out and out[-1][0] == name and out[-1][1] is not None and out[-1][1] + out[-1][2] == k:
                 out[-1] = (name, out[-1][1], out[-1][2] + 1)
             else:
                 out.append((name, k, 1))
     return out
+
+
+def _index(name: str, problem: str) -> int | None:
+    """The index of ``problem`` in set ``name`` (the importer's ids are ``{set}_{index:04d}``), else ``None``."""
+    tail = problem[len(name) + 1:]
+    return int(tail) if problem.startswith(f"{name}_") and tail.isdigit() else None
 
 
 def timing(docs: dict[str, dict]) -> dict:
@@ -168,8 +174,7 @@ def main() -> None:
     args = ap.parse_args()
     sets = {name: len(problems) for name, problems in yaml.safe_load(MB_TRAIN.read_text()).items()}
     parts = {p: ids for p, ids in split(sets).items() if args.part in (p, "all")}
-    names = [n for n in sets if any(i.startswith(f"{n}_") and i[len(n) + 1:].isdigit() for ids in parts.values()
-                                    for i in ids)]  # fmt: skip
+    names = [n for n in sets if any(_index(n, i) is not None for ids in parts.values() for i in ids)]
     exe = shutil.which("fabricctl") or sys.exit("fabricctl is not on PATH: pip install -e .")
     only = None if args.part == "all" else {i for ids in parts.values() for i in ids}
     docs = sweep_sets(exe, args.runs, args.workers, args.behavior, names, only)

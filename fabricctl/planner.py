@@ -1,12 +1,12 @@
 """Joint-space paths for the planner-guided layer (``terms/planned_path.py``, issue 24): goal configurations by IK,
 a collision-free path to the nearest of them by RRT-Connect (Kuffner & LaValle 2000), shortened and densified.
 
-A configuration is *valid* where every joint keeps ``joint_margin`` from its limits, every collision sphere clears
-every static obstacle of the problem's world by ``clearance`` and every self-collision pair clears by 0 (the
-fabric's own maps, ``y ≥ 0`` with their margins set so); a straight segment is valid where its points ``step``
-apart are. RRT-Connect grows a tree from each end, each extension by at most ``step_max`` towards a random
-configuration (uniform within the limits), the other tree connecting greedily towards the new node; the path
-found is shortened by random shortcuts and resampled every ``step`` rad (joint-space Euclidean arc length).
+A configuration is *valid* where it lies within the joint bounds and the caller's ``clearance(q)`` (the smallest
+sphere–obstacle or self-pair gap: ``terms/planned_path._clearance``) reaches the plan's level; a straight segment is
+valid where its points ``step`` apart are. RRT-Connect grows a tree from each end, each extension by at most
+``step_max`` towards a random configuration (uniform within the limits), the other tree connecting greedily towards
+the new node; the path found is shortened by random shortcuts and resampled every ``step`` rad (joint-space
+Euclidean arc length).
 
 Written here rather than taken from OMPL (whose wheels install): OMPL's random generator is process-global, so a
 plan would depend on the problems a sweep worker planned before it; here every plan draws from its own seed and
@@ -52,10 +52,14 @@ class RRTConnect:
         self.checks += 1
         return bool(self.valid(q))
 
+    def between(self, a: np.ndarray, b: np.ndarray) -> list[np.ndarray]:
+        """The points of the straight segment ``a → b`` at most ``step`` apart, ``b`` included, ``a`` not."""
+        n = max(1, int(np.ceil(np.linalg.norm(b - a) / self.step)))
+        return [a + (b - a) * (i / n) for i in range(1, n + 1)]
+
     def segment(self, a: np.ndarray, b: np.ndarray) -> bool:
         """Whether the straight segment ``a → b`` is valid (its end ``b`` included, ``a`` assumed)."""
-        n = max(1, int(np.ceil(np.linalg.norm(b - a) / self.step)))
-        return all(self.check(a + (b - a) * (i / n)) for i in range(1, n + 1))
+        return all(self.check(q) for q in self.between(a, b))
 
     def solve(self, start: np.ndarray, goal: np.ndarray) -> np.ndarray | None:
         """A valid path ``start → goal`` (rows), or ``None`` within ``max_nodes`` nodes."""
@@ -124,8 +128,7 @@ class RRTConnect:
         """The path resampled so that consecutive rows are at most ``step`` apart."""
         out = [path[0]]
         for a, b in zip(path[:-1], path[1:], strict=True):
-            n = max(1, int(np.ceil(np.linalg.norm(b - a) / self.step)))
-            out.extend(a + (b - a) * (i / n) for i in range(1, n + 1))
+            out.extend(self.between(a, b))
         return np.array(out)
 
 
