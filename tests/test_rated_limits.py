@@ -95,8 +95,9 @@ def _random_step(rng, clock, n=3):
 
 def _lp(clock, h, points, x_next, x_speed, fixed_x=None):
     """The step's linear programme, written out from its definition and solved by scipy: max x (or, at a fixed
-    x, max u) with |(x + f h u) q'' + ½ u q'| ≤ c a at every point and x + h u ∈ [σ_min², x_next]."""
-    lim = clock.share * clock.acceleration
+    x, max u) with |(x + f h u) q'' + ½ u q'| ≤ c_p a (the planning share) at every point and
+    x + h u ∈ [σ_min², x_next]."""
+    lim = clock.plan * clock.acceleration
     rows = []  # (α, β, γ): α x + β u ≤ γ
     for f, v, a in points:
         for sign in (1.0, -1.0):
@@ -125,7 +126,7 @@ def test_backward_and_forward_steps_solve_the_steps_linear_programme_exactly():
         u = clock.rate(x, step, x_next)
         assert u == pytest.approx(_lp(clock, h, points, x_next, x_speed, fixed_x=x), rel=1e-7, abs=1e-7)
         for f, v, a in points:  # the chosen (x, u) keeps every limit at every checked point
-            assert np.all(np.abs((x + f * h * u) * a + 0.5 * u * v) <= clock.share * clock.acceleration + 1e-6)
+            assert np.all(np.abs((x + f * h * u) * a + 0.5 * u * v) <= clock.plan * clock.acceleration + 1e-6)
 
 
 def test_a_step_no_rate_can_keep_takes_the_rate_of_least_excess():
@@ -134,7 +135,7 @@ def test_a_step_no_rate_can_keep_takes_the_rate_of_least_excess():
     minimax LP agrees) rather than braking as hard as the reach allows."""
     rng = np.random.default_rng(5)
     clock = TimeScaling(np.array([2.0, 1.5, 2.5]), np.array([15.0, 7.5, 20.0]), share=0.9)
-    lim = clock.share * clock.acceleration
+    lim = clock.plan * clock.acceleration
     tested = 0
     for _ in range(300):
         h, points = _random_step(rng, clock)
@@ -164,7 +165,7 @@ def test_quintic_reproduces_a_quintic_polynomial():
     d1, d2 = poly.deriv(), poly.deriv(2)
     h, r = 0.7, np.linspace(0, 1, 9)
     ends = [np.full((r.size, 1), value) for value in (poly(0), d1(0), d2(0), poly(h), d1(h), d2(h))]
-    p, v, a = quintic(*ends, r, np.full(r.size, h))
+    p, v, a, j = quintic(*ends, r, np.full(r.size, h))
     np.testing.assert_allclose(p[:, 0], poly(r * h), atol=1e-12)
     np.testing.assert_allclose(v[:, 0], d1(r * h), atol=1e-11)
     np.testing.assert_allclose(a[:, 0], d2(r * h), atol=1e-10)
@@ -210,7 +211,9 @@ def test_a_self_collision_fails_the_run(panda):
 def test_the_horizon_ends_where_the_clock_can_still_brake():
     """A path at speed 3 rad/s (in fabric time) runs into a region of strong braking just beyond one horizon:
     planned to the speed bound at its end, the clock cannot slow down within the next horizon and the
-    reference acceleration overshoots the 2 rad/s² rating; with the viable terminal level it keeps c·a."""
+    reference acceleration overshoots the 2 rad/s² rating; with the viable terminal level it keeps the rating.
+    Planned at the executed share (``plan = share``: the default lower planning share would hide the overshoot in
+    its slack, and keeps c·a)."""
 
     def accel(q, qd):
         s = 0.5 * (1.0 + np.tanh((q[0] - 2.0) / 0.05))  # cruise at 3 rad/s, then q'' = −20 q'
@@ -218,14 +221,17 @@ def test_the_horizon_ends_where_the_clock_can_still_brake():
 
     peaks = {}
     for viable in (True, False):
-        clock = TimeScaling(np.array([100.0]), np.array([2.0]))
+        clock = TimeScaling(np.array([100.0]), np.array([2.0]), plan=0.9)
         ref = Reference(accel, np.zeros(1), dt=0.005, control=ErrorControl(max_dt=0.005), scaling=clock,
                         viable_end=viable)  # fmt: skip
         q, _, a, _ = ref.at(np.arange(0.0, 20.0, 0.001))
         assert q[-1, 0] > 2.15  # through the braking region
         peaks[viable] = float(np.abs(a).max())
-    assert peaks[True] <= 0.9 * 2.0 * (1 + 1e-3), peaks  # the share c = 0.9 of the rating (checked at 5 points a step)
+    assert peaks[True] <= 2.0, peaks
     assert peaks[False] > 2.0 * 1.5, peaks
+    ref = Reference(accel, np.zeros(1), dt=0.005, control=ErrorControl(max_dt=0.005),
+                    scaling=TimeScaling(np.array([100.0]), np.array([2.0])))  # fmt: skip
+    assert np.abs(ref.at(np.arange(0.0, 20.0, 0.001))[2]).max() <= 0.9 * 2.0 * (1 + 1e-3)  # c = 0.9, 5 points a step
     x_min = clock.sigma_min**2
     qd, qdd = np.array([3.0]), np.array([0.0])
     u = -(clock.viable(qd, qdd) - x_min) / clock.horizon  # braking at x_b to x_min in one horizon: at the limit

@@ -314,9 +314,10 @@ class SuccessConfig(StrictModel):
         "at every step; a larger clearance is reported as this value",
     )
     jerk_limit: bool = Field(
-        False,
-        description="robots with rated limits: also fail a run whose reference jerk exceeds the rated jerk (it is "
-        "reported in `peaks` either way; a reference acceleration over its rating always fails)",
+        True,
+        description="robots with rated limits (their file rates jerk): also fail a run whose reference jerk exceeds "
+        "the rated jerk (1 ms differences; reported in `peaks` either way; a reference acceleration over its rating "
+        "always fails)",
     )
     orientation_tolerance_deg: FiniteFloat | None = Field(
         None,

@@ -1,33 +1,42 @@
 """Execution within rated limits by time scaling: the fabric runs unchanged in its own time ``τ``; the robot
 follows its path on a clock ``σ = dτ/dt ∈ (0, 1]``, planned ahead over the fabric's own future (TOPP).
 
-With ``q' = dq/dτ``, ``q'' = d²q/dτ²`` (the fabric's state and acceleration), ``x = σ²`` and ``u = dx/dτ = 2σ̇``
-the robot's reference is
+With ``q' = dq/dτ``, ``q'' = d²q/dτ²``, ``q''' = d³q/dτ³`` (the fabric's path), ``x = σ²``, ``u = dx/dτ = 2σ̇`` and
+``v = du/dτ`` the robot's reference is
 
-    ``q̇ = σ q'``,   ``q̈ = x q'' + ½ u q'``,
+    ``q̇ = σ q'``,   ``q̈ = x q'' + ½ u q'``,   ``d q̈/dt = σ (x q''' + 3/2 u q'' + ½ v q')``,
 
 the same path (so path consistency, stability and the fabric's energy behaviour hold exactly, in ``τ``) at a
-speed the robot can make. The limits are linear in ``(x, u)``:
+speed the robot can make. The limits (``c`` a safety share below 1):
 
-    ``x ≤ x_v = min(1, (c v_j/|q'_j|)², (c v_tool/‖ẋ'_tool‖)²)``,   ``|x q''_j + ½ u q'_j| ≤ c a_j``
+    ``x ≤ x_v = min(1, (c v_j/|q'_j|)², (c v_tool/‖ẋ'_tool‖)²)``,   ``|x q''_j + ½ u q'_j| ≤ c a_j``,
+    ``|σ (x q'''_j + 3/2 u q''_j + ½ v q'_j)| ≤ c j_j``.
 
-(``c`` a safety share below 1). On the fabric's accepted steps ``τ_0 < τ_1 < …`` with ``u`` constant on each
-(``x_{i+1} = x_i + u_i Δ_i``, so ``σ̇ = u/2`` is constant and ``σ`` linear in real time), the acceleration
-limit is kept at five points of each step. As in TOPP-RA (Pham & Pham 2018), a backward pass gives the largest
-*controllable* ``X_i``: the largest ``x_i`` from which some ``u`` keeps every limit on the step and lands in
-``x_{i+1} ≤ X_{i+1}`` (a two-variable linear programme, solved exactly as the lowest crossing of its lower and
-upper ``u``-bounds);
-the forward pass takes the largest such ``u``. The path is known only a horizon ahead, so ``X`` at the horizon's
-end is a *viable* level (the receding horizon's terminal condition): the largest ``x ≤ x_v`` from which the clock
-can brake to ``x_min = σ_min²`` within one more horizon ``H`` at constant ``u = −(x − x_min)/H`` while the end
-knot's ``(q', q'')`` keep every acceleration limit,
+Two passes on the fabric's accepted steps ``τ_0 < τ_1 < …``, the limits kept at five points of each step.
 
-    ``x ≤ x_b = min_j (c a_j + x_min |q'_j|/(2H)) / (|q'_j|/(2H) + |q''_j|)``,
+*Plan* (second order, TOPP-RA: Pham & Pham 2018): with ``u`` constant on each step, a backward pass gives the
+largest *controllable* ``X_i``: the largest ``x_i ≤ min(x_v, x_j)`` from which some ``u`` keeps
+``|x q'' + ½ u q'| ≤ c_p a`` on the step and lands in ``x_{i+1} ≤ X_{i+1}`` (a two-variable linear programme,
+solved exactly as the lowest crossing of its lower and upper ``u``-bounds), with ``x_j`` the level at which the
+fabric's own jerk ``x^{3/2}|q'''|`` is ``c_p j`` and ``c_p`` the planning share, below ``c``. The path is known
+only a horizon ahead, so ``X`` at the horizon's end is a *viable* level (the receding horizon's terminal
+condition): the largest ``x ≤ x_v`` from which the clock can brake to ``x_min = σ_min²`` within one more horizon
+``H`` at constant ``u = −(x − x_min)/H`` while the end knot's ``(q', q'')`` keep every acceleration limit,
 
-so a horizon never ends in a state from which the next one cannot slow down (without it the plan ended at
-``x_v`` and a bend revealed by the next horizon could need more braking than ``H`` allows). ``X_i`` only falls
-as the horizon moves on. Where no limit binds, ``σ ≡ 1``, ``u = 0``: the
-robot runs the fabric as it is.
+    ``x ≤ x_b = min_j (c_p a_j + x_min |q'_j|/(2H)) / (|q'_j|/(2H) + |q''_j|)``,
+
+so a horizon never ends in a state from which the next one cannot slow down. ``X_i`` only falls as the horizon
+moves on.
+
+*Execution* (third order): ``u`` is continuous and piecewise linear in ``τ`` (``v`` constant on a step, so
+``x`` is quadratic in ``τ`` and, in real time, ``σ̈ = ½ v σ``: :func:`clock1`); the forward pass
+(:meth:`TimeScaling.slope`) takes on each step the largest ``v`` within the plan (``x ≤ X``, ``u`` at most the
+plan's rate, a braking line towards the slope of ``X`` ahead) that keeps the rated acceleration and jerk at the
+checked points and ``x ≥ σ_min²``. The gap ``c − c_p`` is its room to ramp ``u`` at the rated jerk where the plan
+would jump it. A step where no ``v`` keeps the ratings gives up the jerk, then the accelerations (counted).
+Guarantees: speed at the knots (``x ≤ X ≤ x_v``), acceleration and jerk at the checked points of every step that
+keeps its limits; the receding horizon's viability is the plan's (the execution tracks it, it is not proved to
+stay within it). Where no limit binds, ``σ ≡ 1``, ``u = 0``: the robot runs the fabric as it is.
 """
 
 from __future__ import annotations
@@ -46,7 +55,12 @@ class TimeScaling:
     velocity: np.ndarray
     acceleration: np.ndarray
     tool_speed: float | None = None
+    jerk: np.ndarray | None = None
+    """Rated jerk (none: the jerk is not bounded)."""
     share: float = 0.9
+    plan: float = 0.6
+    """The acceleration share the backward pass plans ``X`` with (below ``share``): the forward pass's jerk-limited
+    ``u`` lags the plan's piecewise-constant one, and the difference is its room to follow."""
     horizon: float = 0.3
     """The fabric time ``τ`` (s) planned ahead: enough to brake from the rated speeds at the rated accelerations."""
     sigma_min: float = 0.02
@@ -62,17 +76,26 @@ class TimeScaling:
             bound = min(bound, (c * self.tool_speed / tool_speed) ** 2)
         return bound
 
+    def jerk_bound(self, qddd: np.ndarray) -> float:
+        """``x_j = min(1, (c_p j_j/|q'''_j|)^{2/3})`` over a step's points ``q'''`` (rows): the fabric's own jerk at
+        the clock, ``σ³ |q'''| = x^{3/2} |q'''|``, within the planning share ``c_p`` of the rating, so the plan slows
+        down ahead of a fast change of ``q''`` (a barrier, a gate) and leaves the rest to ``u``'s terms."""
+        if self.jerk is None:
+            return 1.0
+        r = np.max(np.abs(qddd) / self.jerk)
+        return 1.0 if r <= self.plan else float((self.plan / r) ** (2.0 / 3.0))
+
     def viable(self, qd: np.ndarray, qdd: np.ndarray) -> float:
         """``x_b``: the largest clock level from which braking to ``σ_min²`` within one horizon keeps the
         acceleration limits at the fabric state ``(q', q'')`` (module docstring)."""
-        return _viable(self.share, self.acceleration, self.sigma_min**2, 2.0 * self.horizon, qd, qdd)
+        return _viable(self.plan, self.acceleration, self.sigma_min**2, 2.0 * self.horizon, qd, qdd)
 
     def step(self, dtau: float, points) -> Step:
         """A step's acceleration limits at its ``points`` ``(f, q', q'')`` (at ``τ_i + f Δ``, where
         ``x = x_i + f Δ u``): ``|x q'' + (f Δ q'' + ½ q') u| ≤ c a``, as bounds on ``u`` linear in ``x``
         (:func:`step_lines`)."""
         f, v, a = (np.array(c, dtype=float) for c in zip(*points, strict=True))
-        return Step(dtau, *step_lines(dtau, f, v, a, self.share * self.acceleration))
+        return Step(dtau, *step_lines(dtau, f, v, a, self.plan * self.acceleration))
 
     def _reach(self, step: Step, x_next: float) -> tuple[float, float, float]:
         """The reach ``x + uΔ ∈ [x_min, x_next]`` as ``u ≤ c_u − d x`` and ``u ≥ c_l − d x``: ``(c_u, c_l, d)``."""
@@ -89,7 +112,8 @@ class TimeScaling:
         return max(best, 0.0)
 
     def rate(self, x: float, step: Step, x_next: float) -> float:
-        """Forward step: the largest ``u`` that keeps the step's limits from ``x`` and ends at ``x + uΔ ≤ x_next``.
+        """The plan's rate: the largest constant ``u`` that keeps the step's limits (at the planning share) from ``x``
+        and ends at ``x + uΔ ≤ x_next``.
         If none does (a world that changed under a fixed clock), the ``u`` of the reach ``x + uΔ ∈ [x_min, x_next]``
         with the smallest worst share of the rated accelerations (:func:`_least_violation`)."""
         cu, cl, d = self._reach(step, x_next)
@@ -98,6 +122,63 @@ class TimeScaling:
         if low <= hi + 1e-9 * (1.0 + abs(hi)):  # x on its bound X: low = hi up to rounding
             return max(hi, low)
         return _least_violation(step.cq, step.dq, step.cp, step.dp, x, cl - d * x, cu - d * x)
+
+    def braking(self, qd: np.ndarray, x: float) -> float:
+        """``V``: the slope ``|du/dτ|`` that spends half the jerk rating at the fabric velocity ``q'`` and clock
+        ``x`` (``½ V |q'_j| σ ≤ ½ c j_j``)."""
+        if self.jerk is None:
+            return math.inf
+        w = np.abs(qd) * math.sqrt(max(x, _TINY))
+        return float(np.min(self.share * self.jerk / np.maximum(w, 1e-300)))
+
+    @property
+    def window(self) -> float:
+        """The fabric time ``τ`` ahead whose bound the braking line stays under: four ramps ``a_j/j_j`` (the rated
+        acceleration's swing ``2 c a`` at half the rated jerk, with ``σ ≤ 1``)."""
+        return 0.0 if self.jerk is None else 4.0 * float(np.max(self.acceleration / self.jerk))
+
+    def slope(self, x: float, u: float, dtau: float, points, bounds: tuple[float, float, float], target: float,
+              line: tuple[float, float]):  # fmt: skip
+        """Forward step of the clock: ``v = du/dτ`` on a step of length ``Δ`` from ``(x, u)``
+        (``x(s) = x + u s + ½ v s²``, ``u(s) = u + v s``); ``bounds = (X, x_v, h')``: the planned and the speed bound
+        of its end, the next step's length. The limits, at the step's ``points`` ``(f, q', q'', q''')`` (rows), each
+        an interval of ``v``: ``|x q'' + ½ u q'| ≤ c a``; the jerk ``|σ (x q''' + 3/2 u q'' + ½ v q')| ≤ c j`` as
+        ``|…| ≤ c j/σ̄``, with ``σ̄² = x(f)`` at the largest ``v`` the accelerations and ``x_v`` allow (``x(f)`` grows
+        with ``v``: an upper bound of ``σ`` for every ``v`` chosen below it); ``x ≥ x_f = min(σ_min², X)`` on the
+        whole step and on the next one at constant ``u`` (``x(Δ) + u(Δ) h' ≥ x_f``: the next step need not bend ``u``
+        up sharply to stay above it); ``x(Δ) ≤ x_v``. Within them the largest ``v`` at most the plan's: the reach
+        ``x(Δ) ≤ X``, ``u(Δ) ≤ target`` (the plan's rate) and the braking line ``line = (S, V)``,
+        ``x(Δ) + (u(Δ) − S)₊²/(2V) ≤ X`` (monotone in ``v``) — the lowest ``v`` of the limits if the plan asks for
+        less. If the limits admit no ``v``, the jerk, then the accelerations are given up (``|u(Δ)|`` stays below the
+        largest rate any ``x ≤ x_v`` allows at the end). Returns ``(v, level)``: 0 the plan kept, 1 the limits only,
+        2 without the jerk, 3 only the floor and ``x_v``."""
+        f, qd, qdd, qddd = points
+        X, x_speed, h_next = bounds
+        d = (f * dtau)[:, None]
+        x0, xv = x + u * d, 0.5 * d * d
+
+        def reach(end: float) -> float:
+            return (end - x - u * dtau) / (0.5 * dtau * dtau)
+
+        acc = _interval(x0 * qdd + 0.5 * u * qd, xv * qdd + 0.5 * d * qd, self.share * self.acceleration)
+        v_top = min(acc[0] if acc[0] >= acc[1] else math.inf, reach(x_speed))  # (acc[0] < acc[1]: none keeps a)
+        sigma_bar = np.sqrt(np.maximum(np.maximum(x0 + xv * v_top, x0), _TINY))
+        lim_j = self.share * (self.jerk if self.jerk is not None else np.inf) / sigma_bar
+        jerk = _interval(x0 * qddd + 1.5 * u * qdd, xv * qddd + 1.5 * d * qdd + 0.5 * qd, lim_j)
+        floor = min(self.sigma_min**2, X)
+        low = max(_floor(x, u, dtau, floor), (floor - x - u * (dtau + h_next)) / (0.5 * dtau * dtau + dtau * h_next))
+        plan = min(reach(X), (target - u) / dtau, _brake(x, u, dtau, X, *line))
+        # |u(Δ)| ≤ u_cap: beyond it no x ≤ x_v keeps the end's accelerations (kept even when they are given up)
+        w = np.abs(qd[-1])
+        u_cap = float(np.min(np.where(w > _TINY, 2.0 * (self.share * self.acceleration + x_speed * np.abs(qdd[-1]))
+                                      / np.maximum(w, _TINY), math.inf)))
+        free = ((u_cap - u) / dtau, (-u_cap - u) / dtau)
+        for level, (a, b) in enumerate(((acc, jerk), (acc, free), (free, free)), start=1):
+            hi, lo = min(a[0], b[0], free[0], reach(x_speed)), max(a[1], b[1], free[1], low)
+            if lo <= hi + 1e-9 * (1.0 + abs(hi)):
+                v = max(min(hi, plan), lo)
+                return v, (0 if level == 1 and v <= plan + 1e-9 * (1.0 + abs(plan)) else level)
+        return max(reach(x_speed), low), 3
 
 
 @njit(cache=True, nogil=True)
@@ -200,6 +281,90 @@ def _least_violation(cq, dq, cp, dp, x, lo, hi):
             e = a + g * (b - a)
             fe = worst(e)
     return 0.5 * (a + b)
+
+
+def _interval(k0: np.ndarray, k1: np.ndarray, limit) -> tuple[float, float]:
+    """``(hi, lo)``: the ``v`` with ``|k0 + k1 v| ≤ limit`` elementwise (an entry with ``k1 ≈ 0`` bounds no ``v``;
+    the interval is empty if it is over its limit)."""
+    limit = np.broadcast_to(limit, k0.shape)
+    m = np.abs(k1) > _TINY
+    if np.any(np.abs(k0[~m]) > limit[~m] * (1.0 + 1e-9)):
+        return -math.inf, math.inf
+    if not m.any():
+        return math.inf, -math.inf
+    a, b = (limit[m] - k0[m]) / k1[m], (-limit[m] - k0[m]) / k1[m]
+    return float(np.min(np.maximum(a, b))), float(np.max(np.minimum(a, b)))
+
+
+def _floor(x: float, u: float, dtau: float, floor: float) -> float:
+    """The least ``v`` with ``x + u s + ½ v s² ≥ floor`` for every ``s ∈ [0, Δ]`` (``x ≥ floor``): the maximum over
+    ``s`` of ``2(floor − x − u s)/s²``, at ``s_c = 2(x − floor)/(−u)`` (value ``u²/(2(x − floor))``) if ``u < 0`` and
+    ``s_c ≤ Δ``, else at ``s = Δ``. Then ``σ > 0`` on the step and it ends."""
+    if u < 0.0 and 2.0 * (x - floor) <= -u * dtau:
+        return u * u / (2.0 * max(x - floor, _TINY))
+    return 2.0 * (floor - x - u * dtau) / (dtau * dtau)
+
+
+def _brake(x: float, u: float, dtau: float, x_next: float, s: float, v: float) -> float:
+    """The largest ``v'`` with ``x + uΔ + ½Δ²v' + (u + Δv' − s)₊²/(2v) ≤ x_next`` (the left side increases with
+    ``v'``): the reach ``v₁`` if it ends at ``u(Δ) ≤ s``, else ``(w + s − u)/Δ`` with ``w`` the positive root of
+    ``w²/(2v) + ½Δ w + K = 0``, ``K = x + ½Δ(u + s) − x_next < 0``."""
+    v1 = (x_next - x - u * dtau) / (0.5 * dtau * dtau)
+    if u + dtau * v1 <= s:
+        return v1
+    k = x + 0.5 * dtau * (u + s) - x_next
+    w = -2.0 * k / (0.5 * dtau + math.sqrt(max(0.25 * dtau * dtau - 2.0 * k / v, 0.0)))
+    return (w + s - u) / dtau
+
+
+@njit(cache=True, nogil=True)
+def clock1(sigma, sigma_dot, c, s):
+    """``(σ, σ̇, τ − τ_i)`` a real time ``s`` into a step that starts at ``(σ_i, σ̇_i)`` with ``du/dτ = 2c``: in real
+    time ``σ̈ = c σ`` (``u = 2σ̇`` and ``du/dt = σ du/dτ``), so ``σ = σ_i C + σ̇_i s S₁``,
+    ``τ − τ_i = σ_i s S₁ + σ̇_i s² S₂`` with ``C = cosh ωs``, ``S₁ = sinh(ωs)/(ωs)``, ``S₂ = (cosh ωs − 1)/(ωs)²``,
+    ``ω² = c`` (``cos``, ``sin`` for ``c < 0``; their series near ``ωs = 0``)."""
+    z = c * s * s
+    w = math.sqrt(abs(z))
+    if w < 1e-4:
+        cw, s1, s2 = 1.0 + 0.5 * z, 1.0 + z / 6.0, 0.5 + z / 24.0
+    elif z > 0.0:
+        half = math.sinh(0.5 * w)
+        cw, s1, s2 = math.cosh(w), math.sinh(w) / w, 2.0 * half * half / (w * w)
+    else:
+        half = math.sin(0.5 * w)
+        cw, s1, s2 = math.cos(w), math.sin(w) / w, 2.0 * half * half / (w * w)
+    return sigma * cw + sigma_dot * s * s1, sigma * c * s * s1 + sigma_dot * cw, sigma * s * s1 + sigma_dot * s * s * s2
+
+
+@njit(cache=True, nogil=True)
+def clock(sigma, sigma_dot, c, s):
+    """:func:`clock1` elementwise: arrays ``(σ, σ̇, τ − τ_i)``."""
+    sig, sd, tau = np.empty(s.size), np.empty(s.size), np.empty(s.size)
+    for k in range(s.size):
+        sig[k], sd[k], tau[k] = clock1(sigma[k], sigma_dot[k], c[k], s[k])
+    return sig, sd, tau
+
+
+@njit(cache=True, nogil=True)
+def duration(sigma, sigma_dot, c, h, sigma_end):
+    """The real time the step takes to advance ``τ`` by ``h`` (:func:`clock1`): Newton on ``τ(s) = h``
+    (``dτ/ds = σ > 0``), kept in the bracket it narrows, from the trapezoid ``2h/(σ_i + σ_{i+1})``."""
+    lo, hi = 0.0, math.inf
+    s = 2.0 * h / (sigma + sigma_end)
+    for _ in range(100):
+        sig, _, tau = clock1(sigma, sigma_dot, c, s)
+        err = tau - h
+        if abs(err) <= 1e-13 * h:
+            break
+        if err > 0.0:
+            hi = s
+        else:
+            lo = s
+        nxt = s - err / sig if sig > 0.0 else -1.0
+        if not lo < nxt < hi:
+            nxt = 0.5 * (lo + hi) if hi < math.inf else 2.0 * s
+        s = nxt
+    return s
 
 
 @dataclass(frozen=True)

@@ -4,9 +4,9 @@ The fabric is integrated in spans of ``dt`` (one Euler or RK4 step, or as many e
 the state needs); every accepted state ``(τ_i, q_i, q'_i, q''_i)`` is a knot, and between knots the path is the
 quintic Hermite curve through positions, velocities and accelerations (so the reference acceleration is
 continuous). With rated limits the knots are planned ahead by ``horizon`` and the clock ``σ = dτ/dt`` is the
-time scaling of ``fabric/time_scaling.py``: on step ``i``, ``σ(t) = σ_i + ½ u_i (t − T_i)`` and
-``τ(t) = τ_i + σ_i (t − T_i) + ¼ u_i (t − T_i)²``, for a real duration ``D_i = 2Δ_i / (σ_i + σ_{i+1})``.
-Without limits ``σ ≡ 1`` and ``τ = t``.
+time scaling of ``fabric/time_scaling.py``: on step ``i``, ``u = 2σ̇`` is linear in ``τ`` with slope ``v_i``, so in
+real time ``σ̈ = ½ v_i σ`` from ``(σ_i, σ̇_i)`` (``time_scaling.clock``), for a real duration ``D_i`` that ends the
+step at ``τ_{i+1}`` (``time_scaling.duration``). Without limits ``σ ≡ 1`` and ``τ = t``.
 
 A moving world (``world``: the fabric whose runtime inputs the knots were integrated on) is planned on its
 predicted motion: observed at fabric time ``τ₀`` at ``c₀`` with velocity ``v`` and acceleration ``a``, a moving
@@ -32,7 +32,7 @@ from numba import njit
 
 from fabricctl.fabric.fabric import Fabric
 from fabricctl.fabric.integrators import INTEGRATORS, ErrorControl
-from fabricctl.fabric.time_scaling import Step, TimeScaling, step_lines
+from fabricctl.fabric.time_scaling import Step, TimeScaling, clock, clock1, duration, step_lines
 from fabricctl.robots.description import RatedLimits
 
 Accel = Callable[[np.ndarray, np.ndarray], np.ndarray]
@@ -65,7 +65,7 @@ class Integration:
             control = ErrorControl(self.atol, self.rtol, max_dt=self.dt, min_dt=self.min_dt)
         scaling = None
         if self.rated is not None and self.time_scaling:
-            scaling = TimeScaling(self.rated.velocity, self.rated.acceleration, self.rated.tool_speed)
+            scaling = TimeScaling(self.rated.velocity, self.rated.acceleration, self.rated.tool_speed, self.rated.jerk)
         tool = tool_speed if self.rated is not None and self.rated.tool_speed is not None else None
         return Reference(accel, q0, dt=self.dt, method=self.method, control=control, scaling=scaling,
                          tool_speed=tool, max_speed=self.max_speed, world=world)  # fmt: skip
@@ -84,11 +84,11 @@ class Diverged(RuntimeError):
 
 @njit(cache=True, nogil=True)
 def quintic(q0, v0, a0, q1, v1, a1, r, h):
-    """Positions, velocities and accelerations of the quintic Hermite curves with ends ``(q, q', q'')`` (rows of
-    ``(k, n)`` arrays) at the fractions ``r[i]`` of steps of length ``h[i]``:
+    """Positions, velocities, accelerations and third derivatives of the quintic Hermite curves with ends
+    ``(q, q', q'')`` (rows of ``(k, n)`` arrays) at the fractions ``r[i]`` of steps of length ``h[i]``:
     ``q(r) = q₀ + r h q'₀ + ½ r² h² q''₀ + c₃ r³ + c₄ r⁴ + c₅ r⁵``."""
     k, n = q0.shape
-    p, v, a = np.empty((k, n)), np.empty((k, n)), np.empty((k, n))
+    p, v, a, jk = np.empty((k, n)), np.empty((k, n)), np.empty((k, n)), np.empty((k, n))
     for i in range(k):
         s, hs = r[i], h[i]
         s2, s3 = s * s, s * s * s
@@ -102,36 +102,37 @@ def quintic(q0, v0, a0, q1, v1, a1, r, h):
             p[i, j] = q0[i, j] + s * hv0 + 0.5 * s2 * ha0 + c3 * s3 + c4 * s4 + c5 * s5
             v[i, j] = (hv0 + s * ha0 + 3 * c3 * s2 + 4 * c4 * s3 + 5 * c5 * s4) / hs
             a[i, j] = (ha0 + 6 * c3 * s + 12 * c4 * s2 + 20 * c5 * s3) / (hs * hs)
-    return p, v, a
+            jk[i, j] = (6 * c3 + 24 * c4 * s + 60 * c5 * s2) / (hs * hs * hs)
+    return p, v, a, jk
 
 
 @njit(cache=True, nogil=True)
 def _step_bounds(Q, V, A, k, r, h, lim):
-    """The fields of step ``k``'s :class:`~fabricctl.fabric.time_scaling.Step` after ``Δ = h``: its limits at the
-    fractions ``r`` of :func:`quintic` between the knots ``k`` and ``k + 1`` (rows of ``Q``, ``V``, ``A``)."""
+    """Step ``k`` at the fractions ``r`` of :func:`quintic` between the knots ``k`` and ``k + 1`` (rows of ``Q``,
+    ``V``, ``A``): the fields of its :class:`~fabricctl.fabric.time_scaling.Step` after ``Δ = h`` and its points'
+    ``(q', q'', q''')``."""
     m = r.size
     rows, ends = np.full(m, k), np.full(m, k + 1)
-    _, v, a = quintic(Q[rows], V[rows], A[rows], Q[ends], V[ends], A[ends], r, np.full(m, h))
-    return step_lines(h, r, v, a, lim)
+    _, v, a, j = quintic(Q[rows], V[rows], A[rows], Q[ends], V[ends], A[ends], r, np.full(m, h))
+    return step_lines(h, r, v, a, lim), v, a, j
 
 
 @njit(cache=True, nogil=True)
-def _sample(times, seg, T, x, u, tau, Q, V, A):
-    """``(q_r, q̇_r, q̈_r, σ)`` at real ``times`` on the steps ``seg`` (the clock's ``T``, ``x``, ``u``; the knots
-    ``tau``, ``Q``, ``V``, ``A``): ``q̇_r = σ q'``, ``q̈_r = σ² q'' + ½ u q'`` on the quintic at
-    ``r = (σ_i s + ¼ u_i s²)/Δ_i``, ``s = t − T_i``."""
+def _sample(times, seg, T, x, u, v, tau, Q, V, A):
+    """``(q_r, q̇_r, q̈_r, σ)`` at real ``times`` on the steps ``seg`` (the clock's ``T``, ``x``, ``u``, ``v``; the
+    knots ``tau``, ``Q``, ``V``, ``A``): ``(σ, σ̇, τ)`` by :func:`~fabricctl.fabric.time_scaling.clock` at
+    ``s = t − T_i``, ``q̇_r = σ q'``, ``q̈_r = σ² q'' + σ̇ q'`` on the quintic at ``r = (τ − τ_i)/Δ_i``."""
     s = times - T[seg]
-    sig0, us = np.sqrt(x[seg]), u[seg]
-    sigma = sig0 + 0.5 * us * s
+    sigma, sigma_dot, dtau = clock(np.sqrt(x[seg]), 0.5 * u[seg], 0.5 * v[seg], s)
     h = tau[seg + 1] - tau[seg]
-    r = np.clip((sig0 * s + 0.25 * us * s * s) / h, 0.0, 1.0)
+    r = np.clip(dtau / h, 0.0, 1.0)
     j = seg + 1
-    q, v, a = quintic(Q[seg], V[seg], A[seg], Q[j], V[j], A[j], r, h)
-    qd, qdd = np.empty_like(v), np.empty_like(a)
-    for i in range(v.shape[0]):
-        for k in range(v.shape[1]):
-            qd[i, k] = sigma[i] * v[i, k]
-            qdd[i, k] = sigma[i] * sigma[i] * a[i, k] + 0.5 * us[i] * v[i, k]
+    q, qv, qa, _ = quintic(Q[seg], V[seg], A[seg], Q[j], V[j], A[j], r, h)
+    qd, qdd = np.empty_like(qv), np.empty_like(qa)
+    for i in range(qv.shape[0]):
+        for k in range(qv.shape[1]):
+            qd[i, k] = sigma[i] * qv[i, k]
+            qdd[i, k] = sigma[i] * sigma[i] * qa[i, k] + sigma_dot[i] * qv[i, k]
     return q, qd, qdd, sigma
 
 
@@ -160,7 +161,7 @@ class Reference:
         world: Fabric | None = None,
     ):
         self.accel, self.dt, self.scaling, self.max_speed = accel, dt, scaling, max_speed
-        self._limits = None if scaling is None else scaling.share * scaling.acceleration
+        self._limits = None if scaling is None else scaling.plan * scaling.acceleration
         self.world = world
         self.replans = 0
         self._seen = -1 if world is None else world.inputs.version
@@ -179,7 +180,9 @@ class Reference:
         self.tau = np.zeros(cap)
         self.Q, self.V, self.A = np.zeros((cap, n)), np.zeros((cap, n)), np.zeros((cap, n))
         self.xv, self.X = np.ones(cap), np.ones(cap)
-        self.x, self.u, self.T = np.ones(cap), np.zeros(cap), np.zeros(cap)
+        self.x, self.u, self.v = np.ones(cap), np.zeros(cap), np.zeros(cap)  # clock x = σ², u = dx/dτ at knots; du/dτ
+        self.T, self.D = np.zeros(cap), np.zeros(cap)  # real start and duration of each step
+        self.relaxed = [0] * 4  # forward steps by the constraints given up (``TimeScaling.slope``)
         q0 = np.array(q0, dtype=float)
         self.n = 0  # knots so far
         self._append(0.0, q0, np.zeros(n), accel(q0, np.zeros(n)))
@@ -230,8 +233,8 @@ class Reference:
     def _now(self, t: float) -> float:
         """The fabric time ``τ(t)`` of real time ``t`` on the step the clock is on."""
         i = self.seg
-        s = min(max(t - self.T[i], 0.0), self._duration(i))
-        return min(self.tau[i] + math.sqrt(self.x[i]) * s + 0.25 * self.u[i] * s * s, self.tau[i + 1])
+        s = min(max(t - self.T[i], 0.0), self.D[i])
+        return min(self.tau[i] + clock1(math.sqrt(self.x[i]), 0.5 * self.u[i], 0.5 * self.v[i], s)[2], self.tau[i + 1])
 
     def _predict(self, tau: float) -> None:
         """Place the moving obstacles where their motion puts them at fabric time ``tau`` (module docstring)."""
@@ -257,7 +260,7 @@ class Reference:
 
     def _append(self, tau, q, qd, qdd) -> None:
         if self.n == self.tau.shape[0]:
-            for name in ("tau", "Q", "V", "A", "xv", "X", "x", "u", "T"):
+            for name in ("tau", "Q", "V", "A", "xv", "X", "x", "u", "v", "T", "D"):
                 arr = getattr(self, name)
                 setattr(self, name, np.concatenate([arr, np.zeros_like(arr)]))
         i = self.n
@@ -296,18 +299,23 @@ class Reference:
             self._backward(old)
 
     def _step(self, i):
-        """Step ``i``'s acceleration limits at the fractions ``_CHECKS`` of it (cached: the knots are final)."""
+        """Step ``i`` at the fractions ``_CHECKS`` of it (cached: the knots are final): its acceleration limits as
+        bounds on a constant ``u`` (the plan), its points ``(f, q', q'', q''')`` (the forward pass) and the bound of
+        the fabric's own jerk on ``x`` (``TimeScaling.jerk_bound``)."""
+        assert self.scaling is not None
         while len(self._steps) <= i:
             k = len(self._steps)
             h = self.tau[k + 1] - self.tau[k]
-            self._steps.append(Step(h, *_step_bounds(self.Q, self.V, self.A, k, _CHECKS, h, self._limits)))
+            lines, v, a, j = _step_bounds(self.Q, self.V, self.A, k, _CHECKS, h, self._limits)
+            self._steps.append((Step(h, *lines), (_CHECKS, v, a, j), self.scaling.jerk_bound(j)))
         return self._steps[i]
 
     def _backward(self, old: int) -> None:
         """``X_i`` from the new horizon's end back to where it no longer changes (it only falls)."""
         assert self.scaling is not None
         for i in range(self.n - 2, self.fixed, -1):
-            new = self.scaling.controllable(self._step(i), self.X[i + 1], self.xv[i])
+            plan, _, x_jerk = self._step(i)
+            new = self.scaling.controllable(plan, self.X[i + 1], min(self.xv[i], x_jerk))
             if i < old - 1 and new >= self.X[i]:
                 break
             self.X[i] = new
@@ -315,31 +323,45 @@ class Reference:
     # ------------------------------------------------------------------ clock
 
     def _settle_start(self) -> float:
-        """The clock at the start: the largest controllable one (the robot starts at rest, ``q̇ = σ q' = 0``)."""
+        """The clock at the start: ``σ_min²`` (or the plan's ``X_0`` if lower), ``u = 0``; the robot starts at rest
+        (``q̇ = σ q' = 0``) and its acceleration ``x q''`` from ``q̈ = 0``, so the clock starts slow and ramps up."""
         if self.scaling is None:
             return 1.0
         while self.tau[self.n - 1] < self.scaling.horizon:
             self._extend()
-        return self.X[0]
+        return min(self.X[0], self.scaling.sigma_min**2)
+
+    def _line(self, i: int) -> tuple[float, float]:
+        """The braking line at knot ``i``: ``S``, the least slope of the bound ``X`` over the knots within
+        ``TimeScaling.window`` of it (a line below ``X`` there), and ``V = TimeScaling.braking`` at ``(q'_i, X_i)``."""
+        assert self.scaling is not None
+        k, S = i, math.inf
+        while k + 1 < self.n and (k == i or self.tau[k] - self.tau[i] < self.scaling.window):
+            S = min(S, (self.X[k + 1] - self.X[k]) / (self.tau[k + 1] - self.tau[k]))
+            k += 1
+        return S, self.scaling.braking(self.V[i], self.X[i])
 
     def _commit(self) -> None:
-        """Fix the next step's ``u`` (the largest the limits allow) once its end's bound is final."""
+        """Fix the next step's ``v = du/dτ`` (the largest the limits allow) once its end's bound is final."""
         i = self.seg + 1
         horizon = self.scaling.horizon if self.scaling is not None else 0.0
         while self.n < i + 2 or self.tau[self.n - 1] < self.tau[i + 1] + horizon:
             self._extend()
         if i > 0:
-            self.T[i] = self.T[i - 1] + self._duration(i - 1)
+            self.T[i] = self.T[i - 1] + self.D[i - 1]
+        h = self.tau[i + 1] - self.tau[i]
         if self.scaling is None:
-            self.u[i], self.x[i + 1] = 0.0, 1.0
+            self.v[i], self.u[i + 1], self.x[i + 1] = 0.0, 0.0, 1.0
         else:
-            u = self.scaling.rate(self.x[i], self._step(i), self.X[i + 1])
-            self.u[i] = u
-            self.x[i + 1] = max(self.x[i] + u * (self.tau[i + 1] - self.tau[i]), 0.0)
+            plan, points, _ = self._step(i)
+            target = self.scaling.rate(self.x[i], plan, self.X[i + 1])
+            bounds = (self.X[i + 1], self.xv[i + 1], self.tau[i + 2] - self.tau[i + 1])
+            v, level = self.scaling.slope(self.x[i], self.u[i], h, points, bounds, target, self._line(i + 1))
+            self.relaxed[level] += 1
+            self.v[i], self.u[i + 1] = v, self.u[i] + v * h
+            self.x[i + 1] = max(self.x[i] + (self.u[i] + 0.5 * v * h) * h, 0.0)
+        self.D[i] = duration(math.sqrt(self.x[i]), 0.5 * self.u[i], 0.5 * self.v[i], h, math.sqrt(self.x[i + 1]))
         self.seg, self.fixed = i, i + 1
-
-    def _duration(self, i: int) -> float:
-        return 2.0 * (self.tau[i + 1] - self.tau[i]) / (math.sqrt(self.x[i]) + math.sqrt(self.x[i + 1]))
 
     def at(self, times: np.ndarray):
         """The reference ``(q_r, q̇_r, q̈_r)`` and clock ``σ`` at increasing real times (rows); re-planned first if
@@ -350,9 +372,9 @@ class Reference:
             self._seen = self.world.inputs.version
         seg = np.empty(len(times), dtype=int)
         for k, t in enumerate(times):
-            while t >= self.T[self.seg] + self._duration(self.seg):
+            while t >= self.T[self.seg] + self.D[self.seg]:
                 self._commit()
             seg[k] = self.seg
         if self._motion:
             self._restore()
-        return _sample(times, seg, self.T, self.x, self.u, self.tau, self.Q, self.V, self.A)
+        return _sample(times, seg, self.T, self.x, self.u, self.v, self.tau, self.Q, self.V, self.A)

@@ -49,7 +49,7 @@ class RunSettings:
     rated: RatedLimits | None = None
     """The robot's rated limits: judged, and kept by time scaling (``fabric/time_scaling.py``)."""
     time_scaling: bool = True
-    jerk_limit: bool = False
+    jerk_limit: bool = True
     """Also fail a run whose reference jerk exceeds the rated jerk (else only reported in ``peaks``)."""
     goal_rotation: np.ndarray | None = None
     orientation_tolerance_deg: float | None = None

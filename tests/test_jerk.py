@@ -1,0 +1,117 @@
+"""Reference jerk within the rating (issue 26): the third-order clock, in theory and on a path it must brake on."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+
+from fabricctl.config.load import load_scene
+from fabricctl.fabric.integrators import ErrorControl
+from fabricctl.fabric.time_scaling import TimeScaling, clock1, duration
+from fabricctl.sim.reference import Reference
+from fabricctl.sim.runner import RunSettings
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def test_clock_is_the_closed_form_of_a_quadratic_x_in_fabric_time():
+    """``σ̈ = c σ`` in real time is ``x = σ²`` quadratic in ``τ`` with ``dx/dτ = 2σ̇`` and ``d²x/dτ² = 2c``; the
+    step's duration ends it at ``τ_i + h``."""
+    rng = np.random.default_rng(0)
+    for _ in range(300):
+        sigma, sigma_dot = rng.uniform(0.02, 1.0), rng.normal(scale=5.0)
+        c, s = rng.choice([0.0, 1e-9, 1.0]) * rng.normal(scale=3000.0), rng.uniform(0.0, 0.01)
+        sig, sd, tau = clock1(sigma, sigma_dot, c, s)
+        if sig <= 0.0:
+            continue
+        x, u = sigma**2, 2.0 * sigma_dot
+        np.testing.assert_allclose(sig**2, x + u * tau + c * tau**2, rtol=1e-9, atol=1e-12)
+        np.testing.assert_allclose(2.0 * sd, u + 2.0 * c * tau, rtol=1e-9, atol=1e-9)
+        eps = 1e-7  # dτ/ds = σ
+        np.testing.assert_allclose((clock1(sigma, sigma_dot, c, s + eps)[2] - tau) / eps, sig, rtol=1e-5, atol=1e-6)
+        h = tau if tau > 1e-6 else 1e-3
+        if x + u * h + c * h * h > 0.0 and tau > 1e-6:
+            d = duration(sigma, sigma_dot, c, h, math.sqrt(x + u * h + c * h * h))
+            np.testing.assert_allclose(d, s, rtol=1e-8)
+
+
+def _step_points(rng, n=3):
+    f = np.linspace(0.0, 1.0, 5)
+    return f, rng.normal(scale=1.0, size=(5, n)), rng.normal(scale=5.0, size=(5, n)), rng.normal(scale=1e3, size=(5, n))
+
+
+def _keeps_limits(clock, state, points, v, sigma=None):
+    """Whether slopes ``v`` (an array) keep the rated acceleration, the jerk with the exact ``σ(f) = √x(f)`` (or
+    ``sigma`` in its place) and ``x ≥ σ_min²`` at the step's points."""
+    x, u, h = state
+    f, qd, qdd, qddd = points
+    v = np.asarray(v, dtype=float)[:, None, None]
+    d = (f * h)[None, :, None]
+    xf, uf = x + u * d + 0.5 * v * d * d, u + v * d
+    acc = np.abs(xf * qdd + 0.5 * uf * qd) <= clock.share * clock.acceleration * (1 + 1e-9)
+    s = np.sqrt(np.maximum(xf, 0)) if sigma is None else sigma
+    jerk = s * np.abs(xf * qddd + 1.5 * uf * qdd + 0.5 * v * qd) <= clock.share * clock.jerk * (1 + 1e-9)
+    floor = xf[:, 1:, 0].min(axis=1) >= clock.sigma_min**2 * (1 - 1e-9)
+    return acc.all(axis=(1, 2)) & jerk.all(axis=(1, 2)) & floor
+
+
+def _keeps_plan(state, v, X, target, line):
+    """Whether slopes ``v`` end within the plan: ``x(Δ) ≤ X``, ``u(Δ) ≤ target``, the braking line."""
+    x, u, h = state
+    end_x, end_u = x + u * h + 0.5 * v * h * h, u + v * h
+    brake = end_x + np.maximum(end_u - line[0], 0.0) ** 2 / (2 * line[1])
+    return (end_x <= X * (1 + 1e-9)) & (end_u <= target + 1e-7) & (brake <= X * (1 + 1e-9))
+
+
+def test_forward_step_keeps_the_exact_limits_and_is_the_largest_slope():
+    """Where the forward step keeps everything (level 0), the chosen ``v`` keeps the rated acceleration and the
+    exact jerk ``σ(f)(x q''' + 3/2 u q'' + ½ v q')`` (``σ(f) = √x(f)``) at every point and ends within the plan;
+    and it is at least the largest ``v`` that keeps them with ``σ`` replaced by its bound 1."""
+    rng = np.random.default_rng(1)
+    clock = TimeScaling(np.array([2.0, 1.5, 2.5]), np.array([15.0, 7.5, 20.0]), jerk=np.array([7500, 3750, 1e4]))
+    grid = np.arange(-1e5, 1e5, 10.0)
+    kept = 0
+    for _ in range(120):
+        points = _step_points(rng)
+        state = (rng.uniform(0.05, 0.9), rng.normal(scale=2.0), rng.uniform(1e-3, 5e-3))
+        X, target = rng.uniform(0.05, 1.0), rng.normal(scale=20.0)
+        line = (rng.normal(scale=10.0), rng.uniform(1e3, 3e4))
+        v, level = clock.slope(*state, points, (X, 1.0, state[2]), target, line)
+        if level == 0:
+            kept += 1
+            assert _keeps_limits(clock, state, points, [v])[0] and _keeps_plan(state, v, X, target, line)
+            keep = _keeps_limits(clock, state, points, grid, sigma=1.0) & _keeps_plan(state, grid, X, target, line)
+            assert not keep.any() or v >= grid[keep].max() - 1e-6
+    assert kept > 30
+
+
+def test_braking_reference_keeps_the_rated_jerk_at_every_millisecond():
+    """A path at 3 rad/s (fabric time) into strong braking (issue 13's viability case) with a rated jerk of
+    100 rad/s³: the second-order clock switched from full acceleration to full braking between two steps
+    (``½ Δu q'`` of ~2·0.9·a in one sample); the third-order clock ramps, so every 1 ms difference of the reference
+    acceleration is within the rated jerk, the acceleration and speed within theirs, on the unscaled path."""
+
+    def accel(q, qd):
+        s = 0.5 * (1.0 + np.tanh((q[0] - 2.0) / 0.05))
+        return np.array([(1.0 - s) * 10.0 * (3.0 - qd[0]) - s * 20.0 * qd[0]])
+
+    clock = TimeScaling(np.array([2.0]), np.array([2.0]), jerk=np.array([100.0]))
+    ref = Reference(accel, np.zeros(1), dt=0.005, control=ErrorControl(max_dt=0.005), scaling=clock)
+    free = Reference(accel, np.zeros(1), dt=0.005, control=ErrorControl(max_dt=0.005))
+    t = np.arange(0.0, 20.0, 0.001)
+    q, qd, a, _ = ref.at(t)
+    assert q[-1, 0] > 2.15  # through the braking region
+    jerk = np.abs(np.diff(a[:, 0])) / 0.001
+    assert jerk.max() <= 100.0, jerk.max()
+    assert np.abs(a).max() <= 2.0 and np.abs(qd).max() <= 2.0
+    assert ref.relaxed[2:] == [0, 0]  # the limits kept on every step
+    n = min(ref.n, free.n)
+    np.testing.assert_array_equal(ref.Q[:n], free.Q[:n])
+
+
+def test_jerk_is_judged_by_default_for_a_robot_that_rates_it():
+    cfg, _ = load_scene(ROOT / "scenes/franka_cubbies.yaml")
+    assert cfg.success.jerk_limit is True
+    assert RunSettings(duration=1.0).jerk_limit is True
