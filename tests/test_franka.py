@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -10,6 +11,7 @@ import pytest
 from fabricctl.compile import compile_fabric
 from fabricctl.config.load import load_behavior, load_scene
 from fabricctl.experiments.scene_runtime import SceneRuntime
+from fabricctl.fabric import kernels
 from fabricctl.fabric.execution import resolve
 from fabricctl.maps.boxes import SpheresToBoxes
 from fabricctl.terms.cubby import ColumnMetric, ExtractionMetric
@@ -98,6 +100,52 @@ def test_cubby_metric_gradients_match_finite_differences(runtime):
         for x in (here.center + [0.05, 0.02, -0.03], target.center + [0.1, 0.05, 0.02], target.front + [0.02, 0.3, 0]):
             g, dg = shape(x)
             np.testing.assert_allclose(dg, fd_jacobian(lambda z, s=shape: np.atleast_1d(s(z)[0]), x)[0], atol=1e-5)
+
+
+def test_cubby_switch_ramps_are_c1_and_compiled_alike(runtime):
+    """With a switch band ``b`` Eq. 13's steps are C¹ ramps: inside them (``0 < S < 1``) the gradient is the finite
+    difference of the metric and the compiled kernel gives the same value and gradient; the metric falls to zero at
+    the old step continuously (``O(ε²)`` at ``ε`` inside it) and equals the stepped one ``b`` inside."""
+    here, target = runtime.cubbies["front_top_middle"], runtime.cubbies["right_low"]
+    band = 0.02
+    shapes = {
+        "extraction": (ExtractionMetric(here, target, 20.0, 0.0, 20.0, 0.15, 0.1, band=band), here),
+        "column": (ColumnMetric(target, 20.0, 0.1, 2.0, 0.0, 0.1, origin=target.center, band=band), target),
+    }
+    rng = np.random.default_rng(4)
+    for name, (shape, cubby) in shapes.items():
+        stepped = replace(shape, band=0.0)
+        code = shape.compiled()
+        pr = np.zeros(kernels.ISO_WIDTH)
+        pr[: len(code.params)] = code.params
+        origin = np.zeros(3) if shape.__class__ is ExtractionMetric else shape.origin
+        ramped = 0
+        for _ in range(400):
+            # points just inside the front range and, for the extraction, near its column's edge
+            y1 = 0.1 - rng.uniform(0.0, 1.5 * band)
+            lateral = rng.normal(size=3)
+            lateral -= (lateral @ cubby.normal) * cubby.normal
+            lateral /= np.linalg.norm(lateral)
+            yc = (0.75 * here.size - rng.uniform(0.0, 1.5 * band)) if name == "extraction" else rng.uniform(0, 0.1)
+            x = cubby.front + y1 * cubby.normal + yc * lateral - origin  # the shape's own coordinates
+            g, dg = shape(x)
+            dk = np.zeros(3)
+            gk, on = kernels._metric(code.kind, pr, x, dk)
+            assert gk == pytest.approx(g, rel=1e-12, abs=1e-12) and (on or g == 0.0)
+            np.testing.assert_allclose(dk, dg, rtol=1e-10, atol=1e-10)
+            g0 = stepped(x)[0]
+            if 1e-6 < g < g0 - 1e-6:  # inside a ramp
+                ramped += 1
+                fd = fd_jacobian(lambda z: np.atleast_1d(shape(z)[0]), x)[0]
+                np.testing.assert_allclose(dg, fd, atol=1e-5 * max(1.0, float(np.abs(dg).max())))
+            assert g <= g0 + 1e-12
+        assert ramped > 100, name
+        for eps in (1e-3, 1e-4):  # continuous at the old step: S = 3(ε/b)² − 2(ε/b)³
+            x = cubby.front + (0.1 - eps) * cubby.normal - origin
+            full = stepped(x)[0]
+            assert shape(x)[0] == pytest.approx(full * (3 * (eps / band) ** 2 - 2 * (eps / band) ** 3), rel=1e-9)
+        x = cubby.front + (0.1 - band) * cubby.normal - origin
+        assert shape(x)[0] == pytest.approx(stepped(x)[0], rel=1e-12)
 
 
 def test_layer2_and_3_geometry_is_hd2(runtime):

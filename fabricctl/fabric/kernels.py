@@ -439,6 +439,15 @@ def _axis(x0, x1, x2, pr, j):
     return y2, 0.0, 0.0, 0.0, dn
 
 
+@njit(**INLINE)
+def _ramp(z, z0, band):
+    """``terms.cubby.ramp``: ``(S, dS/dz)`` of ``step(z < z₀)`` smoothed over ``band`` (``z < z₀`` here)."""
+    if band <= 0.0 or z <= z0 - band:
+        return 1.0, 0.0
+    t = (z0 - z) / band
+    return t * t * (3.0 - 2.0 * t), -6.0 * t * (1.0 - t) / band
+
+
 @njit(**JIT)
 def _metric(kind, pr, z, dg):
     """``(g, on)`` of a metric shape at ``z`` (its gradient into ``dg``); ``on`` false for a metric that is
@@ -465,15 +474,24 @@ def _metric(kind, pr, z, dg):
             dg[i] = c * (z[i] / r) if r > 1e-12 else 0.0
         return (pr[0] - pr[1]) * s + pr[1], True
     if kind == M_EXTRACTION:
-        yc, _, _, _, y1 = _axis(z[0], z[1], z[2], pr, 0)
+        yc, c0, c1, c2, y1 = _axis(z[0], z[1], z[2], pr, 0)
         if y1 >= pr[7] or yc >= pr[6]:
             return 0.0, False
         y2, g0, g1, g2, _ = _axis(z[0], z[1], z[2], pr, 8)
         al = pr[16]
         t = math.tanh(al * (y2 - pr[17]))
         c = pr[14] * (0.5 * al * (1.0 - t * t))
-        dg[0], dg[1], dg[2] = c * g0, c * g1, c * g2
-        return pr[14] * (0.5 * (t + 1.0)) + pr[15], True
+        m = pr[14] * (0.5 * (t + 1.0)) + pr[15]
+        if pr[18] <= 0.0:  # steps
+            dg[0], dg[1], dg[2] = c * g0, c * g1, c * g2
+            return m, True
+        w1, dw1 = _ramp(y1, pr[7], pr[18])
+        wc, dwc = _ramp(yc, pr[6], pr[18])
+        w, a1, ac = w1 * wc, m * dw1 * wc, m * w1 * dwc
+        dg[0] = w * c * g0 + a1 * pr[3] + ac * c0
+        dg[1] = w * c * g1 + a1 * pr[4] + ac * c1
+        dg[2] = w * c * g2 + a1 * pr[5] + ac * c2
+        return w * m, True
     # column metrics: x = z + origin
     y2, g0, g1, g2, dn = _axis(z[0] + pr[0], z[1] + pr[1], z[2] + pr[2], pr, 3)
     t = math.tanh(-1.0 * pr[9] * (y2 - pr[10]))
@@ -492,8 +510,10 @@ def _metric(kind, pr, z, dg):
     if dn >= pr[13]:
         return 0.0, False
     c = (pr[11] - pr[12]) * ds
-    dg[0], dg[1], dg[2] = c * g0, c * g1, c * g2
-    return (pr[11] - pr[12]) * s + pr[12], True
+    m = (pr[11] - pr[12]) * s + pr[12]
+    w, dw = _ramp(dn, pr[13], pr[14])
+    dg[0], dg[1], dg[2] = w * c * g0 + m * dw * pr[6], w * c * g1 + m * dw * pr[7], w * c * g2 + m * dw * pr[8]
+    return w * m, True
 
 
 @njit(**JIT)

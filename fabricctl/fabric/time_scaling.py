@@ -148,7 +148,8 @@ class TimeScaling:
         whole step and on the next one at constant ``u`` (``x(Δ) + u(Δ) h' ≥ x_f``: the next step need not bend ``u``
         up sharply to stay above it); ``x(Δ) ≤ x_v``. Within them the largest ``v`` at most the plan's: the reach
         ``x(Δ) ≤ X``, ``u(Δ) ≤ target`` (the plan's rate) and the braking line ``line = (S, V)``,
-        ``x(Δ) + (u(Δ) − S)₊²/(2V) ≤ X`` (monotone in ``v``) — the lowest ``v`` of the limits if the plan asks for
+        ``x(Δ) + (u(Δ) − S)₊²/(2V) ≤ X`` (monotone in ``v``) and the rate line ``u(Δ) ≤ B`` (``line = (S, V, B)``,
+        :func:`window_lines`) — the lowest ``v`` of the limits if the plan asks for
         less. If the limits admit no ``v``, the jerk, then the accelerations are given up (``|u(Δ)|`` stays below the
         largest rate any ``x ≤ x_v`` allows at the end). Returns ``(v, level)``: 0 the plan kept, 1 the limits only,
         2 without the jerk, 3 only the floor and ``x_v``."""
@@ -167,7 +168,7 @@ class TimeScaling:
         jerk = _interval(x0 * qddd + 1.5 * u * qdd, xv * qddd + 1.5 * d * qdd + 0.5 * qd, lim_j)
         floor = min(self.sigma_min**2, X)
         low = max(_floor(x, u, dtau, floor), (floor - x - u * (dtau + h_next)) / (0.5 * dtau * dtau + dtau * h_next))
-        plan = min(reach(X), (target - u) / dtau, _brake(x, u, dtau, X, *line))
+        plan = min(reach(X), (target - u) / dtau, _brake(x, u, dtau, X, line[0], line[1]), (line[2] - u) / dtau)
         # |u(Δ)| ≤ u_cap: beyond it no x ≤ x_v keeps the end's accelerations (kept even when they are given up)
         w = np.abs(qd[-1])
         u_cap = float(np.min(np.where(w > _TINY, 2.0 * (self.share * self.acceleration + x_speed * np.abs(qdd[-1]))
@@ -315,6 +316,40 @@ def _brake(x: float, u: float, dtau: float, x_next: float, s: float, v: float) -
     k = x + 0.5 * dtau * (u + s) - x_next
     w = -2.0 * k / (0.5 * dtau + math.sqrt(max(0.25 * dtau * dtau - 2.0 * k / v, 0.0)))
     return (w + s - u) / dtau
+
+
+@njit(cache=True, nogil=True)
+def window_lines(tau, X, V, A, i, n, window, x_now, lim_a, lim_j):
+    """Over the knots ``k ≥ i`` within ``window`` of ``τ_i`` (at least one step): ``S``, the least slope of the
+    bound ``X``, and the rate line ``B``, the largest ``u`` at ``τ_i`` from which every knot's rated accelerations
+    can still be met. At knot ``k`` (``d = τ_k − τ_i``) joint ``j`` keeps ``x q''_kj + ½ u q'_kj`` within
+    ``c a_j`` for ``u ≤ β − α x`` (``β = 2 c a_j/|q'_kj|``, ``α = 2 q''_kj sgn q'_kj/|q'_kj|``), and ``u`` can fall
+    by ``W d`` before it, ``W = c j_j/(|q'_kj| √X_k)`` the slope ``|du/dτ|`` that half the jerk rating allows
+    there. With ``x`` at the knot either at its bound ``X_k`` or ``x_now + u d`` (``u`` held), ``α > 0`` gives
+    ``u ≤ max(β − α X_k + W d, (β − α x_now + W d)/(1 + α d))`` and ``α ≤ 0`` ``u ≤ β + W d``; ``B`` is the least
+    over the knots and joints. A clock whose ``u`` ends the step above ``B`` cannot bring ``u`` down to what a
+    knot ahead allows before it reaches it: at the start ``q' = 0`` bounds no ``u``, but ``q'`` grows within
+    milliseconds and with it ``½ u q'``."""
+    k, S, B = i, math.inf, math.inf
+    while True:
+        xk = max(X[k], 1e-12)
+        d = tau[k] - tau[i]
+        for j in range(V.shape[1]):
+            w = abs(V[k, j])
+            if w > 1e-12:
+                alpha = 2.0 * A[k, j] * (1.0 if V[k, j] > 0.0 else -1.0) / w
+                beta = 2.0 * lim_a[j] / w
+                fall = lim_j[j] / (w * math.sqrt(xk)) * d
+                if alpha > 0.0:
+                    b = max(beta - alpha * xk + fall, (beta - alpha * x_now + fall) / (1.0 + alpha * d))
+                else:
+                    b = beta + fall
+                B = min(B, b)
+        if not (k + 1 < n and (k == i or tau[k] - tau[i] < window)):
+            break
+        S = min(S, (X[k + 1] - X[k]) / (tau[k + 1] - tau[k]))
+        k += 1
+    return S, B
 
 
 @njit(cache=True, nogil=True)

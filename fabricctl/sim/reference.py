@@ -32,7 +32,7 @@ from numba import njit
 
 from fabricctl.fabric.fabric import Fabric
 from fabricctl.fabric.integrators import INTEGRATORS, ErrorControl
-from fabricctl.fabric.time_scaling import Step, TimeScaling, clock, clock1, duration, step_lines
+from fabricctl.fabric.time_scaling import Step, TimeScaling, clock, clock1, duration, step_lines, window_lines
 from fabricctl.robots.description import RatedLimits
 
 Accel = Callable[[np.ndarray, np.ndarray], np.ndarray]
@@ -162,6 +162,7 @@ class Reference:
     ):
         self.accel, self.dt, self.scaling, self.max_speed = accel, dt, scaling, max_speed
         self._limits = None if scaling is None else scaling.plan * scaling.acceleration
+        self._rated = None if scaling is None else scaling.share * scaling.acceleration
         self.world = world
         self.replans = 0
         self._seen = -1 if world is None else world.inputs.version
@@ -331,15 +332,15 @@ class Reference:
             self._extend()
         return min(self.X[0], self.scaling.sigma_min**2)
 
-    def _line(self, i: int) -> tuple[float, float]:
-        """The braking line at knot ``i``: ``S``, the least slope of the bound ``X`` over the knots within
-        ``TimeScaling.window`` of it (a line below ``X`` there), and ``V = TimeScaling.braking`` at ``(q'_i, X_i)``."""
-        assert self.scaling is not None
-        k, S = i, math.inf
-        while k + 1 < self.n and (k == i or self.tau[k] - self.tau[i] < self.scaling.window):
-            S = min(S, (self.X[k + 1] - self.X[k]) / (self.tau[k + 1] - self.tau[k]))
-            k += 1
-        return S, self.scaling.braking(self.V[i], self.X[i])
+    def _line(self, i: int) -> tuple[float, float, float]:
+        """The braking and rate lines at knot ``i`` (``time_scaling.window_lines`` over ``TimeScaling.window``):
+        ``S``, the least slope of the bound ``X`` ahead, ``V = TimeScaling.braking`` at ``(q'_i, X_i)``, and ``B``,
+        the largest ``u`` from which the knots ahead can still be met."""
+        sc = self.scaling
+        assert sc is not None
+        jerk = sc.share * (sc.jerk if sc.jerk is not None else np.full(sc.acceleration.shape, np.inf))
+        S, B = window_lines(self.tau, self.X, self.V, self.A, i, self.n, sc.window, self.x[i - 1], self._rated, jerk)
+        return S, sc.braking(self.V[i], self.X[i]), B
 
     def _commit(self) -> None:
         """Fix the next step's ``v = du/dτ`` (the largest the limits allow) once its end's bound is final."""

@@ -1,7 +1,10 @@
 """Layer 2 cubby heuristics (Sec. IX-A2) on the end-effector position ``x ∈ R³``.
 
 Front-plane distance ``y₁`` and centre-line distance ``y₂`` of a cubby; switches ``step(y₁ < d_f)`` and
-``s(y₂) = ½(tanh(±α_m (y₂ − r)) + 1)``.
+``s(y₂) = ½(tanh(±α_m (y₂ − r)) + 1)``. With a switch band ``b > 0`` each ``step(z < z₀)`` is the C¹ ramp
+``S((z₀ − z)/b)``, ``S(t) = 3t² − 2t³`` on ``[0, 1]`` (0 below, 1 above): the same support, on fully from ``b``
+inside it, so the metric and the fabric's acceleration are continuous where the tool crosses a switch (a step
+there jumps ``q''`` and the reference jerk with it); ``b = 0`` is the paper's step.
 
 - ``cubby_extraction``: for every cubby, ``G_w = step(y₁ᶜ < d_f) · step(y₂ᶜ < inside) ·
   ((m̄ − m̲) s⁺(y₂ᵗ) + m̲) I`` (Eq. 13; ``t`` the target cubby), potential Eq. 12 on ``y₁ᶜ``: out of any cubby
@@ -33,6 +36,16 @@ from fabricctl.terms.fabric_term import FabricTerm
 from fabricctl.terms.shapes import LimitBarrier, RadialBasis, Shape, SmoothNorm
 
 
+def ramp(z: float, z0: float, band: float) -> tuple[float, float]:
+    """``(S, dS/dz)`` of the C¹ switch ``step(z < z₀)`` smoothed over ``band`` (module docstring)."""
+    if z >= z0:
+        return 0.0, 0.0
+    if band <= 0.0 or z <= z0 - band:
+        return 1.0, 0.0
+    t = (z0 - z) / band
+    return t * t * (3.0 - 2.0 * t), -6.0 * t * (1.0 - t) / band
+
+
 def _switch(y: float, alpha: float, r: float, sign: float) -> tuple[float, float]:
     t = math.tanh(sign * alpha * (y - r))
     return 0.5 * (t + 1.0), 0.5 * sign * alpha * (1.0 - t * t)
@@ -51,6 +64,8 @@ class ExtractionMetric(Shape):
     r: float
     front_range: float
     column_scale: float = 0.75
+    band: float = 0.0
+    """Width (m) of the C¹ ramps of ``step(y₁ < d_f)`` and ``step(y_c < column)``; 0: steps."""
 
     @property
     def column(self) -> float:
@@ -58,20 +73,24 @@ class ExtractionMetric(Shape):
         return self.column_scale * self.here.size
 
     def __call__(self, x):
-        y1, _ = self.here.front_distance(x)
-        yc, _ = self.here.axis_distance(x)
+        y1, n1 = self.here.front_distance(x)
+        yc, gc = self.here.axis_distance(x)
         if y1 >= self.front_range or yc >= self.column:
             return 0.0, np.zeros(3)
+        w1, dw1 = ramp(y1, self.front_range, self.band)
+        wc, dwc = ramp(yc, self.column, self.band)
         y2, g2 = self.target.axis_distance(x)
         s, ds = _switch(y2, self.alpha_m, self.r, +1.0)
-        return (self.m_high - self.m_low) * s + self.m_low, (self.m_high - self.m_low) * ds * g2
+        m, dm = (self.m_high - self.m_low) * s + self.m_low, (self.m_high - self.m_low) * ds * g2
+        w = w1 * wc
+        return w * m, w * dm + m * (dw1 * wc * n1 + w1 * dwc * gc)
 
     only_3d = True
 
     def compiled(self):
         h, t = self.here, self.target
         mp = [*h.front, *h.normal, self.column, self.front_range, *t.front, *t.normal]
-        mp += [self.m_high - self.m_low, self.m_low, +1.0 * self.alpha_m, self.r]
+        mp += [self.m_high - self.m_low, self.m_low, +1.0 * self.alpha_m, self.r, self.band]
         return Compiled("metric", codes.M_EXTRACTION, mp)
 
 
@@ -99,8 +118,8 @@ class FrontPlanePotential(Shape):
 
 @dataclass(frozen=True)
 class ColumnMetric(Shape):
-    """``G = step(y₁ < d_f)((m̄ − m̲) s⁻(y₂) + m̲)`` (on in the target's cylinder), or with ``base`` given,
-    ``base(x − x₀)·(1 − s⁻(y₂))`` (off in the target's column)."""
+    """``G = step(y₁ < d_f)((m̄ − m̲) s⁻(y₂) + m̲)`` (on in the target's cylinder; the step a C¹ ramp of width
+    ``band``), or with ``base`` given, ``base(x − x₀)·(1 − s⁻(y₂))`` (off in the target's column)."""
 
     target: Cubby
     alpha_m: float
@@ -110,6 +129,7 @@ class ColumnMetric(Shape):
     front_range: float = 0.1
     base: Shape | None = None
     origin: np.ndarray | None = None
+    band: float = 0.0
 
     only_3d = True
 
@@ -120,7 +140,7 @@ class ColumnMetric(Shape):
         t = self.target
         mp = [*self.origin, *t.front, *t.normal, self.alpha_m, self.r]
         if self.base is None:
-            return Compiled("metric", codes.M_COLUMN, [*mp, self.m_high, self.m_low, self.front_range])
+            return Compiled("metric", codes.M_COLUMN, [*mp, self.m_high, self.m_low, self.front_range, self.band])
         b = self.base
         return Compiled("metric", codes.M_COLUMN_RBF, [*mp, b.m_high, b.m_low, b.alpha_m])
 
@@ -131,10 +151,12 @@ class ColumnMetric(Shape):
         if self.base is not None:
             b, db = self.base(xo)
             return b * (1.0 - s), db * (1.0 - s) - b * ds * g2
-        y1, _ = self.target.front_distance(x)
+        y1, n1 = self.target.front_distance(x)
         if y1 >= self.front_range:
             return 0.0, np.zeros(3)
-        return (self.m_high - self.m_low) * s + self.m_low, (self.m_high - self.m_low) * ds * g2
+        w, dw = ramp(y1, self.front_range, self.band)
+        m = (self.m_high - self.m_low) * s + self.m_low
+        return w * m, w * (self.m_high - self.m_low) * ds * g2 + m * dw * n1
 
 
 class ExtractionParams(Params):
@@ -145,6 +167,10 @@ class ExtractionParams(Params):
     front_range: float = Field(0.1, gt=0, le=10, description="metric on while y₁ < front_range (m)")
     column_scale: float = Field(
         0.75, gt=0, description="metric on within column_scale × size of the cubby's centre line"
+    )
+    switch_band: float = Field(
+        0.0, ge=0, le=0.1, description="width (m) of the C¹ ramps that replace the steps at front_range and the "
+        "column's edge (the metric on fully this far inside them); 0: the paper's steps"
     )
     a1: float = Field(0.0, ge=0, le=10000)
     a2: float = Field(1.0, ge=0, le=10000)
@@ -170,7 +196,9 @@ class CubbyExtraction(TermType):
                 FabricTerm(
                     f"{term}:{c.name}",
                     layer,
-                    ExtractionMetric(c, target, p.m_high, p.m_low, p.alpha_m, p.r, p.front_range, p.column_scale),
+                    ExtractionMetric(
+                        c, target, p.m_high, p.m_low, p.alpha_m, p.r, p.front_range, p.column_scale, p.switch_band
+                    ),
                     FrontPlanePotential(c, barrier, p.front_range + c.size),
                     role,
                     form,
@@ -188,6 +216,9 @@ class CubbyAttractionParams(Params):
     front_range: float = Field(0.1, gt=0, le=10)
     k: float = Field(2.0, gt=0, le=10000)
     alpha_psi: float = Field(10.0, gt=0, le=1000)
+    switch_band: float = Field(
+        0.0, ge=0, le=0.1, description="width (m) of the C¹ ramp that replaces the step at front_range; 0: a step"
+    )
     behind: float = Field(
         0.0, ge=0, le=1, description="attract the point this far behind the frame on its z axis to as far in front "
         "of the target along the cubby's normal (m): the tool turned onto the cubby's axis; 0: the frame's origin"
@@ -212,7 +243,8 @@ class CubbyAttraction(TermType):
         offset = Offset(ctx.goal() + ahead)
         space = ctx.add_space(f"{point}/{term}", point, offset)
         metric = ColumnMetric(
-            target, p.alpha_m, p.r, p.m_high, p.m_low, p.front_range, origin=np.array(ctx.goal() + ahead)
+            target, p.alpha_m, p.r, p.m_high, p.m_low, p.front_range, origin=np.array(ctx.goal() + ahead),
+            band=p.switch_band,
         )
 
         def follow(goal, R):  # the target cubby stays the compiled one
