@@ -12,9 +12,9 @@ import numpy as np
 
 # 1-D shapes (kernels._shape1)
 INV_POWER, LIMIT_BARRIER, INSIDE_MARGIN, DEADBAND, LEVEL, HELD_MARGIN = 0, 1, 2, 3, 4, 5
-# bank term row: [mkind, m0..m4, pkind, p0..p4, lagrangian, forcing role, metric gate, policy gate]
-LAG, FORCING, MGATE, PGATE = 12, 13, 14, 15
-BANK_WIDTH = 16
+# bank term row: [mkind, m0..m4, pkind, p0..p4, lagrangian, forcing role, metric gate, policy gate, gate band]
+LAG, FORCING, MGATE, PGATE, GBAND = 12, 13, 14, 15, 16
+BANK_WIDTH = 17
 # moving-obstacle barrier row (terms/moving_barrier.py, kernels.moving_leaf):
 # [mkind, m0..m4, pkind, p0..p4, damping β_max, reach R, depth D, gate speed v_g]
 MV_DAMPING, MV_REACH, MV_DEPTH, MV_GATE = 12, 13, 14, 15
@@ -49,12 +49,13 @@ def encode_1d(shape) -> tuple[int, list[float]] | None:
     return _form(shape, "1d")
 
 
-def encode_bank(metric, potential, role, form, metric_gate, policy_gate) -> np.ndarray | None:
-    m, p = encode_1d(metric), encode_1d(potential)
+def encode_bank(term) -> np.ndarray | None:
+    """The bank row of a 1-D fabric term (``SeparableTerm``, ``FabricTerm``) whose shapes have compiled forms."""
+    m, p = encode_1d(term.metric), encode_1d(term.potential)
     if m is None or p is None:
         return None
-    row = [float(m[0]), *m[1], float(p[0]), *p[1]]
-    row += [float(form == "lagrangian"), float(role == "forcing"), float(bool(metric_gate)), float(bool(policy_gate))]
+    row = [float(m[0]), *m[1], float(p[0]), *p[1], float(term.form == "lagrangian"), float(term.role == "forcing")]
+    row += [float(bool(term.metric_gate)), float(bool(term.policy_gate)), float(getattr(term, "gate_band", 0.0))]
     return np.array(row, dtype=float)
 
 

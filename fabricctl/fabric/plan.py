@@ -152,9 +152,14 @@ def _forcing(t) -> bool:
 
 
 # --------------------------------------------------------------------------------------------- 1-D limits
+def _smooth(bank: np.ndarray) -> bool:
+    """Whether a bank gates a geometry metric smoothly: its energy metric then differs from the channels' (``M[4]``)."""
+    return bool(np.any(bank[:, kernels.GBAND] > 0.0))
+
+
 def _bank(terms) -> np.ndarray | None:
     """The 1-D bank rows ``(T, BANK_WIDTH)`` of separable terms whose shapes have compiled forms, else ``None``."""
-    rows = [kernels.encode_bank(t.metric, t.potential, t.role, t.form, t.metric_gate, t.policy_gate) for t in terms]
+    rows = [kernels.encode_bank(t) for t in terms]
     return None if any(r is None for r in rows) else np.array(rows)
 
 
@@ -274,7 +279,9 @@ class _ShapeBlock:
                 return
             active = active[keep]
         y, xd, Jd, n = m.coal_pairs(P, V, C, keep, active)
-        kernels.pairs_block(self.batch.J, self.rows, y, xd, Jd, np.ascontiguousarray(n), self.bank, M, f)
+        W = V[None] - m.velocities[m.other][keep][:, None]  # relative velocities: the smooth gates' speeds
+        vs = np.sqrt((W * W).sum(axis=2))
+        kernels.pairs_block(self.batch.J, self.rows, y, xd, vs, Jd, np.ascontiguousarray(n), self.bank, M, f)
 
 
 def _primitives(m, rows: np.ndarray) -> tuple:
@@ -657,7 +664,7 @@ def build_plan(tree: TransformTree, law: ExecutionLaw, goal_space: str, goal_cha
         t = c.terms[0]
         if plan_term(t) is None:
             return None
-        return kernels.encode_bank(t.metric, t.potential, t.role, t.form, t.metric_gate, t.policy_gate)
+        return kernels.encode_bank(t)
 
     def point_block(base: _Base, node: Node) -> None:
         nonlocal exact, tree_prepare
@@ -696,6 +703,7 @@ def build_plan(tree: TransformTree, law: ExecutionLaw, goal_space: str, goal_cha
             blocks.append(_PointBlock(base, n, placed, execution, follows))
         for maps, bank in spheres.values():
             blocks.append(_SphereDistanceBlock(base, n, maps, bank))
+            exact = exact and not _smooth(bank[None, :])
 
     _goal_origins: dict[str, np.ndarray] = {}
     # root and its offsets
@@ -713,7 +721,8 @@ def build_plan(tree: TransformTree, law: ExecutionLaw, goal_space: str, goal_cha
             exact = False
             continue
         t = c.terms[0]
-        key = (t.metric, t.potential, t.role, t.form, t.metric_gate, t.policy_gate)
+        key = (t.metric, t.potential, t.role, t.form, t.metric_gate, t.policy_gate, getattr(t, "gate_band", 0.0))
+        exact = exact and not _smooth(bank)
         limits.setdefault(key, ([], [], bank))
         limits[key][0].append(c.map)
         limits[key][1].append(t)
@@ -746,6 +755,7 @@ def build_plan(tree: TransformTree, law: ExecutionLaw, goal_space: str, goal_cha
         kin = c.map.kinematics
         names = frames[id(kin)][1]
         rows = [names.index((nm, origin)) for nm in c.map.frames]
+        exact = exact and (role(c) == "moving_shapes" or not _smooth(bank))
         if role(c) == "boxes":
             blocks.append(_BoxBlock(c.map, batches[id(kin)], rows, bank))
         elif role(c) == "sphere_pairs":

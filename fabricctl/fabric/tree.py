@@ -45,6 +45,12 @@ class TaskMap(ABC):
         depend on time."""
         return None
 
+    def gate_speeds(self) -> np.ndarray | None:
+        """Per coordinate, at the last call, the speed ``v`` of what the coordinate measures (a sphere's speed
+        relative to the obstacle; the root's ``‖q̇‖`` for a joint coordinate): HD1 in ``ẏ``, ``|ẋᵢ| ≤ vᵢ``, the
+        reference of the smooth velocity gates (``terms.fabric_term.smooth_gate``); ``None``: no such speed."""
+        return getattr(self, "_speeds", None)
+
 
 @dataclass(frozen=True)
 class Channels:

@@ -45,6 +45,7 @@ class CoordinateLimit(TaskMap):
         self.limit = float(limit)
 
     def __call__(self, y, yd):
+        self._speeds = np.array([float(np.sqrt(yd @ yd))])
         J = np.zeros((1, self.n))
         J[0, self.index] = self.sign
         return np.array([self.sign * (y[self.index] - self.limit)]), J, np.zeros(1)
@@ -86,6 +87,7 @@ class SphereDistance(TaskMap):
         rel = yd - self.velocity
         ndot = float(n @ rel)
         self._rate = np.array([-float(n @ self.velocity) / self.radius])
+        self._speeds = np.array([float(np.sqrt(rel @ rel)) / self.radius])
         return (
             np.array([dist / self.radius - 1.0]),
             (n / self.radius)[None, :],

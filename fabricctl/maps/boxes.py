@@ -72,6 +72,7 @@ class SpheresToBoxes(TaskMap):
         y = (dist - self.radii[:, None] - self.margin).reshape(-1)
         J = np.einsum("kbi,kin->kbn", n, Jp).reshape(self.dim, -1)
         Vr = V[:, None, :] - self.velocities[None]
+        self._speeds = np.sqrt((Vr * Vr).sum(axis=2)).reshape(-1)
         v_loc = np.einsum("kbi,bij->kbj", Vr, R)  # the relative velocity in the box's frame
         clamped = (np.abs(u) >= self.half[None]).astype(float)
         mv = clamped * v_loc

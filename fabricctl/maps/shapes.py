@@ -255,7 +255,10 @@ class SpheresToShapes(TaskMap):
         P = np.array([p[0] for p in pts])
         Jp = np.array([p[1] for p in pts])  # (K, 3, n)
         C = np.array([p[2] for p in pts])
-        y, _, Jd, n = self.pairs(P, Jp @ qd, C)
+        V = Jp @ qd
+        y, _, Jd, n = self.pairs(P, V, C)
+        W = V[None] - self.velocities[:, None]  # (S, K, 3): relative to each shape
+        self._speeds = np.sqrt((W * W).sum(axis=2)).T.reshape(-1)
         J = np.einsum("isk,kin->ksn", n, Jp).reshape(self.dim, -1)
         self._rate = -np.einsum("isk,si->ks", n, self.velocities).reshape(-1)
         return y.T.reshape(-1), J, Jd.T.reshape(-1)

@@ -56,6 +56,7 @@ class SpherePairs(TaskMap):
         dist = np.maximum(np.linalg.norm(d, axis=1), 1e-12)
         n = d / dist[:, None]
         dd = V[self.ia] - V[self.ib]
+        self._speeds = np.sqrt(np.einsum("pi,pi->p", dd, dd))
         nd = np.einsum("pi,pi->p", n, dd)
         y = dist - self.offset
         J = np.einsum("pi,pin->pn", n, Jp[self.ia] - Jp[self.ib])

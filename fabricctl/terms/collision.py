@@ -62,6 +62,10 @@ class BoxCollisionParams(EscapeParams):
     )
     metric_gate: bool = False
     policy_gate: bool = False
+    gate_band: float = Field(
+        0.0, ge=0, le=1, description="C¹ gate of the barrier geometry's metric on the approach cosine ẏ/v (v the "
+        "sphere's relative speed): full from ẏ/v = −band, zero while receding; 0: the step s(ẏ) = [ẏ < 0]"
+    )
     escape_metric: float = Field(
         1e6, gt=0, le=1e9, description="escape metric c min(y, 0)² (1/m²): its priority deep inside the margin"
     )
@@ -134,16 +138,8 @@ class BoxCollision(TermType):
             metric, potential = barrier(p.k_b, p.alpha_b, p.power, p.y0)
             if p.continuation == "linear":  # ψ₁'s slope bounded below y0; the metric keeps its quadratic
                 potential = replace(potential, linear=True)
-            t = SeparableTerm(
-                term,
-                layer,
-                metric,
-                potential,
-                role,
-                form,
-                p.metric_gate,
-                p.policy_gate,
-            )
+            t = SeparableTerm(term, layer, metric, potential, role, form, p.metric_gate, p.policy_gate,
+                              gate_band=p.gate_band, gate_speeds=m.gate_speeds)  # fmt: skip
             placements.append(Placement(space, t))
             if p.escape_k > 0.0:
                 shape = shapes.escape(p.escape_k, p.escape_metric, hold=p.escape_hold)

@@ -14,7 +14,8 @@ A term pairs an isotropic Finsler energy ``Le = s_m(ẋ) g(x) ‖ẋ‖²`` with
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from collections.abc import Callable
+from dataclasses import dataclass, field
 from typing import Literal
 
 import numpy as np
@@ -33,6 +34,13 @@ def velocity_gate(xd: np.ndarray) -> float:
     return 1.0 if xd[0] < 0.0 else 0.0
 
 
+def smooth_gate(xd: np.ndarray, speeds: np.ndarray, band: float) -> np.ndarray:
+    """``S(c) = t²(3 − 2t)``, ``t = clip(−c/b, 0, 1)``, ``c = ẋ/v``: 0 while not approaching (``ẋ ≥ 0``, where the
+    step is 0 too), 1 from an approach cosine of ``−b`` on, C¹ in between."""
+    t = np.clip(-xd / (band * np.where(speeds > 0.0, speeds, np.inf)), 0.0, 1.0)
+    return t * t * (3.0 - 2.0 * t)
+
+
 @dataclass
 class FabricTerm(Term):
     name: str
@@ -45,6 +53,9 @@ class FabricTerm(Term):
     policy_gate: bool = False
     potential_origin: np.ndarray | None = None
     """Reference point of ``ψ`` (its zero) for the Lyapunov value; the space's origin if ``None``."""
+    gate_band: float = 0.0
+    """A 1-D term's smooth geometry-metric gate (``terms/separable.py``); 0: the step."""
+    gate_speeds: Callable[[], np.ndarray | None] | None = field(default=None, repr=False, compare=False)
     plan_term = "isotropic"
 
     @property
@@ -60,7 +71,12 @@ class FabricTerm(Term):
         if self.role == "forcing":
             return Channels(forcing=Spec.policy(energy.M, -dpsi), energy=energy)
         gate = velocity_gate(xd) if self.policy_gate else 1.0
-        return Channels(geometry=Spec.policy(energy.M, -gate * (xd @ xd) * dpsi), energy=energy)
+        M = energy.M
+        if self.gate_band > 0.0 and self.metric_gate:
+            speeds = self.gate_speeds() if self.gate_speeds is not None else None
+            s = smooth_gate(xd[:1], np.abs(xd[:1]) if speeds is None else speeds[:1], self.gate_band)[0]
+            M = 2.0 * s * g * np.eye(xd.shape[0])
+        return Channels(geometry=Spec.policy(M, -gate * (xd @ xd) * dpsi), energy=energy)
 
     def energy_value(self, x: np.ndarray, xd: np.ndarray) -> float:
         g, _ = self.metric(x)

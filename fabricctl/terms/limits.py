@@ -32,6 +32,10 @@ class JointLimitParams(EscapeParams):
     )
     metric_gate: bool = True
     policy_gate: bool = True
+    gate_band: float = Field(
+        0.0, ge=0, le=1, description="C¹ gate of the metric on the joint's share of the motion q̇ⱼ/‖q̇‖: full from "
+        "−band; 0: the step s(q̇) = [ẋ < 0] (terms/separable.py)"
+    )
     escape_metric: float = Field(
         1e4, gt=0, le=1e9, description="escape metric c min(x, 0)² (1/rad²): its priority deep inside the margin"
     )
@@ -52,7 +56,8 @@ class JointLimits(TermType):
         out = []
         for j in range(ctx.nq):
             for side, limit, sign in (("lower", lower[j] + p.margin, 1.0), ("upper", upper[j] - p.margin, -1.0)):
-                space = ctx.add_space(f"limit/{j}/{side}", "root", CoordinateLimit(j, limit, sign, ctx.nq))
+                m = CoordinateLimit(j, limit, sign, ctx.nq)
+                space = ctx.add_space(f"limit/{j}/{side}", "root", m)
                 t = FabricTerm(
                     term,
                     layer,
@@ -63,6 +68,8 @@ class JointLimits(TermType):
                     metric_gate=p.metric_gate,
                     policy_gate=p.policy_gate,
                     potential_origin=np.ones(1),
+                    gate_band=p.gate_band,
+                    gate_speeds=m.gate_speeds,
                 )
                 out.append(Placement(space, t))
                 if p.escape_k > 0.0:  # its own space: the plan batches it as one more bank of coordinate limits

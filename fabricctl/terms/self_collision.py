@@ -35,6 +35,10 @@ class SelfCollisionParams(Params):
     policy_gate: bool = Field(
         True, description="the same gate on the policy: a pair that is not closing is not pushed apart"
     )
+    gate_band: float = Field(
+        0.0, ge=0, le=1, description="C¹ gate of the metric on the approach cosine ẏ/v (v the pair's relative speed): "
+        "full from ẏ/v = −band; 0: the step (terms/separable.py)"
+    )
 
 
 @register
@@ -47,8 +51,8 @@ class SelfCollision(TermType):
         if not pairs:
             return []
         radii = {c.name: c.radius for c in ctx.collision_spheres(fixed=True)}
-        space = ctx.add_space(f"{term}/pairs", "root", SpherePairs.of(ctx.kinematics(), radii, pairs, p.margin))
-        t = SeparableTerm(
-            term, layer, *barrier(p.k_b, p.alpha_b, p.power, p.y0), role, form, p.metric_gate, p.policy_gate
-        )
+        m = SpherePairs.of(ctx.kinematics(), radii, pairs, p.margin)
+        space = ctx.add_space(f"{term}/pairs", "root", m)
+        t = SeparableTerm(term, layer, *barrier(p.k_b, p.alpha_b, p.power, p.y0), role, form, p.metric_gate,
+                          p.policy_gate, gate_band=p.gate_band, gate_speeds=m.gate_speeds)  # fmt: skip
         return [Placement(space, t)]

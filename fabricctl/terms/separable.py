@@ -3,17 +3,28 @@ against every wall), evaluated as arrays.
 
 With ``Le = Σᵢ sᵢ(ẋᵢ) g(xᵢ) ẋᵢ²``: ``Me = diag(2 sᵢ gᵢ)``, ``fe = sᵢ ẋᵢ² g'(xᵢ)``; geometry
 ``πᵢ = −s_p(ẋᵢ) ẋᵢ² ψ₁'(xᵢ)`` (HD2). Identical to one ``FabricTerm`` per coordinate.
+
+Smooth gates (``gate_band = b > 0``, geometric form, geometry role): the step ``s = [ẋ < 0]`` switches the
+geometry's metric ``2 s g`` on and off where a point turns away from a barrier, and the fabric's ``q̈`` (a
+metric-weighted mean of every term's policy) jumps with it. The geometry metric is then ``2 S(ẋ/v) g`` with
+``v`` the speed of what the coordinate measures (``TaskMap.gate_speeds``) and ``S`` the C¹ step of
+``fabric_term.smooth_gate`` on the approach cosine ``c = ẋ/v ∈ [−1, 1]``: HD0 (``ẋ`` and ``v`` scale together),
+so the policy stays HD2, and C¹ wherever ``v > 0``. The energy keeps ``s``: ``Le = [ẋ < 0] g ẋ²`` is C¹ in ``ẋ`` and its
+energization needs only ``Me ẋ = 2 [ẋ < 0] g ẋ`` and ``fe``, both continuous, so ``q̈`` is continuous across the
+gate; the policy ``[ẋ < 0] ẋ² ψ₁'`` is C¹ too. (A smooth gate in the energy would not be: ``∂S/∂ẋ`` would add a
+momentum the energy channel does not carry.)
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from collections.abc import Callable
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from fabricctl.fabric.spec import Spec
 from fabricctl.fabric.tree import Channels, Term
-from fabricctl.terms.fabric_term import Form, Role
+from fabricctl.terms.fabric_term import Form, Role, smooth_gate
 from fabricctl.terms.shapes import Elementwise
 
 
@@ -27,6 +38,10 @@ class SeparableTerm(Term):
     form: Form = "geometric"
     metric_gate: bool = False
     policy_gate: bool = False
+    gate_band: float = 0.0
+    """The smooth gate's band ``b`` on the approach cosine (module docstring); 0: the step."""
+    gate_speeds: Callable[[], np.ndarray | None] | None = field(default=None, repr=False, compare=False)
+    """The space's ``TaskMap.gate_speeds`` (read at each evaluation)."""
     plan_term = "bank"
 
     @property
@@ -46,6 +61,10 @@ class SeparableTerm(Term):
         if self.role == "forcing":
             return Channels(forcing=Spec.policy(energy.M, -dpsi), energy=energy)
         pi = -self._gate(xd, self.policy_gate) * xd * xd * dpsi
+        if self.gate_band > 0.0 and self.metric_gate:
+            speeds = self.gate_speeds() if self.gate_speeds is not None else None
+            M = 2.0 * smooth_gate(xd, np.abs(xd) if speeds is None else speeds, self.gate_band) * g
+            return Channels(geometry=Spec.policy(M, pi), energy=energy)
         return Channels(geometry=Spec.policy(energy.M, pi), energy=energy)
 
     def energy_value(self, x: np.ndarray, xd: np.ndarray) -> float:
