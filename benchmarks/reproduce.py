@@ -277,9 +277,9 @@ def _rated_peaks(ctx: Context, names: list[str]) -> Row:
     jerky = sum(max(p["peaks"]["jerk"]) > 1.02 for p in problems)
     ctx.measured[f"rated_peaks_{'+'.join(names)}"] = peak | {"problems": len(problems), "over_jerk": jerky}
     return Row(f"Franka {' + '.join(names)}: peak share of the rated joint speed (MuJoCo) / "
-               "reference acceleration / commanded torque, every 1 ms",
-               f"{peak['speed']:.2f} / {peak['acceleration']:.2f} / {peak['torque']:.2f}; reference jerk over its "
-               f"rating in {jerky} of {len(problems)} problems (peak {peak['jerk']:.1f}×, not judged)", FRANKA_TUNED)
+               "reference acceleration / reference jerk / commanded torque, every 1 ms",
+               f"{peak['speed']:.2f} / {peak['acceleration']:.2f} / {peak['jerk']:.2f} / {peak['torque']:.2f}; "
+               f"reference jerk over its rating in {jerky} of {len(problems)} problems (judged)", FRANKA_TUNED)
 
 
 def franka_train(ctx: Context) -> list[Row]:

@@ -135,6 +135,29 @@ def test_a_tight_start_ramps_the_clock_within_the_rated_accelerations(monkeypatc
     assert np.max(np.abs(a) / rated.acceleration) > 1.02 and ref.relaxed[3] > 0
 
 
+def test_smooth_gates_make_the_fabric_continuous_in_the_velocity():
+    """``q̈(q, q̇)`` on a circle of velocities ``q̇(θ) = ½(cos θ a + sin θ b)`` at a start in a cubby, where every
+    wall pair's and joint's ``ẏ`` changes sign: with the step gates ``[ẏ < 0]`` the largest change between
+    neighbouring samples stays at a jump (≈ 9 rad/s²) however fine the sampling; with the C¹ gates
+    (``gate_band``) it shrinks with the spacing (a quarter at 4× the samples: Lipschitz)."""
+    smooth = ["overrides.walls.gate_band=0.1", "overrides.self.gate_band=0.1", "overrides.joint_limits.gate_band=0.1"]
+    rng = np.random.default_rng(0)
+    a, b = rng.normal(size=7), rng.normal(size=7)
+    ratio = {}
+    for name, sets in (("step", ["overrides.walls.gate_band=0", "overrides.self.gate_band=0",
+                                 "overrides.joint_limits.gate_band=0"]), ("smooth", smooth)):  # fmt: skip
+        scene = load_scene_api(ROOT / "scenes/franka_cubbies.yaml", sets=sets)
+        problem = scene.problem("front_top_left->right_low", "validation")
+        fabric, q = scene.controller(problem).fabric, np.array(scene.start(problem))
+        jumps = []
+        for n in (400, 1600):
+            theta = np.linspace(0.0, 2.0 * np.pi, n, endpoint=False)
+            acc = np.array([fabric.accel(q, 0.5 * (np.cos(t) * a + np.sin(t) * b)) for t in theta])
+            jumps.append(float(np.abs(np.diff(acc, axis=0)).max()))
+        ratio[name] = jumps[1] / jumps[0]
+    assert ratio["step"] > 0.9 and ratio["smooth"] < 0.35, ratio
+
+
 def test_jerk_is_judged_by_default_for_a_robot_that_rates_it():
     cfg, _ = load_scene(ROOT / "scenes/franka_cubbies.yaml")
     assert cfg.success.jerk_limit is True

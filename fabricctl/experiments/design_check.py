@@ -302,13 +302,15 @@ def _psd_error(M: np.ndarray) -> float:
     return max(asym, neg)
 
 
-def _static_checks(inst: _Instance, x: np.ndarray, xd: np.ndarray, rep: TermReport, rng: np.random.Generator) -> None:
+def _static_checks(inst: _Instance, x: np.ndarray, xd: np.ndarray, rep: TermReport, rng: np.random.Generator,
+                   scaled: Callable[[float], Channels]) -> None:  # fmt: skip
+    """The per-state properties; ``scaled(λ)``: the term's channels with the root velocity scaled by ``λ``."""
     term = inst.term
     ch = term.evaluate(x, xd)
     where = f"x={_fmt(x)}, ẋ={_fmt(xd)}"
     geo, hd0, psd, grad = (rep.results[p] for p in PROPERTIES[:4])
     for lam in LAMBDAS:
-        chl = term.evaluate(x, lam * xd)
+        chl = scaled(lam)
         if ch.geometry is not None and chl.geometry is not None:
             f0 = lam**2 * ch.geometry.f
             geo.record(_rel(chl.geometry.f, f0), TOL_HD, f"f(x, {lam:g}ẋ) vs {lam:g}² f(x, ẋ) at {where}")
@@ -408,9 +410,12 @@ def _diagonal_energized(ch: Channels, qd: np.ndarray) -> np.ndarray:
 
 def _energy_drift(sys: _System, q0: np.ndarray, qd0: np.ndarray, steps: int) -> tuple[float, int, bool]:
     """Relative change of the energy along the energized geometry over ``HORIZON``; returns
-    ``(drift, discontinuities stepped over, trajectory left the valid region)``."""
+    ``(drift, discontinuities stepped over, trajectory left the valid region)``. A term alone leaves its metric's
+    support where the metric falls to zero continuously (a C¹ switch): ``Le = G‖ẋ‖²`` held while ``G → 0`` drives
+    ``‖ẋ‖ → ∞``, so the run stops where the metric scale ``Le/‖ẋ‖²`` has fallen below 1 % of its start."""
     dt = HORIZON / steps
     e0 = sys.energy(q0, qd0)
+    g0 = e0 / max(float(qd0 @ qd0), 1e-300)
     q, qd, e = q0, qd0, e0
     change, jumps, left = 0.0, 0, False
     scale = abs(e0)
@@ -426,7 +431,7 @@ def _energy_drift(sys: _System, q0: np.ndarray, qd0: np.ndarray, steps: int) -> 
             left = True
             break
         e1 = sys.energy(q1, qd1)
-        if not sys.valid() or not math.isfinite(e1):
+        if not sys.valid() or not math.isfinite(e1) or e1 < 0.01 * g0 * float(qd1 @ qd1):
             left = True
             break
         step = abs(e1 - e)
@@ -494,7 +499,8 @@ def _energy_check(
         if jumps:
             res.notes.append(f"stepped over {jumps} discontinuit{'y' if jumps == 1 else 'ies'} of the metric")
         if left:
-            res.notes.append("a trajectory reached an obstacle or limit; checked up to there")
+            res.notes.append("a trajectory reached an obstacle or limit, or left the metric's support"
+                             "; checked up to there")
     if used == 0 and res.status == "n/a":
         res.detail = "the energy is zero on every sampled state"
 
@@ -530,7 +536,7 @@ def check_fabric(
             for k, inst in enumerate(instances):
                 x, xd = inst.node.x.copy(), inst.node.xd.copy()
                 local[k].append((x, xd))
-                _static_checks(inst, x, xd, rep, rng)
+                _static_checks(inst, x, xd, rep, rng, _scaling(tree, q, qd, inst, x, xd))
         # energy: the instances in turn, each from a different sampled state
         systems = [_System.of_term(inst) for inst in instances]
         n = len(instances)
@@ -540,6 +546,23 @@ def check_fabric(
         reports.append(rep)
     reports.append(_whole(tree, states, max(1, trajectories // 2)))
     return reports
+
+
+def _scaling(tree: TransformTree, q: np.ndarray, qd: np.ndarray, inst: _Instance, x: np.ndarray,
+             xd: np.ndarray) -> Callable[[float], Channels]:  # fmt: skip
+    """``λ ↦`` the term's channels at ``(q, λq̇)``: at ``(x, λẋ)`` in its own space (a map's velocity is linear in
+    its parent's), or, for a term that also reads its space's ``gate_speeds`` (a smooth gate), with the tree pushed
+    forward at ``λq̇`` (the speeds scale too) and back."""
+    if not getattr(inst.term, "gate_band", 0.0) > 0.0:
+        return lambda lam: inst.term.evaluate(x, lam * xd)
+
+    def scaled(lam: float) -> Channels:
+        tree.forward(q, lam * qd)
+        ch = inst.term.evaluate(inst.node.x, inst.node.xd)
+        tree.forward(q, qd)
+        return ch
+
+    return scaled
 
 
 def _whole(tree: TransformTree, states: Sequence[tuple[np.ndarray, np.ndarray]], trajectories: int) -> TermReport:
