@@ -155,31 +155,9 @@ class TimeScaling:
         2 without the jerk, 3 only the floor and ``x_v``."""
         f, qd, qdd, qddd = points
         X, x_speed, h_next = bounds
-        d = (f * dtau)[:, None]
-        x0, xv = x + u * d, 0.5 * d * d
-
-        def reach(end: float) -> float:
-            return (end - x - u * dtau) / (0.5 * dtau * dtau)
-
-        acc = _interval(x0 * qdd + 0.5 * u * qd, xv * qdd + 0.5 * d * qd, self.share * self.acceleration)
-        v_top = min(acc[0] if acc[0] >= acc[1] else math.inf, reach(x_speed))  # (acc[0] < acc[1]: none keeps a)
-        sigma_bar = np.sqrt(np.maximum(np.maximum(x0 + xv * v_top, x0), _TINY))
-        lim_j = self.share * (self.jerk if self.jerk is not None else np.inf) / sigma_bar
-        jerk = _interval(x0 * qddd + 1.5 * u * qdd, xv * qddd + 1.5 * d * qdd + 0.5 * qd, lim_j)
-        floor = min(self.sigma_min**2, X)
-        low = max(_floor(x, u, dtau, floor), (floor - x - u * (dtau + h_next)) / (0.5 * dtau * dtau + dtau * h_next))
-        plan = min(reach(X), (target - u) / dtau, _brake(x, u, dtau, X, line[0], line[1]), (line[2] - u) / dtau)
-        # |u(Δ)| ≤ u_cap: beyond it no x ≤ x_v keeps the end's accelerations (kept even when they are given up)
-        w = np.abs(qd[-1])
-        u_cap = float(np.min(np.where(w > _TINY, 2.0 * (self.share * self.acceleration + x_speed * np.abs(qdd[-1]))
-                                      / np.maximum(w, _TINY), math.inf)))
-        free = ((u_cap - u) / dtau, (-u_cap - u) / dtau)
-        for level, (a, b) in enumerate(((acc, jerk), (acc, free), (free, free)), start=1):
-            hi, lo = min(a[0], b[0], free[0], reach(x_speed)), max(a[1], b[1], free[1], low)
-            if lo <= hi + 1e-9 * (1.0 + abs(hi)):
-                v = max(min(hi, plan), lo)
-                return v, (0 if level == 1 and v <= plan + 1e-9 * (1.0 + abs(plan)) else level)
-        return max(reach(x_speed), low), 3
+        jerk = self.share * self.jerk if self.jerk is not None else np.full(self.acceleration.shape, math.inf)
+        return _slope(x, u, dtau, f, qd, qdd, qddd, X, x_speed, h_next, target, line[0], line[1], line[2],
+                      self.share * self.acceleration, jerk, self.sigma_min**2)  # fmt: skip
 
 
 @njit(cache=True, nogil=True)
@@ -284,20 +262,26 @@ def _least_violation(cq, dq, cp, dp, x, lo, hi):
     return 0.5 * (a + b)
 
 
-def _interval(k0: np.ndarray, k1: np.ndarray, limit) -> tuple[float, float]:
-    """``(hi, lo)``: the ``v`` with ``|k0 + k1 v| ≤ limit`` elementwise (an entry with ``k1 ≈ 0`` bounds no ``v``;
-    the interval is empty if it is over its limit)."""
-    limit = np.broadcast_to(limit, k0.shape)
-    m = np.abs(k1) > _TINY
-    if np.any(np.abs(k0[~m]) > limit[~m] * (1.0 + 1e-9)):
-        return -math.inf, math.inf
-    if not m.any():
-        return math.inf, -math.inf
-    a, b = (limit[m] - k0[m]) / k1[m], (-limit[m] - k0[m]) / k1[m]
-    return float(np.min(np.maximum(a, b))), float(np.max(np.minimum(a, b)))
+@njit(cache=True, nogil=True)
+def _interval(k0, k1, limit):
+    """``(hi, lo)``: the ``v`` with ``|k0 + k1 v| ≤ limit`` elementwise (rows ``(m, n)``, ``limit`` ``(m, n)``; an
+    entry with ``k1 ≈ 0`` bounds no ``v``; the interval is empty, ``(−∞, ∞)``, if such an entry is over its limit)."""
+    hi, lo, bounded = math.inf, -math.inf, False
+    for p in range(k0.shape[0]):
+        for j in range(k0.shape[1]):
+            c0, c1, lim = k0[p, j], k1[p, j], limit[p, j]
+            if abs(c1) > _TINY:
+                a, b = (lim - c0) / c1, (-lim - c0) / c1
+                hi = min(hi, max(a, b))
+                lo = max(lo, min(a, b))
+                bounded = True
+            elif abs(c0) > lim * (1.0 + 1e-9):
+                return -math.inf, math.inf
+    return (hi, lo) if bounded else (math.inf, -math.inf)
 
 
-def _floor(x: float, u: float, dtau: float, floor: float) -> float:
+@njit(cache=True, nogil=True)
+def _floor(x, u, dtau, floor):
     """The least ``v`` with ``x + u s + ½ v s² ≥ floor`` for every ``s ∈ [0, Δ]`` (``x ≥ floor``): the maximum over
     ``s`` of ``2(floor − x − u s)/s²``, at ``s_c = 2(x − floor)/(−u)`` (value ``u²/(2(x − floor))``) if ``u < 0`` and
     ``s_c ≤ Δ``, else at ``s = Δ``. Then ``σ > 0`` on the step and it ends."""
@@ -306,7 +290,8 @@ def _floor(x: float, u: float, dtau: float, floor: float) -> float:
     return 2.0 * (floor - x - u * dtau) / (dtau * dtau)
 
 
-def _brake(x: float, u: float, dtau: float, x_next: float, s: float, v: float) -> float:
+@njit(cache=True, nogil=True)
+def _brake(x, u, dtau, x_next, s, v):
     """The largest ``v'`` with ``x + uΔ + ½Δ²v' + (u + Δv' − s)₊²/(2v) ≤ x_next`` (the left side increases with
     ``v'``): the reach ``v₁`` if it ends at ``u(Δ) ≤ s``, else ``(w + s − u)/Δ`` with ``w`` the positive root of
     ``w²/(2v) + ½Δ w + K = 0``, ``K = x + ½Δ(u + s) − x_next < 0``."""
@@ -316,6 +301,54 @@ def _brake(x: float, u: float, dtau: float, x_next: float, s: float, v: float) -
     k = x + 0.5 * dtau * (u + s) - x_next
     w = -2.0 * k / (0.5 * dtau + math.sqrt(max(0.25 * dtau * dtau - 2.0 * k / v, 0.0)))
     return (w + s - u) / dtau
+
+
+@njit(cache=True, nogil=True)
+def _slope(x, u, dtau, f, qd, qdd, qddd, X, x_speed, h_next, target, S, V, B, lim_a, lim_j, x_min):
+    """:meth:`TimeScaling.slope` compiled (``lim_a = c a``, ``lim_j = c j``, ``x_min = σ_min²``)."""
+    m, n = qd.shape
+    x0, xv = np.empty((m, n)), np.empty((m, n))
+    ka0, ka1, kj0, kj1 = np.empty((m, n)), np.empty((m, n)), np.empty((m, n)), np.empty((m, n))
+    la, lj = np.empty((m, n)), np.empty((m, n))
+    for p in range(m):
+        d = f[p] * dtau
+        for j in range(n):
+            x0[p, j], xv[p, j] = x + u * d, 0.5 * d * d
+            ka0[p, j] = x0[p, j] * qdd[p, j] + 0.5 * u * qd[p, j]
+            ka1[p, j] = xv[p, j] * qdd[p, j] + 0.5 * d * qd[p, j]
+            kj0[p, j] = x0[p, j] * qddd[p, j] + 1.5 * u * qdd[p, j]
+            kj1[p, j] = xv[p, j] * qddd[p, j] + 1.5 * d * qdd[p, j] + 0.5 * qd[p, j]
+            la[p, j] = lim_a[j]
+    inv = 1.0 / (0.5 * dtau * dtau)
+    r_speed = (x_speed - x - u * dtau) * inv
+    acc_hi, acc_lo = _interval(ka0, ka1, la)
+    v_top = min(acc_hi if acc_hi >= acc_lo else math.inf, r_speed)  # (acc_hi < acc_lo: none keeps a)
+    for p in range(m):
+        for j in range(n):
+            xt = x0[p, j] + xv[p, j] * v_top if xv[p, j] > 0.0 else x0[p, j]
+            lj[p, j] = lim_j[j] / math.sqrt(max(max(xt, x0[p, j]), _TINY))
+    jerk_hi, jerk_lo = _interval(kj0, kj1, lj)
+    floor = min(x_min, X)
+    low = max(_floor(x, u, dtau, floor), (floor - x - u * (dtau + h_next)) / (0.5 * dtau * dtau + dtau * h_next))
+    plan = min((X - x - u * dtau) * inv, (target - u) / dtau, _brake(x, u, dtau, X, S, V), (B - u) / dtau)
+    u_cap = math.inf  # |u(Δ)| ≤ u_cap: beyond it no x ≤ x_v keeps the end's accelerations (kept when they are given up)
+    for j in range(n):
+        w = abs(qd[m - 1, j])
+        if w > _TINY:
+            u_cap = min(u_cap, 2.0 * (lim_a[j] + x_speed * abs(qdd[m - 1, j])) / w)
+    free_hi, free_lo = (u_cap - u) / dtau, (-u_cap - u) / dtau
+    for level in range(1, 4):
+        if level == 1:
+            hi, lo = min(acc_hi, jerk_hi), max(acc_lo, jerk_lo)
+        elif level == 2:
+            hi, lo = acc_hi, acc_lo
+        else:
+            hi, lo = math.inf, -math.inf
+        hi, lo = min(hi, free_hi, r_speed), max(lo, free_lo, low)
+        if lo <= hi + 1e-9 * (1.0 + abs(hi)):
+            v = max(min(hi, plan), lo)
+            return v, (0 if level == 1 and v <= plan + 1e-9 * (1.0 + abs(plan)) else level)
+    return max(r_speed, low), 3
 
 
 @njit(cache=True, nogil=True)
