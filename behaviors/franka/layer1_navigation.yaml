@@ -14,7 +14,9 @@ terms:
     # top no longer drive the wrist (joint 6) into its limit, where the energized λ/x metric stiffens RK4.
     # escape_pole 5 mrad (issue 21, a priori): the escape potential grows without bound 5 mrad beyond each limit,
     # so no sustained force pushes a joint through it (without it a goal force above k·margin = 20 did)
-    params: {lam: 0.1, a1: 0.01, a2: 0.5, a3: 20.0, a4: 0.2, margin: 0.02, escape_k: 1000.0, escape_pole: 0.005}
+    # gate_band 0.1 (issue 26, a priori): the velocity gate C¹ in the joint's share q̇ⱼ/‖q̇‖ of the motion, as the walls'
+    params: {lam: 0.1, a1: 0.01, a2: 0.5, a3: 20.0, a4: 0.2, margin: 0.02, escape_k: 1000.0, escape_pole: 0.005,
+             gate_band: 0.1}
   - name: posture_front_high
     type: default_configuration
     params: {configuration: [0.0, -0.1, 0.0, -1.8, 0.0, 3.2, 0.78], lambda_dc: 0.05, k: 1.0, alpha_psi: 2.0,
