@@ -86,6 +86,8 @@ class ErrorControl:
     """Adaptive ``rk43`` steps: error ``eᵢ = |y₄ − y₃|ᵢ / (atol + rtol·|yᵢ|)`` over ``y = (q, q̇)``, scaled by the
     state the step starts from (so a runaway cannot accept itself); accepted if ``max eᵢ ≤ 1``. The next step is
     ``h·min(grow, max(shrink, 0.9·e^(−1/4)))``, never above ``max_dt``, and never shorter after an accepted step.
+    What is left of a span between one and two steps is taken in two equal halves (a step and a sliver would put
+    two knots a sliver apart, where the interpolant's third derivative is the noise of ``q''`` over the sliver).
     A stage that overflows counts as ``e = ∞``."""
 
     atol: float = 1e-4
@@ -106,8 +108,9 @@ class ErrorControl:
         t, rejected = 0.0, 0
         h = min(h, self.max_dt)
         while t < t_end:
-            step = min(h, t_end - t)
-            last = step == t_end - t
+            rest = t_end - t
+            step = rest if rest <= h else (0.5 * rest if rest < 2.0 * h else h)
+            last = step == rest
             e, out = self._try(a, q, qd, a0, step)
             factor = self.grow if e == 0.0 else min(self.grow, max(self.shrink, 0.9 * e**-0.25))
             if e <= 1.0:
