@@ -123,19 +123,13 @@ class TimeScaling:
             return max(hi, low)
         return _least_violation(step.cq, step.dq, step.cp, step.dp, x, cl - d * x, cu - d * x)
 
-    def braking(self, qd: np.ndarray, x: float) -> float:
-        """``V``: the slope ``|du/dτ|`` that spends half the jerk rating at the fabric velocity ``q'`` and clock
-        ``x`` (``½ V |q'_j| σ ≤ ½ c j_j``)."""
-        if self.jerk is None:
-            return math.inf
-        w = np.abs(qd) * math.sqrt(max(x, _TINY))
-        return float(np.min(self.share * self.jerk / np.maximum(w, 1e-300)))
-
     @property
     def window(self) -> float:
-        """The fabric time ``τ`` ahead whose bound the braking line stays under: four ramps ``a_j/j_j`` (the rated
-        acceleration's swing ``2 c a`` at half the rated jerk, with ``σ ≤ 1``)."""
-        return 0.0 if self.jerk is None else 4.0 * float(np.max(self.acceleration / self.jerk))
+        """The fabric time ``τ`` ahead the braking and rate lines look: the rated acceleration's swing ``2 c a`` at
+        the jerk left over the plan's share, ``(c − c_p) j`` (with ``σ ≤ 1``): ``2c/(c − c_p)`` ramps ``a_j/j_j``."""
+        if self.jerk is None:
+            return 0.0
+        return 2.0 * self.share / (self.share - self.plan) * float(np.max(self.acceleration / self.jerk))
 
     def slope(self, x: float, u: float, dtau: float, points, bounds: tuple[float, float, float], target: float,
               line: tuple[float, float, float]):  # fmt: skip
@@ -357,13 +351,14 @@ def window_lines(tau, X, V, A, i, n, window, x_now, lim_a, lim_j):
     bound ``X``, and the rate line ``B``, the largest ``u`` at ``τ_i`` from which every knot's rated accelerations
     can still be met. At knot ``k`` (``d = τ_k − τ_i``) joint ``j`` keeps ``x q''_kj + ½ u q'_kj`` within
     ``c a_j`` for ``u ≤ β − α x`` (``β = 2 c a_j/|q'_kj|``, ``α = 2 q''_kj sgn q'_kj/|q'_kj|``), and ``u`` can fall
-    by ``W d`` before it, ``W = c j_j/(|q'_kj| √X_k)`` the slope ``|du/dτ|`` that half the jerk rating allows
+    by ``W d`` before it, ``W = l_j/(|q'_kj| √X_k)`` the slope ``|du/dτ|`` a jerk budget ``l_j`` (``lim_j``) allows
     there. With ``x`` at the knot either at its bound ``X_k`` or ``x_now + u d`` (``u`` held), ``α > 0`` gives
     ``u ≤ max(β − α X_k + W d, (β − α x_now + W d)/(1 + α d))`` and ``α ≤ 0`` ``u ≤ β + W d``; ``B`` is the least
     over the knots and joints. A clock whose ``u`` ends the step above ``B`` cannot bring ``u`` down to what a
     knot ahead allows before it reaches it: at the start ``q' = 0`` bounds no ``u``, but ``q'`` grows within
-    milliseconds and with it ``½ u q'``."""
-    k, S, B = i, math.inf, math.inf
+    milliseconds and with it ``½ u q'``. Also ``V = min W`` over the window: the braking line's slope, for the
+    same reason taken where ``q'`` is largest ahead rather than at ``τ_i``."""
+    k, S, B, Vb = i, math.inf, math.inf, math.inf
     while True:
         xk = max(X[k], 1e-12)
         d = tau[k] - tau[i]
@@ -372,7 +367,9 @@ def window_lines(tau, X, V, A, i, n, window, x_now, lim_a, lim_j):
             if w > 1e-12:
                 alpha = 2.0 * A[k, j] * (1.0 if V[k, j] > 0.0 else -1.0) / w
                 beta = 2.0 * lim_a[j] / w
-                fall = lim_j[j] / (w * math.sqrt(xk)) * d
+                slope = lim_j[j] / (w * math.sqrt(xk))
+                Vb = min(Vb, slope)
+                fall = slope * d
                 if alpha > 0.0:
                     b = max(beta - alpha * xk + fall, (beta - alpha * x_now + fall) / (1.0 + alpha * d))
                 else:
@@ -382,7 +379,7 @@ def window_lines(tau, X, V, A, i, n, window, x_now, lim_a, lim_j):
             break
         S = min(S, (X[k + 1] - X[k]) / (tau[k + 1] - tau[k]))
         k += 1
-    return S, B
+    return S, Vb, B
 
 
 @njit(cache=True, nogil=True)

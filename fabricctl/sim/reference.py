@@ -334,13 +334,13 @@ class Reference:
 
     def _line(self, i: int) -> tuple[float, float, float]:
         """The braking and rate lines at knot ``i`` (``time_scaling.window_lines`` over ``TimeScaling.window``):
-        ``S``, the least slope of the bound ``X`` ahead, ``V = TimeScaling.braking`` at ``(q'_i, X_i)``, and ``B``,
-        the largest ``u`` from which the knots ahead can still be met."""
+        ``S``, the least slope of the bound ``X`` ahead, ``V`` the slope ``|du/dτ|`` the jerk left over the plan's
+        share allows where ``q'`` is largest ahead (``(c − c_p) j``: the fabric's own jerk is planned up to ``c_p j``),
+        and ``B``, the largest ``u`` from which the knots ahead can still be met."""
         sc = self.scaling
         assert sc is not None
-        jerk = sc.share * (sc.jerk if sc.jerk is not None else np.full(sc.acceleration.shape, np.inf))
-        S, B = window_lines(self.tau, self.X, self.V, self.A, i, self.n, sc.window, self.x[i - 1], self._rated, jerk)
-        return S, sc.braking(self.V[i], self.X[i]), B
+        jerk = (sc.share - sc.plan) * (sc.jerk if sc.jerk is not None else np.full(sc.acceleration.shape, np.inf))
+        return window_lines(self.tau, self.X, self.V, self.A, i, self.n, sc.window, self.x[i - 1], self._rated, jerk)
 
     def _commit(self) -> None:
         """Fix the next step's ``v = du/dτ`` (the largest the limits allow) once its end's bound is final."""
