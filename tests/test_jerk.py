@@ -60,11 +60,11 @@ def _keeps_limits(clock, state, points, v, sigma=None):
 
 
 def _keeps_plan(state, v, X, target, line):
-    """Whether slopes ``v`` end within the plan: ``x(Δ) ≤ X``, ``u(Δ) ≤ target``, the braking and rate lines."""
+    """Whether slopes ``v`` end within the plan: ``x(Δ) ≤ X``, ``u(Δ) ≤ target``, the braking line."""
     x, u, h = state
     end_x, end_u = x + u * h + 0.5 * v * h * h, u + v * h
     brake = end_x + np.maximum(end_u - line[0], 0.0) ** 2 / (2 * line[1])
-    return (end_x <= X * (1 + 1e-9)) & (end_u <= min(target, line[2]) + 1e-7) & (brake <= X * (1 + 1e-9))
+    return (end_x <= X * (1 + 1e-9)) & (end_u <= target + 1e-7) & (brake <= X * (1 + 1e-9))
 
 
 def test_forward_step_keeps_the_exact_limits_and_is_the_largest_slope():
@@ -79,7 +79,7 @@ def test_forward_step_keeps_the_exact_limits_and_is_the_largest_slope():
         points = _step_points(rng)
         state = (rng.uniform(0.05, 0.9), rng.normal(scale=2.0), rng.uniform(1e-3, 5e-3))
         X, target = rng.uniform(0.05, 1.0), rng.normal(scale=20.0)
-        line = (rng.normal(scale=10.0), rng.uniform(1e3, 3e4), rng.choice([np.inf, rng.normal(scale=20.0)]))
+        line = (rng.normal(scale=10.0), rng.uniform(1e3, 3e4))
         v, level = clock.slope(*state, points, (X, 1.0, state[2]), target, line)
         if level == 0:
             kept += 1
@@ -115,11 +115,13 @@ def test_braking_reference_keeps_the_rated_jerk_at_every_millisecond():
 
 def test_a_tight_start_ramps_the_clock_within_the_rated_accelerations(monkeypatch):
     """A start of the robust family whose spheres sit near the walls: at rest the fabric's ``q''`` is large and
-    ``q' = 0`` bounds no ``u``, so without the rate line the clock's ``u`` climbs while ``q'`` is small and cannot
-    come down at the rated jerk once ``½ u q'`` grows (joint 7 at 22.7 > 20 rad/s² within 10 ms, two steps that
-    keep no limit); with it every 1 ms sample of the first 0.3 s keeps the rated acceleration share and jerk."""
+    ``q' = 0``, so a braking line whose slope is taken at the current knot alone at the full jerk share
+    (``V = c j/(|q'|σ)``, unbounded) lets ``u`` climb while ``q'`` is small, and ``u`` cannot come down at the rated
+    jerk once ``½ u q'`` grows (a reference acceleration 1.12× its rating within 10 ms, a step that keeps no
+    limit); with ``V`` taken where ``q'`` is largest in the window, at the jerk the plan leaves, every 1 ms sample
+    of the first 0.3 s keeps the rated acceleration share and jerk."""
     scene = load_scene_api(ROOT / "scenes/franka_cubbies.yaml")
-    problem = scene.problem("v001:front_bottom_inner_left->front_top_right@dx=0.1215,dy=-0.0206,dth=-0.0535", "robust")
+    problem = scene.problem("v013:front_bottom_inner_right->right_high@dx=-0.0727,dy=0.0115,dth=0.0195", "robust")
     times, q0 = np.arange(0.0, 0.3, 0.001), np.array(scene.start(problem))
     ctl = scene.controller(problem)
     rated = ctl.integration.rated
@@ -128,8 +130,11 @@ def test_a_tight_start_ramps_the_clock_within_the_rated_accelerations(monkeypatc
     assert np.all(np.abs(a) <= 0.9 * rated.acceleration * (1 + 1e-6))
     assert np.all(np.abs(np.diff(a, axis=0)) / 0.001 <= rated.jerk)
     assert ref.relaxed[2:] == [0, 0]
-    lines = reference.window_lines  # the same clock without the rate line (B = ∞)
-    monkeypatch.setattr(reference, "window_lines", lambda *args: (lines(*args)[0], math.inf))
+    # the braking slope at the current knot only, at the full share c j (as first ported): it overshoots
+    lines = reference.window_lines
+    share = 0.9 / (0.9 - 0.6)
+    monkeypatch.setattr(reference, "window_lines", lambda tau, X, V, i, n, w, lim: lines(tau, X, V, i, i + 1, 0.0,
+                                                                                           share * lim))  # fmt: skip
     ref = ctl.reference(q0)
     _, _, a, _ = ref.at(times)
     assert np.max(np.abs(a) / rated.acceleration) > 1.02 and ref.relaxed[3] > 0

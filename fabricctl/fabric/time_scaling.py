@@ -125,14 +125,14 @@ class TimeScaling:
 
     @property
     def window(self) -> float:
-        """The fabric time ``τ`` ahead the braking and rate lines look: the rated acceleration's swing ``2 c a`` at
+        """The fabric time ``τ`` ahead the braking line looks: the rated acceleration's swing ``2 c a`` at
         the jerk left over the plan's share, ``(c − c_p) j`` (with ``σ ≤ 1``): ``2c/(c − c_p)`` ramps ``a_j/j_j``."""
         if self.jerk is None:
             return 0.0
         return 2.0 * self.share / (self.share - self.plan) * float(np.max(self.acceleration / self.jerk))
 
     def slope(self, x: float, u: float, dtau: float, points, bounds: tuple[float, float, float], target: float,
-              line: tuple[float, float, float]):  # fmt: skip
+              line: tuple[float, float]):  # fmt: skip
         """Forward step of the clock: ``v = du/dτ`` on a step of length ``Δ`` from ``(x, u)``
         (``x(s) = x + u s + ½ v s²``, ``u(s) = u + v s``); ``bounds = (X, x_v, h')``: the planned and the speed bound
         of its end, the next step's length. The limits, at the step's ``points`` ``(f, q', q'', q''')`` (rows), each
@@ -142,15 +142,15 @@ class TimeScaling:
         whole step and on the next one at constant ``u`` (``x(Δ) + u(Δ) h' ≥ x_f``: the next step need not bend ``u``
         up sharply to stay above it); ``x(Δ) ≤ x_v``. Within them the largest ``v`` at most the plan's: the reach
         ``x(Δ) ≤ X``, ``u(Δ) ≤ target`` (the plan's rate) and the braking line ``line = (S, V)``,
-        ``x(Δ) + (u(Δ) − S)₊²/(2V) ≤ X`` (monotone in ``v``) and the rate line ``u(Δ) ≤ B`` (``line = (S, V, B)``,
-        :func:`window_lines`) — the lowest ``v`` of the limits if the plan asks for
+        ``x(Δ) + (u(Δ) − S)₊²/(2V) ≤ X`` (monotone in ``v``; :func:`window_lines`) — the lowest ``v`` of the limits
+        if the plan asks for
         less. If the limits admit no ``v``, the jerk, then the accelerations are given up (``|u(Δ)|`` stays below the
         largest rate any ``x ≤ x_v`` allows at the end). Returns ``(v, level)``: 0 the plan kept, 1 the limits only,
         2 without the jerk, 3 only the floor and ``x_v``."""
         f, qd, qdd, qddd = points
         X, x_speed, h_next = bounds
         jerk = self.share * self.jerk if self.jerk is not None else np.full(self.acceleration.shape, math.inf)
-        return _slope(x, u, dtau, f, qd, qdd, qddd, X, x_speed, h_next, target, line[0], line[1], line[2],
+        return _slope(x, u, dtau, f, qd, qdd, qddd, X, x_speed, h_next, target, line[0], line[1],
                       self.share * self.acceleration, jerk, self.sigma_min**2)  # fmt: skip
 
 
@@ -298,7 +298,7 @@ def _brake(x, u, dtau, x_next, s, v):
 
 
 @njit(cache=True, nogil=True)
-def _slope(x, u, dtau, f, qd, qdd, qddd, X, x_speed, h_next, target, S, V, B, lim_a, lim_j, x_min):
+def _slope(x, u, dtau, f, qd, qdd, qddd, X, x_speed, h_next, target, S, V, lim_a, lim_j, x_min):
     """:meth:`TimeScaling.slope` compiled (``lim_a = c a``, ``lim_j = c j``, ``x_min = σ_min²``)."""
     m, n = qd.shape
     x0, xv = np.empty((m, n)), np.empty((m, n))
@@ -324,7 +324,7 @@ def _slope(x, u, dtau, f, qd, qdd, qddd, X, x_speed, h_next, target, S, V, B, li
     jerk_hi, jerk_lo = _interval(kj0, kj1, lj)
     floor = min(x_min, X)
     low = max(_floor(x, u, dtau, floor), (floor - x - u * (dtau + h_next)) / (0.5 * dtau * dtau + dtau * h_next))
-    plan = min((X - x - u * dtau) * inv, (target - u) / dtau, _brake(x, u, dtau, X, S, V), (B - u) / dtau)
+    plan = min((X - x - u * dtau) * inv, (target - u) / dtau, _brake(x, u, dtau, X, S, V))
     u_cap = math.inf  # |u(Δ)| ≤ u_cap: beyond it no x ≤ x_v keeps the end's accelerations (kept when they are given up)
     for j in range(n):
         w = abs(qd[m - 1, j])
@@ -346,40 +346,24 @@ def _slope(x, u, dtau, f, qd, qdd, qddd, X, x_speed, h_next, target, S, V, B, li
 
 
 @njit(cache=True, nogil=True)
-def window_lines(tau, X, V, A, i, n, window, x_now, lim_a, lim_j):
-    """Over the knots ``k ≥ i`` within ``window`` of ``τ_i`` (at least one step): ``S``, the least slope of the
-    bound ``X``, and the rate line ``B``, the largest ``u`` at ``τ_i`` from which every knot's rated accelerations
-    can still be met. At knot ``k`` (``d = τ_k − τ_i``) joint ``j`` keeps ``x q''_kj + ½ u q'_kj`` within
-    ``c a_j`` for ``u ≤ β − α x`` (``β = 2 c a_j/|q'_kj|``, ``α = 2 q''_kj sgn q'_kj/|q'_kj|``), and ``u`` can fall
-    by ``W d`` before it, ``W = l_j/(|q'_kj| √X_k)`` the slope ``|du/dτ|`` a jerk budget ``l_j`` (``lim_j``) allows
-    there. With ``x`` at the knot either at its bound ``X_k`` or ``x_now + u d`` (``u`` held), ``α > 0`` gives
-    ``u ≤ max(β − α X_k + W d, (β − α x_now + W d)/(1 + α d))`` and ``α ≤ 0`` ``u ≤ β + W d``; ``B`` is the least
-    over the knots and joints. A clock whose ``u`` ends the step above ``B`` cannot bring ``u`` down to what a
-    knot ahead allows before it reaches it: at the start ``q' = 0`` bounds no ``u``, but ``q'`` grows within
-    milliseconds and with it ``½ u q'``. Also ``V = min W`` over the window: the braking line's slope, for the
-    same reason taken where ``q'`` is largest ahead rather than at ``τ_i``."""
-    k, S, B, Vb = i, math.inf, math.inf, math.inf
+def window_lines(tau, X, V, i, n, window, lim_j):
+    """The braking line at knot ``i`` over the knots ``k ≥ i`` within ``window`` of ``τ_i`` (at least one step):
+    ``S``, the least slope of the bound ``X``, and ``V = min_kj l_j/(|q'_kj| √X_k)``, the slope ``|du/dτ|`` a jerk
+    budget ``l_j`` (``lim_j``) allows where ``q'`` is largest ahead (``½ V |q'| σ ≤ ½ l``). Taken at ``τ_i`` alone it
+    is unbounded from rest (``q' = 0``), and a clock that ramped ``u`` while ``q'`` was small could not bring it
+    down at the rated jerk once ``½ u q'`` grew (``tests/test_jerk.py``)."""
+    k, S, Vb = i, math.inf, math.inf
     while True:
-        xk = max(X[k], 1e-12)
-        d = tau[k] - tau[i]
+        xk = math.sqrt(max(X[k], 1e-12))
         for j in range(V.shape[1]):
             w = abs(V[k, j])
             if w > 1e-12:
-                alpha = 2.0 * A[k, j] * (1.0 if V[k, j] > 0.0 else -1.0) / w
-                beta = 2.0 * lim_a[j] / w
-                slope = lim_j[j] / (w * math.sqrt(xk))
-                Vb = min(Vb, slope)
-                fall = slope * d
-                if alpha > 0.0:
-                    b = max(beta - alpha * xk + fall, (beta - alpha * x_now + fall) / (1.0 + alpha * d))
-                else:
-                    b = beta + fall
-                B = min(B, b)
+                Vb = min(Vb, lim_j[j] / (w * xk))
         if not (k + 1 < n and (k == i or tau[k] - tau[i] < window)):
             break
         S = min(S, (X[k + 1] - X[k]) / (tau[k + 1] - tau[k]))
         k += 1
-    return S, Vb, B
+    return S, Vb
 
 
 @njit(cache=True, nogil=True)

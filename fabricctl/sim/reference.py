@@ -162,7 +162,6 @@ class Reference:
     ):
         self.accel, self.dt, self.scaling, self.max_speed = accel, dt, scaling, max_speed
         self._limits = None if scaling is None else scaling.plan * scaling.acceleration
-        self._rated = None if scaling is None else scaling.share * scaling.acceleration
         self.world = world
         self.replans = 0
         self._seen = -1 if world is None else world.inputs.version
@@ -332,15 +331,14 @@ class Reference:
             self._extend()
         return min(self.X[0], self.scaling.sigma_min**2)
 
-    def _line(self, i: int) -> tuple[float, float, float]:
-        """The braking and rate lines at knot ``i`` (``time_scaling.window_lines`` over ``TimeScaling.window``):
-        ``S``, the least slope of the bound ``X`` ahead, ``V`` the slope ``|du/dτ|`` the jerk left over the plan's
-        share allows where ``q'`` is largest ahead (``(c − c_p) j``: the fabric's own jerk is planned up to ``c_p j``),
-        and ``B``, the largest ``u`` from which the knots ahead can still be met."""
+    def _line(self, i: int) -> tuple[float, float]:
+        """The braking line at knot ``i`` (``time_scaling.window_lines`` over ``TimeScaling.window``): ``S``, the
+        least slope of the bound ``X`` ahead, and ``V``, the slope ``|du/dτ|`` the jerk left over the plan's share
+        allows where ``q'`` is largest ahead (``(c − c_p) j``: the fabric's own jerk is planned up to ``c_p j``)."""
         sc = self.scaling
         assert sc is not None
         jerk = (sc.share - sc.plan) * (sc.jerk if sc.jerk is not None else np.full(sc.acceleration.shape, np.inf))
-        return window_lines(self.tau, self.X, self.V, self.A, i, self.n, sc.window, self.x[i - 1], self._rated, jerk)
+        return window_lines(self.tau, self.X, self.V, i, self.n, sc.window, jerk)
 
     def _commit(self) -> None:
         """Fix the next step's ``v = du/dτ`` (the largest the limits allow) once its end's bound is final."""
