@@ -136,7 +136,7 @@ def test_cubby_switch_ramps_are_c1_and_compiled_alike(runtime):
             g0 = stepped(x)[0]
             if 1e-6 < g < g0 - 1e-6:  # inside a ramp
                 ramped += 1
-                fd = fd_jacobian(lambda z: np.atleast_1d(shape(z)[0]), x)[0]
+                fd = fd_jacobian(lambda z, s=shape: np.atleast_1d(s(z)[0]), x)[0]
                 np.testing.assert_allclose(dg, fd, atol=1e-5 * max(1.0, float(np.abs(dg).max())))
             assert g <= g0 + 1e-12
         assert ramped > 100, name
