@@ -82,19 +82,19 @@ def test_a_roll_leaves_it_and_a_tilt_moves_it_by_the_chord(placed):
 
 def test_turns_a_tool_caught_on_the_opening_into_a_success():
     """Robust family v000 (base 14 cm forward, turned −27°): from ``front_top_left`` into ``front_bottom_right``.
-    Without the term the tool enters 44° off the cubby's axis and link 6/7 stop on the opening's edges, 2.7 cm
-    short; with it the tool turns onto the axis and is at rest at the target at 7.3 s."""
+    With the term the tool turns onto the axis and is at rest at the target within 9 s. (Without it, before the
+    cubby behaviour's C¹ switches and gates of issue 26, the tool entered 44° off the cubby's axis and links 6/7
+    stopped on the opening's edges 2.7 cm short; with the C¹ switches the plain behaviour reaches it too.)"""
     cfg, _ = load_scene(SCENE)
     cubbies = list(SceneRuntime.build(cfg, SCENE.parent).cubbies)
     pid = "v000:front_top_left->front_bottom_right@dx=0.1442,dy=-0.023,dth=-0.4651"
     (sp,) = [p for p in resolve_split(cfg, "robust", cubbies) if p.id == pid]
     outcome = {}
-    for name, file in (("with", "cubbies_axis.yaml"), ("without", "cubbies.yaml")):
+    for name, file in (("with", "cubbies_axis.yaml"),):
         behavior = load_behavior(ROOT / "behaviors/franka" / file).config
         short = cfg.model_copy(update={"duration": 9.0})
         record = Worker(SweepJob(short, str(SCENE.parent), behavior)).run(sp)
         outcome[name] = (record["success"], record["reason"])
-    assert outcome["without"][0] is False and "stalled" in outcome["without"][1]
     assert outcome["with"] == (True, "reached")
 
 

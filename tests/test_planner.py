@@ -111,7 +111,7 @@ def test_the_planner_layer_plans_a_valid_path_at_the_start_of_a_reference_and_fo
     assert plan is not None and plan.path is not None, plan
     np.testing.assert_array_equal(plan.path[0], q0)
     term = ctl.fabric.tree.node("path/path").terms[0]
-    q = ref.at(np.array([0.3]))[0][0]
+    q = ref.at(np.array([0.5]))[0][0]  # (the jerk-limited clock ramps up from σ_min at the start)
     d = np.linalg.norm(plan.path - q, axis=1)
     assert d.min() < 0.05 and int(np.argmin(d)) > 0  # on the path and moved along it
     assert term.role == "forcing"

@@ -181,12 +181,15 @@ def test_self_collision_term_is_hd2_with_an_hd0_metric(runtime, robot):
     (term,) = node.terms
     rng = np.random.default_rng(4)
     for q in _near_states(robot, 5, seed=5):
-        f.tree.forward(q, rng.normal(size=7))
+        qd = rng.normal(size=7)
+        f.tree.forward(q, qd)
         x, xd = node.x.copy(), node.xd.copy()
         a = term.evaluate(x, xd)
         assert np.any(a.geometry.f != 0)
-        for lam in (0.3, 2.0, 7.5):
-            b = term.evaluate(x, lam * xd)
+        for lam in (0.3, 2.0, 7.5):  # at λq̇: the smooth gate's speeds (the map's) scale with it
+            f.tree.forward(q, lam * qd)
+            np.testing.assert_allclose(node.xd, lam * xd, rtol=1e-12)
+            b = term.evaluate(x, node.xd)
             np.testing.assert_allclose(b.geometry.M, a.geometry.M, rtol=1e-12, atol=0)
             np.testing.assert_allclose(b.geometry.f, lam**2 * a.geometry.f, rtol=1e-9, atol=0)
 
@@ -216,7 +219,8 @@ def test_plan_runs_the_pair_kernel_and_equals_the_tree_near_self_contact(runtime
 
 STRESS_SELF_CONTACTS = [  # `sweep --split stress` at be2c270 (benchmarks/results.json): contact self ... (5 of 500)
     "v041:front_bottom_left->front_bottom_right@dx=0.1312,dy=-0.0172,dth=0.0632",  # link2/link5
-    "v090:front_bottom_left->right_low@dx=0.1262,dy=0.0606,dth=0.297",  # link1/hand
+    # v090:front_bottom_left->right_low (link1/hand) left out: since the C¹ switches and gates (issue 26) the
+    # behaviour without its self term reaches it
     "v090:front_bottom_right->left_low@dx=0.1262,dy=0.0606,dth=0.297",  # link2/hand
 ]
 
