@@ -280,32 +280,34 @@ def test_generic_pose_fabric(franka, others):
 
 
 SMOOTH = ["overrides.walls.gate_band=0.3", "overrides.self.gate_band=0.3", "overrides.joint_limits.gate_band=0.3"]
+STEP = ["overrides.walls.gate_band=0", "overrides.self.gate_band=0", "overrides.joint_limits.gate_band=0"]
 
 
 @pytest.mark.parametrize("generic", [False, True], ids=["cubbies", "generic"])
 def test_smooth_gates_plan_equals_tree(franka, generic):
     """Smooth velocity gates (``terms/separable.py``) on the walls, the self-collision pairs and the joint limits,
-    boxes and primitive solids: the plan's four channels (the energy's metric through ``M[4]``) equal the tree's,
-    and the gates change the geometry metric at these states (the band is crossed)."""
+    boxes and primitive solids: the plan's four channels equal the tree's, and the gates change the metric at
+    these states (the band is crossed)."""
     rng = np.random.default_rng(31 + generic)
     if generic:
         boxes, solids = generic_world(rng, 8, 6)
         b = load_behavior(ROOT / "behaviors/franka/generic.yaml", SMOOTH).config
         f = compile_fabric(b, franka.system, GOAL, [], None, boxes, [], None, fast=True, solids=solids,
                            goal_frame="panda_hand", goal_rotation=quat_matrix(GOAL_QUAT))  # fmt: skip
-        plain = generic_fabric(franka, boxes, solids)
+        b0 = load_behavior(ROOT / "behaviors/franka/generic.yaml", STEP).config
+        plain = compile_fabric(b0, franka.system, GOAL, [], None, boxes, [], None, fast=True, solids=solids,
+                               goal_frame="panda_hand", goal_rotation=quat_matrix(GOAL_QUAT))  # fmt: skip
         states = _states(f, rng, READY)
     else:
         problem = franka.cubby_problem("front_top_left", "right_low")
         f = fabric_for(franka, load_behavior(ROOT / "behaviors/franka/cubbies.yaml", SMOOTH).config, problem)
-        plain = fabric_for(franka, load_behavior(ROOT / "behaviors/franka/cubbies.yaml").config, problem)
+        plain = fabric_for(franka, load_behavior(ROOT / "behaviors/franka/cubbies.yaml", STEP).config, problem)
         states = _states(f, rng, np.array(problem.start))
     differ = 0
     for q, qd in states:
         compare(f, q, qd)
         a, b = f.plan.channels(q, qd), plain.plan.channels(q, qd)
         differ += not np.allclose(a.geometry.dense(), b.geometry.dense(), rtol=1e-9, atol=0)
-        np.testing.assert_allclose(a.energy.dense(), b.energy.dense(), rtol=1e-12, atol=1e-12)  # the step's energy
     assert differ >= len(states) // 2
 
 

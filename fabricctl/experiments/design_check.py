@@ -537,9 +537,15 @@ def check_fabric(
                 x, xd = inst.node.x.copy(), inst.node.xd.copy()
                 local[k].append((x, xd))
                 _static_checks(inst, x, xd, rep, rng, _scaling(tree, q, qd, inst, x, xd))
-        # energy: the instances in turn, each from a different sampled state
-        systems = [_System.of_term(inst) for inst in instances]
-        n = len(instances)
+        # energy: the instances in turn, each from a different sampled state; a smooth gate reads its space's
+        # speeds, so it has no term-alone system (and Le changes by g ẋ² Ṡ in its band, terms/separable.py): the
+        # whole fabric's row checks it
+        kept = [k for k, inst in enumerate(instances) if not getattr(inst.term, "gate_band", 0.0) > 0.0]
+        if len(kept) < len(instances):
+            rep.results["energy conserved"].notes.append("smooth gates: checked with the whole fabric")
+        systems = [_System.of_term(instances[k]) for k in kept]
+        local = [local[k] for k in kept]
+        n = len(kept)
         order = [(i, (i + r) % n) for r in range(n) for i in range(len(states))]
         candidates = [(systems[k], *local[k][i]) for i, k in order]
         _energy_check(candidates, rep.results["energy conserved"], trajectories)

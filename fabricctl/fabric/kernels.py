@@ -125,41 +125,30 @@ def smooth_gate(xd, vs, band):
     return c * c * (3.0 - 2.0 * c)
 
 
-@njit(**INLINE)
-def banded(terms):
-    """Whether a term of the bank gates its geometry metric smoothly (its energy metric then differs from it)."""
-    for t in range(terms.shape[0]):
-        if terms[t, GBAND] > 0.0:
-            return True
-    return False
-
-
 @njit(**JIT)
 def _bank1(t, x, xd, vs):
-    """``(M, f_geometry, f_forcing, f_energy, ΔE)`` of one 1-D term (``SeparableTerm.evaluate``): ``M`` the metric of
-    its channel, ``ΔE`` the energy metric less ``M`` (nonzero only where a band gates the geometry metric smoothly:
-    ``M = 2 S(ẏ/v) g`` there, the energy's ``2 [ẏ < 0] g``); ``vs`` the reference speed of the smooth gate."""
+    """``(Me, f_geometry, f_forcing, f_energy)`` of one 1-D term (``SeparableTerm.evaluate``); ``vs`` the reference
+    speed of a smooth metric gate (``GBAND > 0``, a geometric-form geometry term)."""
     g, dg = _shape1(int(t[0]), t[1], t[2], t[3], t[4], t[5], x)
     _, dpsi = _shape1(int(t[6]), t[7], t[8], t[9], t[10], t[11], x)
     xx = xd * xd
     if t[MGATE] != 0.0:
         s = 1.0 if xd < 0.0 else 0.0
+        if t[GBAND] > 0.0 and t[LAG] == 0.0 and t[FORCING] == 0.0:
+            s = smooth_gate(xd, vs, t[GBAND])
         Me = 2.0 * s * g
         fe = s * xx * dg
     else:
         Me = 2.0 * g
         fe = xx * dg
     if t[LAG] != 0.0:  # Lagrangian
-        return Me, fe, 2.0 * g * dpsi, fe, 0.0
+        return Me, fe, 2.0 * g * dpsi, fe
     if t[FORCING] != 0.0:  # forcing
-        return Me, 0.0, Me * dpsi, fe, 0.0
+        return Me, 0.0, Me * dpsi, fe
     pi = xx * dpsi
     if t[PGATE] != 0.0 and not xd < 0.0:
         pi = 0.0 * pi
-    if t[GBAND] > 0.0 and t[MGATE] != 0.0:
-        Mg = 2.0 * smooth_gate(xd, vs, t[GBAND]) * g
-        return Mg, Mg * pi, 0.0, fe, Me - Mg
-    return Me, Me * pi, 0.0, fe, 0.0
+    return Me, Me * pi, 0.0, fe
 
 
 # ------------------------------------------------------------------------------------------- limits
@@ -168,10 +157,9 @@ def limit_block(q, qd, idx, sign, limit, terms, channel, M, f):
     """All coordinate limits ``x_l = s_l (q[i_l] − limit_l)`` with the term bank ``terms`` (a smooth gate's
     reference speed: ``‖q̇‖``)."""
     vs = 0.0
-    if banded(terms):
-        for i in range(qd.shape[0]):
-            vs += qd[i] * qd[i]
-        vs = math.sqrt(vs)
+    for i in range(qd.shape[0]):
+        vs += qd[i] * qd[i]
+    vs = math.sqrt(vs)
     for r in range(idx.shape[0]):
         i = idx[r]
         s = sign[r]
@@ -181,10 +169,8 @@ def limit_block(q, qd, idx, sign, limit, terms, channel, M, f):
             tr = terms[t]
             if zero_term(tr, x, xd):
                 continue  # metric exactly zero: every contribution a signed zero
-            Me, fg, ff, fe, dE = _bank1(tr, x, xd, vs)
+            Me, fg, ff, fe = _bank1(tr, x, xd, vs)
             M[channel, i, i] += s * s * Me
-            if dE != 0.0:
-                M[4, i, i] += s * s * dE
             f[0, i] += s * fg
             f[1, i] += s * ff
             f[2, i] += s * fe
@@ -194,13 +180,13 @@ def limit_block(q, qd, idx, sign, limit, terms, channel, M, f):
 @njit(**INLINE)
 def accumulate_leaf(terms, y, xd, vs, Jd, nw, A, H):
     """One 1-D leaf ``(y, ẏ, J̇q̇)`` with gradient ``nw`` in its base (a sphere–obstacle pair: the world normal)
-    and the 1-D bank ``terms``: adds ``m n nᵀ`` to ``A[channel]`` (the energy metric's difference to ``A[2]``) and
-    the leaf forces (each with its metric's ``m J̇q̇``) times ``n`` to ``H``; ``vs`` the smooth gates' speed."""
+    and the 1-D bank ``terms``: adds ``m n nᵀ`` to ``A[channel]`` and the leaf forces (each with its ``m J̇q̇``)
+    times ``n`` to ``H``; ``vs`` the smooth gates' speed."""
     for t in range(terms.shape[0]):
         tr = terms[t]
         if zero_term(tr, y, xd):
             continue
-        Me, fg, ff, fe, dE = _bank1(tr, y, xd, vs)
+        Me, fg, ff, fe = _bank1(tr, y, xd, vs)
         mJd = Me * Jd
         if tr[LAG] == 0.0 and tr[FORCING] != 0.0:
             ch = 1
@@ -210,13 +196,11 @@ def accumulate_leaf(terms, y, xd, vs, Jd, nw, A, H):
             ch = 0
             g0 = fg + mJd
             g1 = ff
-        g2 = fe + mJd + dE * Jd
+        g2 = fe + mJd
         for i in range(nw.shape[0]):
             mi = Me * nw[i]
-            ei = dE * nw[i]
             for j in range(nw.shape[0]):
                 A[ch, i, j] += mi * nw[j]
-                A[2, i, j] += ei * nw[j]
             H[0, i] += g0 * nw[i]
             H[1, i] += g1 * nw[i]
             H[2, i] += g2 * nw[i]
@@ -225,14 +209,13 @@ def accumulate_leaf(terms, y, xd, vs, Jd, nw, A, H):
 @njit(**INLINE)
 def accumulate_pair(terms, y, xd, vs, Jd, nw, A, H):
     """One sphere–obstacle pair ``(y, ẏ, J̇q̇)`` with world normal ``nw`` and the 1-D bank ``terms``: adds
-    ``m n nᵀ`` to ``A[channel]`` (the energy metric's difference to ``A[2]``) and the leaf forces (each with its
-    metric's ``m J̇q̇``) times ``n`` to ``H`` (:func:`accumulate_leaf` in three dimensions, written out for the
-    compiler)."""
+    ``m n nᵀ`` to ``A[channel]`` and the leaf forces (each with its ``m J̇q̇``) times ``n`` to ``H``
+    (:func:`accumulate_leaf` in three dimensions, written out for the compiler)."""
     for t in range(terms.shape[0]):
         tr = terms[t]
         if zero_term(tr, y, xd):
             continue
-        Me, fg, ff, fe, dE = _bank1(tr, y, xd, vs)
+        Me, fg, ff, fe = _bank1(tr, y, xd, vs)
         mJd = Me * Jd
         if tr[LAG] == 0.0 and tr[FORCING] != 0.0:
             ch = 1
@@ -242,13 +225,11 @@ def accumulate_pair(terms, y, xd, vs, Jd, nw, A, H):
             ch = 0
             g0 = fg + mJd
             g1 = ff
-        g2 = fe + mJd + dE * Jd
+        g2 = fe + mJd
         for i in range(3):
             mi = Me * nw[i]
-            ei = dE * nw[i]
             for j in range(3):
                 A[ch, i, j] += mi * nw[j]
-                A[2, i, j] += ei * nw[j]
             H[0, i] += g0 * nw[i]
             H[1, i] += g1 * nw[i]
             H[2, i] += g2 * nw[i]
@@ -265,20 +246,18 @@ def channel_used(terms, ch):
 
 @njit(**JIT)
 def pull_sphere(J, k, terms, A, H, AJ, M, f):
-    """``M[ch] += J_kᵀ A[ch] J_k`` for the channels the bank uses (``A[2]``, the energy metric's difference, into
-    ``M[4]`` for a smoothly gated bank) and ``f[:3] += H J_k``."""
+    """``M[ch] += J_kᵀ A[ch] J_k`` for the channels the bank uses and ``f[:3] += H J_k``."""
     n = J.shape[2]
-    for ch in range(3):
-        if not (channel_used(terms, ch) if ch < 2 else banded(terms)):
+    for ch in range(2):
+        if not channel_used(terms, ch):
             continue
         for i in range(3):
             for c in range(n):
                 AJ[i, c] = A[ch, i, 0] * J[k, 0, c] + A[ch, i, 1] * J[k, 1, c] + A[ch, i, 2] * J[k, 2, c]
-        out = ch if ch < 2 else 4
         for a in range(n):
             ja0, ja1, ja2 = J[k, 0, a], J[k, 1, a], J[k, 2, a]
             for c in range(n):
-                M[out, a, c] += ja0 * AJ[0, c] + ja1 * AJ[1, c] + ja2 * AJ[2, c]
+                M[ch, a, c] += ja0 * AJ[0, c] + ja1 * AJ[1, c] + ja2 * AJ[2, c]
     for c in range(3):
         for a in range(n):
             f[c, a] += H[c, 0] * J[k, 0, a] + H[c, 1] * J[k, 1, a] + H[c, 2] * J[k, 2, a]
@@ -290,7 +269,7 @@ def pairs_block(J, rows, y, xd, vs, Jd, n, terms, M, f):
     ``(3, S, K)`` (coal's), for spheres ``rows[k]`` of the frame batch, with the 1-D bank ``terms``, pulled back as
     ``box_block``."""
     nv = J.shape[2]
-    A = np.zeros((3, 3, 3))
+    A = np.zeros((2, 3, 3))
     H = np.zeros((3, 3))
     AJ = np.zeros((3, nv))
     nw = np.zeros(3)
@@ -345,8 +324,7 @@ def box_block(P, V, J, C, rows, R, cen, half, vel, acc, off, rho, cull, terms, M
     n = J.shape[2]
     T = terms.shape[0]
     mode, hold = box_cull_mode(terms) if cull else (0, 0.0)
-    band = banded(terms)
-    A = np.zeros((3, 3, 3))
+    A = np.zeros((2, 3, 3))
     H = np.zeros((3, 3))
     AJ = np.zeros((3, n))
     u = np.zeros(3)
@@ -416,14 +394,14 @@ def box_block(P, V, J, C, rows, R, cen, half, vel, acc, off, rho, cull, terms, M
                 if abs(u[j]) >= half[b, j]:
                     vv += v[j] * v[j]
             Jd = ncl + (vv - xd * xd) / dist
-            vs = math.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]) if band else 0.0
+            vs = math.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
             for i in range(3):
                 nw[i] = R[b, i, 0] * nl[0] + R[b, i, 1] * nl[1] + R[b, i, 2] * nl[2]
             for t in range(T):
                 tr = terms[t]
                 if zero_term(tr, y, xd):
                     continue
-                Me, fg, ff, fe, dE = _bank1(tr, y, xd, vs)
+                Me, fg, ff, fe = _bank1(tr, y, xd, vs)
                 mJd = Me * Jd
                 if tr[LAG] == 0.0 and tr[FORCING] != 0.0:
                     ch = 1
@@ -433,32 +411,27 @@ def box_block(P, V, J, C, rows, R, cen, half, vel, acc, off, rho, cull, terms, M
                     ch = 0
                     g0 = fg + mJd
                     g1 = ff
-                g2 = fe + mJd + dE * Jd
+                g2 = fe + mJd
                 hit[ch] = True
                 for i in range(3):
                     mi = Me * nw[i]
                     for j in range(3):
                         A[ch, i, j] += mi * nw[j]
-                    if band:
-                        ei = dE * nw[i]
-                        for j in range(3):
-                            A[2, i, j] += ei * nw[j]
                     H[0, i] += g0 * nw[i]
                     H[1, i] += g1 * nw[i]
                     H[2, i] += g2 * nw[i]
         if cull and not (hit[0] or hit[1]):
             continue
-        for ch in range(3):
-            if not ((hit[ch] if cull else used[ch]) if ch < 2 else band):
+        for ch in range(2):
+            if not (hit[ch] if cull else used[ch]):
                 continue
             for i in range(3):
                 for c in range(n):
                     AJ[i, c] = A[ch, i, 0] * J[k, 0, c] + A[ch, i, 1] * J[k, 1, c] + A[ch, i, 2] * J[k, 2, c]
-            out = ch if ch < 2 else 4  # the energy metric's difference to the channels' (smooth gates)
             for a in range(n):
                 ja0, ja1, ja2 = J[k, 0, a], J[k, 1, a], J[k, 2, a]
                 for c in range(n):
-                    M[out, a, c] += ja0 * AJ[0, c] + ja1 * AJ[1, c] + ja2 * AJ[2, c]
+                    M[ch, a, c] += ja0 * AJ[0, c] + ja1 * AJ[1, c] + ja2 * AJ[2, c]
         for c in range(3):
             for a in range(n):
                 f[c, a] += H[c, 0] * J[k, 0, a] + H[c, 1] * J[k, 1, a] + H[c, 2] * J[k, 2, a]
@@ -707,8 +680,8 @@ def pair_block(P, V, J, C, ra, rb, off, terms, M, f):
     n = J.shape[2]
     T = terms.shape[0]
     jr = np.zeros(n)
-    A = np.zeros((3, n, n))
-    used = np.zeros(3, dtype=np.bool_)
+    A = np.zeros((2, n, n))
+    used = np.zeros(2, dtype=np.bool_)
     for p in range(ra.shape[0]):
         a = ra[p]
         b = rb[p]
@@ -735,7 +708,7 @@ def pair_block(P, V, J, C, ra, rb, off, terms, M, f):
             tr = terms[t]
             if zero_term(tr, y, xd):
                 continue
-            Me, fg, ff, fe, dE = _bank1(tr, y, xd, vs)
+            Me, fg, ff, fe = _bank1(tr, y, xd, vs)
             mJd = Me * Jd
             if tr[LAG] == 0.0 and tr[FORCING] != 0.0:
                 ch = 1
@@ -745,27 +718,22 @@ def pair_block(P, V, J, C, ra, rb, off, terms, M, f):
                 ch = 0
                 g0 = fg + mJd
                 g1 = ff
-            g2 = fe + mJd + dE * Jd
+            g2 = fe + mJd
             used[ch] = True
-            if dE != 0.0:
-                used[2] = True
             for r in range(n):
                 mr = Me * jr[r]
-                er = dE * jr[r]
                 for c in range(r, n):
                     A[ch, r, c] += mr * jr[c]
-                    A[2, r, c] += er * jr[c]
                 f[0, r] += g0 * jr[r]
                 f[1, r] += g1 * jr[r]
                 f[2, r] += g2 * jr[r]
-    for ch in range(3):
+    for ch in range(2):
         if used[ch]:
-            out = ch if ch < 2 else 4  # the energy metric's difference to the channels' (smooth gates)
             for r in range(n):
-                M[out, r, r] += A[ch, r, r]
+                M[ch, r, r] += A[ch, r, r]
                 for c in range(r + 1, n):
-                    M[out, r, c] += A[ch, r, c]
-                    M[out, c, r] += A[ch, r, c]
+                    M[ch, r, c] += A[ch, r, c]
+                    M[ch, c, r] += A[ch, r, c]
 
 
 # ------------------------------------------------------------------------------------------- sphere distances
@@ -776,7 +744,7 @@ def sphere_distance_block(x, xd, J, C, k, frame, centers, radii, vel, acc, terms
     gradient ``n/r``, ``ẏ = n·ẋ/r``, ``J̇q̇ = n·C/r + (‖ẋ‖² − (n·ẋ)²)/(r ‖x − c‖)``, summed in the base and
     pulled back once; sphere ``j`` moving at ``vel[j]`` with ``acc[j]``: ``ẋ → ẋ − vel[j]``, ``C → C − acc[j]``."""
     d = x.shape[0]
-    A = np.zeros((3, d, d))
+    A = np.zeros((2, d, d))
     H = np.zeros((3, d))
     g = np.zeros(d)
     for j in range(centers.shape[0]):
@@ -801,10 +769,10 @@ def sphere_distance_block(x, xd, J, C, k, frame, centers, radii, vel, acc, terms
         AJ = np.zeros((3, J.shape[2]))
         pull_sphere(J, k, terms, A, H, AJ, M, f)
         return
-    for ch in range(3 if banded(terms) else 2):
+    for ch in range(2):
         for a in range(d):
             for b in range(d):
-                M[ch if ch < 2 else 4, a, b] += A[ch, a, b]
+                M[ch, a, b] += A[ch, a, b]
     for c in range(3):
         for a in range(d):
             f[c, a] += H[c, a]
@@ -927,7 +895,7 @@ def prim_block(P, V, J, C, rows, kinds, cen, R, dims, vel, acc, rho, off, cull, 
     the relative velocity of a moving shape, ``vel[s]``)."""
     K = rows.shape[0]
     n = J.shape[2]
-    A = np.zeros((3, 3, 3))
+    A = np.zeros((2, 3, 3))
     H = np.zeros((3, 3))
     AJ = np.zeros((3, n))
     u = np.zeros(3)

@@ -152,11 +152,6 @@ def _forcing(t) -> bool:
 
 
 # --------------------------------------------------------------------------------------------- 1-D limits
-def _smooth(bank: np.ndarray) -> bool:
-    """Whether a bank gates a geometry metric smoothly: its energy metric then differs from the channels' (``M[4]``)."""
-    return bool(np.any(bank[:, kernels.GBAND] > 0.0))
-
-
 def _bank(terms) -> np.ndarray | None:
     """The 1-D bank rows ``(T, BANK_WIDTH)`` of separable terms whose shapes have compiled forms, else ``None``."""
     rows = [kernels.encode_bank(t) for t in terms]
@@ -703,7 +698,6 @@ def build_plan(tree: TransformTree, law: ExecutionLaw, goal_space: str, goal_cha
             blocks.append(_PointBlock(base, n, placed, execution, follows))
         for maps, bank in spheres.values():
             blocks.append(_SphereDistanceBlock(base, n, maps, bank))
-            exact = exact and not _smooth(bank[None, :])
 
     _goal_origins: dict[str, np.ndarray] = {}
     # root and its offsets
@@ -722,7 +716,6 @@ def build_plan(tree: TransformTree, law: ExecutionLaw, goal_space: str, goal_cha
             continue
         t = c.terms[0]
         key = (t.metric, t.potential, t.role, t.form, t.metric_gate, t.policy_gate, getattr(t, "gate_band", 0.0))
-        exact = exact and not _smooth(bank)
         limits.setdefault(key, ([], [], bank))
         limits[key][0].append(c.map)
         limits[key][1].append(t)
@@ -755,7 +748,6 @@ def build_plan(tree: TransformTree, law: ExecutionLaw, goal_space: str, goal_cha
         kin = c.map.kinematics
         names = frames[id(kin)][1]
         rows = [names.index((nm, origin)) for nm in c.map.frames]
-        exact = exact and (role(c) == "moving_shapes" or not _smooth(bank))
         if role(c) == "boxes":
             blocks.append(_BoxBlock(c.map, batches[id(kin)], rows, bank))
         elif role(c) == "sphere_pairs":

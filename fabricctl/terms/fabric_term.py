@@ -54,7 +54,7 @@ class FabricTerm(Term):
     potential_origin: np.ndarray | None = None
     """Reference point of ``ψ`` (its zero) for the Lyapunov value; the space's origin if ``None``."""
     gate_band: float = 0.0
-    """A 1-D term's smooth geometry-metric gate (``terms/separable.py``); 0: the step."""
+    """A 1-D term's smooth metric gate (``terms/separable.py``); 0: the step."""
     gate_speeds: Callable[[], np.ndarray | None] | None = field(default=None, repr=False, compare=False)
     plan_term = "isotropic"
 
@@ -62,26 +62,29 @@ class FabricTerm(Term):
     def channel(self) -> str:  # type: ignore[override]
         return "geometry" if self.form == "geometric" and self.role == "geometry" else "forcing"
 
+    def _metric_gate(self, xd: np.ndarray) -> float:
+        """The metric's gate: the step, or a 1-D term's smooth gate where a band is given (``terms/separable.py``)."""
+        if not self.metric_gate:
+            return 1.0
+        if self.gate_band > 0.0 and self.form == "geometric" and self.role == "geometry":
+            speeds = self.gate_speeds() if self.gate_speeds is not None else None
+            return float(smooth_gate(xd[:1], np.abs(xd[:1]) if speeds is None else speeds[:1], self.gate_band)[0])
+        return velocity_gate(xd)
+
     def evaluate(self, x: np.ndarray, xd: np.ndarray) -> Channels:
         g, dg = self.metric(x)
-        energy = isotropic_energy(g, dg, xd, velocity_gate(xd) if self.metric_gate else 1.0)
+        energy = isotropic_energy(g, dg, xd, self._metric_gate(xd))
         _, dpsi = self.potential(x)
         if self.form == "lagrangian":
             return Channels(geometry=energy, energy=energy, forcing=Spec(np.zeros_like(energy.M), 2.0 * g * dpsi))
         if self.role == "forcing":
             return Channels(forcing=Spec.policy(energy.M, -dpsi), energy=energy)
         gate = velocity_gate(xd) if self.policy_gate else 1.0
-        M = energy.M
-        if self.gate_band > 0.0 and self.metric_gate:
-            speeds = self.gate_speeds() if self.gate_speeds is not None else None
-            s = smooth_gate(xd[:1], np.abs(xd[:1]) if speeds is None else speeds[:1], self.gate_band)[0]
-            M = 2.0 * s * g * np.eye(xd.shape[0])
-        return Channels(geometry=Spec.policy(M, -gate * (xd @ xd) * dpsi), energy=energy)
+        return Channels(geometry=Spec.policy(energy.M, -gate * (xd @ xd) * dpsi), energy=energy)
 
     def energy_value(self, x: np.ndarray, xd: np.ndarray) -> float:
         g, _ = self.metric(x)
-        gate = velocity_gate(xd) if self.metric_gate else 1.0
-        return float(gate * g * (xd @ xd))
+        return float(self._metric_gate(xd) * g * (xd @ xd))
 
     def potential_value(self, x: np.ndarray) -> float:
         """``ψ(x) = ∫ 2 g ∇ψ₁ · dz`` along the segment from the origin (0 for a pure geometry)."""

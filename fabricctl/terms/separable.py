@@ -5,14 +5,15 @@ With ``Le = Σᵢ sᵢ(ẋᵢ) g(xᵢ) ẋᵢ²``: ``Me = diag(2 sᵢ gᵢ)``, `
 ``πᵢ = −s_p(ẋᵢ) ẋᵢ² ψ₁'(xᵢ)`` (HD2). Identical to one ``FabricTerm`` per coordinate.
 
 Smooth gates (``gate_band = b > 0``, geometric form, geometry role): the step ``s = [ẋ < 0]`` switches the
-geometry's metric ``2 s g`` on and off where a point turns away from a barrier, and the fabric's ``q̈`` (a
-metric-weighted mean of every term's policy) jumps with it. The geometry metric is then ``2 S(ẋ/v) g`` with
-``v`` the speed of what the coordinate measures (``TaskMap.gate_speeds``) and ``S`` the C¹ step of
-``fabric_term.smooth_gate`` on the approach cosine ``c = ẋ/v ∈ [−1, 1]``: HD0 (``ẋ`` and ``v`` scale together),
-so the policy stays HD2, and C¹ wherever ``v > 0``. The energy keeps ``s``: ``Le = [ẋ < 0] g ẋ²`` is C¹ in ``ẋ`` and its
-energization needs only ``Me ẋ = 2 [ẋ < 0] g ẋ`` and ``fe``, both continuous, so ``q̈`` is continuous across the
-gate; the policy ``[ẋ < 0] ẋ² ψ₁'`` is C¹ too. (A smooth gate in the energy would not be: ``∂S/∂ẋ`` would add a
-momentum the energy channel does not carry.)
+term's metric ``2 s g`` on and off where a point turns away from a barrier, and the fabric's ``q̈`` (a
+metric-weighted mean of every term's policy) jumps with it. The metric is then ``2 S(ẋ/v) g`` with ``v`` the speed
+of what the coordinate measures (``TaskMap.gate_speeds``) and ``S`` the C¹ step of ``fabric_term.smooth_gate`` on
+the approach cosine ``c = ẋ/v ∈ [−1, 1]``: HD0 (``ẋ`` and ``v`` scale together), so the policy stays HD2 and
+``q̈`` is continuous in ``q̇`` wherever ``v > 0``. The energy ``Le = S g ẋ²`` carries the same metric, as the forced
+fabric's balance needs (``d(Le + ψ)/dt = −q̇ᵀ(M_E M⁻¹ − I)∂ψ − …`` vanishes only for ``M_E = M``: with the energy
+kept on the step the stress family left three arms circling at their targets). Its energization, from the spec
+``(2 S g, S ẋ² g')``, leaves out the momentum ``g ẋ² ∂S/∂ẋ``: ``Le`` changes by ``g ẋ² Ṡ`` while the cosine is in
+the band, where ``|ẋ| ≤ b v`` (at most ``b² g v²`` a crossing; ``tests/test_jerk.py``).
 """
 
 from __future__ import annotations
@@ -51,9 +52,16 @@ class SeparableTerm(Term):
     def _gate(self, xd: np.ndarray, on: bool) -> np.ndarray:
         return (xd < 0.0).astype(float) if on else np.ones_like(xd)
 
+    def _metric_gate(self, xd: np.ndarray) -> np.ndarray:
+        """The metric's gate: the step, or the smooth gate where a band is given (module docstring)."""
+        if self.gate_band > 0.0 and self.metric_gate and self.form == "geometric" and self.role == "geometry":
+            speeds = self.gate_speeds() if self.gate_speeds is not None else None
+            return smooth_gate(xd, np.abs(xd) if speeds is None else speeds, self.gate_band)
+        return self._gate(xd, self.metric_gate)
+
     def evaluate(self, x: np.ndarray, xd: np.ndarray) -> Channels:
         g, dg = self.metric.elementwise(x)
-        s = self._gate(xd, self.metric_gate)
+        s = self._metric_gate(xd)
         energy = Spec(2.0 * s * g, s * xd * xd * dg)  # diagonal metric
         _, dpsi = self.potential.elementwise(x)
         if self.form == "lagrangian":
@@ -61,15 +69,11 @@ class SeparableTerm(Term):
         if self.role == "forcing":
             return Channels(forcing=Spec.policy(energy.M, -dpsi), energy=energy)
         pi = -self._gate(xd, self.policy_gate) * xd * xd * dpsi
-        if self.gate_band > 0.0 and self.metric_gate:
-            speeds = self.gate_speeds() if self.gate_speeds is not None else None
-            M = 2.0 * smooth_gate(xd, np.abs(xd) if speeds is None else speeds, self.gate_band) * g
-            return Channels(geometry=Spec.policy(M, pi), energy=energy)
         return Channels(geometry=Spec.policy(energy.M, pi), energy=energy)
 
     def energy_value(self, x: np.ndarray, xd: np.ndarray) -> float:
         g, _ = self.metric.elementwise(x)
-        return float(np.sum(self._gate(xd, self.metric_gate) * g * xd * xd))
+        return float(np.sum(self._metric_gate(xd) * g * xd * xd))
 
     def potential_value(self, x: np.ndarray) -> float:
         """``ψ = Σᵢ ∫₁^{xᵢ} 2 g ψ₁'`` (0 for a pure geometry)."""
