@@ -143,10 +143,9 @@ class TimeScaling:
         up sharply to stay above it); ``x(Δ) ≤ x_v``. Within them the largest ``v`` at most the plan's: the reach
         ``x(Δ) ≤ X``, ``u(Δ) ≤ target`` (the plan's rate) and the braking line ``line = (S, V)``,
         ``x(Δ) + (u(Δ) − S)₊²/(2V) ≤ X`` (monotone in ``v``; :func:`window_lines`) — the lowest ``v`` of the limits
-        if the plan asks for
-        less. If the limits admit no ``v``, the jerk, then the accelerations are given up (``|u(Δ)|`` stays below the
-        largest rate any ``x ≤ x_v`` allows at the end). Returns ``(v, level)``: 0 the plan kept, 1 the limits only,
-        2 without the jerk, 3 only the floor and ``x_v``."""
+        if the plan asks for less. If the limits admit no ``v``, the jerk, then the accelerations are given up
+        (``|u(Δ)|`` stays below the largest rate any ``x ≤ x_v`` allows at the end). Returns ``(v, level)``: 0 the
+        plan kept, 1 the limits only, 2 without the jerk, 3 only the floor and ``x_v``."""
         f, qd, qdd, qddd = points
         X, x_speed, h_next = bounds
         jerk = self.share * self.jerk if self.jerk is not None else np.full(self.acceleration.shape, math.inf)
