@@ -115,14 +115,19 @@ def zero_term(t, x, xd):
 
 
 @njit(**INLINE)
+def smoothstep(t):
+    """``terms.shapes.smoothstep``: ``3t² − 2t³`` for ``t ∈ [0, 1]``."""
+    return t * t * (3.0 - 2.0 * t)
+
+
+@njit(**INLINE)
 def smooth_gate(xd, vs, band):
     """``S(−ẏ/(b v))``, ``S(t) = 3t² − 2t³`` on ``[0, 1]``: the C¹ gate on the approach cosine ``ẏ/v`` (``v`` the
     speed of the point the coordinate measures; ``terms.fabric_term.smooth_gate``)."""
     if not xd < 0.0 or not vs > 0.0:
         return 0.0
     c = -xd / (band * vs)
-    c = 1.0 if c > 1.0 else c
-    return c * c * (3.0 - 2.0 * c)
+    return smoothstep(1.0 if c > 1.0 else c)
 
 
 @njit(**JIT)
@@ -466,7 +471,7 @@ def _ramp(z, z0, band):
     if band <= 0.0 or z <= z0 - band:
         return 1.0, 0.0
     t = (z0 - z) / band
-    return t * t * (3.0 - 2.0 * t), -6.0 * t * (1.0 - t) / band
+    return smoothstep(t), -6.0 * t * (1.0 - t) / band
 
 
 @njit(**JIT)
@@ -950,17 +955,17 @@ def moving_leaf(t, y, xd, r, co):
     D = t[MV_DEPTH]
     u = 1.0 + y / D
     u = 0.0 if u < 0.0 else (1.0 if u > 1.0 else u)
-    w = u * u * (3.0 - 2.0 * u)
+    w = smoothstep(u)
     dw = 6.0 * u * (1.0 - u) / D if (u > 0.0 and u < 1.0) else 0.0
     wg = w * g
     dwg = dw * g + w * dg
     s = -xd / t[MV_GATE]
     s = 0.0 if s < 0.0 else (1.0 if s > 1.0 else s)
-    M = 2.0 * (s * s * (3.0 - 2.0 * s)) * wg
+    M = 2.0 * smoothstep(s) * wg
     rr = r * r if r < 0.0 else 0.0
     b = y / t[MV_REACH]
     b = 0.0 if b < 0.0 else (1.0 if b > 1.0 else b)
-    beta = t[MV_DAMPING] * (1.0 - b * b * (3.0 - 2.0 * b))
+    beta = t[MV_DAMPING] * (1.0 - smoothstep(b))
     return M, M * (rr * dpsi - co), M * ((xd if xd < 0.0 else 0.0) * beta + co), rr * dwg - M * co
 
 

@@ -43,6 +43,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 from numba import njit
@@ -123,7 +124,7 @@ class TimeScaling:
             return max(hi, low)
         return _least_violation(step.cq, step.dq, step.cp, step.dp, x, cl - d * x, cu - d * x)
 
-    @property
+    @cached_property
     def window(self) -> float:
         """The fabric time ``τ`` ahead the braking line looks: the rated acceleration's swing ``2 c a`` at
         the jerk left over the plan's share, ``(c − c_p) j`` (with ``σ ≤ 1``): ``2c/(c − c_p)`` ramps ``a_j/j_j``."""
@@ -148,9 +149,16 @@ class TimeScaling:
         plan kept, 1 the limits only, 2 without the jerk, 3 only the floor and ``x_v``."""
         f, qd, qdd, qddd = points
         X, x_speed, h_next = bounds
-        jerk = self.share * self.jerk if self.jerk is not None else np.full(self.acceleration.shape, math.inf)
-        return _slope(x, u, dtau, f, qd, qdd, qddd, X, x_speed, h_next, target, line[0], line[1],
-                      self.share * self.acceleration, jerk, self.sigma_min**2)  # fmt: skip
+        lim_a, lim_j, _ = self.budgets
+        return _slope(x, u, dtau, f, qd, qdd, qddd, X, x_speed, h_next, target, line[0], line[1], lim_a, lim_j,
+                      self.sigma_min**2)  # fmt: skip
+
+    @cached_property
+    def budgets(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(c a, c j, (c − c_p) j)``: the executed acceleration and jerk limits and the jerk the plan leaves for
+        the braking line (``∞`` without a jerk rating)."""
+        jerk = self.jerk if self.jerk is not None else np.full(self.acceleration.shape, math.inf)
+        return self.share * self.acceleration, self.share * jerk, (self.share - self.plan) * jerk
 
 
 @njit(cache=True, nogil=True)

@@ -337,8 +337,7 @@ class Reference:
         allows where ``q'`` is largest ahead (``(c − c_p) j``: the fabric's own jerk is planned up to ``c_p j``)."""
         sc = self.scaling
         assert sc is not None
-        jerk = (sc.share - sc.plan) * (sc.jerk if sc.jerk is not None else np.full(sc.acceleration.shape, np.inf))
-        return window_lines(self.tau, self.X, self.V, i, self.n, sc.window, jerk)
+        return window_lines(self.tau, self.X, self.V, i, self.n, sc.window, sc.budgets[2])
 
     def _commit(self) -> None:
         """Fix the next step's ``v = du/dτ`` (the largest the limits allow) once its end's bound is final."""

@@ -33,7 +33,7 @@ from fabricctl.maps.cubbies import Cubby
 from fabricctl.maps.frame import FrameOffsetPoint
 from fabricctl.terms.base import Params, Placement, TermType, register
 from fabricctl.terms.fabric_term import FabricTerm
-from fabricctl.terms.shapes import LimitBarrier, RadialBasis, Shape, SmoothNorm
+from fabricctl.terms.shapes import LimitBarrier, RadialBasis, Shape, SmoothNorm, smoothstep
 
 
 def ramp(z: float, z0: float, band: float) -> tuple[float, float]:
@@ -43,7 +43,7 @@ def ramp(z: float, z0: float, band: float) -> tuple[float, float]:
     if band <= 0.0 or z <= z0 - band:
         return 1.0, 0.0
     t = (z0 - z) / band
-    return t * t * (3.0 - 2.0 * t), -6.0 * t * (1.0 - t) / band
+    return smoothstep(t), -6.0 * t * (1.0 - t) / band
 
 
 def _switch(y: float, alpha: float, r: float, sign: float) -> tuple[float, float]:

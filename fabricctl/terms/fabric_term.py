@@ -23,7 +23,7 @@ import numpy as np
 from fabricctl.fabric.energy import isotropic_energy
 from fabricctl.fabric.spec import Spec
 from fabricctl.fabric.tree import Channels, Term
-from fabricctl.terms.shapes import Shape
+from fabricctl.terms.shapes import Shape, smoothstep
 
 Role = Literal["geometry", "forcing"]
 Form = Literal["geometric", "lagrangian"]
@@ -37,8 +37,19 @@ def velocity_gate(xd: np.ndarray) -> float:
 def smooth_gate(xd: np.ndarray, speeds: np.ndarray, band: float) -> np.ndarray:
     """``S(c) = t²(3 − 2t)``, ``t = clip(−c/b, 0, 1)``, ``c = ẋ/v``: 0 while not approaching (``ẋ ≥ 0``, where the
     step is 0 too), 1 from an approach cosine of ``−b`` on, C¹ in between."""
-    t = np.clip(-xd / (band * np.where(speeds > 0.0, speeds, np.inf)), 0.0, 1.0)
-    return t * t * (3.0 - 2.0 * t)
+    return smoothstep(np.clip(-xd / (band * np.where(speeds > 0.0, speeds, np.inf)), 0.0, 1.0))
+
+
+def metric_gate(term, xd: np.ndarray) -> np.ndarray:
+    """Per coordinate, the gate on a 1-D term's metric (``FabricTerm``, ``SeparableTerm``): 1 ungated, the step
+    ``[ẋ < 0]``, or the smooth gate where ``term.gate_band > 0`` (geometric form, geometry role; its speeds the
+    space's ``TaskMap.gate_speeds``, ``|ẋ|`` if it has none)."""
+    if not term.metric_gate:
+        return np.ones_like(xd)
+    if term.gate_band > 0.0 and term.form == "geometric" and term.role == "geometry":
+        speeds = term.gate_speeds() if term.gate_speeds is not None else None
+        return smooth_gate(xd, np.abs(xd) if speeds is None else speeds[: xd.size], term.gate_band)
+    return (xd < 0.0).astype(float)
 
 
 @dataclass
@@ -63,13 +74,8 @@ class FabricTerm(Term):
         return "geometry" if self.form == "geometric" and self.role == "geometry" else "forcing"
 
     def _metric_gate(self, xd: np.ndarray) -> float:
-        """The metric's gate: the step, or a 1-D term's smooth gate where a band is given (``terms/separable.py``)."""
-        if not self.metric_gate:
-            return 1.0
-        if self.gate_band > 0.0 and self.form == "geometric" and self.role == "geometry":
-            speeds = self.gate_speeds() if self.gate_speeds is not None else None
-            return float(smooth_gate(xd[:1], np.abs(xd[:1]) if speeds is None else speeds[:1], self.gate_band)[0])
-        return velocity_gate(xd)
+        """The metric's gate (:func:`metric_gate` of the first coordinate, as :func:`velocity_gate`)."""
+        return float(metric_gate(self, xd[:1])[0]) if self.metric_gate else 1.0
 
     def evaluate(self, x: np.ndarray, xd: np.ndarray) -> Channels:
         g, dg = self.metric(x)

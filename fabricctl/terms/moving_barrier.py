@@ -43,7 +43,7 @@ from fabricctl.fabric import codes
 from fabricctl.fabric.spec import Spec
 from fabricctl.fabric.tree import Channels, Term
 from fabricctl.maps.shapes import SpheresToMovingShapes
-from fabricctl.terms.shapes import InversePower
+from fabricctl.terms.shapes import InversePower, smoothstep
 
 
 @dataclass
@@ -71,21 +71,20 @@ class MovingBarrier(Term):
     def gain(self, y: np.ndarray) -> np.ndarray:
         """``β(y) = β_max (1 − 3t² + 2t³)``, ``t = clip(y/R, 0, 1)``."""
         t = np.clip(y / self.reach, 0.0, 1.0)
-        return self.damping * (1.0 - t * t * (3.0 - 2.0 * t))
+        return self.damping * (1.0 - smoothstep(t))
 
     def weighted_metric(self, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``(w G_b, (w G_b)')`` with ``w = 3t² − 2t³``, ``t = clip(1 + y/D, 0, 1)``: 1 outside the obstacle,
         0 deeper than ``D`` inside it."""
         g, dg = self.metric.elementwise(y)
         t = np.clip(1.0 + y / self.depth, 0.0, 1.0)
-        w = t * t * (3.0 - 2.0 * t)
+        w = smoothstep(t)
         dw = np.where((t > 0.0) & (t < 1.0), 6.0 * t * (1.0 - t) / self.depth, 0.0)
         return w * g, dw * g + w * dg
 
     def gate(self, xd: np.ndarray) -> np.ndarray:
         """``s(ẏ) = 3t² − 2t³``, ``t = clip(−ẏ/v_g, 0, 1)``: 0 while the pair does not approach, 1 from ``ẏ = −v_g``."""
-        t = np.clip(-xd / self.gate_speed, 0.0, 1.0)
-        return t * t * (3.0 - 2.0 * t)
+        return smoothstep(np.clip(-xd / self.gate_speed, 0.0, 1.0))
 
     def evaluate(self, x: np.ndarray, xd: np.ndarray) -> Channels:
         r = xd - self.distances.time_rate()

@@ -25,7 +25,7 @@ import numpy as np
 
 from fabricctl.fabric.spec import Spec
 from fabricctl.fabric.tree import Channels, Term
-from fabricctl.terms.fabric_term import Form, Role, smooth_gate
+from fabricctl.terms.fabric_term import Form, Role, metric_gate
 from fabricctl.terms.shapes import Elementwise
 
 
@@ -52,16 +52,9 @@ class SeparableTerm(Term):
     def _gate(self, xd: np.ndarray, on: bool) -> np.ndarray:
         return (xd < 0.0).astype(float) if on else np.ones_like(xd)
 
-    def _metric_gate(self, xd: np.ndarray) -> np.ndarray:
-        """The metric's gate: the step, or the smooth gate where a band is given (module docstring)."""
-        if self.gate_band > 0.0 and self.metric_gate and self.form == "geometric" and self.role == "geometry":
-            speeds = self.gate_speeds() if self.gate_speeds is not None else None
-            return smooth_gate(xd, np.abs(xd) if speeds is None else speeds, self.gate_band)
-        return self._gate(xd, self.metric_gate)
-
     def evaluate(self, x: np.ndarray, xd: np.ndarray) -> Channels:
         g, dg = self.metric.elementwise(x)
-        s = self._metric_gate(xd)
+        s = metric_gate(self, xd)
         energy = Spec(2.0 * s * g, s * xd * xd * dg)  # diagonal metric
         _, dpsi = self.potential.elementwise(x)
         if self.form == "lagrangian":
@@ -73,7 +66,7 @@ class SeparableTerm(Term):
 
     def energy_value(self, x: np.ndarray, xd: np.ndarray) -> float:
         g, _ = self.metric.elementwise(x)
-        return float(np.sum(self._metric_gate(xd) * g * xd * xd))
+        return float(np.sum(metric_gate(self, xd) * g * xd * xd))
 
     def potential_value(self, x: np.ndarray) -> float:
         """``ψ = Σᵢ ∫₁^{xᵢ} 2 g ψ₁'`` (0 for a pure geometry)."""

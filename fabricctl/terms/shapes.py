@@ -33,6 +33,12 @@ class Shape(ABC):
         return None
 
 
+def smoothstep(t):
+    """``S(t) = 3t² − 2t³`` for ``t ∈ [0, 1]`` (floats or arrays): 0 and 1 at the ends with zero slope there, the C¹
+    switch of the smooth gates, ramps and weights (``S'(t) = 6t(1 − t)``)."""
+    return t * t * (3.0 - 2.0 * t)
+
+
 def _radial(x: np.ndarray) -> tuple[float, np.ndarray]:
     r = float(np.sqrt(x @ x))
     return r, (x / r if r > 1e-12 else np.zeros_like(x))
