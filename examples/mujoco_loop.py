@@ -45,9 +45,11 @@ def main(seconds: float) -> dict:
     Ma = np.zeros(model.nv)
     steps, switch = round(seconds / model.opt.timestep), round(0.5 * seconds / model.opt.timestep)
     wall = time.perf_counter()
+    ctl.begin(data.qpos[:n])
     for k in range(steps):
         if k == switch:
             ctl.set_goal(GOAL_B)
+            ctl.begin(data.qpos[:n])
         mujoco.mj_step1(model, data)  # positions, velocities, M and c(q, q̇) of the measured state
         qdd = ctl.accel(data.qpos[:n], data.qvel[:n])
         mujoco.mj_mulM(model, data, Ma, qdd)

@@ -6,6 +6,7 @@ The library (README § Use it in your own loop)::
 
     ctl = fabricctl.Controller.from_files("behaviors/franka/generic.yaml", "behaviors/robots/panda.yaml",
                                           goal=[0.5, 0.1, 0.4])
+    ctl.begin(q0)                                # a run starts at q0
     qdd = ctl.accel(q, qd)                       # one control tick
 
     scene = fabricctl.load_scene("scenes/franka_cubbies.yaml")   # a scene file's problems, as the CLI runs them

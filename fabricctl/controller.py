@@ -5,6 +5,7 @@
     ctl = fabricctl.Controller.from_files("behaviors/franka/generic.yaml", "behaviors/robots/panda.yaml",
                                           goal=[0.5, 0.1, 0.4], obstacles=[{"type": "box", "center": [0.6, 0, 0.2],
                                                                             "size": [0.2, 0.6, 0.02]}])
+    ctl.begin(q0)                           # a run starts at q0 (a planner layer plans its path here)
     qdd = ctl.accel(q, qd)                  # one control tick: the measured state in, the fabric's q̈ out
     ref = ctl.stream(q0, period=0.001)      # or a reference for a position/velocity-commanded robot
     q_r, qd_r, qdd_r = ref.step()           # the reference one control period later (rated-limit clock)
@@ -72,6 +73,7 @@ class Controller:
     """The obstacles the fabric sees (geometry)."""
     _build: dict[str, Any] = field(default_factory=dict, repr=False)
     _warned: set[int] = field(default_factory=set, repr=False)
+    _begun: bool = field(default=False, repr=False)
 
     # ------------------------------------------------------------------ construction
 
@@ -145,6 +147,7 @@ class Controller:
             quat = _quaternion(orientation)
             rotation = quat_matrix(quat)
         self.fabric.set_goal(position, rotation)
+        self._begun = False
         if self.goal is not None:
             kept = self.goal.orientation if quat is None else quat
             self.goal = replace(self.goal, position=position, orientation=kept)
@@ -214,9 +217,20 @@ class Controller:
 
     # ------------------------------------------------------------------ one control tick
 
+    def begin(self, q0: Sequence[float] | np.ndarray) -> list[str]:
+        """A run starts at ``q0``: the terms that prepare from the start do so (a ``planned_path`` layer plans its
+        joint path); their notes. :meth:`reference` and :meth:`stream` call it; a loop of :meth:`accel` calls it
+        first, and again after :meth:`set_goal` (a moved goal drops the planned path until the next start)."""
+        notes = self.fabric.begin(_vector(q0, self.nq, "q0"))
+        self._begun = True
+        return notes
+
     def accel(self, q: Sequence[float] | np.ndarray, qd: Sequence[float] | np.ndarray) -> np.ndarray:
         """The fabric's acceleration ``q̈`` (nq,) at the measured state ``(q, q̇)``."""
         qa, qda = _vector(q, self.nq, "q"), _vector(qd, self.nq, "qd")
+        if not self._begun and self.fabric.inputs.start_writers:
+            raise RuntimeError("this behaviour prepares from the start of a run (a planned path): call "
+                               "ctl.begin(q0) before the first accel, and again after set_goal")
         with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
             out = np.array(self.fabric.accel(qa, qda), dtype=float)
         if not np.all(np.isfinite(out)):
@@ -243,7 +257,7 @@ class Controller:
         rated = integration.rated
         if tool_speed is None and self.robot is not None and rated is not None and rated.tool_speed is not None:
             tool_speed = _tcp_speed(self.robot)
-        self.fabric.begin(q)
+        self.begin(q)
         return integration.start(self.fabric.accel, q, tool_speed, world=self.fabric)
 
     def stream(self, q0: Sequence[float] | np.ndarray, period: float = 0.001, *,

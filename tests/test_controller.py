@@ -175,6 +175,21 @@ def _library_run(runtime, controller, problem):
     return run(problem.id, controller, runtime.sim, np.array(problem.start), target, runtime.settings)
 
 
+def test_a_loop_of_accel_begins_its_run_as_the_reference_does():
+    ctl = fabricctl.Controller.from_files(ROOT / "behaviors/franka/generic_planned.yaml", PANDA,
+                                          goal=[0.5, 0.25, 0.45], obstacles=[TABLE, POST])  # fmt: skip
+    q0, zero = np.array(START), np.zeros(7)
+    with pytest.raises(RuntimeError, match="begin"):
+        ctl.accel(q0, zero)  # the planner layer has no path before the run's start
+    notes = ctl.begin(q0)
+    assert any("planned a path" in n for n in notes), notes
+    loop = ctl.accel(q0, zero)
+    np.testing.assert_array_equal(loop, ctl.reference(q0).A[0])  # the runner's first knot: the same fabric
+    ctl.set_goal([0.45, -0.2, 0.5])
+    with pytest.raises(RuntimeError, match="begin"):
+        ctl.accel(q0, zero)  # a moved goal dropped the path
+
+
 def test_a_controller_built_from_files_runs_the_bits_of_the_cli(tmp_path):
     scene = {
         "name": "library", "system": {"type": "robot", "robot": str(PANDA)}, "duration": 0.4,
