@@ -89,6 +89,30 @@ def test_forward_step_keeps_the_exact_limits_and_is_the_largest_slope():
     assert kept > 30
 
 
+def test_a_floor_that_rose_above_a_falling_clock_does_not_throw_it():
+    """Where the plan's bound ``X`` dipped below ``σ_min²`` and rises again, the clock ends a step under the new
+    floor, still falling (``u < 0``); the step then ends between ½x and X, ``u`` of the order it had. Demanding
+    ``x ≥ σ_min²`` at once asked ``v ~ u²/0``: ``x`` thrown from 3.9e-4 to 1 in one step against a fabric at
+    4.7e3 rad/s² (robust_tune ``v003:left_low->right_low`` with the bearing pull at 25: 87.8 > 12.5 rad/s²)."""
+    acc = np.array([15.0, 7.5, 10.0, 12.5, 15.0, 20.0, 20.0])
+    clock = TimeScaling(np.array([2.175, 2.175, 2.175, 2.175, 2.61, 2.61, 2.61]), acc,
+                        jerk=np.array([7500.0, 3750.0, 5000.0, 6250.0, 7500.0, 1e4, 1e4]))  # fmt: skip
+    rng = np.random.default_rng(3)
+    for trial in range(50):
+        f = np.linspace(0.0, 1.0, 5)
+        qd = np.tile(rng.normal(scale=1.0, size=7), (5, 1))
+        qdd = np.outer(1.0 + f, rng.normal(scale=3e3, size=7))
+        qddd = np.tile(rng.normal(scale=1e9, size=7), (5, 1))
+        x = clock.sigma_min**2 * (1 - rng.uniform(1e-3, 0.1))  # under the floor σ_min² …
+        u, h = -rng.uniform(0.5, 5.0), rng.uniform(5e-6, 2e-5)  # … and falling
+        X = clock.sigma_min**2 * rng.uniform(1.0, 2.0)  # the bound back above it
+        if trial == 0:
+            x, u, h, X = 3.9e-4, -1.891, 8.93e-6, 6.7e-4
+        v, _ = clock.slope(x, u, h, (f, qd, qdd, qddd), (X, 1.0, h), 0.0, (0.0, 1e6))
+        end_x, end_u = x + u * h + 0.5 * v * h * h, u + v * h
+        assert 0.5 * x <= end_x <= X and abs(end_u) <= 10.0, (trial, v, end_x, end_u)  # was x → 1, u → 2e5
+
+
 def test_braking_reference_keeps_the_rated_jerk_at_every_millisecond():
     """A path at 3 rad/s (fabric time) into strong braking (issue 13's viability case) with a rated jerk of
     100 rad/s³: the second-order clock switched from full acceleration to full braking between two steps

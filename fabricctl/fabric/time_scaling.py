@@ -139,9 +139,10 @@ class TimeScaling:
         of its end, the next step's length. The limits, at the step's ``points`` ``(f, q', q'', q''')`` (rows), each
         an interval of ``v``: ``|x q'' + ½ u q'| ≤ c a``; the jerk ``|σ (x q''' + 3/2 u q'' + ½ v q')| ≤ c j`` as
         ``|…| ≤ c j/σ̄``, with ``σ̄² = x(f)`` at the largest ``v`` the accelerations and ``x_v`` allow (``x(f)`` grows
-        with ``v``: an upper bound of ``σ`` for every ``v`` chosen below it); ``x ≥ x_f = min(σ_min², X)`` on the
-        whole step and on the next one at constant ``u`` (``x(Δ) + u(Δ) h' ≥ x_f``: the next step need not bend ``u``
-        up sharply to stay above it); ``x(Δ) ≤ x_v``. Within them the largest ``v`` at most the plan's: the reach
+        with ``v``: an upper bound of ``σ`` for every ``v`` chosen below it); ``x ≥ x_f``,
+        ``x_f = min(σ_min², X, x + min(u, 0)Δ)``, on the whole step and on the next one at constant ``u``
+        (``x(Δ) + u(Δ) h' ≥ x_f``: the next step need not bend ``u`` up sharply to stay above it); ``x(Δ) ≤ x_v``.
+        Within them the largest ``v`` at most the plan's: the reach
         ``x(Δ) ≤ X``, ``u(Δ) ≤ target`` (the plan's rate) and the braking line ``line = (S, V)``,
         ``x(Δ) + (u(Δ) − S)₊²/(2V) ≤ X`` (monotone in ``v``; :func:`window_lines`) — the lowest ``v`` of the limits
         if the plan asks for less. If the limits admit no ``v``, the jerk, then the accelerations are given up
@@ -329,7 +330,11 @@ def _slope(x, u, dtau, f, qd, qdd, qddd, X, x_speed, h_next, target, S, V, lim_a
             xt = x0[p, j] + xv[p, j] * v_top if xv[p, j] > 0.0 else x0[p, j]
             lj[p, j] = lim_j[j] / math.sqrt(max(max(xt, x0[p, j]), _TINY))
     jerk_hi, jerk_lo = _interval(kj0, kj1, lj)
-    floor = min(x_min, X)
+    # the floor x_f = min(σ_min², X) of this step, not above x + min(u, 0) Δ: where X was below σ_min² the last step
+    # ended under a floor that has since risen, still falling, and x ≥ x_f would ask v ~ u²/(2(x − x_f))
+    # (a clock thrown from σ_min² to 1 in one step; tests/test_jerk.py); the last step's terminal condition keeps
+    # x + uΔ ≥ its floor, so this one then levels u off (u(Δ) ≥ 0 by the next step's condition below)
+    floor = min(x_min, X, x + min(u, 0.0) * dtau)
     low = max(_floor(x, u, dtau, floor), (floor - x - u * (dtau + h_next)) / (0.5 * dtau * dtau + dtau * h_next))
     plan = min((X - x - u * dtau) * inv, (target - u) / dtau, _brake(x, u, dtau, X, S, V))
     u_cap = math.inf  # |u(Δ)| ≤ u_cap: beyond it no x ≤ x_v keeps the end's accelerations (kept when they are given up)
