@@ -99,6 +99,28 @@ splits:
              layouts: [[2, 3], [3, 3], [2, 4]], posts_probability: 0.5, optional_sets: [left, right],
              keep_probability: 0.8, dx: [-0.15, 0.15], dy: [-0.15, 0.15], dtheta: [-0.6, 0.6], start_clearance: 0.0,
              start_band: [-0.005, 0.025], joint_gap: [0.005, 0.04], joint_probability: 0.3}
+  # The turned-base tuning families (issue 21; tuned on): robust's worlds with the base turned 0.4–0.6 rad one way
+  # or the other — the tuning shelves above happen to draw |dθ| ≤ 0.38 only, and the held-out failures cluster at
+  # large turns. Seeds of their own (2104, 2105, 2106), 3 shelves each, every pair; the third also with the base
+  # 10–15 cm nearer the shelf (dx > 0), where the bottom cubbies are closest to the base.
+  robust_turned_neg:
+    description: every pair on 3 drawn shelves with the base turned -0.6 to -0.4 rad, for tuning
+    family: {seed: 2104, variants: 3, pairs: all, size: [0.24, 0.3], distance: [-0.05, 0.03], height: [-0.1, 0.05],
+             layouts: [[2, 3], [3, 3], [2, 4]], posts_probability: 0.5, optional_sets: [left, right],
+             keep_probability: 0.8, dx: [-0.15, 0.15], dy: [-0.15, 0.15], dtheta: [-0.6, -0.4], start_clearance: 0.0,
+             start_band: [-0.005, 0.025], joint_gap: [0.005, 0.04], joint_probability: 0.3}
+  robust_turned_pos:
+    description: every pair on 3 drawn shelves with the base turned 0.4 to 0.6 rad, for tuning
+    family: {seed: 2105, variants: 3, pairs: all, size: [0.24, 0.3], distance: [-0.05, 0.03], height: [-0.1, 0.05],
+             layouts: [[2, 3], [3, 3], [2, 4]], posts_probability: 0.5, optional_sets: [left, right],
+             keep_probability: 0.8, dx: [-0.15, 0.15], dy: [-0.15, 0.15], dtheta: [0.4, 0.6], start_clearance: 0.0,
+             start_band: [-0.005, 0.025], joint_gap: [0.005, 0.04], joint_probability: 0.3}
+  robust_near_turned:
+    description: every pair on 3 drawn shelves with the base 10-15 cm nearer and turned -0.6 to -0.45 rad, for tuning
+    family: {seed: 2106, variants: 3, pairs: all, size: [0.24, 0.3], distance: [-0.05, 0.03], height: [-0.1, 0.05],
+             layouts: [[2, 3], [3, 3], [2, 4]], posts_probability: 0.5, optional_sets: [left, right],
+             keep_probability: 0.8, dx: [0.1, 0.15], dy: [-0.15, 0.15], dtheta: [-0.6, -0.45], start_clearance: 0.0,
+             start_band: [-0.005, 0.025], joint_gap: [0.005, 0.04], joint_probability: 0.3}
   # The tuning sample of `robust_tune` for studies (its seed and ranges, its 8 shelves, 20 pairs on each).
   robust_tune_sample:
     description: 20 pairs on each of the 8 shelves of robust_tune, for tuning studies

@@ -60,11 +60,20 @@ def _keeps_limits(clock, state, points, v, sigma=None):
 
 
 def _keeps_plan(state, v, X, target, line):
-    """Whether slopes ``v`` end within the plan: ``x(Δ) ≤ X``, ``u(Δ) ≤ target``, the braking line."""
+    """Whether slopes ``v`` end within the plan: ``x(Δ) ≤ X``, ``u(Δ) ≤ target``, and the clock braking at
+    ``|du/dτ| = V`` from the step's end stays under the window's ``X_s`` at its knots ``s`` (``line = (s, X_s, V)``)."""
     x, u, h = state
+    v = np.asarray(v, dtype=float)
     end_x, end_u = x + u * h + 0.5 * v * h * h, u + v * h
-    brake = end_x + np.maximum(end_u - line[0], 0.0) ** 2 / (2 * line[1])
-    return (end_x <= X * (1 + 1e-9)) & (end_u <= target + 1e-7) & (brake <= X * (1 + 1e-9))
+    s, Xs, V = line
+    brake = end_x[..., None] + end_u[..., None] * s - 0.5 * V * s * s <= Xs * (1 + 1e-9)
+    return (end_x <= X * (1 + 1e-9)) & (end_u <= target + 1e-7) & brake.all(axis=-1)
+
+
+def _window(rng, X):
+    """A braking window from ``X``: 6 knots within 20 ms of ``τ``, the bound along them rising or falling."""
+    s = np.concatenate([[0.0], np.sort(rng.uniform(0.0, 0.02, 5))])
+    return s, np.maximum(X + rng.normal(scale=10.0) * s, 0.01), rng.uniform(1e3, 3e4)
 
 
 def test_forward_step_keeps_the_exact_limits_and_is_the_largest_slope():
@@ -79,14 +88,32 @@ def test_forward_step_keeps_the_exact_limits_and_is_the_largest_slope():
         points = _step_points(rng)
         state = (rng.uniform(0.05, 0.9), rng.normal(scale=2.0), rng.uniform(1e-3, 5e-3))
         X, target = rng.uniform(0.05, 1.0), rng.normal(scale=20.0)
-        line = (rng.normal(scale=10.0), rng.uniform(1e3, 3e4))
+        line = _window(rng, X)
         v, level = clock.slope(*state, points, (X, 1.0, state[2]), target, line)
         if level == 0:
             kept += 1
-            assert _keeps_limits(clock, state, points, [v])[0] and _keeps_plan(state, v, X, target, line)
+            assert _keeps_limits(clock, state, points, [v])[0] and _keeps_plan(state, np.array([v]), X, target, line)
             keep = _keeps_limits(clock, state, points, grid, sigma=1.0) & _keeps_plan(state, grid, X, target, line)
             assert not keep.any() or v >= grid[keep].max() - 1e-6
     assert kept > 30
+
+
+def test_a_bound_that_dips_for_a_knot_does_not_hold_a_clock_far_below_it():
+    """A fabric nearly at rest whose ``q''`` flips between knots makes the speed-and-acceleration bound ``X`` dip for
+    a knot and come back (1 → 0.43 → 1 within 0.2 ms of ``τ``). A braking line at the least slope of ``X`` ahead
+    (−5700) held the clock at ``σ_min²`` under a bound of ~1 for 9 s of a robust_near_turned run; braking checked at
+    the window's knots lets it ramp, and the chosen ``v`` is the largest that keeps every knot."""
+    clock = TimeScaling(np.array([2.0, 1.5, 2.5]), np.array([15.0, 7.5, 20.0]), jerk=np.array([7500, 3750, 1e4]))
+    f = np.linspace(0.0, 1.0, 5)
+    points = (f, np.full((5, 3), 0.04), np.full((5, 3), 0.7), np.full((5, 3), 50.0))
+    state = (4e-4, 0.0, 1e-3)
+    s = np.array([0.0, 1e-4, 2e-4, 3e-3, 6e-3, 1.2e-2])
+    line = (s, np.array([1.0, 0.43, 1.0, 1.0, 1.0, 1.0]), 4e4)
+    v, level = clock.slope(*state, points, (1.0, 1.0, 1e-3), 50.0, line)
+    assert v > 0.0 and level == 0
+    grid = np.arange(-1e6, 1e6, 100.0)
+    keep = _keeps_limits(clock, state, points, grid, sigma=1.0) & _keeps_plan(state, grid, 1.0, 50.0, line)
+    assert _keeps_plan(state, np.array([v]), 1.0, 50.0, line)[0] and v >= grid[keep].max() - 1e-6
 
 
 def test_a_floor_that_rose_above_a_falling_clock_does_not_throw_it():
@@ -108,7 +135,7 @@ def test_a_floor_that_rose_above_a_falling_clock_does_not_throw_it():
         X = clock.sigma_min**2 * rng.uniform(1.0, 2.0)  # the bound back above it
         if trial == 0:
             x, u, h, X = 3.9e-4, -1.891, 8.93e-6, 6.7e-4
-        v, _ = clock.slope(x, u, h, (f, qd, qdd, qddd), (X, 1.0, h), 0.0, (0.0, 1e6))
+        v, _ = clock.slope(x, u, h, (f, qd, qdd, qddd), (X, 1.0, h), 0.0, (np.zeros(1), np.array([X]), 1e6))
         end_x, end_u = x + u * h + 0.5 * v * h * h, u + v * h
         assert 0.5 * x <= end_x <= X and abs(end_u) <= 10.0, (trial, v, end_x, end_u)  # was x → 1, u → 2e5
 
@@ -155,10 +182,10 @@ def test_a_tight_start_ramps_the_clock_within_the_rated_accelerations(monkeypatc
     assert np.all(np.abs(np.diff(a, axis=0)) / 0.001 <= rated.jerk)
     assert ref.relaxed[2:] == [0, 0]
     # the braking slope at the current knot only, at the full share c j (as first ported): it overshoots
-    lines = reference.window_lines
+    windows = reference.braking_window
     share = 0.9 / (0.9 - 0.6)
-    monkeypatch.setattr(reference, "window_lines", lambda tau, X, V, i, n, w, lim: lines(tau, X, V, i, i + 1, 0.0,
-                                                                                           share * lim))  # fmt: skip
+    monkeypatch.setattr(reference, "braking_window", lambda tau, X, V, i, n, w, lim: windows(tau, X, V, i, i + 1, 0.0,
+                                                                                               share * lim))  # fmt: skip
     ref = ctl.reference(q0)
     _, _, a, _ = ref.at(times)
     assert np.max(np.abs(a) / rated.acceleration) > 1.02 and ref.relaxed[3] > 0

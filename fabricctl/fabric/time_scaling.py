@@ -31,7 +31,7 @@ moves on.
 *Execution* (third order): ``u`` is continuous and piecewise linear in ``τ`` (``v`` constant on a step, so
 ``x`` is quadratic in ``τ`` and, in real time, ``σ̈ = ½ v σ``: :func:`clock1`); the forward pass
 (:meth:`TimeScaling.slope`) takes on each step the largest ``v`` within the plan (``x ≤ X``, ``u`` at most the
-plan's rate, a braking line towards the slope of ``X`` ahead) that keeps the rated acceleration and jerk at the
+plan's rate, a braking window: the clock can still brake under ``X`` ahead) that keeps the rated acceleration and jerk at the
 checked points and ``x ≥ σ_min²``. The gap ``c − c_p`` is its room to ramp ``u`` at the rated jerk where the plan
 would jump it. A step where no ``v`` keeps the ratings gives up the jerk, then the accelerations (counted).
 Guarantees: speed at the knots (``x ≤ X ≤ x_v``), acceleration and jerk at the checked points of every step that
@@ -126,7 +126,7 @@ class TimeScaling:
 
     @cached_property
     def window(self) -> float:
-        """The fabric time ``τ`` ahead the braking line looks: the rated acceleration's swing ``2 c a`` at
+        """The fabric time ``τ`` ahead the braking window looks: the rated acceleration's swing ``2 c a`` at
         the jerk left over the plan's share, ``(c − c_p) j`` (with ``σ ≤ 1``): ``2c/(c − c_p)`` ramps ``a_j/j_j``."""
         if self.jerk is None:
             return 0.0
@@ -143,21 +143,22 @@ class TimeScaling:
         ``x_f = min(σ_min², X, x + min(u, 0)Δ)``, on the whole step and on the next one at constant ``u``
         (``x(Δ) + u(Δ) h' ≥ x_f``: the next step need not bend ``u`` up sharply to stay above it); ``x(Δ) ≤ x_v``.
         Within them the largest ``v`` at most the plan's: the reach
-        ``x(Δ) ≤ X``, ``u(Δ) ≤ target`` (the plan's rate) and the braking line ``line = (S, V)``,
-        ``x(Δ) + (u(Δ) − S)₊²/(2V) ≤ X`` (monotone in ``v``; :func:`window_lines`) — the lowest ``v`` of the limits
+        ``x(Δ) ≤ X``, ``u(Δ) ≤ target`` (the plan's rate) and the braking window ``line = (s, X_s, V)``: the clock
+        braking at ``|du/dτ| = V`` from the step's end stays under ``X_s`` at the knots ``s`` ahead (linear in ``v``;
+        :func:`braking_window`) — the lowest ``v`` of the limits
         if the plan asks for less. If the limits admit no ``v``, the jerk, then the accelerations are given up
         (``|u(Δ)|`` stays below the largest rate any ``x ≤ x_v`` allows at the end). Returns ``(v, level)``: 0 the
         plan kept, 1 the limits only, 2 without the jerk, 3 only the floor and ``x_v``."""
         f, qd, qdd, qddd = points
         X, x_speed, h_next = bounds
         lim_a, lim_j, _ = self.budgets
-        return _slope(x, u, dtau, f, qd, qdd, qddd, X, x_speed, h_next, target, line[0], line[1], lim_a, lim_j,
-                      self.sigma_min**2)  # fmt: skip
+        return _slope(x, u, dtau, f, qd, qdd, qddd, X, x_speed, h_next, target, line[0], line[1], line[2], lim_a,
+                      lim_j, self.sigma_min**2)  # fmt: skip
 
     @cached_property
     def budgets(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(c a, c j, (c − c_p) j)``: the executed acceleration and jerk limits and the jerk the plan leaves for
-        the braking line (``∞`` without a jerk rating)."""
+        the braking window (``∞`` without a jerk rating)."""
         jerk = self.jerk if self.jerk is not None else np.full(self.acceleration.shape, math.inf)
         return self.share * self.acceleration, self.share * jerk, (self.share - self.plan) * jerk
 
@@ -293,20 +294,22 @@ def _floor(x, u, dtau, floor):
 
 
 @njit(cache=True, nogil=True)
-def _brake(x, u, dtau, x_next, s, v):
-    """The largest ``v'`` with ``x + uΔ + ½Δ²v' + (u + Δv' − s)₊²/(2v) ≤ x_next`` (the left side increases with
-    ``v'``): the reach ``v₁`` if it ends at ``u(Δ) ≤ s``, else ``(w + s − u)/Δ`` with ``w`` the positive root of
-    ``w²/(2v) + ½Δ w + K = 0``, ``K = x + ½Δ(u + s) − x_next < 0``."""
-    v1 = (x_next - x - u * dtau) / (0.5 * dtau * dtau)
-    if u + dtau * v1 <= s:
-        return v1
-    k = x + 0.5 * dtau * (u + s) - x_next
-    w = -2.0 * k / (0.5 * dtau + math.sqrt(max(0.25 * dtau * dtau - 2.0 * k / v, 0.0)))
-    return (w + s - u) / dtau
+def _brake(x, u, dtau, s, X, v):
+    """The largest ``v'`` after which the clock can still brake under the bound ahead: the hardest braking from the
+    step's end, ``x_b(s) = x(Δ) + u(Δ) s − ½ v s²`` (``|du/dτ| ≤ v``), at most ``X_k`` at every knot ``s_k`` of the
+    window (``s_0 = 0``: the reach ``x(Δ) ≤ X_0``). Each knot is linear in ``v'``:
+    ``v' ≤ (X_k − x − u(Δ + s_k) + ½ v s_k²)/(½Δ² + Δ s_k)``."""
+    best = math.inf
+    for k in range(s.size):
+        room = X[k] - x - u * (dtau + s[k])
+        if s[k] > 0.0:
+            room += 0.5 * v * s[k] * s[k]
+        best = min(best, room / (0.5 * dtau * dtau + dtau * s[k]))
+    return best
 
 
 @njit(cache=True, nogil=True)
-def _slope(x, u, dtau, f, qd, qdd, qddd, X, x_speed, h_next, target, S, V, lim_a, lim_j, x_min):
+def _slope(x, u, dtau, f, qd, qdd, qddd, X, x_speed, h_next, target, s_w, X_w, V, lim_a, lim_j, x_min):
     """:meth:`TimeScaling.slope` compiled (``lim_a = c a``, ``lim_j = c j``, ``x_min = σ_min²``)."""
     m, n = qd.shape
     x0, xv = np.empty((m, n)), np.empty((m, n))
@@ -336,7 +339,7 @@ def _slope(x, u, dtau, f, qd, qdd, qddd, X, x_speed, h_next, target, S, V, lim_a
     # x + uΔ ≥ its floor, so this one then levels u off (u(Δ) ≥ 0 by the next step's condition below)
     floor = min(x_min, X, x + min(u, 0.0) * dtau)
     low = max(_floor(x, u, dtau, floor), (floor - x - u * (dtau + h_next)) / (0.5 * dtau * dtau + dtau * h_next))
-    plan = min((X - x - u * dtau) * inv, (target - u) / dtau, _brake(x, u, dtau, X, S, V))
+    plan = min((X - x - u * dtau) * inv, (target - u) / dtau, _brake(x, u, dtau, s_w, X_w, V))
     u_cap = math.inf  # |u(Δ)| ≤ u_cap: beyond it no x ≤ x_v keeps the end's accelerations (kept when they are given up)
     for j in range(n):
         w = abs(qd[m - 1, j])
@@ -358,13 +361,15 @@ def _slope(x, u, dtau, f, qd, qdd, qddd, X, x_speed, h_next, target, S, V, lim_a
 
 
 @njit(cache=True, nogil=True)
-def window_lines(tau, X, V, i, n, window, lim_j):
-    """The braking line at knot ``i`` over the knots ``k ≥ i`` within ``window`` of ``τ_i`` (at least one step):
-    ``S``, the least slope of the bound ``X``, and ``V = min_kj l_j/(|q'_kj| √X_k)``, the slope ``|du/dτ|`` a jerk
-    budget ``l_j`` (``lim_j``) allows where ``q'`` is largest ahead (``½ V |q'| σ ≤ ½ l``). Taken at ``τ_i`` alone it
-    is unbounded from rest (``q' = 0``), and a clock that ramped ``u`` while ``q'`` was small could not bring it
-    down at the rated jerk once ``½ u q'`` grew (``tests/test_jerk.py``)."""
-    k, S, Vb = i, math.inf, math.inf
+def braking_window(tau, X, V, i, n, window, lim_j):
+    """The braking window at knot ``i``: the knots ``k ≥ i`` within ``window`` of ``τ_i`` (at least one step) as
+    ``(τ_k − τ_i, X_k)``, and ``V = min_kj l_j/(|q'_kj| √X_k)`` over them, the slope ``|du/dτ|`` a jerk budget
+    ``l_j`` (``lim_j``) allows where ``q'`` is largest ahead (``½ V |q'| σ ≤ ½ l``). Taken at ``τ_i`` alone it is
+    unbounded from rest (``q' = 0``), and a clock that ramped ``u`` while ``q'`` was small could not bring it down at
+    the rated jerk once ``½ u q'`` grew (``tests/test_jerk.py``). The knots themselves, not the least slope of ``X``
+    over them: a bound that dips for a step and comes back (a fabric at rest whose ``q''`` flips) does not brake a
+    clock that lies far below it (``tests/test_jerk.py``)."""
+    k, Vb = i, math.inf
     while True:
         xk = math.sqrt(max(X[k], 1e-12))
         for j in range(V.shape[1]):
@@ -373,9 +378,8 @@ def window_lines(tau, X, V, i, n, window, lim_j):
                 Vb = min(Vb, lim_j[j] / (w * xk))
         if not (k + 1 < n and (k == i or tau[k] - tau[i] < window)):
             break
-        S = min(S, (X[k + 1] - X[k]) / (tau[k + 1] - tau[k]))
         k += 1
-    return S, Vb
+    return tau[i : k + 1] - tau[i], X[i : k + 1].copy(), Vb
 
 
 @njit(cache=True, nogil=True)

@@ -32,7 +32,7 @@ from numba import njit
 
 from fabricctl.fabric.fabric import Fabric
 from fabricctl.fabric.integrators import INTEGRATORS, ErrorControl
-from fabricctl.fabric.time_scaling import Step, TimeScaling, clock, clock1, duration, step_lines, window_lines
+from fabricctl.fabric.time_scaling import Step, TimeScaling, braking_window, clock, clock1, duration, step_lines
 from fabricctl.robots.description import RatedLimits
 
 Accel = Callable[[np.ndarray, np.ndarray], np.ndarray]
@@ -331,13 +331,13 @@ class Reference:
             self._extend()
         return min(self.X[0], self.scaling.sigma_min**2)
 
-    def _line(self, i: int) -> tuple[float, float]:
-        """The braking line at knot ``i`` (``time_scaling.window_lines`` over ``TimeScaling.window``): ``S``, the
-        least slope of the bound ``X`` ahead, and ``V``, the slope ``|du/dτ|`` the jerk left over the plan's share
-        allows where ``q'`` is largest ahead (``(c − c_p) j``: the fabric's own jerk is planned up to ``c_p j``)."""
+    def _line(self, i: int) -> tuple[np.ndarray, np.ndarray, float]:
+        """The braking window at knot ``i`` (``time_scaling.braking_window`` over ``TimeScaling.window``): the knots
+        ahead as ``(τ_k − τ_i, X_k)`` and ``V``, the slope ``|du/dτ|`` the jerk left over the plan's share allows
+        where ``q'`` is largest ahead (``(c − c_p) j``: the fabric's own jerk is planned up to ``c_p j``)."""
         sc = self.scaling
         assert sc is not None
-        return window_lines(self.tau, self.X, self.V, i, self.n, sc.window, sc.budgets[2])
+        return braking_window(self.tau, self.X, self.V, i, self.n, sc.window, sc.budgets[2])
 
     def _commit(self) -> None:
         """Fix the next step's ``v = du/dτ`` (the largest the limits allow) once its end's bound is final."""
