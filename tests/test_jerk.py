@@ -184,8 +184,8 @@ def test_a_tight_start_ramps_the_clock_within_the_rated_accelerations(monkeypatc
     # the braking slope at the current knot only, at the full share c j (as first ported): it overshoots
     windows = reference.braking_window
     share = 0.9 / (0.9 - 0.6)
-    monkeypatch.setattr(reference, "braking_window", lambda tau, X, V, i, n, w, lim: windows(tau, X, V, i, i + 1, 0.0,
-                                                                                               share * lim))  # fmt: skip
+    monkeypatch.setattr(reference, "braking_window",
+                        lambda tau, X, V, i, n, w, lim: windows(tau, X, V, i, i + 1, 0.0, share * lim))
     ref = ctl.reference(q0)
     _, _, a, _ = ref.at(times)
     assert np.max(np.abs(a) / rated.acceleration) > 1.02 and ref.relaxed[3] > 0
