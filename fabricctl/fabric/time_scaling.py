@@ -33,8 +33,8 @@ moves on.
 (:meth:`TimeScaling.slope`) takes on each step the largest ``v`` within the plan (``x ≤ X``, ``u`` at most the
 plan's rate, a braking window: the clock can still brake under ``X`` ahead) that keeps the rated acceleration and
 jerk at the checked points and ``x ≥ σ_min²``. The gap ``c − c_p`` is its room to ramp ``u`` at the rated jerk
-where the plan would jump it. A step where no ``v`` keeps the ratings gives up the jerk, then the accelerations (counted).
-Guarantees: speed at the knots (``x ≤ X ≤ x_v``), acceleration and jerk at the checked points of every step that
+where the plan would jump it. A step where no ``v`` keeps the ratings gives up the jerk, then the accelerations
+(counted). Guarantees: speed at the knots (``x ≤ X ≤ x_v``), acceleration and jerk at the checked points of every step that
 keeps its limits; the receding horizon's viability is the plan's (the execution tracks it, it is not proved to
 stay within it). Where no limit binds, ``σ ≡ 1``, ``u = 0``: the robot runs the fabric as it is.
 """
