@@ -28,15 +28,15 @@ condition): the largest ``x ≤ x_v`` from which the clock can brake to ``x_min 
 so a horizon never ends in a state from which the next one cannot slow down. ``X_i`` only falls as the horizon
 moves on.
 
-*Execution* (third order): ``u`` is continuous and piecewise linear in ``τ`` (``v`` constant on a step, so
-``x`` is quadratic in ``τ`` and, in real time, ``σ̈ = ½ v σ``: :func:`clock1`); the forward pass
-(:meth:`TimeScaling.slope`) takes on each step the largest ``v`` within the plan (``x ≤ X``, ``u`` at most the
-plan's rate, a braking window: the clock can still brake under ``X`` ahead) that keeps the rated acceleration and
-jerk at the checked points and ``x ≥ σ_min²``. The gap ``c − c_p`` is its room to ramp ``u`` at the rated jerk
-where the plan would jump it. A step where no ``v`` keeps the ratings gives up the jerk, then the accelerations
-(counted). Guarantees: speed at the knots (``x ≤ X ≤ x_v``), acceleration and jerk at the checked points of every step that
-keeps its limits; the receding horizon's viability is the plan's (the execution tracks it, it is not proved to
-stay within it). Where no limit binds, ``σ ≡ 1``, ``u = 0``: the robot runs the fabric as it is.
+*Execution* (third order): ``u`` is continuous and piecewise linear in ``τ`` (``v`` constant on a step, so ``x`` is
+quadratic in ``τ`` and, in real time, ``σ̈ = ½ v σ``: :func:`clock1`); the forward pass (:meth:`TimeScaling.slope`)
+takes on each step the largest ``v`` within the plan (``x ≤ X``, ``u`` at most the plan's rate, a braking window:
+the clock can still brake under ``X`` ahead) that keeps the rated acceleration and jerk at the checked points and
+``x ≥ σ_min²``. The gap ``c − c_p`` is its room to ramp ``u`` at the rated jerk where the plan would jump it. A step
+where no ``v`` keeps the ratings gives up the jerk, then the accelerations (counted). Guarantees: speed at the knots
+(``x ≤ X ≤ x_v``), acceleration and jerk at the checked points of every step that keeps its limits; the receding
+horizon's viability is the plan's (the execution tracks it, it is not proved to stay within it). Where no limit
+binds, ``σ ≡ 1``, ``u = 0``: the robot runs the fabric as it is.
 """
 
 from __future__ import annotations
