@@ -133,7 +133,7 @@ class TimeScaling:
         return 2.0 * self.share / (self.share - self.plan) * float(np.max(self.acceleration / self.jerk))
 
     def slope(self, x: float, u: float, dtau: float, points, bounds: tuple[float, float, float], target: float,
-              line: tuple[float, float]):  # fmt: skip
+              line: tuple[np.ndarray, np.ndarray, float]):  # fmt: skip
         """Forward step of the clock: ``v = du/dτ`` on a step of length ``Δ`` from ``(x, u)``
         (``x(s) = x + u s + ½ v s²``, ``u(s) = u + v s``); ``bounds = (X, x_v, h')``: the planned and the speed bound
         of its end, the next step's length. The limits, at the step's ``points`` ``(f, q', q'', q''')`` (rows), each
