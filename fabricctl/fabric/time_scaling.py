@@ -142,11 +142,10 @@ class TimeScaling:
         with ``v``: an upper bound of ``σ`` for every ``v`` chosen below it); ``x ≥ x_f``,
         ``x_f = min(σ_min², X, x + min(u, 0)Δ)``, on the whole step and on the next one at constant ``u``
         (``x(Δ) + u(Δ) h' ≥ x_f``: the next step need not bend ``u`` up sharply to stay above it); ``x(Δ) ≤ x_v``.
-        Within them the largest ``v`` at most the plan's: the reach
-        ``x(Δ) ≤ X``, ``u(Δ) ≤ target`` (the plan's rate) and the braking window ``line = (s, X_s, V)``: the clock
-        braking at ``|du/dτ| = V`` from the step's end stays under ``X_s`` at the knots ``s`` ahead (linear in ``v``;
-        :func:`braking_window`) — the lowest ``v`` of the limits
-        if the plan asks for less. If the limits admit no ``v``, the jerk, then the accelerations are given up
+        Within them the largest ``v`` at most the plan's: the reach ``x(Δ) ≤ X``, ``u(Δ) ≤ target`` (the plan's
+        rate) and the braking window ``line = (s, X_s, V)``: the clock braking at ``|du/dτ| = V`` from the step's end
+        stays under ``X_s`` at the knots ``s`` ahead (linear in ``v``; :func:`braking_window`) — the lowest ``v`` of
+        the limits if the plan asks for less. If the limits admit no ``v``, the jerk, then the accelerations are given up
         (``|u(Δ)|`` stays below the largest rate any ``x ≤ x_v`` allows at the end). Returns ``(v, level)``: 0 the
         plan kept, 1 the limits only, 2 without the jerk, 3 only the floor and ``x_v``."""
         f, qd, qdd, qddd = points
@@ -336,7 +335,7 @@ def _slope(x, u, dtau, f, qd, qdd, qddd, X, x_speed, h_next, target, s_w, X_w, V
     # the floor x_f = min(σ_min², X) of this step, not above x + min(u, 0) Δ: where X was below σ_min² the last step
     # ended under a floor that has since risen, still falling, and x ≥ x_f would ask v ~ u²/(2(x − x_f))
     # (a clock thrown from σ_min² to 1 in one step; tests/test_jerk.py); the last step's terminal condition keeps
-    # x + uΔ ≥ its floor, so this one then levels u off (u(Δ) ≥ 0 by the next step's condition below)
+    # x + uΔ ≥ its floor, and the next-step condition below then bends u up towards 0 at a finite v
     floor = min(x_min, X, x + min(u, 0.0) * dtau)
     low = max(_floor(x, u, dtau, floor), (floor - x - u * (dtau + h_next)) / (0.5 * dtau * dtau + dtau * h_next))
     plan = min((X - x - u * dtau) * inv, (target - u) / dtau, _brake(x, u, dtau, s_w, X_w, V))
