@@ -134,20 +134,21 @@ class TimeScaling:
 
     def slope(self, x: float, u: float, dtau: float, points, bounds: tuple[float, float, float], target: float,
               line: tuple[np.ndarray, np.ndarray, float]):  # fmt: skip
-        """Forward step of the clock: ``v = du/dτ`` on a step of length ``Δ`` from ``(x, u)`` (``x(s) = x + u s + ½ v s²``,
-        ``u(s) = u + v s``); ``bounds = (X, x_v, h')``: the planned and the speed bound of its end, the next
-        step's length. The limits, at the step's ``points`` ``(f, q', q'', q''')`` (rows), each an interval of
-        ``v``: ``|x q'' + ½ u q'| ≤ c a``; the jerk ``|σ (x q''' + 3/2 u q'' + ½ v q')| ≤ c j`` as ``|…| ≤ c
-        j/σ̄``, with ``σ̄² = x(f)`` at the largest ``v`` the accelerations and ``x_v`` allow (``x(f)`` grows
-        with ``v``: an upper bound of ``σ`` for every ``v`` chosen below it); ``x ≥ x_f``, ``x_f = min(σ_min²,
-        X, x + min(u, 0)Δ)``, on the whole step and on the next one at constant ``u`` (``x(Δ) + u(Δ) h' ≥ x_f``:
-        the next step need not bend ``u`` up sharply to stay above it); ``x(Δ) ≤ x_v``. Within them the largest
-        ``v`` at most the plan's: the reach ``x(Δ) ≤ X``, ``u(Δ) ≤ target`` (the plan's rate) and the braking
-        window ``line = (s, X_s, V)``: the clock braking at ``|du/dτ| = V`` from the step's end stays under
-        ``X_s`` at the knots ``s`` ahead (linear in ``v``; :func:`braking_window`) — the lowest ``v`` of the
-        limits if the plan asks for less. If the limits admit no ``v``, the jerk, then the accelerations are
-        given up (``|u(Δ)|`` stays below the largest rate any ``x ≤ x_v`` allows at the end). Returns ``(v,
-        level)``: 0 the plan kept, 1 the limits only, 2 without the jerk, 3 only the floor and ``x_v``."""
+        """Forward step of the clock: ``v = du/dτ`` on a step of length ``Δ`` from ``(x, u)``
+        (``x(s) = x + u s + ½ v s²``, ``u(s) = u + v s``); ``bounds = (X, x_v, h')``: the planned and the speed bound
+        of its end, the next step's length. The limits, at the step's ``points`` ``(f, q', q'', q''')`` (rows), each
+        an interval of ``v``: ``|x q'' + ½ u q'| ≤ c a``; the jerk ``|σ (x q''' + 3/2 u q'' + ½ v q')| ≤ c j`` as
+        ``|…| ≤ c j/σ̄``, with ``σ̄² = x(f)`` at the largest ``v`` the accelerations and ``x_v`` allow (``x(f)`` grows
+        with ``v``: an upper bound of ``σ`` for every ``v`` chosen below it); ``x ≥ x_f``,
+        ``x_f = min(σ_min², X, x + min(u, 0)Δ)``, on the whole step and on the next one at constant ``u``
+        (``x(Δ) + u(Δ) h' ≥ x_f``: the next step need not bend ``u`` up sharply to stay above it); ``x(Δ) ≤ x_v``.
+        Within them the largest ``v`` at most the plan's: the reach ``x(Δ) ≤ X``, ``u(Δ) ≤ target`` (the plan's
+        rate) and the braking window ``line = (s, X_s, V)``: the clock braking at ``|du/dτ| = V`` from the step's
+        end stays under ``X_s`` at the knots ``s`` ahead (linear in ``v``; :func:`braking_window`) — the lowest
+        ``v`` of the limits if the plan asks for less. If the limits admit no ``v``, the jerk, then the
+        accelerations are given up (``|u(Δ)|`` stays below the largest rate any ``x ≤ x_v`` allows at the end).
+        Returns ``(v, level)``: 0 the plan kept, 1 the limits only, 2 without the jerk, 3 only the floor and
+        ``x_v``."""
         f, qd, qdd, qddd = points
         X, x_speed, h_next = bounds
         lim_a, lim_j, _ = self.budgets
