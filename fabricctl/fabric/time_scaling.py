@@ -379,7 +379,7 @@ def braking_window(tau, X, V, i, n, window, lim_j):
         if not (k + 1 < n and (k == i or tau[k] - tau[i] < window)):
             break
         k += 1
-    return tau[i : k + 1] - tau[i], X[i : k + 1].copy(), Vb
+    return tau[i : k + 1] - tau[i], X[i : k + 1], Vb
 
 
 @njit(cache=True, nogil=True)

@@ -75,7 +75,7 @@ class FabricTerm(Term):
 
     def _metric_gate(self, xd: np.ndarray) -> float:
         """The metric's gate (:func:`metric_gate` of the first coordinate, as :func:`velocity_gate`)."""
-        return float(metric_gate(self, xd[:1])[0]) if self.metric_gate else 1.0
+        return float(metric_gate(self, xd[:1])[0])
 
     def evaluate(self, x: np.ndarray, xd: np.ndarray) -> Channels:
         g, dg = self.metric(x)
