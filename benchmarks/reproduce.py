@@ -338,7 +338,8 @@ def franka_dynamic(ctx: Context) -> list[Row]:
     return [Row("Franka reactive worlds (validation pairs × 4 draws: obstacles at 0.1–0.5 m/s, goals moved)",
                 f"evadable by construction: {pct(ev['success_rate'])} of {ev['n']} succeed; others ({ot['n']}): "
                 f"{pct(ot['contact_rate'])} contacts, {pct(ot['success_rate'])} succeed; {doc['divergences']} "
-                f"divergences (failures: {_kinds([doc])})", FRANKA_TUNED + "; never tuned on moving worlds")]
+                f"divergences; the rated-limit filter changed the command in {doc.get('limited', 0)} runs "
+                f"(failures: {_kinds([doc])})", FRANKA_TUNED + "; never tuned on moving worlds")]
 
 
 EXPERIMENTS: list[tuple[Callable[[Context], list[Row]], bool]] = [  # (experiment, in --quick)

@@ -270,7 +270,8 @@ class Controller:
 
 @dataclass
 class ReferenceStream:
-    """A reference read at successive control ticks ``t_k = k · period``."""
+    """A reference's command (``Reference.command``: through the rated-limit filter) read at successive control
+    ticks ``t_k = k · period``."""
 
     reference: Reference
     period: float
@@ -286,7 +287,7 @@ class ReferenceStream:
     def step(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(q_r, q̇_r, q̈_r)`` one period later."""
         self.ticks += 1
-        q, v, a, self.sigma = self.reference.at(np.array([self.t]))
+        q, v, a, self.sigma = self.reference.command(np.array([self.t]))
         return q[0], v[0], a[0]
 
 

@@ -885,7 +885,8 @@ def reason_kind(reason: str) -> str:
 def dynamic_summary(records: Sequence[Record]) -> dict:
     """A reactive-world sweep (``experiments/dynamic.py``): success where an evasion exists by construction, and
     where it may not (``evadable`` false) how the runs ended — contacts, numerical failures, rated limits, other —
-    each group with its minimum-clearance quantiles (m; 0 %, 5 %, 50 %)."""
+    and in how many the rated-limit filter changed the command (``sim/rate_limit.py``), each group with its
+    minimum-clearance quantiles (m; 0 %, 5 %, 50 %)."""
     out = {}
     for name, want in (("evadable", True), ("others", False)):
         rs = [r for r in records if r.get("evadable") is want]
@@ -899,6 +900,7 @@ def dynamic_summary(records: Sequence[Record]) -> dict:
             "n": len(rs),
             "success_rate": round(sum(bool(r["success"]) for r in rs) / len(rs), 4) if rs else None,
             "contact_rate": round(ends.get("contact", 0) / len(rs), 4) if rs else None,
+            "limited": sum(bool(r.get("limited")) for r in rs),
             "ends": dict(sorted(ends.items(), key=lambda kv: -kv[1])),
             "min_clearance_q": [round(float(c[int(q * (len(c) - 1))]), 4) for q in (0.0, 0.05, 0.5)] if c else None,
         }
@@ -962,6 +964,7 @@ def sweep_document(
         "workers": workers,
         "failures": dict(sorted(kinds.items(), key=lambda kv: -kv[1])),
         "divergences": sum(kinds.get(k, 0) for k in NUMERICAL),
+        "limited": sum(bool(r.get("limited")) for r in recs),
         **({"dynamic": dynamic_summary(recs)} if any("evadable" in r for r in recs) else {}),
         **({"orientation": o} if (o := orientation_summary(recs)) is not None else {}),
     }

@@ -26,6 +26,9 @@ def summary_tables(doc: dict, title: str | None = None, slowest: int = 5) -> lis
     if "divergences" in doc:
         d = doc["divergences"]
         head.add_row("divergences", "0" if not d else f"[red]{d}[/] (each a bug: README § Divergences)")
+    if doc.get("limited"):
+        head.add_row("rated-limit filter", f"changed the command in {doc['limited']} runs (a world that changed "
+                     "under the plan; README § Reactive worlds)")
     if o := doc.get("orientation"):
         within = ", ".join(f"{v} within {k}°" for k, v in o["within"].items())
         q = o["success_error_deg_q"]

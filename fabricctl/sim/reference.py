@@ -34,6 +34,7 @@ from fabricctl.fabric.fabric import Fabric
 from fabricctl.fabric.integrators import INTEGRATORS, ErrorControl
 from fabricctl.fabric.time_scaling import Step, TimeScaling, braking_window, clock, clock1, duration, step_lines
 from fabricctl.robots.description import RatedLimits
+from fabricctl.sim.rate_limit import RateLimiter
 
 Accel = Callable[[np.ndarray, np.ndarray], np.ndarray]
 ToolSpeed = Callable[[np.ndarray, np.ndarray], float]
@@ -162,6 +163,7 @@ class Reference:
     ):
         self.accel, self.dt, self.scaling, self.max_speed = accel, dt, scaling, max_speed
         self._limits = None if scaling is None else scaling.plan * scaling.acceleration
+        self.limiter = None if scaling is None else RateLimiter(scaling.velocity, scaling.acceleration, scaling.jerk)
         self.world = world
         self.replans = 0
         self._seen = -1 if world is None else world.inputs.version
@@ -376,3 +378,12 @@ class Reference:
         if self._motion:
             self._restore()
         return _sample(times, seg, self.T, self.x, self.u, self.v, self.tau, self.Q, self.V, self.A)
+
+    def command(self, times: np.ndarray):
+        """What the robot is sent at increasing real times: :meth:`at` through the rated-limit filter
+        (``sim/rate_limit.py``; the reference itself while it keeps the ratings, i.e. unless the world changed
+        under the plan). Returns ``(q, q̇, q̈, σ)``; ``limiter.limited`` counts the samples it changed."""
+        q, qd, qdd, sigma = self.at(times)
+        if self.limiter is not None:
+            q, qd, qdd = self.limiter(times, q, qd, qdd)
+        return q, qd, qdd, sigma

@@ -1,8 +1,9 @@
 """The runner: integrate the fabric as a reference generator and track it in MuJoCo by computed torque.
 
 The reference (``sim/reference.py``) is the fabric integrated in its own time, interpolated by quintic Hermite
-curves and run on the time-scaling clock that keeps the robot's rated limits; at every MuJoCo step the joint
-torques are
+curves and run on the time-scaling clock that keeps the robot's rated limits; the robot is sent its command
+(``Reference.command``: the reference through the rated-limit filter of ``sim/rate_limit.py``, the reference itself
+unless the world changed under the plan), and at every MuJoCo step the joint torques are
 ``τ = M(q)(q̈_r + k_p (q_r − q) + k_d (q̇_r − q̇)) + c(q, q̇)`` (``mj_step1`` → torques → ``mj_step2``). Success is
 judged on MuJoCo's state and contacts only; the minimum clearance is MuJoCo's distance, exact on every step
 (``sim/clearance.py``). A non-finite state or a speed above ``max_speed`` is reported as a
@@ -97,6 +98,8 @@ class RunResult:
     rated limits (empty without them)."""
     replans: int = 0
     """How often the reference re-planned its look-ahead on a changed world (0 in a static one)."""
+    limited: int = 0
+    """Commanded samples the rated-limit filter changed (``sim/rate_limit.py``; 0 where the clock kept the ratings)."""
     slowest_clock: float = 1.0
     """The smallest time-scaling clock ``σ = dτ/dt`` of the run (1: the fabric ran at its own speed)."""
     trajectory: dict[str, np.ndarray] = field(default_factory=dict, repr=False)
@@ -122,6 +125,8 @@ class RunResult:
             out["notes"] = list(self.notes)
         if self.replans:
             out["replans"] = self.replans
+        if self.limited:
+            out["limited"] = self.limited
         if self.peaks:
             out["peaks"] = self.peaks
             out["slowest_clock"] = round(self.slowest_clock, 4)
@@ -332,7 +337,7 @@ def run(
         try:
             if reference is None:  # integrates the fabric's first horizon: may diverge too
                 reference = start(q0, tool_speed=tool)
-            Qr, Vr, Ar, sigma = reference.at(times)
+            Qr, Vr, Ar, sigma = reference.command(times)
         except StepTooSmall as exc:
             failure = f"stiff at t={t:.3f}s: {exc}"
             break
@@ -379,7 +384,7 @@ def run(
     if world is not None:
         world.place(sim.data, t)
     mujoco.mj_forward(sim.model, sim.data)  # the final state, consistent
-    q_last = reference.at(np.array([t]))[0] if reference is not None and failure is None else q0[None, :]
+    q_last = reference.command(np.array([t]))[0] if reference is not None and failure is None else q0[None, :]
     c = sim.clearance_now()
     if not blocks:  # no step ran: the start is the run's only state
         clearance, clearance_t = c, t
@@ -427,6 +432,7 @@ def run(
         time.perf_counter() - wall0,
         steps=reference.steps if reference is not None else 0,
         replans=reference.replans if reference is not None else 0,
+        limited=reference.limiter.limited if reference is not None and reference.limiter is not None else 0,
         rejected_steps=reference.rejected if reference is not None else 0,
         min_clearance=clearance if sim.has_obstacles() else None,
         min_clearance_t=clearance_t if sim.has_obstacles() else None,
