@@ -271,15 +271,19 @@ def demo_set(ctx: Context) -> Row:
 
 
 def _rated_peaks(ctx: Context, names: list[str]) -> Row:
-    """The largest share of each rated limit over the sweeps' problems, and how many exceed the rated jerk."""
+    """The largest share of each rated limit over the sweeps' problems, how many exceed the rated jerk, and in how
+    many the rated-limit filter changed the command (the clock missed a rating: none on a static world)."""
     problems = [p for name in names for p in ctx.docs[name]["problems"] if p.get("peaks")]
     peak = {q: max(max(p["peaks"][q]) for p in problems) for q in ("speed", "acceleration", "jerk", "torque")}
     jerky = sum(max(p["peaks"]["jerk"]) > 1.02 for p in problems)
-    ctx.measured[f"rated_peaks_{'+'.join(names)}"] = peak | {"problems": len(problems), "over_jerk": jerky}
+    limited = sum(bool(p.get("limited")) for p in problems)  # the clock's misses the filter caught (sim/rate_limit.py)
+    ctx.measured[f"rated_peaks_{'+'.join(names)}"] = peak | {"problems": len(problems), "over_jerk": jerky,
+                                                              "limited": limited}
     return Row(f"Franka {' + '.join(names)}: peak share of the rated joint speed (MuJoCo) / "
                "reference acceleration / reference jerk / commanded torque, every 1 ms",
                f"{peak['speed']:.2f} / {peak['acceleration']:.2f} / {peak['jerk']:.2f} / {peak['torque']:.2f}; "
-               f"reference jerk over its rating in {jerky} of {len(problems)} problems (judged)", FRANKA_TUNED)
+               f"reference jerk over its rating in {jerky} of {len(problems)} problems (judged); the rated-limit "
+               f"filter changed the command in {limited}", FRANKA_TUNED)
 
 
 def franka_train(ctx: Context) -> list[Row]:
