@@ -144,6 +144,13 @@ splits:
   dynamic_train:                      # the reactive-world family on the train pairs: where its constants are tuned
     description: 60 reactive-world problems on the train pairs (10 draws), the tuning split of the moving barrier
     family: {seed: 26, variants: 10, pairs: train, dynamic: {}}
+  # The chase family (issue 25; tuned on): the train pairs, each with a fast obstacle (0.35–0.5 m/s, near and above the
+  # tool's desired 0.5 m/s) crossing the tool's way, no goal moves — where an obstacle that comes along the tool's
+  # path can be outrun only faster than the tool's desired speed.
+  dynamic_chase:
+    description: 180 fast crossings of the tool's way on the train pairs (30 draws), for tuning
+    family: {seed: 251, variants: 30, pairs: train, dynamic: {speed: [0.35, 0.5], aim_arm: 0.0,
+                                                              obstacle_probability: 1.0, goal_probability: 0.0}}
   dynamic_sample:                     # 2 problems of each of 3 dynamic draws, for CI
     description: a small sample of the reactive-world family, for CI
     family: {seed: 25, variants: 1, pairs: train, dynamic: {}}
