@@ -159,8 +159,10 @@ class TimeScaling:
     def budgets(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(c a, c j, (c − c_p) j)``: the executed acceleration and jerk limits and the jerk the plan leaves for
         the braking window (``∞`` without a jerk rating)."""
-        jerk = self.jerk if self.jerk is not None else np.full(self.acceleration.shape, math.inf)
-        return self.share * self.acceleration, self.share * jerk, (self.share - self.plan) * jerk
+        if self.jerk is None:  # unbounded (not 0 · ∞ where the plan's share is the executed one)
+            unbounded = np.full(self.acceleration.shape, math.inf)
+            return self.share * self.acceleration, unbounded, unbounded
+        return self.share * self.acceleration, self.share * self.jerk, (self.share - self.plan) * self.jerk
 
 
 @njit(cache=True, nogil=True)
