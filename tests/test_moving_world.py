@@ -358,17 +358,21 @@ def test_moving_barrier_energizes_only_the_robots_share(franka):
     assert pushed >= 1
 
 
-def test_a_dynamic_problem_that_ended_stiff_ends_as_a_contact():
-    """``v000:front_top_left->front_bottom_middle`` of the ``dynamic`` family (not evadable: a sphere aimed at the
-    arm at 0.43 m/s) ended ``stiff at t=0.050s`` with the relative barrier energized; with the moving barrier
-    (``terms/moving_barrier.py``) the fabric stays finite and MuJoCo judges the contact."""
+def dynamic_record(pid: str) -> dict:
+    """The sweep's record of problem ``pid`` of the cubby scene's ``dynamic`` family (run by the sweep's worker)."""
     from fabricctl.experiments.splits import resolve_split
     from fabricctl.experiments.sweep import SweepJob, Worker
 
     rt = runtime("franka_cubbies.yaml")
-    pid = "v000:front_top_left->front_bottom_middle"
     (problem,) = [p for p in resolve_split(rt.config, "dynamic", list(rt.cubbies)) if p.id == pid]
     behavior = load_behavior(ROOT / "scenes" / rt.config.behavior).config
-    rec = Worker(SweepJob(rt.config, str(ROOT / "scenes"), behavior)).run(problem)
+    return Worker(SweepJob(rt.config, str(ROOT / "scenes"), behavior)).run(problem)
+
+
+def test_a_dynamic_problem_that_ended_stiff_ends_as_a_contact():
+    """``v000:front_top_left->front_bottom_middle`` of the ``dynamic`` family (not evadable: a sphere aimed at the
+    arm at 0.43 m/s) ended ``stiff at t=0.050s`` with the relative barrier energized; with the moving barrier
+    (``terms/moving_barrier.py``) the fabric stays finite and MuJoCo judges the contact."""
+    rec = dynamic_record("v000:front_top_left->front_bottom_middle")
     assert rec["evadable"] is False
     assert rec["reason"].startswith("contact mover/"), rec["reason"]

@@ -6,9 +6,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from test_plan import ROOT, runtime
+from test_moving_world import dynamic_record
 
-from fabricctl.config.load import load_behavior
 from fabricctl.robots.description import RatedLimits
 from fabricctl.sim.judge import Judge
 from fabricctl.sim.rate_limit import RateLimiter
@@ -71,14 +70,7 @@ def test_the_command_is_sampled_forward_in_time():
 def test_a_replan_over_the_rated_acceleration_is_sent_within_it():
     """``v002:right_high->left_low`` of the ``dynamic`` family (not evadable): a re-plan on the moving obstacle
     asked for 39.8 rad/s² of joint 5 (rated 15) at t = 2.33 s, more than the clock's continuous σ can scale."""
-    from fabricctl.experiments.splits import resolve_split
-    from fabricctl.experiments.sweep import SweepJob, Worker
-
-    rt = runtime("franka_cubbies.yaml")
-    pid = "v002:right_high->left_low"
-    (problem,) = [p for p in resolve_split(rt.config, "dynamic", list(rt.cubbies)) if p.id == pid]
-    behavior = load_behavior(ROOT / "scenes" / rt.config.behavior).config
-    rec = Worker(SweepJob(rt.config, str(ROOT / "scenes"), behavior)).run(problem)
+    rec = dynamic_record("v002:right_high->left_low")
     assert rec["evadable"] is False
     assert rec["limited"] > 0  # the filter acted
     assert max(rec["peaks"]["acceleration"]) <= 1.0 and max(rec["peaks"]["jerk"]) <= 1.0, rec["peaks"]
